@@ -1,0 +1,231 @@
+"""Actuators, failures and fixed-step RK4 around the one model, for one aircraft or a batch.
+
+The compiled :func:`advance` moves one aircraft through ``n_sub`` RK4 substeps with its
+actuators and failures; :func:`advance_batch` loops it over a batch (serially or on
+threads), so one aircraft and N aircraft run the same code. :func:`simulate` is the
+Python helper that flies a control schedule or a controller through failure events
+and returns the time history.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numba import njit, prange
+
+from .dynamics import N_OUT, eom
+from .failures import Failure, compile_failures, jam_angle, jam_onset, parse_failures, thrust_availability
+from .params import AircraftParams
+from .state import Y
+
+__all__ = ["SimResult", "actuator_table", "advance", "advance_batch", "rk4_step", "simulate", "STATUS_OK",
+           "STATUS_NONFINITE"]
+
+STATUS_OK = 0
+STATUS_NONFINITE = 1
+
+
+def actuator_table(params: AircraftParams) -> np.ndarray:
+    """(6, 4) array of [min, max, rate limit, lag time constant] per effector channel."""
+    p = params
+    return np.array(
+        [
+            [p.dT_min, p.dT_max, p.dT_rate, p.dT_tau],
+            [p.dT_min, p.dT_max, p.dT_rate, p.dT_tau],
+            [p.de_min, p.de_max, p.surface_rate, p.surface_tau],
+            [p.da_min, p.da_max, p.surface_rate, p.surface_tau],
+            [p.dr_min, p.dr_max, p.surface_rate, p.surface_tau],
+            [p.ih_min, p.ih_max, p.ih_rate, p.ih_tau],
+        ]
+    )
+
+
+@njit(cache=True)
+def actuate(act, cmd, fault, jam_pos, t, dt, table, ideal):
+    """Move the effector positions ``act`` toward ``cmd`` over one step of ``dt``.
+
+    Commands are clipped to travel. Ideal actuators reach the command at once (the
+    thesis runs); otherwise a first-order lag (exact discretisation) with a rate limit.
+    A jammed surface ignores its command: at onset it latches its jam angle (or, for a
+    NaN angle, where it is) and is driven there and held.
+    """
+    for c in range(6):
+        target = min(max(cmd[c], table[c, 0]), table[c, 1])
+        if c >= 2 and t >= jam_onset(fault, c):
+            s = c - 2
+            if math.isnan(jam_pos[s]):
+                ang = jam_angle(fault, c)
+                jam_pos[s] = act[c] if math.isnan(ang) else ang
+            target = jam_pos[s]
+        if ideal:
+            act[c] = target
+        else:
+            step = (target - act[c]) * (1.0 - math.exp(-dt / table[c, 3]))
+            lim = table[c, 2] * dt
+            act[c] += min(max(step, -lim), lim)
+
+
+@njit(cache=True)
+def rk4_step(x, act, fault, wind, t, dt, p, y):
+    """One classical RK4 step of ``x`` in place (thesis 3.2); engine thrust availability is
+    evaluated at each stage time, the effectors are held. ``y`` gets the outputs at the start."""
+    k1 = np.empty(12)
+    k2 = np.empty(12)
+    k3 = np.empty(12)
+    k4 = np.empty(12)
+    xt = np.empty(12)
+    yy = np.empty(N_OUT)
+    ea, eb = thrust_availability(fault, t)
+    eom(x, act, ea, eb, wind, p, k1, y)
+    for i in range(12):
+        xt[i] = x[i] + 0.5 * dt * k1[i]
+    ea, eb = thrust_availability(fault, t + 0.5 * dt)
+    eom(xt, act, ea, eb, wind, p, k2, yy)
+    for i in range(12):
+        xt[i] = x[i] + 0.5 * dt * k2[i]
+    eom(xt, act, ea, eb, wind, p, k3, yy)
+    for i in range(12):
+        xt[i] = x[i] + dt * k3[i]
+    ea, eb = thrust_availability(fault, t + dt)
+    eom(xt, act, ea, eb, wind, p, k4, yy)
+    for i in range(12):
+        x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True)
+def advance(x, act, jam_pos, cmd, fault, wind, t0, dt, n_sub, p, table, ideal, y):
+    """Advance one aircraft by ``n_sub`` substeps of ``dt`` from time ``t0``.
+
+    Returns STATUS_OK, or STATUS_NONFINITE if the state stopped being finite (the
+    caller ends the episode; nothing is raised from compiled code). ``y`` holds the
+    outputs at the final state.
+    """
+    t = t0
+    for _ in range(n_sub):
+        actuate(act, cmd, fault, jam_pos, t, dt, table, ideal)
+        rk4_step(x, act, fault, wind, t, dt, p, y)
+        t += dt
+        for i in range(12):
+            if not math.isfinite(x[i]):
+                return STATUS_NONFINITE
+        if x[0] <= 0.0:  # flying backwards: the model (and alpha) is meaningless
+            return STATUS_NONFINITE
+    xd = np.empty(12)
+    ea, eb = thrust_availability(fault, t)
+    eom(x, act, ea, eb, wind, p, xd, y)
+    for i in range(N_OUT):
+        if not math.isfinite(y[i]):
+            return STATUS_NONFINITE
+    return STATUS_OK
+
+
+@njit(cache=True)
+def _advance_serial(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ideal, Yo, status):
+    for n in range(X.shape[0]):
+        status[n] = advance(X[n], ACT[n], JAM[n], CMD[n], FAULT[n], WIND[n], T[n], dt, n_sub, p, table, ideal, Yo[n])
+
+
+@njit(cache=True, parallel=True)
+def _advance_parallel(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ideal, Yo, status):
+    for n in prange(X.shape[0]):
+        status[n] = advance(X[n], ACT[n], JAM[n], CMD[n], FAULT[n], WIND[n], T[n], dt, n_sub, p, table, ideal, Yo[n])
+
+
+PARALLEL_MIN_BATCH = 256  # below this, thread start-up costs more than it saves
+
+
+def advance_batch(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ideal, Yo, status) -> None:
+    """:func:`advance` over a batch (first axis); threads for large batches, same result."""
+    fn = _advance_parallel if X.shape[0] >= PARALLEL_MIN_BATCH else _advance_serial
+    fn(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ideal, Yo, status)
+
+
+@dataclasses.dataclass
+class SimResult:
+    """Time history of a simulation: ``t`` (n,), ``x`` (n, 12), ``u`` effector positions
+    (n, 6), ``cmd`` commands (n, 6), ``y`` outputs (n, N_OUT) indexed by ``state.Y``.
+    ``crash_time_s`` is the interpolated ground-impact time, or None."""
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    cmd: np.ndarray
+    y: np.ndarray
+    crash_time_s: float | None
+    status: str
+
+    def output(self, name: str) -> np.ndarray:
+        return self.y[:, Y[name]]
+
+
+def simulate(
+    params: AircraftParams,
+    x0: np.ndarray,
+    u0: np.ndarray,
+    t_end: float,
+    control: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | np.ndarray | None = None,
+    failures=None,
+    dt: float = 0.02,
+    ideal_actuators: bool = True,
+    wind_ned: np.ndarray | None = None,
+    stop_on_ground: bool = True,
+) -> SimResult:
+    """Fly the aircraft from ``(x0, u0)`` to ``t_end`` with RK4 steps of ``dt``.
+
+    Parameters
+    ----------
+    control : None holds ``u0``; an array of shape (6,) is a constant command; a callable
+        ``control(t, x, y) -> cmd`` is a schedule or feedback controller, called once per step.
+    failures : failure spec(s), see :func:`fault_aircraft_env.failures.parse_failures`.
+    ideal_actuators : instant actuators with travel limits only (the thesis runs).
+    stop_on_ground : stop at ground impact (h = 0), recording the interpolated time.
+    """
+    fault = compile_failures(parse_failures(failures), params)
+    p = params.packed()
+    table = actuator_table(params)
+    wind = np.zeros(3) if wind_ned is None else np.asarray(wind_ned, dtype=float)
+    n = int(round(t_end / dt))
+    x = np.array(x0, dtype=float)
+    act = np.array(u0, dtype=float)
+    jam = np.full(4, np.nan)
+    y = np.empty(N_OUT)
+    xs, us, cs, ys, ts = [], [], [], [], []
+    from .dynamics import derivatives
+
+    _, y0 = derivatives(x, act, params, with_outputs=True)
+    cmd = act.copy()
+    crash = None
+    status = "time_limit"
+    for i in range(n + 1):
+        t = i * dt
+        if control is None:
+            cmd = act.copy() if i == 0 else cmd
+        elif callable(control):
+            cmd = np.asarray(control(t, x.copy(), y0 if i == 0 else y.copy()), dtype=float)
+        else:
+            cmd = np.asarray(control, dtype=float)
+        ts.append(t)
+        xs.append(x.copy())
+        us.append(act.copy())
+        cs.append(cmd.copy())
+        ys.append(y0.copy() if i == 0 else y.copy())
+        if i == n:
+            break
+        h_before = x[11]
+        code = advance(x, act, jam, cmd, fault, wind, t, dt, 1, p, table, ideal_actuators, y)
+        if code != STATUS_OK:
+            status = "nonfinite"
+            break
+        if stop_on_ground and x[11] <= 0.0:
+            crash = t + dt * h_before / (h_before - x[11])
+            status = "ground_impact"
+            ts.append(t + dt)
+            xs.append(x.copy())
+            us.append(act.copy())
+            cs.append(cmd.copy())
+            ys.append(y.copy())
+            break
+    return SimResult(np.array(ts), np.array(xs), np.array(us), np.array(cs), np.array(ys), crash, status)

@@ -1,0 +1,447 @@
+"""Trim: Newton-Raphson (6DOF and 3DOF) and Gauss-Seidel (3DOF), thesis section 3.1.
+
+All trims drive the accelerations of the one model (``dynamics.derivatives``) to zero.
+The caller picks which of alpha, beta, phi, dT1, dT2 (or a shared dT), de, da, dr, ih are
+free; the rest are fixed. A trim either converges within the travel limits and the
+flight envelope or raises :class:`TrimError` saying which variable or limit stops it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterable, Mapping, Sequence
+
+import numpy as np
+
+from .atmosphere import isa_kernel
+from .dynamics import derivatives
+from .failures import EngineFailure, Failure, SurfaceJam, parse_failures
+from .params import AircraftParams
+from .state import Ctrl
+
+__all__ = [
+    "FlightCondition",
+    "TrimError",
+    "TrimResult",
+    "TRIM_VARIABLES",
+    "post_failure_setup",
+    "trim",
+    "trim_engine_out",
+    "trim_for_failures",
+    "trim_longitudinal",
+    "trim_normal",
+    "trim_rudder_jam",
+    "trim_elevator_jam",
+]
+
+
+class TrimError(RuntimeError):
+    """No trim exists (within the limits) or the solver could not find it; says why."""
+
+
+TRIM_VARIABLES = ("alpha", "beta", "phi", "dT", "dT1", "dT2", "de", "da", "dr", "ih")
+_CTRL_OF = {"dT1": Ctrl.dT1, "dT2": Ctrl.dT2, "de": Ctrl.de, "da": Ctrl.da, "dr": Ctrl.dr, "ih": Ctrl.ih}
+_DEFAULTS = {"alpha": 0.05, "beta": 0.0, "phi": 0.0, "dT": 0.3, "dT1": 0.3, "dT2": 0.3,
+             "de": 0.0, "da": 0.0, "dr": 0.0, "ih": 0.0}
+_ANGLES = {"alpha", "beta", "phi", "de", "da", "dr", "ih"}
+
+
+@dataclasses.dataclass(frozen=True)
+class FlightCondition:
+    """Steady, straight flight: altitude (m), Mach or true airspeed (m/s), flight path
+    angle gamma (rad) and heading psi (rad). Defaults: the thesis' 4000 m, Mach 0.5, level."""
+
+    altitude_m: float = 4000.0
+    mach: float | None = 0.5
+    airspeed_m_s: float | None = None
+    gamma: float = 0.0
+    psi: float = 0.0
+
+    def __post_init__(self) -> None:
+        if (self.mach is None) == (self.airspeed_m_s is None):
+            raise ValueError("give exactly one of mach and airspeed_m_s")
+        if not -1000.0 <= self.altitude_m <= 20000.0:
+            raise ValueError(f"altitude_m = {self.altitude_m!r} outside [-1000, 20000] m")
+        speed = self.mach if self.mach is not None else self.airspeed_m_s
+        if not (speed is not None and math.isfinite(speed) and speed > 0):
+            raise ValueError(f"speed {speed!r} must be a positive finite number")
+
+    @property
+    def airspeed(self) -> float:
+        if self.airspeed_m_s is not None:
+            return float(self.airspeed_m_s)
+        return float(self.mach) * isa_kernel(self.altitude_m)[3]
+
+
+@dataclasses.dataclass(frozen=True)
+class TrimResult:
+    """A converged trim: state ``x`` (12), effector positions ``u`` (6), the trim
+    variables (SI, rad), the largest remaining acceleration (m/s^2 or rad/s^2) and the
+    number of Newton iterations."""
+
+    x: np.ndarray
+    u: np.ndarray
+    values: Mapping[str, float]
+    free: tuple[str, ...]
+    thrust_available: tuple[float, float]
+    residual: float
+    iterations: int
+    condition: FlightCondition
+
+    def summary_deg(self) -> dict[str, float]:
+        """The trim variables with angles in degrees (keys ``*_deg``), throttles as ratios."""
+        out: dict[str, float] = {}
+        for name in ("dT1", "dT2"):
+            out[name] = float(self.u[_CTRL_OF[name]])
+        for name in ("de", "da", "dr", "ih"):
+            out[f"{name}_deg"] = math.degrees(float(self.u[_CTRL_OF[name]]))
+        for name in ("alpha", "beta", "phi"):
+            out[f"{name}_deg"] = math.degrees(self.values[name])
+        out["theta_deg"] = math.degrees(float(self.x[7]))
+        return out
+
+
+def _theta(alpha: float, beta: float, phi: float, gamma: float) -> float:
+    """Pitch angle for flight path angle gamma with zero body rates (Stevens & Lewis, 3.6)."""
+    a = math.cos(alpha) * math.cos(beta)
+    b = math.sin(phi) * math.sin(beta) + math.cos(phi) * math.sin(alpha) * math.cos(beta)
+    sg = math.sin(gamma)
+    if abs(sg) < 1e-15:
+        return math.atan2(b, a)
+    return math.atan((a * b + sg * math.sqrt(max(a * a - sg * sg + b * b, 0.0))) / (a * a - sg * sg))
+
+
+def _assemble(vals: Mapping[str, float], cond: FlightCondition, V: float) -> tuple[np.ndarray, np.ndarray]:
+    alpha, beta, phi = vals["alpha"], vals["beta"], vals["phi"]
+    x = np.zeros(12)
+    x[0] = V * math.cos(alpha) * math.cos(beta)
+    x[1] = V * math.sin(beta)
+    x[2] = V * math.sin(alpha) * math.cos(beta)
+    x[6] = phi
+    x[7] = _theta(alpha, beta, phi, cond.gamma)
+    x[8] = cond.psi
+    x[11] = cond.altitude_m
+    u = np.array([vals["dT1"], vals["dT2"], vals["de"], vals["da"], vals["dr"], vals["ih"]])
+    return x, u
+
+
+def _expand(free: Sequence[str], z: np.ndarray, fixed: Mapping[str, float]) -> dict[str, float]:
+    vals = dict(_DEFAULTS)
+    vals.update(fixed)
+    for name, v in zip(free, z, strict=True):
+        vals[name] = float(v)
+    if "dT" in free or ("dT" in fixed and "dT1" not in fixed and "dT2" not in fixed):
+        vals["dT1"] = vals["dT2"] = vals["dT"]
+    return vals
+
+
+def _check_names(free: Sequence[str], fixed: Mapping[str, float]) -> None:
+    for name in (*free, *fixed):
+        if name not in TRIM_VARIABLES:
+            raise TrimError(f"unknown trim variable {name!r}; allowed: {list(TRIM_VARIABLES)}")
+    both = set(free) & set(fixed)
+    if both:
+        raise TrimError(f"variables {sorted(both)} are both free and fixed")
+    if "dT" in free and ({"dT1", "dT2"} & (set(free) | set(fixed))):
+        raise TrimError("'dT' (both throttles together) cannot be combined with 'dT1'/'dT2'")
+
+
+def _check_limits(params: AircraftParams, vals: Mapping[str, float], free: Sequence[str]) -> None:
+    lo, hi = params.control_min, params.control_max
+    tol = 1e-9
+    for name in ("dT1", "dT2", "de", "da", "dr", "ih"):
+        v = vals[name]
+        c = _CTRL_OF[name]
+        if not lo[c] - tol <= v <= hi[c] + tol:
+            scale, unit = (1.0, "") if name.startswith("dT") else (180 / math.pi, " deg")
+            raise TrimError(
+                f"no trim within the actuator limits: {name} = {v * scale:.4g}{unit} is outside its travel "
+                f"[{lo[c] * scale:.4g}, {hi[c] * scale:.4g}]{unit} (free variables: {list(free)})"
+            )
+    a = vals["alpha"]
+    if not params.alpha_min <= a <= params.alpha_stall:
+        raise TrimError(f"no trim inside the envelope: alpha = {math.degrees(a):.3g} deg is outside "
+                        f"[{math.degrees(params.alpha_min):.3g}, {math.degrees(params.alpha_stall):.3g}] deg")
+    if abs(vals["phi"]) > params.phi_max:
+        raise TrimError(f"no trim inside the envelope: |phi| = {math.degrees(abs(vals['phi'])):.3g} deg exceeds "
+                        f"{math.degrees(params.phi_max):.3g} deg")
+    if abs(vals["beta"]) > math.radians(30.0):
+        raise TrimError(f"no trim inside the envelope: |beta| = {math.degrees(abs(vals['beta'])):.3g} deg "
+                        "exceeds 30 deg")
+
+
+_EQ_6DOF = (0, 1, 2, 3, 4, 5)  # u_dot, v_dot, w_dot, p_dot, q_dot, r_dot
+_EQ_3DOF = (0, 2, 4)  # u_dot, w_dot, q_dot
+
+
+def _newton(params, cond, free, fixed, k, z0, eqs, tol, max_iter):
+    V = cond.airspeed
+    eq = np.asarray(eqs)
+
+    def residual(z):
+        x, u = _assemble(_expand(free, z, fixed), cond, V)
+        return derivatives(x, u, params, k)[eq]
+
+    z = np.array(z0, dtype=float)
+    r = residual(z)
+    n = len(free)
+    for it in range(1, max_iter + 1):
+        J = np.empty((len(eq), n))
+        for j in range(n):
+            hstep = 1e-6 * max(1.0, abs(z[j]))
+            zp = z.copy()
+            zm = z.copy()
+            zp[j] += hstep
+            zm[j] -= hstep
+            J[:, j] = (residual(zp) - residual(zm)) / (2 * hstep)
+        if np.linalg.cond(J) > 1e12:
+            weak = free[int(np.argmin(np.abs(J).sum(axis=0)))]
+            raise TrimError(f"the free variables {list(free)} cannot balance the forces and moments: the trim "
+                            f"Jacobian is singular (least effective variable: {weak!r})")
+        dz = np.linalg.solve(J, -r)
+        # damped step: halve until the residual norm decreases
+        norm0 = np.linalg.norm(r)
+        lam = 1.0
+        for _ in range(30):
+            zn = z + lam * dz
+            rn = residual(zn)
+            if np.all(np.isfinite(rn)) and np.linalg.norm(rn) < norm0:
+                break
+            lam *= 0.5
+        else:
+            raise TrimError(f"trim diverged at iteration {it}: no step along the Newton direction reduces the "
+                            f"residual {norm0:.3g} (free variables {list(free)})")
+        z, r = zn, rn
+        if np.max(np.abs(r)) < tol:
+            return z, float(np.max(np.abs(r))), it
+    raise TrimError(f"trim did not converge in {max_iter} iterations: residual {np.max(np.abs(r)):.3g} "
+                    f"(free variables {list(free)}, last values {dict(zip(free, z.round(6), strict=True))})")
+
+
+def _finish(params, cond, free, fixed, k, z, res, it, check_limits) -> TrimResult:
+    vals = _expand(free, z, fixed)
+    if check_limits:
+        _check_limits(params, vals, free)
+    x, u = _assemble(vals, cond, cond.airspeed)
+    return TrimResult(x=x, u=u, values={n: vals[n] for n in ("alpha", "beta", "phi")} | {
+        n: vals[n] for n in ("dT1", "dT2", "de", "da", "dr", "ih")}, free=tuple(free),
+        thrust_available=(float(k[0]), float(k[1])), residual=res, iterations=it, condition=cond)
+
+
+def trim(
+    params: AircraftParams,
+    condition: FlightCondition | None = None,
+    free: Sequence[str] = ("alpha", "ih", "dT1", "dT2", "da", "dr"),
+    fixed: Mapping[str, float] | None = None,
+    thrust_available: tuple[float, float] = (1.0, 1.0),
+    initial: Mapping[str, float] | None = None,
+    tol: float = 1e-9,
+    max_iter: int = 50,
+    check_limits: bool = True,
+) -> TrimResult:
+    """6DOF Newton-Raphson trim with a numerical (central-difference) Jacobian (thesis 3.1.3).
+
+    Parameters
+    ----------
+    free : six variables to solve for, from ``TRIM_VARIABLES`` (angles in rad). ``dT``
+        ties both throttles together.
+    fixed : values of other variables (rad / ratio); those not named take neutral defaults
+        (beta = phi = 0, surfaces 0).
+    thrust_available : (k1, k2) engine thrust fractions; a failed engine also windmills.
+    initial : starting guesses for free variables.
+    tol : convergence on the largest of the six accelerations (m/s^2, rad/s^2).
+
+    Raises
+    ------
+    TrimError
+        No converged trim, a singular problem, or a trim outside travel or envelope.
+    """
+    condition = condition or FlightCondition()
+    fixed = dict(fixed or {})
+    free = tuple(free)
+    _check_names(free, fixed)
+    if len(free) != 6:
+        raise TrimError(f"a 6DOF trim needs exactly 6 free variables, got {len(free)}: {list(free)}")
+    init = dict(_DEFAULTS) | dict(initial or {})
+    z0 = np.array([init[n] for n in free])
+    z, res, it = _newton(params, condition, free, fixed, thrust_available, z0, _EQ_6DOF, tol, max_iter)
+    return _finish(params, condition, free, fixed, thrust_available, z, res, it, check_limits)
+
+
+def trim_longitudinal(
+    params: AircraftParams,
+    condition: FlightCondition | None = None,
+    method: str = "newton",
+    free: Sequence[str] = ("alpha", "dT", "ih"),
+    fixed: Mapping[str, float] | None = None,
+    tol: float = 1e-9,
+    max_iter: int = 200,
+    check_limits: bool = True,
+) -> TrimResult:
+    """3DOF longitudinal trim (x force, z force, pitching moment), thesis 3.1.1 and 3.1.2.
+
+    ``method="newton"`` solves the three equations together; ``"gauss_seidel"`` cycles
+    through them, solving the x force equation for the throttle, the z force equation
+    for alpha and the pitching moment for the pitch effector, each by a scalar Newton
+    step on the same model, until all three balance.
+    """
+    condition = condition or FlightCondition()
+    fixed = {"de": math.radians(4.0)} | dict(fixed or {})
+    free = tuple(free)
+    _check_names(free, fixed)
+    if len(free) != 3 or "alpha" not in free:
+        raise TrimError(f"a 3DOF trim needs alpha, a throttle and a pitch effector free, got {list(free)}")
+    k = (1.0, 1.0)
+    z0 = np.array([_DEFAULTS[n] for n in free])
+    if method == "newton":
+        z, res, it = _newton(params, condition, free, fixed, k, z0, _EQ_3DOF, tol, max_iter)
+    elif method == "gauss_seidel":
+        z, res, it = _gauss_seidel(params, condition, free, fixed, k, z0, tol, max_iter)
+    else:
+        raise TrimError(f"unknown method {method!r}; allowed: 'newton', 'gauss_seidel'")
+    return _finish(params, condition, free, fixed, k, z, res, it, check_limits)
+
+
+def _gauss_seidel(params, cond, free, fixed, k, z, tol, max_iter):
+    V = cond.airspeed
+    # equation solved by each variable: throttle <- x force, alpha <- z force, pitch <- moment
+    role = {}
+    for j, name in enumerate(free):
+        role[j] = 2 if name == "alpha" else (0 if name.startswith("dT") else 4)
+    order = sorted(role, key=lambda j: (0, 2, 4).index(role[j]))
+
+    def res_all(zz):
+        x, u = _assemble(_expand(free, zz, fixed), cond, V)
+        return derivatives(x, u, params, k)
+
+    for it in range(1, max_iter + 1):
+        for j in order:
+            eq = role[j]
+            h = 1e-6 * max(1.0, abs(z[j]))
+            zp = z.copy()
+            zp[j] += h
+            zm = z.copy()
+            zm[j] -= h
+            slope = (res_all(zp)[eq] - res_all(zm)[eq]) / (2 * h)
+            if slope == 0.0 or not math.isfinite(slope):
+                raise TrimError(f"Gauss-Seidel: variable {free[j]!r} has no effect on its equation")
+            z[j] -= res_all(z)[eq] / slope
+        r = res_all(z)[list(_EQ_3DOF)]
+        if not np.all(np.isfinite(r)):
+            raise TrimError(f"Gauss-Seidel trim diverged at iteration {it}")
+        if np.max(np.abs(r)) < tol:
+            return z, float(np.max(np.abs(r))), it
+    raise TrimError(f"Gauss-Seidel trim did not converge in {max_iter} iterations")
+
+
+# --- the thesis set-ups (AIRCRAFT.md "Trim problems") -----------------------------------
+
+THESIS_DE = math.radians(4.0)
+THESIS_IH = math.radians(-1.1)
+
+
+def trim_normal(params: AircraftParams, condition: FlightCondition | None = None, de: float = THESIS_DE,
+                symmetric: bool = False) -> TrimResult:
+    """Pre-failure cruise: de fixed, beta = phi = 0; solves alpha, ih, throttles, da, dr."""
+    free = ("alpha", "ih", "dT", "da", "dr", "beta") if symmetric else ("alpha", "ih", "dT1", "dT2", "da", "dr")
+    if symmetric:
+        # beta is free only to make six unknowns; the symmetric aircraft trims at beta = 0
+        return trim(params, condition, free=free, fixed={"de": de, "phi": 0.0})
+    return trim(params, condition, free=free, fixed={"de": de, "beta": 0.0, "phi": 0.0})
+
+
+def trim_engine_out(params: AircraftParams, condition: FlightCondition | None = None, engine: int = 1,
+                    setup: str = "beta0", ih: float = THESIS_IH, thrust_remaining: float = 0.0) -> TrimResult:
+    """One engine out (thesis Table 4.1 B): ih fixed, the failed engine's throttle at 0.
+
+    ``setup="beta0"`` holds beta = 0 with phi free (reproduces Table 4.2); ``"phi0"``
+    holds phi = 0 with beta free (what the thesis text describes).
+    """
+    if engine not in (1, 2):
+        raise TrimError(f"engine = {engine!r}: allowed 1 (left) or 2 (right)")
+    dead, live = ("dT1", "dT2") if engine == 1 else ("dT2", "dT1")
+    k = (thrust_remaining, 1.0) if engine == 1 else (1.0, thrust_remaining)
+    if setup == "beta0":
+        free, fixed = ("alpha", "de", live, "da", "dr", "phi"), {"ih": ih, dead: 0.0, "beta": 0.0}
+    elif setup == "phi0":
+        free, fixed = ("alpha", "de", live, "da", "dr", "beta"), {"ih": ih, dead: 0.0, "phi": 0.0}
+    else:
+        raise TrimError(f"setup = {setup!r}: allowed 'beta0' (phi free) or 'phi0' (beta free)")
+    return trim(params, condition, free=free, fixed=fixed, thrust_available=k, initial={live: 0.6})
+
+
+def trim_rudder_jam(params: AircraftParams, condition: FlightCondition | None = None,
+                    dr: float = math.radians(2.0), ih: float = THESIS_IH) -> TrimResult:
+    """Rudder jammed (thesis Table 4.3 B): ih and dr fixed, phi = 0; beta free."""
+    return trim(params, condition, free=("alpha", "de", "dT1", "dT2", "da", "beta"),
+                fixed={"ih": ih, "dr": dr, "phi": 0.0})
+
+
+def trim_elevator_jam(params: AircraftParams, condition: FlightCondition | None = None,
+                      de: float = math.radians(8.0)) -> TrimResult:
+    """Elevator jammed (thesis 5.3.3): de fixed, the stabilizer and throttles take over pitch."""
+    return trim(params, condition, free=("alpha", "ih", "dT1", "dT2", "da", "dr"),
+                fixed={"de": de, "beta": 0.0, "phi": 0.0})
+
+
+def post_failure_setup(
+    failures: Iterable[Failure], reference_u: np.ndarray, jam_positions: Mapping[int, float] | None = None
+) -> tuple[tuple[str, ...], dict[str, float], tuple[float, float]]:
+    """Free variables, fixed values and thrust availability of the trim after ``failures``.
+
+    Rules (generalising the thesis' set-ups): a failed engine's throttle is 0 and it
+    windmills; a jammed surface is fixed at its jam angle (or at ``jam_positions[channel]``
+    for a freeze); the stabilizer stays at its pre-failure setting unless the elevator is
+    jammed, when it takes over pitch; all healthy throttles, aileron and rudder are free;
+    phi (engine failures, as Table 4.2) or beta (otherwise, as Table 4.4) fill the six
+    unknowns.
+    """
+    failures = tuple(failures)
+    jam_positions = dict(jam_positions or {})
+    fixed: dict[str, float] = {}
+    k = [1.0, 1.0]
+    engine_fail = False
+    jammed: dict[str, float] = {}
+    for f in failures:
+        if isinstance(f, EngineFailure):
+            engine_fail = True
+            k[f.engine - 1] = f.thrust_remaining
+            if f.thrust_remaining == 0.0:
+                fixed[f"dT{f.engine}"] = 0.0
+        elif isinstance(f, SurfaceJam):
+            name = ("de", "da", "dr", "ih")[f.channel - Ctrl.de]
+            ang = f.angle_rad if f.angle_rad is not None else jam_positions.get(f.channel)
+            if ang is None:
+                raise TrimError(f"{f.surface} is frozen in place but its position is unknown; pass jam_positions")
+            jammed[name] = ang
+    fixed.update(jammed)
+    free: list[str] = ["alpha"]
+    if "de" not in jammed:
+        free.append("de")
+        if "ih" not in jammed:
+            fixed["ih"] = float(reference_u[Ctrl.ih])
+    elif "ih" not in jammed:
+        free.append("ih")
+    else:
+        raise TrimError("elevator and stabilizer are both jammed: no pitch effector is left to trim with")
+    free += [n for n in ("dT1", "dT2") if n not in fixed]
+    free += [n for n in ("da", "dr") if n not in jammed]
+    for n in ("phi", "beta") if engine_fail else ("beta", "phi"):
+        if len(free) < 6:
+            free.append(n)
+        else:
+            fixed[n] = 0.0
+    if len(free) < 6:
+        raise TrimError(f"not enough healthy effectors to trim after {[f.kind for f in failures]}: "
+                        f"only {free} remain free")
+    return tuple(free[:6]), fixed, (k[0], k[1])
+
+
+def trim_for_failures(params: AircraftParams, condition: FlightCondition | None, failures,
+                      reference_u: np.ndarray, jam_positions: Mapping[int, float] | None = None,
+                      initial: Mapping[str, float] | None = None) -> TrimResult:
+    """Post-failure trim for any failure set, with :func:`post_failure_setup`'s rules."""
+    free, fixed, k = post_failure_setup(parse_failures(failures), reference_u, jam_positions)
+    init = {"dT1": 0.45, "dT2": 0.45} | dict(initial or {})
+    return trim(params, condition, free=free, fixed=fixed, thrust_available=k, initial=init)
