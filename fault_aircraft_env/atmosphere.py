@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["G0", "R_AIR", "GAMMA_AIR", "RHO_SL", "isa", "isa_kernel", "H_MAX"]
+__all__ = ["G0", "GAMMA_AIR", "H_MAX", "RHO_SL", "R_AIR", "isa", "isa_kernel"]
 
 G0 = 9.80665  # m/s^2
 R_AIR = 287.05287  # J/(kg K)

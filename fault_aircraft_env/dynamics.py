@@ -22,13 +22,13 @@ from .params import ParamIndex as P
 from .state import N_OUT
 from .state import Y as YI
 
-__all__ = ["derivatives", "eom", "N_OUT"]
+__all__ = ["N_OUT", "derivatives", "eom"]
 
 _ALPHA_DOT_PASSES = 3  # fixed-point passes; each shrinks the error ~200x (see eom)
 
 
 @njit(cache=True)
-def eom(x, u, k1, k2, wind_ned, p, xdot, y):  # noqa: PLR0915 - one readable block of physics
+def eom(x, u, k1, k2, wind_ned, p, xdot, y):
     """Write the 12 state derivatives into ``xdot`` and the outputs into ``y``.
 
     Parameters
@@ -250,6 +250,14 @@ def derivatives(
         raise ValueError(f"x must have shape (12,) and u shape (6,), got {x.shape} and {u.shape}")
     xdot = np.empty(12)
     y = np.empty(N_OUT)
-    eom(x, u, float(thrust_available[0]), float(thrust_available[1]),
-        np.ascontiguousarray(wind_ned, dtype=np.float64), params.packed(), xdot, y)
+    eom(
+        x,
+        u,
+        float(thrust_available[0]),
+        float(thrust_available[1]),
+        np.ascontiguousarray(wind_ned, dtype=np.float64),
+        params.packed(),
+        xdot,
+        y,
+    )
     return (xdot, y) if with_outputs else xdot

@@ -23,17 +23,17 @@ from .params import AircraftParams
 from .state import Ctrl
 
 __all__ = [
+    "N_FAULT",
+    "SURFACES",
     "EngineFailure",
     "Failure",
     "FailureError",
     "FailureSampler",
-    "SURFACES",
     "SurfaceJam",
     "compile_failures",
     "failures_to_spec",
     "parse_failures",
     "thrust_availability",
-    "N_FAULT",
 ]
 
 
@@ -83,8 +83,13 @@ class EngineFailure:
         return "engine_out"
 
     def to_spec(self) -> dict[str, Any]:
-        return {"type": "engine_out", "engine": self.engine, "onset_s": self.onset_s,
-                "ramp_s": self.ramp_s, "thrust_remaining": self.thrust_remaining}
+        return {
+            "type": "engine_out",
+            "engine": self.engine,
+            "onset_s": self.onset_s,
+            "ramp_s": self.ramp_s,
+            "thrust_remaining": self.thrust_remaining,
+        }
 
 
 @dataclasses.dataclass(frozen=True)
@@ -163,8 +168,9 @@ def _one_from_spec(spec: Mapping[str, Any]) -> Failure | None:
     if angle_deg is not None and not (_is_number(angle_deg) and math.isfinite(angle_deg)):
         raise FailureError(f"angle_deg = {angle_deg!r}: allowed is a finite number of degrees or null (freeze)")
     kw = {"onset_s": spec["onset_s"]} if "onset_s" in spec else {}
-    return SurfaceJam(surface=kind[: -len("_jam")], angle_rad=None if angle_deg is None else math.radians(angle_deg),
-                      **kw)
+    return SurfaceJam(
+        surface=kind[: -len("_jam")], angle_rad=None if angle_deg is None else math.radians(angle_deg), **kw
+    )
 
 
 def parse_failures(spec: Any) -> tuple[Failure, ...]:
@@ -283,8 +289,12 @@ class FailureSampler:
     engine_ramp_s: float = 5.0
     thrust_remaining_range: tuple[float, float] = (0.0, 0.0)
     jam_range_deg: Mapping[str, tuple[float, float]] = dataclasses.field(
-        default_factory=lambda: {"rudder": (-4.0, 4.0), "elevator": (-2.0, 10.0),
-                                 "aileron": (-5.0, 5.0), "stabilizer": (-3.0, 1.0)}
+        default_factory=lambda: {
+            "rudder": (-4.0, 4.0),
+            "elevator": (-2.0, 10.0),
+            "aileron": (-5.0, 5.0),
+            "stabilizer": (-3.0, 1.0),
+        }
     )
 
     def __post_init__(self) -> None:
@@ -294,8 +304,9 @@ class FailureSampler:
         if self.probabilities is not None:
             pr = np.asarray(self.probabilities, dtype=float)
             if pr.shape != (len(self.types),) or np.any(pr < 0) or not np.isclose(pr.sum(), 1.0):
-                raise FailureError(f"probabilities {self.probabilities!r} must be {len(self.types)} "
-                                   "non-negative numbers summing to 1")
+                raise FailureError(
+                    f"probabilities {self.probabilities!r} must be {len(self.types)} non-negative numbers summing to 1"
+                )
         lo, hi = self.onset_range_s
         if not 0 <= lo <= hi:
             raise FailureError(f"onset_range_s {self.onset_range_s!r}: allowed is 0 <= lo <= hi")
@@ -313,7 +324,12 @@ class FailureSampler:
         if kind == "none":
             return {"type": "none"}
         if kind == "engine_out":
-            return {"type": "engine_out", "engine": int(rng.integers(1, 3)), "onset_s": onset,
-                    "ramp_s": self.engine_ramp_s, "thrust_remaining": float(rng.uniform(*self.thrust_remaining_range))}
+            return {
+                "type": "engine_out",
+                "engine": int(rng.integers(1, 3)),
+                "onset_s": onset,
+                "ramp_s": self.engine_ramp_s,
+                "thrust_remaining": float(rng.uniform(*self.thrust_remaining_range)),
+            }
         lo, hi = self.jam_range_deg[kind[: -len("_jam")]]
         return {"type": kind, "angle_deg": float(rng.uniform(lo, hi)), "onset_s": onset}

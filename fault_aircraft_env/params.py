@@ -181,8 +181,28 @@ _SCHEMA: dict[str, tuple[str, tuple[str, ...]]] = {
 }
 assert set(_SCHEMA) == {p.name for p in ParamIndex}
 
-_POSITIVE = ("m", "Ixx", "Iyy", "Izz", "S", "b", "cbar", "Tmax_SL", "dT_rate", "dT_tau", "surface_rate",
-             "surface_tau", "ih_rate", "ih_tau", "V_max", "V_min", "alpha_stall", "phi_max", "theta_max", "nz_max")
+_POSITIVE = (
+    "m",
+    "Ixx",
+    "Iyy",
+    "Izz",
+    "S",
+    "b",
+    "cbar",
+    "Tmax_SL",
+    "dT_rate",
+    "dT_tau",
+    "surface_rate",
+    "surface_tau",
+    "ih_rate",
+    "ih_tau",
+    "V_max",
+    "V_min",
+    "alpha_stall",
+    "phi_max",
+    "theta_max",
+    "nz_max",
+)
 _NONNEGATIVE = ("K_polar", "CD0", "C_wm", "A_inlet", "yT")
 
 

@@ -17,12 +17,20 @@ import numpy as np
 from numba import njit, prange
 
 from .dynamics import N_OUT, eom
-from .failures import Failure, compile_failures, jam_angle, jam_onset, parse_failures, thrust_availability
+from .failures import compile_failures, jam_angle, jam_onset, parse_failures, thrust_availability
 from .params import AircraftParams
 from .state import Y
 
-__all__ = ["SimResult", "actuator_table", "advance", "advance_batch", "rk4_step", "simulate", "STATUS_OK",
-           "STATUS_NONFINITE"]
+__all__ = [
+    "STATUS_NONFINITE",
+    "STATUS_OK",
+    "SimResult",
+    "actuator_table",
+    "advance",
+    "advance_batch",
+    "rk4_step",
+    "simulate",
+]
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -69,30 +77,32 @@ def actuate(act, cmd, fault, jam_pos, t, dt, table, ideal):
 
 
 @njit(cache=True)
-def rk4_step(x, act, fault, wind, t, dt, p, y):
+def rk4_step(x, act, fault, wind, t, dt, p, y, work):
     """One classical RK4 step of ``x`` in place (thesis 3.2); engine thrust availability is
-    evaluated at each stage time, the effectors are held. ``y`` gets the outputs at the start."""
-    k1 = np.empty(12)
-    k2 = np.empty(12)
-    k3 = np.empty(12)
-    k4 = np.empty(12)
-    xt = np.empty(12)
-    yy = np.empty(N_OUT)
+    evaluated at each stage time, the effectors are held. ``y`` gets the outputs at the
+    start; ``work`` is (5, 12) scratch and ``y`` doubles as scratch for later stages."""
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    xt = work[4]
     ea, eb = thrust_availability(fault, t)
     eom(x, act, ea, eb, wind, p, k1, y)
+    y0 = y.copy()
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k1[i]
     ea, eb = thrust_availability(fault, t + 0.5 * dt)
-    eom(xt, act, ea, eb, wind, p, k2, yy)
+    eom(xt, act, ea, eb, wind, p, k2, y)
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k2[i]
-    eom(xt, act, ea, eb, wind, p, k3, yy)
+    eom(xt, act, ea, eb, wind, p, k3, y)
     for i in range(12):
         xt[i] = x[i] + dt * k3[i]
     ea, eb = thrust_availability(fault, t + dt)
-    eom(xt, act, ea, eb, wind, p, k4, yy)
+    eom(xt, act, ea, eb, wind, p, k4, y)
     for i in range(12):
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    y[:] = y0
 
 
 @njit(cache=True)
@@ -103,19 +113,19 @@ def advance(x, act, jam_pos, cmd, fault, wind, t0, dt, n_sub, p, table, ideal, y
     caller ends the episode; nothing is raised from compiled code). ``y`` holds the
     outputs at the final state.
     """
+    work = np.empty((5, 12))
     t = t0
     for _ in range(n_sub):
         actuate(act, cmd, fault, jam_pos, t, dt, table, ideal)
-        rk4_step(x, act, fault, wind, t, dt, p, y)
+        rk4_step(x, act, fault, wind, t, dt, p, y, work)
         t += dt
         for i in range(12):
             if not math.isfinite(x[i]):
                 return STATUS_NONFINITE
         if x[0] <= 0.0:  # flying backwards: the model (and alpha) is meaningless
             return STATUS_NONFINITE
-    xd = np.empty(12)
     ea, eb = thrust_availability(fault, t)
-    eom(x, act, ea, eb, wind, p, xd, y)
+    eom(x, act, ea, eb, wind, p, work[0], y)
     for i in range(N_OUT):
         if not math.isfinite(y[i]):
             return STATUS_NONFINITE
@@ -134,7 +144,7 @@ def _advance_parallel(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ide
         status[n] = advance(X[n], ACT[n], JAM[n], CMD[n], FAULT[n], WIND[n], T[n], dt, n_sub, p, table, ideal, Yo[n])
 
 
-PARALLEL_MIN_BATCH = 256  # below this, thread start-up costs more than it saves
+PARALLEL_MIN_BATCH = 32  # below this, thread start-up costs more than it saves
 
 
 def advance_batch(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ideal, Yo, status) -> None:
@@ -187,7 +197,7 @@ def simulate(
     p = params.packed()
     table = actuator_table(params)
     wind = np.zeros(3) if wind_ned is None else np.asarray(wind_ned, dtype=float)
-    n = int(round(t_end / dt))
+    n = round(t_end / dt)
     x = np.array(x0, dtype=float)
     act = np.array(u0, dtype=float)
     jam = np.full(4, np.nan)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import enum
 
-__all__ = ["CONTROL_LABELS", "CONTROL_UNITS", "Ctrl", "STATE_LABELS", "STATE_UNITS", "X", "OUTPUT_LABELS", "Y"]
+__all__ = ["CONTROL_LABELS", "CONTROL_UNITS", "OUTPUT_LABELS", "STATE_LABELS", "STATE_UNITS", "Ctrl", "X", "Y"]
 
 
 class X(enum.IntEnum):

@@ -21,18 +21,18 @@ from .params import AircraftParams
 from .state import Ctrl
 
 __all__ = [
+    "TRIM_VARIABLES",
     "FlightCondition",
     "TrimError",
     "TrimResult",
-    "TRIM_VARIABLES",
     "post_failure_setup",
     "trim",
+    "trim_elevator_jam",
     "trim_engine_out",
     "trim_for_failures",
     "trim_longitudinal",
     "trim_normal",
     "trim_rudder_jam",
-    "trim_elevator_jam",
 ]
 
 
@@ -42,8 +42,18 @@ class TrimError(RuntimeError):
 
 TRIM_VARIABLES = ("alpha", "beta", "phi", "dT", "dT1", "dT2", "de", "da", "dr", "ih")
 _CTRL_OF = {"dT1": Ctrl.dT1, "dT2": Ctrl.dT2, "de": Ctrl.de, "da": Ctrl.da, "dr": Ctrl.dr, "ih": Ctrl.ih}
-_DEFAULTS = {"alpha": 0.05, "beta": 0.0, "phi": 0.0, "dT": 0.3, "dT1": 0.3, "dT2": 0.3,
-             "de": 0.0, "da": 0.0, "dr": 0.0, "ih": 0.0}
+_DEFAULTS = {
+    "alpha": 0.05,
+    "beta": 0.0,
+    "phi": 0.0,
+    "dT": 0.3,
+    "dT1": 0.3,
+    "dT2": 0.3,
+    "de": 0.0,
+    "da": 0.0,
+    "dr": 0.0,
+    "ih": 0.0,
+}
 _ANGLES = {"alpha", "beta", "phi", "de", "da", "dr", "ih"}
 
 
@@ -161,14 +171,19 @@ def _check_limits(params: AircraftParams, vals: Mapping[str, float], free: Seque
             )
     a = vals["alpha"]
     if not params.alpha_min <= a <= params.alpha_stall:
-        raise TrimError(f"no trim inside the envelope: alpha = {math.degrees(a):.3g} deg is outside "
-                        f"[{math.degrees(params.alpha_min):.3g}, {math.degrees(params.alpha_stall):.3g}] deg")
+        raise TrimError(
+            f"no trim inside the envelope: alpha = {math.degrees(a):.3g} deg is outside "
+            f"[{math.degrees(params.alpha_min):.3g}, {math.degrees(params.alpha_stall):.3g}] deg"
+        )
     if abs(vals["phi"]) > params.phi_max:
-        raise TrimError(f"no trim inside the envelope: |phi| = {math.degrees(abs(vals['phi'])):.3g} deg exceeds "
-                        f"{math.degrees(params.phi_max):.3g} deg")
+        raise TrimError(
+            f"no trim inside the envelope: |phi| = {math.degrees(abs(vals['phi'])):.3g} deg exceeds "
+            f"{math.degrees(params.phi_max):.3g} deg"
+        )
     if abs(vals["beta"]) > math.radians(30.0):
-        raise TrimError(f"no trim inside the envelope: |beta| = {math.degrees(abs(vals['beta'])):.3g} deg "
-                        "exceeds 30 deg")
+        raise TrimError(
+            f"no trim inside the envelope: |beta| = {math.degrees(abs(vals['beta'])):.3g} deg exceeds 30 deg"
+        )
 
 
 _EQ_6DOF = (0, 1, 2, 3, 4, 5)  # u_dot, v_dot, w_dot, p_dot, q_dot, r_dot
@@ -197,8 +212,10 @@ def _newton(params, cond, free, fixed, k, z0, eqs, tol, max_iter):
             J[:, j] = (residual(zp) - residual(zm)) / (2 * hstep)
         if np.linalg.cond(J) > 1e12:
             weak = free[int(np.argmin(np.abs(J).sum(axis=0)))]
-            raise TrimError(f"the free variables {list(free)} cannot balance the forces and moments: the trim "
-                            f"Jacobian is singular (least effective variable: {weak!r})")
+            raise TrimError(
+                f"the free variables {list(free)} cannot balance the forces and moments: the trim "
+                f"Jacobian is singular (least effective variable: {weak!r})"
+            )
         dz = np.linalg.solve(J, -r)
         # damped step: halve until the residual norm decreases
         norm0 = np.linalg.norm(r)
@@ -210,13 +227,17 @@ def _newton(params, cond, free, fixed, k, z0, eqs, tol, max_iter):
                 break
             lam *= 0.5
         else:
-            raise TrimError(f"trim diverged at iteration {it}: no step along the Newton direction reduces the "
-                            f"residual {norm0:.3g} (free variables {list(free)})")
+            raise TrimError(
+                f"trim diverged at iteration {it}: no step along the Newton direction reduces the "
+                f"residual {norm0:.3g} (free variables {list(free)})"
+            )
         z, r = zn, rn
         if np.max(np.abs(r)) < tol:
             return z, float(np.max(np.abs(r))), it
-    raise TrimError(f"trim did not converge in {max_iter} iterations: residual {np.max(np.abs(r)):.3g} "
-                    f"(free variables {list(free)}, last values {dict(zip(free, z.round(6), strict=True))})")
+    raise TrimError(
+        f"trim did not converge in {max_iter} iterations: residual {np.max(np.abs(r)):.3g} "
+        f"(free variables {list(free)}, last values {dict(zip(free, z.round(6), strict=True))})"
+    )
 
 
 def _finish(params, cond, free, fixed, k, z, res, it, check_limits) -> TrimResult:
@@ -224,9 +245,17 @@ def _finish(params, cond, free, fixed, k, z, res, it, check_limits) -> TrimResul
     if check_limits:
         _check_limits(params, vals, free)
     x, u = _assemble(vals, cond, cond.airspeed)
-    return TrimResult(x=x, u=u, values={n: vals[n] for n in ("alpha", "beta", "phi")} | {
-        n: vals[n] for n in ("dT1", "dT2", "de", "da", "dr", "ih")}, free=tuple(free),
-        thrust_available=(float(k[0]), float(k[1])), residual=res, iterations=it, condition=cond)
+    return TrimResult(
+        x=x,
+        u=u,
+        values={n: vals[n] for n in ("alpha", "beta", "phi")}
+        | {n: vals[n] for n in ("dT1", "dT2", "de", "da", "dr", "ih")},
+        free=tuple(free),
+        thrust_available=(float(k[0]), float(k[1])),
+        residual=res,
+        iterations=it,
+        condition=cond,
+    )
 
 
 def trim(
@@ -341,8 +370,9 @@ THESIS_DE = math.radians(4.0)
 THESIS_IH = math.radians(-1.1)
 
 
-def trim_normal(params: AircraftParams, condition: FlightCondition | None = None, de: float = THESIS_DE,
-                symmetric: bool = False) -> TrimResult:
+def trim_normal(
+    params: AircraftParams, condition: FlightCondition | None = None, de: float = THESIS_DE, symmetric: bool = False
+) -> TrimResult:
     """Pre-failure cruise: de fixed, beta = phi = 0; solves alpha, ih, throttles, da, dr."""
     free = ("alpha", "ih", "dT", "da", "dr", "beta") if symmetric else ("alpha", "ih", "dT1", "dT2", "da", "dr")
     if symmetric:
@@ -351,8 +381,14 @@ def trim_normal(params: AircraftParams, condition: FlightCondition | None = None
     return trim(params, condition, free=free, fixed={"de": de, "beta": 0.0, "phi": 0.0})
 
 
-def trim_engine_out(params: AircraftParams, condition: FlightCondition | None = None, engine: int = 1,
-                    setup: str = "beta0", ih: float = THESIS_IH, thrust_remaining: float = 0.0) -> TrimResult:
+def trim_engine_out(
+    params: AircraftParams,
+    condition: FlightCondition | None = None,
+    engine: int = 1,
+    setup: str = "beta0",
+    ih: float = THESIS_IH,
+    thrust_remaining: float = 0.0,
+) -> TrimResult:
     """One engine out (thesis Table 4.1 B): ih fixed, the failed engine's throttle at 0.
 
     ``setup="beta0"`` holds beta = 0 with phi free (reproduces Table 4.2); ``"phi0"``
@@ -371,18 +407,25 @@ def trim_engine_out(params: AircraftParams, condition: FlightCondition | None = 
     return trim(params, condition, free=free, fixed=fixed, thrust_available=k, initial={live: 0.6})
 
 
-def trim_rudder_jam(params: AircraftParams, condition: FlightCondition | None = None,
-                    dr: float = math.radians(2.0), ih: float = THESIS_IH) -> TrimResult:
+def trim_rudder_jam(
+    params: AircraftParams,
+    condition: FlightCondition | None = None,
+    dr: float = math.radians(2.0),
+    ih: float = THESIS_IH,
+) -> TrimResult:
     """Rudder jammed (thesis Table 4.3 B): ih and dr fixed, phi = 0; beta free."""
-    return trim(params, condition, free=("alpha", "de", "dT1", "dT2", "da", "beta"),
-                fixed={"ih": ih, "dr": dr, "phi": 0.0})
+    return trim(
+        params, condition, free=("alpha", "de", "dT1", "dT2", "da", "beta"), fixed={"ih": ih, "dr": dr, "phi": 0.0}
+    )
 
 
-def trim_elevator_jam(params: AircraftParams, condition: FlightCondition | None = None,
-                      de: float = math.radians(8.0)) -> TrimResult:
+def trim_elevator_jam(
+    params: AircraftParams, condition: FlightCondition | None = None, de: float = math.radians(8.0)
+) -> TrimResult:
     """Elevator jammed (thesis 5.3.3): de fixed, the stabilizer and throttles take over pitch."""
-    return trim(params, condition, free=("alpha", "ih", "dT1", "dT2", "da", "dr"),
-                fixed={"de": de, "beta": 0.0, "phi": 0.0})
+    return trim(
+        params, condition, free=("alpha", "ih", "dT1", "dT2", "da", "dr"), fixed={"de": de, "beta": 0.0, "phi": 0.0}
+    )
 
 
 def post_failure_setup(
@@ -433,14 +476,20 @@ def post_failure_setup(
         else:
             fixed[n] = 0.0
     if len(free) < 6:
-        raise TrimError(f"not enough healthy effectors to trim after {[f.kind for f in failures]}: "
-                        f"only {free} remain free")
+        raise TrimError(
+            f"not enough healthy effectors to trim after {[f.kind for f in failures]}: only {free} remain free"
+        )
     return tuple(free[:6]), fixed, (k[0], k[1])
 
 
-def trim_for_failures(params: AircraftParams, condition: FlightCondition | None, failures,
-                      reference_u: np.ndarray, jam_positions: Mapping[int, float] | None = None,
-                      initial: Mapping[str, float] | None = None) -> TrimResult:
+def trim_for_failures(
+    params: AircraftParams,
+    condition: FlightCondition | None,
+    failures,
+    reference_u: np.ndarray,
+    jam_positions: Mapping[int, float] | None = None,
+    initial: Mapping[str, float] | None = None,
+) -> TrimResult:
     """Post-failure trim for any failure set, with :func:`post_failure_setup`'s rules."""
     free, fixed, k = post_failure_setup(parse_failures(failures), reference_u, jam_positions)
     init = {"dT1": 0.45, "dT2": 0.45} | dict(initial or {})

@@ -1,0 +1,84 @@
+"""Speed of the flight-dynamics core: ``python benchmarks/bench_core.py``.
+
+Prints RK4 steps/s for one aircraft called from Python (one ``advance`` call per step,
+actuators and failures included), aircraft-steps/s for batches of 64 and 1024, and
+the wall time of a 6DOF trim. Targets (issue 2): 200k steps/s, 2M aircraft-steps/s, 20 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+
+from fault_aircraft_env.dynamics import N_OUT
+from fault_aircraft_env.failures import compile_failures, parse_failures
+from fault_aircraft_env.params import default_params
+from fault_aircraft_env.simulate import actuator_table, advance, advance_batch
+from fault_aircraft_env.trim import trim_engine_out, trim_normal
+
+
+def _best(fn, repeat=5):
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=200_000)
+    args = ap.parse_args(argv)
+    params = default_params()
+    tr = trim_normal(params)
+    p, table = params.packed(), actuator_table(params)
+    fault = compile_failures(parse_failures({"type": "engine_out", "engine": 1, "onset_s": 1.0}), params)
+    wind = np.zeros(3)
+    x, act, jam, y = tr.x.copy(), tr.u.copy(), np.full(4, np.nan), np.empty(N_OUT)
+    cmd = tr.u.copy()
+    advance(x, act, jam, cmd, fault, wind, 0.0, 0.02, 1, p, table, True, y)  # compile / load cache
+
+    def single():
+        xx, aa, jj = tr.x.copy(), tr.u.copy(), np.full(4, np.nan)
+        for i in range(args.steps):
+            advance(xx, aa, jj, cmd, fault, wind, i * 0.02, 0.02, 1, p, table, True, y)
+
+    out = {
+        "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores",
+        "single_steps_per_s": args.steps / _best(single, 3),
+    }
+    for n in (64, 1024):
+        X = np.tile(tr.x, (n, 1))
+        ACT = np.tile(tr.u, (n, 1))
+        JAM = np.full((n, 4), np.nan)
+        CMD = ACT.copy()
+        FAULT = np.tile(fault, (n, 1))
+        WIND = np.zeros((n, 3))
+        T = np.zeros(n)
+        Y = np.empty((n, N_OUT))
+        st = np.empty(n, dtype=np.int64)
+        n_sub = 50
+        advance_batch(X, ACT, JAM, CMD, FAULT, WIND, T, 0.02, 1, p, table, True, Y, st)
+        reps = max(1, 200_000 // (n * n_sub))
+
+        batch_args = (X, ACT, JAM, CMD, FAULT, WIND, T, 0.02, n_sub, p, table, True, Y, st)
+
+        def batch(reps=reps, a=batch_args):
+            for _ in range(reps):
+                advance_batch(*a)
+
+        out[f"batch{n}_aircraft_steps_per_s"] = reps * n * n_sub / _best(batch)
+    trim_normal(params)
+    out["trim_normal_ms"] = 1e3 * _best(lambda: trim_normal(params), 20)
+    out["trim_engine_out_ms"] = 1e3 * _best(lambda: trim_engine_out(params), 20)
+    for k, v in out.items():
+        print(f"{k:32s} {v:,.1f}" if isinstance(v, float) else f"{k:32s} {v}")
+    return out
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,136 @@
+"""RK4, actuators, failures and the batched kernel."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fault_aircraft_env.dynamics import N_OUT
+from fault_aircraft_env.failures import compile_failures, parse_failures
+from fault_aircraft_env.simulate import actuator_table, advance, advance_batch, simulate
+
+
+def test_trim_holds_for_a_minute(params, normal_trim):
+    r = simulate(params, normal_trim.x, normal_trim.u, 60.0)
+    assert abs(r.x[-1, 11] - 4000.0) < 1e-3
+    assert np.max(np.abs(r.x[:, 1])) < 1e-6
+
+
+def test_rk4_is_fourth_order(params, normal_trim):
+    x0 = normal_trim.x.copy()
+    x0[2] += 8.0  # excite the short period
+    x0[3] = 0.05
+    ref = simulate(params, x0, normal_trim.u, 4.0, dt=0.0025).x[-1]
+    e = [np.linalg.norm((simulate(params, x0, normal_trim.u, 4.0, dt=dt).x[-1] - ref)[:9]) for dt in (0.04, 0.02)]
+    assert 13.0 < e[0] / e[1] < 19.0  # 16 for a fourth-order method
+
+
+def test_jammed_surface_ignores_commands(params, normal_trim):
+    table = actuator_table(params)
+    fault = compile_failures(parse_failures({"type": "rudder_jam", "angle_deg": 2.0, "onset_s": 1.0}), params)
+    for ideal in (True, False):
+        x, act, jam, y = normal_trim.x.copy(), normal_trim.u.copy(), np.full(4, np.nan), np.empty(N_OUT)
+        rng = np.random.default_rng(1)
+        for i in range(200):
+            cmd = normal_trim.u + rng.uniform(-0.3, 0.3, 6)
+            advance(x, act, jam, cmd, fault, np.zeros(3), i * 0.02, 0.02, 1, params.packed(), table, ideal, y)
+        assert act[4] == pytest.approx(math.radians(2.0), abs=1e-9)
+
+
+def test_freeze_jam_holds_position_at_onset(params, normal_trim):
+    r = simulate(
+        params,
+        normal_trim.x,
+        normal_trim.u,
+        4.0,
+        failures={"type": "elevator_jam", "angle_deg": None, "onset_s": 2.0},
+        control=lambda t, x, y: normal_trim.u + np.array([0, 0, 0.1 * t, 0, 0, 0]),
+    )
+    at_onset = r.u[np.searchsorted(r.t, 2.0) + 1, 2]
+    assert np.all(np.abs(r.u[r.t > 2.05, 2] - at_onset) < 1e-12)
+    assert r.u[-1, 2] < normal_trim.u[2] + 0.21  # it did not follow the ramp to 0.4 rad
+
+
+def test_actuator_rate_and_lag(params, normal_trim):
+    table = actuator_table(params)
+    fault = compile_failures((), params)
+    x, act, jam, y = normal_trim.x.copy(), normal_trim.u.copy(), np.full(4, np.nan), np.empty(N_OUT)
+    cmd = normal_trim.u.copy()
+    cmd[3] = math.radians(20.0)  # aileron step
+    advance(x, act, jam, cmd, fault, np.zeros(3), 0.0, 0.01, 10, params.packed(), table, False, y)
+    # 0.1 s at 40 deg/s at most: 4 deg
+    assert math.degrees(act[3]) == pytest.approx(4.0, abs=1e-6)
+    cmd[3] = math.radians(100.0)  # beyond travel: clipped
+    for _ in range(300):
+        advance(x, act, jam, cmd, fault, np.zeros(3), 0.0, 0.01, 1, params.packed(), table, False, y)
+    assert math.degrees(act[3]) == pytest.approx(25.0, abs=1e-6)
+
+
+def test_engine_ramp(params, normal_trim):
+    r = simulate(
+        params,
+        normal_trim.x,
+        normal_trim.u,
+        8.0,
+        failures={"type": "engine_out", "engine": 2, "onset_s": 2.0, "ramp_s": 5.0, "thrust_remaining": 0.4},
+    )
+    k2 = r.output("k2")
+    assert k2[np.searchsorted(r.t, 4.5)] == pytest.approx(1.0 - 0.6 * 2.5 / 5.0, abs=1e-9)
+    assert k2[-1] == pytest.approx(0.4)
+    assert np.all(r.output("k1") == 1.0)
+
+
+def test_batched_equals_single(params, normal_trim):
+    n = 300  # above the threads threshold
+    rng = np.random.default_rng(3)
+    X = normal_trim.x + rng.normal(0, 1.0, (n, 12)) * [1, 1, 1, 0.02, 0.02, 0.02, 0.05, 0.05, 0.1, 1, 1, 1]
+    ACT = np.tile(normal_trim.u, (n, 1))
+    CMD = ACT + rng.normal(0, 0.02, (n, 6))
+    FAULT = np.stack(
+        [
+            compile_failures(
+                parse_failures(
+                    {"type": "engine_out", "engine": 1 + i % 2, "onset_s": 0.1}
+                    if i % 3
+                    else {"type": "rudder_jam", "angle_deg": 3.0, "onset_s": 0.0}
+                ),
+                params,
+            )
+            for i in range(n)
+        ]
+    )
+    JAM = np.full((n, 4), np.nan)
+    WIND = rng.normal(0, 3, (n, 3))
+    T = np.zeros(n)
+    table = actuator_table(params)
+    Xb, ACTb, JAMb, Yb, st = X.copy(), ACT.copy(), JAM.copy(), np.empty((n, N_OUT)), np.empty(n, dtype=np.int64)
+    for _ in range(5):
+        advance_batch(Xb, ACTb, JAMb, CMD, FAULT, WIND, T, 0.02, 3, params.packed(), table, False, Yb, st)
+    for i in range(0, n, 37):
+        x, act, jam, y = X[i].copy(), ACT[i].copy(), JAM[i].copy(), np.empty(N_OUT)
+        for _ in range(5):
+            advance(x, act, jam, CMD[i], FAULT[i], WIND[i], 0.0, 0.02, 3, params.packed(), table, False, y)
+        np.testing.assert_array_equal(x, Xb[i])
+        np.testing.assert_array_equal(y, Yb[i])
+
+
+def test_nonfinite_state_is_reported_not_raised(params, normal_trim):
+    x = normal_trim.x.copy()
+    x[0] = -1.0  # flying backwards
+    y = np.empty(N_OUT)
+    code = advance(
+        x,
+        normal_trim.u.copy(),
+        np.full(4, np.nan),
+        normal_trim.u,
+        compile_failures((), params),
+        np.zeros(3),
+        0.0,
+        0.02,
+        1,
+        params.packed(),
+        actuator_table(params),
+        True,
+        y,
+    )
+    assert code != 0
