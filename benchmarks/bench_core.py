@@ -16,7 +16,7 @@ import numpy as np
 from fault_aircraft_env.dynamics import N_OUT
 from fault_aircraft_env.failures import compile_failures, parse_failures
 from fault_aircraft_env.params import default_params
-from fault_aircraft_env.simulate import actuator_table, advance, advance_batch
+from fault_aircraft_env.simulate import WORK_SHAPE, actuator_table, advance, advance_batch
 from fault_aircraft_env.trim import trim_engine_out, trim_normal
 
 
@@ -39,13 +39,14 @@ def main(argv=None) -> dict:
     fault = compile_failures(parse_failures({"type": "engine_out", "engine": 1, "onset_s": 1.0}), params)
     wind = np.zeros(3)
     x, act, jam, y = tr.x.copy(), tr.u.copy(), np.full(4, np.nan), np.empty(N_OUT)
+    work = np.empty(WORK_SHAPE)
     cmd = tr.u.copy()
-    advance(x, act, jam, cmd, fault, wind, 0.0, 0.02, 1, p, table, True, y)  # compile / load cache
+    advance(x, act, jam, cmd, fault, wind, 0.0, 0.02, 1, p, table, True, y, work)  # compile / load cache
 
     def single():
         xx, aa, jj = tr.x.copy(), tr.u.copy(), np.full(4, np.nan)
         for i in range(args.steps):
-            advance(xx, aa, jj, cmd, fault, wind, i * 0.02, 0.02, 1, p, table, True, y)
+            advance(xx, aa, jj, cmd, fault, wind, i * 0.02, 0.02, 1, p, table, True, y, work)
 
     out = {
         "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores",

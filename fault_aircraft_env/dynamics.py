@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from .atmosphere import G0, RHO_SL, isa_kernel
-from .params import AircraftParams
+from .params import P_THRUST_EX, P_THRUST_EY, P_THRUST_EZ, AircraftParams
 from .params import ParamIndex as P
 from .state import N_OUT
 from .state import Y as YI
@@ -124,10 +124,9 @@ def eom(x, u, k1, k2, wind_ned, p, xdot, y):
     Tmax = p[P.Tmax_SL] * sigma
     T1 = Tmax * dT1 * k1
     T2 = Tmax * dT2 * k2
-    ciT = math.cos(p[P.iT])
-    ex = ciT * math.cos(p[P.toe_in])
-    ey = ciT * math.sin(p[P.toe_in])
-    ez = -math.sin(p[P.iT])
+    ex = p[P_THRUST_EX]
+    ey = p[P_THRUST_EY]
+    ez = p[P_THRUST_EZ]
     xT = p[P.xT]
     yT = p[P.yT]
     zT = p[P.zT]

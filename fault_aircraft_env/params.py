@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 import tomllib
 from functools import cache
@@ -133,6 +134,11 @@ class ParamIndex(enum.IntEnum):
     phi_max = enum.auto()
     theta_max = enum.auto()
 
+
+# derived entries appended to the packed vector: unit thrust direction of engine 1
+P_THRUST_EX = len(ParamIndex)
+P_THRUST_EY = P_THRUST_EX + 1
+P_THRUST_EZ = P_THRUST_EX + 2
 
 # (section, allowed units) per key; every key is required.
 _SCHEMA: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -294,9 +300,27 @@ class AircraftParams:
     theta_max: float
     source: str = ""
 
+    @functools.cached_property
+    def _packed(self) -> np.ndarray:
+        values = [getattr(self, p.name) for p in ParamIndex]
+        # derived constants the kernels would otherwise recompute every call
+        values += [
+            math.cos(self.iT) * math.cos(self.toe_in),
+            math.cos(self.iT) * math.sin(self.toe_in),
+            -math.sin(self.iT),
+        ]
+        arr = np.array(values, dtype=np.float64)
+        arr.setflags(write=False)
+        return arr
+
     def packed(self) -> np.ndarray:
         """The parameters as a read-only float64 vector indexed by :class:`ParamIndex`."""
-        return _packed(self)
+        return self._packed
+
+    def __getstate__(self) -> dict:
+        # rebuilt on demand: an unpickled copy would be writeable, and the compiled
+        # kernels specialise (and round) differently for writeable and read-only arrays
+        return {k: v for k, v in self.__dict__.items() if k != "_packed"}
 
     @property
     def control_min(self) -> np.ndarray:
@@ -313,13 +337,6 @@ class AircraftParams:
         new = dataclasses.replace(self, **changes)
         _validate(new)
         return new
-
-
-@cache
-def _packed(params: AircraftParams) -> np.ndarray:
-    arr = np.array([getattr(params, p.name) for p in ParamIndex], dtype=np.float64)
-    arr.setflags(write=False)
-    return arr
 
 
 def _validate(p: AircraftParams) -> None:

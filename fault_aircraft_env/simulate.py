@@ -80,40 +80,42 @@ def actuate(act, cmd, fault, jam_pos, t, dt, table, ideal):
 def rk4_step(x, act, fault, wind, t, dt, p, y, work):
     """One classical RK4 step of ``x`` in place (thesis 3.2); engine thrust availability is
     evaluated at each stage time, the effectors are held. ``y`` gets the outputs at the
-    start; ``work`` is (5, 12) scratch and ``y`` doubles as scratch for later stages."""
+    start; ``work`` is (6, 12) scratch (stage slopes, stage state, later stages' outputs)."""
     k1 = work[0]
     k2 = work[1]
     k3 = work[2]
     k4 = work[3]
     xt = work[4]
+    ys = work[5]
     ea, eb = thrust_availability(fault, t)
     eom(x, act, ea, eb, wind, p, k1, y)
-    y0 = y.copy()
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k1[i]
     ea, eb = thrust_availability(fault, t + 0.5 * dt)
-    eom(xt, act, ea, eb, wind, p, k2, y)
+    eom(xt, act, ea, eb, wind, p, k2, ys)
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k2[i]
-    eom(xt, act, ea, eb, wind, p, k3, y)
+    eom(xt, act, ea, eb, wind, p, k3, ys)
     for i in range(12):
         xt[i] = x[i] + dt * k3[i]
     ea, eb = thrust_availability(fault, t + dt)
-    eom(xt, act, ea, eb, wind, p, k4, y)
+    eom(xt, act, ea, eb, wind, p, k4, ys)
     for i in range(12):
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    y[:] = y0
+
+
+WORK_SHAPE = (6, 12)  # scratch for advance(); N_OUT fits a row
+assert N_OUT <= WORK_SHAPE[1]
 
 
 @njit(cache=True)
-def advance(x, act, jam_pos, cmd, fault, wind, t0, dt, n_sub, p, table, ideal, y):
+def advance(x, act, jam_pos, cmd, fault, wind, t0, dt, n_sub, p, table, ideal, y, work):
     """Advance one aircraft by ``n_sub`` substeps of ``dt`` from time ``t0``.
 
     Returns STATUS_OK, or STATUS_NONFINITE if the state stopped being finite (the
     caller ends the episode; nothing is raised from compiled code). ``y`` holds the
-    outputs at the final state.
+    outputs at the final state; ``work`` is scratch of ``WORK_SHAPE``.
     """
-    work = np.empty((5, 12))
     t = t0
     for _ in range(n_sub):
         actuate(act, cmd, fault, jam_pos, t, dt, table, ideal)
@@ -134,14 +136,20 @@ def advance(x, act, jam_pos, cmd, fault, wind, t0, dt, n_sub, p, table, ideal, y
 
 @njit(cache=True)
 def _advance_serial(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ideal, Yo, status):
+    work = np.empty(WORK_SHAPE)
     for n in range(X.shape[0]):
-        status[n] = advance(X[n], ACT[n], JAM[n], CMD[n], FAULT[n], WIND[n], T[n], dt, n_sub, p, table, ideal, Yo[n])
+        status[n] = advance(
+            X[n], ACT[n], JAM[n], CMD[n], FAULT[n], WIND[n], T[n], dt, n_sub, p, table, ideal, Yo[n], work
+        )
 
 
 @njit(cache=True, parallel=True)
 def _advance_parallel(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ideal, Yo, status):
+    work = np.empty((X.shape[0], *WORK_SHAPE))
     for n in prange(X.shape[0]):
-        status[n] = advance(X[n], ACT[n], JAM[n], CMD[n], FAULT[n], WIND[n], T[n], dt, n_sub, p, table, ideal, Yo[n])
+        status[n] = advance(
+            X[n], ACT[n], JAM[n], CMD[n], FAULT[n], WIND[n], T[n], dt, n_sub, p, table, ideal, Yo[n], work[n]
+        )
 
 
 PARALLEL_MIN_BATCH = 32  # below this, thread start-up costs more than it saves
@@ -202,6 +210,7 @@ def simulate(
     act = np.array(u0, dtype=float)
     jam = np.full(4, np.nan)
     y = np.empty(N_OUT)
+    work = np.empty(WORK_SHAPE)
     xs, us, cs, ys, ts = [], [], [], [], []
     from .dynamics import derivatives
 
@@ -225,7 +234,7 @@ def simulate(
         if i == n:
             break
         h_before = x[11]
-        code = advance(x, act, jam, cmd, fault, wind, t, dt, 1, p, table, ideal_actuators, y)
+        code = advance(x, act, jam, cmd, fault, wind, t, dt, 1, p, table, ideal_actuators, y, work)
         if code != STATUS_OK:
             status = "nonfinite"
             break

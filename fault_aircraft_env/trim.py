@@ -15,7 +15,7 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 
 from .atmosphere import isa_kernel
-from .dynamics import derivatives
+from .dynamics import N_OUT, eom
 from .failures import EngineFailure, Failure, SurfaceJam, parse_failures
 from .params import AircraftParams
 from .state import Ctrl
@@ -190,13 +190,27 @@ _EQ_6DOF = (0, 1, 2, 3, 4, 5)  # u_dot, v_dot, w_dot, p_dot, q_dot, r_dot
 _EQ_3DOF = (0, 2, 4)  # u_dot, w_dot, q_dot
 
 
-def _newton(params, cond, free, fixed, k, z0, eqs, tol, max_iter):
+def _residual_fn(params, cond, free, fixed, k, eqs):
+    """z -> the chosen accelerations, calling the compiled model directly (hot in trims)."""
     V = cond.airspeed
     eq = np.asarray(eqs)
+    p = params.packed()
+    k1, k2 = float(k[0]), float(k[1])
+    wind = np.zeros(3)
+    xdot = np.empty(12)
+    y = np.empty(N_OUT)
 
     def residual(z):
         x, u = _assemble(_expand(free, z, fixed), cond, V)
-        return derivatives(x, u, params, k)[eq]
+        eom(x, u, k1, k2, wind, p, xdot, y)
+        return xdot[eq]
+
+    return residual
+
+
+def _newton(params, cond, free, fixed, k, z0, eqs, tol, max_iter):
+    residual = _residual_fn(params, cond, free, fixed, k, eqs)
+    eq = np.asarray(eqs)
 
     z = np.array(z0, dtype=float)
     r = residual(z)
@@ -333,16 +347,13 @@ def trim_longitudinal(
 
 
 def _gauss_seidel(params, cond, free, fixed, k, z, tol, max_iter):
-    V = cond.airspeed
     # equation solved by each variable: throttle <- x force, alpha <- z force, pitch <- moment
     role = {}
     for j, name in enumerate(free):
         role[j] = 2 if name == "alpha" else (0 if name.startswith("dT") else 4)
     order = sorted(role, key=lambda j: (0, 2, 4).index(role[j]))
 
-    def res_all(zz):
-        x, u = _assemble(_expand(free, zz, fixed), cond, V)
-        return derivatives(x, u, params, k)
+    res_all = _residual_fn(params, cond, free, fixed, k, range(12))
 
     for it in range(1, max_iter + 1):
         for j in order:
@@ -371,14 +382,19 @@ THESIS_IH = math.radians(-1.1)
 
 
 def trim_normal(
-    params: AircraftParams, condition: FlightCondition | None = None, de: float = THESIS_DE, symmetric: bool = False
+    params: AircraftParams,
+    condition: FlightCondition | None = None,
+    de: float = THESIS_DE,
+    symmetric: bool = False,
+    initial: Mapping[str, float] | None = None,
 ) -> TrimResult:
-    """Pre-failure cruise: de fixed, beta = phi = 0; solves alpha, ih, throttles, da, dr."""
+    """Pre-failure cruise: de fixed, beta = phi = 0; solves alpha, ih, throttles, da, dr.
+    ``initial`` warm-starts the solver (e.g. a nearby trim's ``values``)."""
     free = ("alpha", "ih", "dT", "da", "dr", "beta") if symmetric else ("alpha", "ih", "dT1", "dT2", "da", "dr")
     if symmetric:
         # beta is free only to make six unknowns; the symmetric aircraft trims at beta = 0
-        return trim(params, condition, free=free, fixed={"de": de, "phi": 0.0})
-    return trim(params, condition, free=free, fixed={"de": de, "beta": 0.0, "phi": 0.0})
+        return trim(params, condition, free=free, fixed={"de": de, "phi": 0.0}, initial=initial)
+    return trim(params, condition, free=free, fixed={"de": de, "beta": 0.0, "phi": 0.0}, initial=initial)
 
 
 def trim_engine_out(

@@ -7,7 +7,9 @@ import pytest
 
 from fault_aircraft_env.dynamics import N_OUT
 from fault_aircraft_env.failures import compile_failures, parse_failures
-from fault_aircraft_env.simulate import actuator_table, advance, advance_batch, simulate
+from fault_aircraft_env.simulate import WORK_SHAPE, actuator_table, advance, advance_batch, simulate
+
+W = np.empty(WORK_SHAPE)
 
 
 def test_trim_holds_for_a_minute(params, normal_trim):
@@ -33,7 +35,7 @@ def test_jammed_surface_ignores_commands(params, normal_trim):
         rng = np.random.default_rng(1)
         for i in range(200):
             cmd = normal_trim.u + rng.uniform(-0.3, 0.3, 6)
-            advance(x, act, jam, cmd, fault, np.zeros(3), i * 0.02, 0.02, 1, params.packed(), table, ideal, y)
+            advance(x, act, jam, cmd, fault, np.zeros(3), i * 0.02, 0.02, 1, params.packed(), table, ideal, y, W)
         assert act[4] == pytest.approx(math.radians(2.0), abs=1e-9)
 
 
@@ -57,12 +59,12 @@ def test_actuator_rate_and_lag(params, normal_trim):
     x, act, jam, y = normal_trim.x.copy(), normal_trim.u.copy(), np.full(4, np.nan), np.empty(N_OUT)
     cmd = normal_trim.u.copy()
     cmd[3] = math.radians(20.0)  # aileron step
-    advance(x, act, jam, cmd, fault, np.zeros(3), 0.0, 0.01, 10, params.packed(), table, False, y)
+    advance(x, act, jam, cmd, fault, np.zeros(3), 0.0, 0.01, 10, params.packed(), table, False, y, W)
     # 0.1 s at 40 deg/s at most: 4 deg
     assert math.degrees(act[3]) == pytest.approx(4.0, abs=1e-6)
     cmd[3] = math.radians(100.0)  # beyond travel: clipped
     for _ in range(300):
-        advance(x, act, jam, cmd, fault, np.zeros(3), 0.0, 0.01, 1, params.packed(), table, False, y)
+        advance(x, act, jam, cmd, fault, np.zeros(3), 0.0, 0.01, 1, params.packed(), table, False, y, W)
     assert math.degrees(act[3]) == pytest.approx(25.0, abs=1e-6)
 
 
@@ -109,7 +111,7 @@ def test_batched_equals_single(params, normal_trim):
     for i in range(0, n, 37):
         x, act, jam, y = X[i].copy(), ACT[i].copy(), JAM[i].copy(), np.empty(N_OUT)
         for _ in range(5):
-            advance(x, act, jam, CMD[i], FAULT[i], WIND[i], 0.0, 0.02, 3, params.packed(), table, False, y)
+            advance(x, act, jam, CMD[i], FAULT[i], WIND[i], 0.0, 0.02, 3, params.packed(), table, False, y, W)
         np.testing.assert_array_equal(x, Xb[i])
         np.testing.assert_array_equal(y, Yb[i])
 
@@ -132,5 +134,6 @@ def test_nonfinite_state_is_reported_not_raised(params, normal_trim):
         actuator_table(params),
         True,
         y,
+        W,
     )
     assert code != 0

@@ -1,0 +1,192 @@
+"""``FaultAircraft-v0``: the Gymnasium face of the fault-recovery task (one aircraft)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .render import Dashboard
+from .task import N_OBS, OBS_CLIP, FaultTask, TaskConfig
+
+__all__ = ["FaultAircraftEnv", "check_action"]
+
+
+def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """The action as float64, or a ValueError that names the problem (NaN, inf, shape, dtype)."""
+    arr = np.asarray(action)
+    if arr.dtype == object or not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)):
+        raise ValueError(f"action must be a real numeric array of shape {shape}, got dtype {arr.dtype}: {action!r}")
+    if arr.shape != shape:
+        raise ValueError(f"action must have shape {shape}, got {arr.shape}")
+    arr = arr.astype(np.float64)
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr)).ravel().tolist()
+        raise ValueError(
+            f"action contains NaN or inf at index {bad}: {action!r}; actions must be finite "
+            "(values outside [-1, 1] are clipped)"
+        )
+    return arr
+
+
+class FaultAircraftEnv(gym.Env):
+    """Recover a twin-engine transport from an in-flight failure and hold cruise.
+
+    The aircraft is the nonlinear 6DOF transport of Dagkiran (ITU 2011), integrated
+    with RK4 (``fault_aircraft_env.dynamics``). An episode starts in trimmed, level
+    cruise (by default 3500-4500 m, Mach 0.45-0.55, any heading; the thesis' condition
+    is 4000 m, Mach 0.5). At a random onset (5-15 s) a failure hits: one engine loses
+    all thrust over 5 s (and windmills), the rudder jams (-4..4 deg, including the
+    thesis' 2 deg) or the elevator jams (-2..10 deg, including 8 and 0 deg). The policy
+    must hold the pre-failure altitude, airspeed and heading, wings level and with
+    small sideslip, to the end of the episode, with whatever effectors still work.
+
+    **Timing.** Decisions at ``control_hz`` = 20 Hz; each is ``n_substeps`` = 2 RK4
+    steps of 0.025 s (the thesis used 0.02 s; crash times move by < 0.1 s). Episodes
+    last ``episode_s`` = 60 s = 1200 steps (the registered ``max_episode_steps``): at
+    least 45 s after the failure, past the 35-46 s the uncontrolled aircraft takes to
+    crash. Post-failure dynamics (Dutch roll 4.5 s, short period 3.4 s, the spiral
+    divergence) all play out inside an episode.
+
+    **Action** ``Box(-1, 1, (6,), float32)``, channels (dT1, dT2, de, da, dr, ih), clipped
+    to [-1, 1]. In ``action_mode="trim_offset"`` (default) the command is
+    ``trim + a * authority``, authority = (1, 1, 25 deg, 25 deg, 30 deg, 9 deg), so
+    ``a = 0`` holds the pre-failure trim; in ``"absolute"`` the range [-1, 1] maps linearly
+    onto each effector's travel. Commands are then clipped to travel (throttle 0..1,
+    de -30..20 deg, da +-25 deg, dr +-30 deg, ih -14..4 deg) and pass the actuators:
+    rate limits (surfaces 40 deg/s, stabilizer 1 deg/s, throttle 0.5 /s) and first-order
+    lags (0.05 s, 0.1 s, engine spool 1.5 s), or act at once with ``ideal_actuators``.
+    A jammed surface ignores its command. NaN or inf actions raise ``ValueError``.
+
+    **Observation** ``Box(-10, 10, (26,), float32)``, each entry value / scale, clipped:
+
+    ====  ===========  =====================================================  ============
+    idx   name         meaning                                                scale
+    ====  ===========  =====================================================  ============
+    0     h_err        altitude - reference                                   100 m
+    1     V_err        airspeed - reference                                   10 m/s
+    2     psi_err      heading - reference, wrapped to [-pi, pi)              0.5 rad
+    3-4   phi, theta   bank, pitch                                            0.5 rad
+    5-6   alpha, beta  angle of attack, sideslip                              0.1 rad
+    7-9   p, q, r      body rates                                             0.5 rad/s
+    10    h_dot        climb rate                                             20 m/s
+    11-13 int_*        integrals of the three scaled tracking errors (h, V,   / 10 s
+                       psi, each error over its reward scale), held in +-10
+    14-19 pos_*        effector positions, -1..1 over travel                  travel
+    20-25 fdi_*        fault-detection signal per effector (dT1 .. ih): 1     flag
+                       once the failure is detected, after ``detection``
+                       "delayed" (onset + ``detection_delay_s`` = 0.5 s),
+                       "instant" or "none" (never)
+    ====  ===========  =====================================================  ============
+
+    Sensor noise (std ``sensor_noise``) and a per-episode bias (std ``sensor_bias``), in
+    these scaled units, apply to entries 0-19; the detection flags are exact. The
+    observation holds no failure truth beyond the detection signal; the failure itself
+    (type, engine or surface, angle, onset) is only in ``info``.
+
+    **Reward** per step in [0, 1] while flying, ``1 - sum_k w_k min(|e_k| / s_k, 1)``:
+
+    ==========  =========  ======  =====================================
+    term        weight     scale   error
+    ==========  =========  ======  =====================================
+    altitude    0.3        50 m    h - h_ref
+    airspeed    0.2        5 m/s   V - V_ref
+    heading     0.2        10 deg  psi - psi_ref
+    bank        0.1        10 deg  phi
+    sideslip    0.1        2 deg   beta
+    smoothness  0.1        0.05    mean |a_t - a_(t-1)| over channels
+    ==========  =========  ======  =====================================
+
+    On termination the step reward is ``-crash_penalty`` (default: the episode length in
+    steps, 1200), so any crash's return (at most steps flown - 1200 < 0) is worse than
+    any flight that stays up to the time limit (>= 0). Weights and scales are
+    constructor arguments; ``info["reward_terms"]`` holds each term.
+
+    **Termination** (``info["termination"]``): "ground_impact" (h <= 0), "stall"
+    (alpha > 14 deg or < -10 deg), "overspeed" (V > 250 m/s), "underspeed" (V < 60 m/s),
+    "load_factor" (nz outside [-1, 2.5]), "attitude" (|phi| > 60 deg or |theta| > 45 deg),
+    "altitude_loss" (more than ``max_altitude_loss_m`` = 1000 m below the reference;
+    None disables it) and "nonfinite" (the state blew up). ``envelope_limits=False``
+    keeps only ground impact, altitude loss and blow-ups (the thesis runs fly to the
+    ground). Truncation at the time limit is the ``TimeLimit`` wrapper's job.
+
+    **Info**: ``t`` (s), ``state`` (12 SI values, ``state.X``), ``effectors`` (6),
+    ``airspeed``, ``alpha``, ``beta``, ``nz``, ``reference``, ``failure`` (the ground truth,
+    a list of specs with onset), ``failure_active``, ``recoverable`` (whether the
+    post-failure trim exists within limits, from the trim solver; with
+    ``recoverable_reason`` if not), ``reward_terms``, ``termination``.
+
+    **Reset options**: ``{"failure": spec | [spec, ...] | {"type": "none"}}`` fixes the
+    failure, e.g. ``{"type": "engine_out", "engine": 1, "onset_s": 10.0, "ramp_s": 5.0,
+    "thrust_remaining": 0.0}`` or ``{"type": "rudder_jam", "angle_deg": 2.0, "onset_s":
+    10.0}`` (``"angle_deg": None`` freezes the surface where it is); ``{"initial":
+    {"altitude_m", "mach", "heading_deg"}}`` fixes the start. The random draws happen
+    either way, so options do not shift the rest of a seeded sequence.
+
+    **Disturbances**: ``turbulence`` None | "light" | "moderate" | "severe" (Dryden,
+    MIL-F-8785C), a constant ``wind_ned_m_s``, sensor noise and bias. All off by default.
+
+    **Version history**: v0, initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
+
+    def __init__(self, render_mode: str | None = None, **config: Any):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r}: allowed {self.metadata['render_modes']} or None")
+        self.render_mode = render_mode
+        self.config = TaskConfig(**config)
+        self.task = FaultTask(self.config, 1)
+        self.params = self.task.params
+        self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (N_OBS,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (6,), np.float32)
+        self.metadata = dict(self.metadata, render_fps=int(round(self.config.control_hz)))
+        self._dash = Dashboard() if render_mode is not None else None
+
+    @property
+    def dt(self) -> float:
+        """Decision step, s."""
+        return self.config.dt
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self.task.reset_one(0, self.np_random, options)
+        if self._dash is not None:
+            onsets = [f.onset_s for f in self.task.failures[0]]
+            self._dash.reset(min(onsets) if onsets else None)
+            self._record()
+        return self.task.OBS[0].copy(), self.task.info_one(0)
+
+    def step(self, action):
+        a = check_action(action, (6,))
+        self.task.step(a[None, :], (self.np_random,))
+        if self._dash is not None:
+            self._record()
+        code = int(self.task.CODE[0])
+        return self.task.OBS[0].copy(), float(self.task.R[0]), code != 0, False, self.task.info_one(0)
+
+    def _record(self) -> None:
+        t = self.task
+        self._dash.record(
+            float(t.T[0]), t.X[0], t.ACT[0], float(t.Y[0, 2]), float(t.Y[0, 0]), float(t.Y[0, 1]), float(t.REF[0, 2])
+        )
+
+    def render(self):
+        if self._dash is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self.render_mode == "rgb_array":
+            return self._dash.rgb_array()
+        self._dash.show()
+        return None
+
+    def close(self) -> None:
+        if self._dash is not None:
+            self._dash.close()
+
+    @property
+    def reference_heading_deg(self) -> float:
+        return math.degrees(float(self.task.REF[0, 2]))

@@ -1,0 +1,764 @@
+"""The fault-recovery task for a batch of aircraft: the engine under both envs.
+
+:class:`FaultTask` holds N aircraft (one for ``FaultAircraftEnv``, N for the batched
+env). Each decision step runs one compiled kernel per aircraft: map the action to
+commands, move the actuators, integrate RK4 substeps, then build the observation,
+reward and termination. Resets (trim, scenario draw, recoverability) run in Python
+per aircraft with that aircraft's own generator, so a batch equals N single envs.
+This module knows nothing about Gymnasium, baselines or SB3.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+
+from .dynamics import N_OUT, derivatives
+from .failures import (
+    FailureSampler,
+    compile_failures,
+    failed_channels,
+    failures_to_spec,
+    parse_failures,
+)
+from .params import AircraftParams, default_params, load_params
+from .simulate import PARALLEL_MIN_BATCH, STATUS_OK, WORK_SHAPE, actuator_table, advance
+from .trim import FlightCondition, TrimError, TrimResult, trim_for_failures, trim_normal
+from .turbulence import DrydenTurbulence
+
+__all__ = [
+    "ACTION_AUTHORITY",
+    "OBS_CLIP",
+    "OBS_LABELS",
+    "OBS_SCALES",
+    "REWARD_TERMS",
+    "TERMINATION_REASONS",
+    "FaultTask",
+    "TaskConfig",
+]
+
+# --- observation layout: value / scale, clipped to +-OBS_CLIP -----------------------------
+OBS_CLIP = 10.0
+OBS_LABELS = (
+    "h_err",  # (h - h_ref) / 100 m
+    "V_err",  # (V - V_ref) / 10 m/s
+    "psi_err",  # wrap(psi - psi_ref) / 0.5 rad
+    "phi",  # bank / 0.5 rad
+    "theta",  # pitch / 0.5 rad
+    "alpha",  # / 0.1 rad
+    "beta",  # / 0.1 rad
+    "p",  # / 0.5 rad/s
+    "q",  # / 0.5 rad/s
+    "r",  # / 0.5 rad/s
+    "h_dot",  # climb rate / 20 m/s
+    "int_h_err",  # integral of h_err (scaled) dt / 10 s, held in +-OBS_CLIP
+    "int_V_err",
+    "int_psi_err",
+    "pos_dT1",  # effector positions, -1..1 over travel
+    "pos_dT2",
+    "pos_de",
+    "pos_da",
+    "pos_dr",
+    "pos_ih",
+    "fdi_dT1",  # fault-detection signal per effector: 1 once detected
+    "fdi_dT2",
+    "fdi_de",
+    "fdi_da",
+    "fdi_dr",
+    "fdi_ih",
+)
+OBS_SCALES = (100.0, 10.0, 0.5, 0.5, 0.5, 0.1, 0.1, 0.5, 0.5, 0.5, 20.0)
+N_OBS = len(OBS_LABELS)
+INTEGRAL_TIME_S = 10.0
+N_TMP = 12 + N_OBS  # kernel scratch: command, errors, raw observation
+
+REWARD_TERMS = ("altitude", "airspeed", "heading", "bank", "sideslip", "smoothness", "crash")
+TERMINATION_REASONS = (
+    "",
+    "nonfinite",
+    "ground_impact",
+    "stall",
+    "overspeed",
+    "underspeed",
+    "load_factor",
+    "attitude",
+    "altitude_loss",
+)
+_T_NONFINITE, _T_GROUND, _T_STALL, _T_OVER, _T_UNDER, _T_LOAD, _T_ATT, _T_ALT = range(1, 9)
+
+# action half-range about the trim ("trim_offset" mode): throttle ratio, then rad
+ACTION_AUTHORITY = np.array([1.0, 1.0, math.radians(25.0), math.radians(25.0), math.radians(30.0), math.radians(9.0)])
+
+# cfg vector layout for the kernel
+_C_W = 0  # 6 weights: altitude, airspeed, heading, bank, sideslip, smoothness
+_C_S = 6  # 6 scales (SI): m, m/s, rad, rad, rad, action units
+_C_PEN = 12
+_C_ALTLOSS = 13
+_C_ABS = 14
+_C_DT = 15
+_C_ALPHA_MAX = 16
+_C_ALPHA_MIN = 17
+_C_VMAX = 18
+_C_VMIN = 19
+_C_NZMAX = 20
+_C_NZMIN = 21
+_C_PHIMAX = 22
+_C_THMAX = 23
+_N_CFG = 24
+
+
+@njit(cache=True)
+def _observe(x, y, act, t, ref, integ, detect, table, noise, bias, obs, raw):
+    V = y[2]
+    hdot = x[0] * math.sin(x[7]) - x[1] * math.sin(x[6]) * math.cos(x[7]) - x[2] * math.cos(x[6]) * math.cos(x[7])
+    dpsi = (x[8] - ref[2] + math.pi) % (2.0 * math.pi) - math.pi
+    raw[0] = (x[11] - ref[0]) / 100.0
+    raw[1] = (V - ref[1]) / 10.0
+    raw[2] = dpsi / 0.5
+    raw[3] = x[6] / 0.5
+    raw[4] = x[7] / 0.5
+    raw[5] = y[0] / 0.1
+    raw[6] = y[1] / 0.1
+    raw[7] = x[3] / 0.5
+    raw[8] = x[4] / 0.5
+    raw[9] = x[5] / 0.5
+    raw[10] = hdot / 20.0
+    raw[11] = integ[0]
+    raw[12] = integ[1]
+    raw[13] = integ[2]
+    for c in range(6):
+        lo = table[c, 0]
+        hi = table[c, 1]
+        raw[14 + c] = 2.0 * (act[c] - lo) / (hi - lo) - 1.0
+        raw[20 + c] = 1.0 if t >= detect[c] else 0.0
+    for i in range(N_OBS):
+        v = raw[i]
+        if i < 20:  # sensors are noisy; the detection flags are not
+            v += noise[i] + bias[i]
+        obs[i] = min(max(v, -OBS_CLIP), OBS_CLIP)
+
+
+@njit(cache=True)
+def _task_step(
+    x,
+    act,
+    jam,
+    action,
+    ucen,
+    auth,
+    fault,
+    wind,
+    t,
+    n_sub,
+    p,
+    table,
+    ideal,
+    ref,
+    integ,
+    detect,
+    prev_a,
+    noise,
+    bias,
+    cfg,
+    y,
+    obs,
+    terms,
+    work,
+    tmp,
+):
+    """One decision step of one aircraft; returns (reward, termination code).
+    ``work`` is ``WORK_SHAPE`` scratch, ``tmp`` scratch of length ``N_TMP``."""
+    dt_ctrl = cfg[_C_DT]
+    dt = dt_ctrl / n_sub
+    cmd = tmp[0:6]
+    du = 0.0
+    for c in range(6):
+        a = min(max(action[c], -1.0), 1.0)
+        du += abs(a - prev_a[c])
+        prev_a[c] = a
+        if cfg[_C_ABS] > 0.0:
+            cmd[c] = table[c, 0] + 0.5 * (a + 1.0) * (table[c, 1] - table[c, 0])
+        else:
+            cmd[c] = ucen[c] + a * auth[c]
+    du /= 6.0
+    status = advance(x, act, jam, cmd, fault, wind, t, dt, n_sub, p, table, ideal, y, work)
+    t_new = t + dt_ctrl
+    for k in range(7):
+        terms[k] = 0.0
+    if status != STATUS_OK:
+        for i in range(N_OBS):
+            obs[i] = 0.0
+        terms[6] = -cfg[_C_PEN]
+        return -cfg[_C_PEN], _T_NONFINITE
+    V = y[2]
+    e = tmp[6:12]
+    e[0] = x[11] - ref[0]
+    e[1] = V - ref[1]
+    e[2] = (x[8] - ref[2] + math.pi) % (2.0 * math.pi) - math.pi
+    e[3] = x[6]
+    e[4] = y[1]
+    e[5] = du
+    reward = 1.0
+    for k in range(6):
+        c = min(abs(e[k]) / cfg[_C_S + k], 1.0)
+        terms[k] = -cfg[_C_W + k] * c
+        reward += terms[k]
+    reward = max(reward, 0.0)  # weights sum to <= 1; only rounding could go below 0
+    for k in range(3):
+        integ[k] = min(max(integ[k] + e[k] / cfg[_C_S + k] * dt_ctrl / INTEGRAL_TIME_S, -OBS_CLIP), OBS_CLIP)
+    _observe(x, y, act, t_new, ref, integ, detect, table, noise, bias, obs, tmp[12 : 12 + N_OBS])
+    code = 0
+    if x[11] <= 0.0:
+        code = _T_GROUND
+    elif y[0] > cfg[_C_ALPHA_MAX] or y[0] < cfg[_C_ALPHA_MIN]:
+        code = _T_STALL
+    elif V > cfg[_C_VMAX]:
+        code = _T_OVER
+    elif V < cfg[_C_VMIN]:
+        code = _T_UNDER
+    elif y[7] > cfg[_C_NZMAX] or y[7] < cfg[_C_NZMIN]:
+        code = _T_LOAD
+    elif abs(x[6]) > cfg[_C_PHIMAX] or abs(x[7]) > cfg[_C_THMAX]:
+        code = _T_ATT
+    elif ref[0] - x[11] > cfg[_C_ALTLOSS]:
+        code = _T_ALT
+    if code != 0:
+        terms[6] = -cfg[_C_PEN]
+        return -cfg[_C_PEN], code
+    return reward, 0
+
+
+@njit(cache=True)
+def _batch_serial(
+    X,
+    ACT,
+    JAM,
+    A,
+    UCEN,
+    auth,
+    FAULT,
+    WIND,
+    T,
+    n_sub,
+    p,
+    table,
+    ideal,
+    REF,
+    INTEG,
+    DETECT,
+    PREV,
+    NOISE,
+    BIAS,
+    cfg,
+    Y,
+    OBS,
+    TERMS,
+    R,
+    CODE,
+):
+    work = np.empty(WORK_SHAPE)
+    tmp = np.empty(N_TMP)
+    for n in range(X.shape[0]):
+        R[n], CODE[n] = _task_step(
+            X[n],
+            ACT[n],
+            JAM[n],
+            A[n],
+            UCEN[n],
+            auth,
+            FAULT[n],
+            WIND[n],
+            T[n],
+            n_sub,
+            p,
+            table,
+            ideal,
+            REF[n],
+            INTEG[n],
+            DETECT[n],
+            PREV[n],
+            NOISE[n],
+            BIAS[n],
+            cfg,
+            Y[n],
+            OBS[n],
+            TERMS[n],
+            work,
+            tmp,
+        )
+
+
+@njit(cache=True, parallel=True)
+def _batch_parallel(
+    X,
+    ACT,
+    JAM,
+    A,
+    UCEN,
+    auth,
+    FAULT,
+    WIND,
+    T,
+    n_sub,
+    p,
+    table,
+    ideal,
+    REF,
+    INTEG,
+    DETECT,
+    PREV,
+    NOISE,
+    BIAS,
+    cfg,
+    Y,
+    OBS,
+    TERMS,
+    R,
+    CODE,
+):
+    work = np.empty((X.shape[0], *WORK_SHAPE))
+    tmp = np.empty((X.shape[0], N_TMP))
+    for n in prange(X.shape[0]):
+        R[n], CODE[n] = _task_step(
+            X[n],
+            ACT[n],
+            JAM[n],
+            A[n],
+            UCEN[n],
+            auth,
+            FAULT[n],
+            WIND[n],
+            T[n],
+            n_sub,
+            p,
+            table,
+            ideal,
+            REF[n],
+            INTEG[n],
+            DETECT[n],
+            PREV[n],
+            NOISE[n],
+            BIAS[n],
+            cfg,
+            Y[n],
+            OBS[n],
+            TERMS[n],
+            work[n],
+            tmp[n],
+        )
+
+
+def _pair(name: str, v: Sequence[float], lo: float = -math.inf, hi: float = math.inf) -> tuple[float, float]:
+    try:
+        a, b = (float(v[0]), float(v[1]))
+    except (TypeError, ValueError, IndexError):
+        raise ValueError(f"{name} = {v!r} must be a (low, high) pair of numbers") from None
+    if len(v) != 2 or not (math.isfinite(a) and math.isfinite(b) and lo <= a <= b <= hi):
+        raise ValueError(f"{name} = {v!r} must be (low, high) with {lo} <= low <= high <= {hi}")
+    return a, b
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskConfig:
+    """Everything that defines the task; see ``FaultAircraftEnv`` for the meaning of each field."""
+
+    aircraft: str | None = None
+    control_hz: float = 20.0
+    substep_s: float = 0.025
+    episode_s: float = 60.0
+    ideal_actuators: bool = False
+    action_mode: str = "trim_offset"
+    altitude_range_m: tuple[float, float] = (3500.0, 4500.0)
+    mach_range: tuple[float, float] = (0.45, 0.55)
+    heading_range_deg: tuple[float, float] = (0.0, 360.0)
+    failure_types: tuple[str, ...] = ("engine_out", "rudder_jam", "elevator_jam")
+    failure_probabilities: tuple[float, ...] | None = None
+    onset_range_s: tuple[float, float] = (5.0, 15.0)
+    engine_ramp_s: float = 5.0
+    thrust_remaining_range: tuple[float, float] = (0.0, 0.0)
+    jam_range_deg: Mapping[str, tuple[float, float]] | None = None
+    detection: str = "delayed"
+    detection_delay_s: float = 0.5
+    turbulence: str | None = None
+    wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    sensor_noise: float = 0.0
+    sensor_bias: float = 0.0
+    w_altitude: float = 0.3
+    w_airspeed: float = 0.2
+    w_heading: float = 0.2
+    w_bank: float = 0.1
+    w_sideslip: float = 0.1
+    w_smoothness: float = 0.1
+    altitude_scale_m: float = 50.0
+    airspeed_scale_m_s: float = 5.0
+    heading_scale_deg: float = 10.0
+    bank_scale_deg: float = 10.0
+    sideslip_scale_deg: float = 2.0
+    smoothness_scale: float = 0.05
+    crash_penalty: float | None = None
+    max_altitude_loss_m: float | None = 1000.0
+    envelope_limits: bool = True
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.control_hz) and 1.0 <= self.control_hz <= 200.0):
+            raise ValueError(f"control_hz = {self.control_hz!r} must be in [1, 200] Hz")
+        n_sub = self.n_substeps
+        if (
+            not (math.isfinite(self.substep_s) and 0 < self.substep_s <= 0.05)
+            or abs(n_sub * self.substep_s - 1.0 / self.control_hz) > 1e-9
+        ):
+            raise ValueError(
+                f"substep_s = {self.substep_s!r} must divide the control step 1/{self.control_hz} s "
+                "and be at most 0.05 s"
+            )
+        if not (math.isfinite(self.episode_s) and self.episode_s > 0):
+            raise ValueError(f"episode_s = {self.episode_s!r} must be a positive number of seconds")
+        if self.action_mode not in ("trim_offset", "absolute"):
+            raise ValueError(f"action_mode = {self.action_mode!r}: allowed 'trim_offset' or 'absolute'")
+        if self.detection not in ("none", "delayed", "instant"):
+            raise ValueError(f"detection = {self.detection!r}: allowed 'none', 'delayed' or 'instant'")
+        if not (math.isfinite(self.detection_delay_s) and self.detection_delay_s >= 0):
+            raise ValueError(f"detection_delay_s = {self.detection_delay_s!r} must be >= 0")
+        _pair("altitude_range_m", self.altitude_range_m, 100.0, 12000.0)
+        _pair("mach_range", self.mach_range, 0.2, 0.8)
+        _pair("heading_range_deg", self.heading_range_deg, -360.0, 720.0)
+        if self.turbulence not in (None, "light", "moderate", "severe"):
+            raise ValueError(f"turbulence = {self.turbulence!r}: allowed None, 'light', 'moderate', 'severe'")
+        for name in (
+            "sensor_noise",
+            "sensor_bias",
+            "w_altitude",
+            "w_airspeed",
+            "w_heading",
+            "w_bank",
+            "w_sideslip",
+            "w_smoothness",
+        ):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} = {v!r} must be a non-negative number")
+        wsum = self.w_altitude + self.w_airspeed + self.w_heading + self.w_bank + self.w_sideslip + self.w_smoothness
+        if wsum > 1.0 + 1e-9:
+            raise ValueError(
+                f"reward weights sum to {wsum:.4g}; they must sum to at most 1 so the step reward stays in [0, 1]"
+            )
+        for name in (
+            "altitude_scale_m",
+            "airspeed_scale_m_s",
+            "heading_scale_deg",
+            "bank_scale_deg",
+            "sideslip_scale_deg",
+            "smoothness_scale",
+        ):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} = {v!r} must be positive")
+        if self.crash_penalty is not None and not (math.isfinite(self.crash_penalty) and self.crash_penalty >= 0):
+            raise ValueError(f"crash_penalty = {self.crash_penalty!r} must be a non-negative number or None")
+        if self.max_altitude_loss_m is not None and not self.max_altitude_loss_m > 0:
+            raise ValueError(f"max_altitude_loss_m = {self.max_altitude_loss_m!r} must be positive or None")
+        if len(self.wind_ned_m_s) != 3 or not all(math.isfinite(float(w)) for w in self.wind_ned_m_s):
+            raise ValueError(f"wind_ned_m_s = {self.wind_ned_m_s!r} must be three finite numbers (m/s)")
+        self.sampler()  # validates failure types, probabilities and ranges
+
+    @property
+    def n_substeps(self) -> int:
+        return max(1, round(1.0 / (self.control_hz * self.substep_s)))
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.control_hz
+
+    @property
+    def episode_steps(self) -> int:
+        return round(self.episode_s * self.control_hz)
+
+    @property
+    def penalty(self) -> float:
+        """Crash penalty; by default the episode length in steps, so that a crash's return
+        (at most steps flown - penalty < 0) is below that of any flight that stays up (>= 0)."""
+        return float(self.episode_steps) if self.crash_penalty is None else float(self.crash_penalty)
+
+    def sampler(self) -> FailureSampler:
+        kw: dict[str, Any] = {}
+        if self.jam_range_deg is not None:
+            kw["jam_range_deg"] = dict(FailureSampler().jam_range_deg) | {
+                k: tuple(v) for k, v in self.jam_range_deg.items()
+            }
+        return FailureSampler(
+            types=tuple(self.failure_types),
+            probabilities=None if self.failure_probabilities is None else tuple(self.failure_probabilities),
+            onset_range_s=tuple(self.onset_range_s),
+            engine_ramp_s=self.engine_ramp_s,
+            thrust_remaining_range=tuple(self.thrust_remaining_range),
+            **kw,
+        )
+
+    def load_params(self) -> AircraftParams:
+        return default_params() if self.aircraft is None else load_params(Path(self.aircraft))
+
+
+_INITIAL_KEYS = {"altitude_m", "mach", "heading_deg"}
+_OPTION_KEYS = {"failure", "initial"}
+
+
+class FaultTask:
+    """N aircraft flying the fault-recovery task (see module docstring)."""
+
+    def __init__(self, config: TaskConfig, n: int):
+        self.config = config
+        self.n = n
+        self.params = config.load_params()
+        self._table = actuator_table(self.params)
+        self._sampler = config.sampler()
+        self._nominal = trim_normal(self.params)
+        c = config
+        cfg = np.zeros(_N_CFG)
+        cfg[_C_W : _C_W + 6] = (c.w_altitude, c.w_airspeed, c.w_heading, c.w_bank, c.w_sideslip, c.w_smoothness)
+        cfg[_C_S : _C_S + 6] = (
+            c.altitude_scale_m,
+            c.airspeed_scale_m_s,
+            math.radians(c.heading_scale_deg),
+            math.radians(c.bank_scale_deg),
+            math.radians(c.sideslip_scale_deg),
+            c.smoothness_scale,
+        )
+        cfg[_C_PEN] = c.penalty
+        cfg[_C_ALTLOSS] = math.inf if c.max_altitude_loss_m is None else c.max_altitude_loss_m
+        cfg[_C_ABS] = 1.0 if c.action_mode == "absolute" else 0.0
+        cfg[_C_DT] = c.dt
+        pr = self.params
+        cfg[_C_ALPHA_MAX], cfg[_C_ALPHA_MIN] = pr.alpha_stall, pr.alpha_min
+        cfg[_C_VMAX], cfg[_C_VMIN] = pr.V_max, pr.V_min
+        cfg[_C_NZMAX], cfg[_C_NZMIN] = pr.nz_max, pr.nz_min
+        cfg[_C_PHIMAX], cfg[_C_THMAX] = pr.phi_max, pr.theta_max
+        if not c.envelope_limits:  # only ground impact, altitude loss and blow-ups end an episode
+            cfg[_C_ALPHA_MAX] = cfg[_C_VMAX] = cfg[_C_NZMAX] = cfg[_C_PHIMAX] = cfg[_C_THMAX] = math.inf
+            cfg[_C_ALPHA_MIN] = cfg[_C_VMIN] = cfg[_C_NZMIN] = -math.inf
+        self._cfg = cfg
+        self._auth = ACTION_AUTHORITY.copy()
+        self.X = np.zeros((n, 12))
+        self.ACT = np.zeros((n, 6))
+        self.JAM = np.full((n, 4), np.nan)
+        self.FAULT = np.zeros((n, 14))
+        self.WIND = np.zeros((n, 3))
+        self.T = np.zeros(n)
+        self.REF = np.zeros((n, 3))
+        self.INTEG = np.zeros((n, 3))
+        self.DETECT = np.full((n, 6), np.inf)
+        self.PREV = np.zeros((n, 6))
+        self.UCEN = np.zeros((n, 6))
+        self.NOISE = np.zeros((n, N_OBS))
+        self.BIAS = np.zeros((n, N_OBS))
+        self.Y = np.zeros((n, N_OUT))
+        self.OBS = np.zeros((n, N_OBS), dtype=np.float32)
+        self.TERMS = np.zeros((n, 7))
+        self.R = np.zeros(n)
+        self.CODE = np.zeros(n, dtype=np.int64)
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.trims: list[TrimResult | None] = [None] * n
+        self.failures: list[tuple] = [()] * n
+        self.failure_specs: list[list[dict]] = [[] for _ in range(n)]
+        self.recoverable = np.ones(n, dtype=bool)
+        self.recoverable_reason: list[str] = [""] * n
+        self._wind_mean = np.asarray(config.wind_ned_m_s, dtype=float)
+        self._turb = None
+        if config.turbulence is not None:
+            self._turb = DrydenTurbulence(config.turbulence, n, config.dt, self._nominal.condition.airspeed)
+        self._noisy = config.sensor_noise > 0.0
+
+    # -- reset ----------------------------------------------------------------------------
+    def reset_one(self, i: int, rng: np.random.Generator, options: Mapping[str, Any] | None = None) -> None:
+        """Trimmed cruise for aircraft i with a drawn (or given) initial condition and failure."""
+        options = dict(options or {})
+        extra = set(options) - _OPTION_KEYS
+        if extra:
+            raise ValueError(f"unknown reset option(s) {sorted(extra)}; allowed: {sorted(_OPTION_KEYS)}")
+        c = self.config
+        init = options.get("initial") or {}
+        if not isinstance(init, Mapping):
+            raise ValueError(f"options['initial'] must be a dict with keys {sorted(_INITIAL_KEYS)}, got {init!r}")
+        bad = set(init) - _INITIAL_KEYS
+        if bad:
+            raise ValueError(f"unknown key(s) {sorted(bad)} in options['initial']; allowed: {sorted(_INITIAL_KEYS)}")
+        # draw every random number in a fixed order, whether or not an option overrides it
+        h = float(rng.uniform(*c.altitude_range_m))
+        mach = float(rng.uniform(*c.mach_range))
+        hdg = float(rng.uniform(*c.heading_range_deg))
+        drawn = self._sampler.sample(rng)
+        h = _number(init, "altitude_m", h, 100.0, 12000.0)
+        mach = _number(init, "mach", mach, 0.2, 0.8)
+        hdg = _number(init, "heading_deg", hdg, -360.0, 720.0)
+        spec = options["failure"] if "failure" in options else drawn
+        failures = parse_failures(spec)
+        self.FAULT[i] = compile_failures(failures, self.params)
+        cond = FlightCondition(altitude_m=h, mach=mach, psi=math.radians(hdg))
+        if not self.params.V_min < cond.airspeed < self.params.V_max:
+            raise ValueError(
+                f"initial condition h = {h:.0f} m, Mach {mach:.3f} gives V = {cond.airspeed:.1f} m/s, "
+                f"outside the envelope ({self.params.V_min:.0f}, {self.params.V_max:.0f}) m/s"
+            )
+        try:
+            tr = trim_normal(self.params, cond, initial=self._nominal.values)
+        except TrimError as exc:
+            raise ValueError(f"no cruise trim at h = {h:.0f} m, Mach {mach:.3f}: {exc}") from exc
+        self.trims[i] = tr
+        self.failures[i] = failures
+        self.failure_specs[i] = failures_to_spec(failures)
+        self.X[i] = tr.x
+        self.ACT[i] = tr.u
+        self.UCEN[i] = tr.u
+        self.JAM[i] = np.nan
+        self.T[i] = 0.0
+        self.steps[i] = 0
+        _, y = derivatives(tr.x, tr.u, self.params, with_outputs=True)
+        self.Y[i] = y
+        self.REF[i] = (h, y[2], cond.psi)
+        self.INTEG[i] = 0.0
+        self.PREV[i] = (
+            0.0
+            if c.action_mode == "trim_offset"
+            else (2.0 * (tr.u - self._table[:, 0]) / (self._table[:, 1] - self._table[:, 0]) - 1.0)
+        )
+        self.DETECT[i] = np.inf
+        if c.detection != "none":
+            delay = c.detection_delay_s if c.detection == "delayed" else 0.0
+            for f in failures:
+                ch = (f.engine - 1) if hasattr(f, "engine") else f.channel
+                self.DETECT[i, ch] = f.onset_s + delay
+        self.BIAS[i] = rng.normal(0.0, c.sensor_bias, N_OBS) if c.sensor_bias > 0 else 0.0
+        self.BIAS[i, 20:] = 0.0
+        self.NOISE[i] = 0.0
+        if self._turb is not None:
+            self._turb.reset(i, rng)
+        self.WIND[i] = self._wind_mean
+        try:
+            if failures:
+                trim_for_failures(
+                    self.params,
+                    cond,
+                    failures,
+                    tr.u,
+                    jam_positions={
+                        f.channel: tr.u[f.channel] for f in failures if hasattr(f, "channel") and f.angle_rad is None
+                    },
+                    initial=tr.values,
+                )
+            self.recoverable[i], self.recoverable_reason[i] = True, ""
+        except TrimError as exc:
+            self.recoverable[i], self.recoverable_reason[i] = False, str(exc)
+        if self._noisy:
+            self.NOISE[i, :20] = rng.normal(0.0, c.sensor_noise, 20)
+        _observe(
+            self.X[i],
+            self.Y[i],
+            self.ACT[i],
+            0.0,
+            self.REF[i],
+            self.INTEG[i],
+            self.DETECT[i],
+            self._table,
+            self.NOISE[i],
+            self.BIAS[i],
+            self.OBS[i],
+            np.empty(N_OBS),
+        )
+
+    # -- step -----------------------------------------------------------------------------
+    def step(self, actions: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
+        """Advance all aircraft one decision step; results in OBS, R, CODE, TERMS."""
+        if self._turb is not None:
+            for i in range(self.n):
+                g = self._turb.step_one(i, rngs[i])
+                _body_to_ned(self.X[i], g, self.WIND[i])
+                self.WIND[i] += self._wind_mean
+        if self._noisy:
+            for i in range(self.n):
+                self.NOISE[i, :20] = rngs[i].normal(0.0, self.config.sensor_noise, 20)
+        fn = _batch_parallel if self.n >= PARALLEL_MIN_BATCH else _batch_serial
+        fn(
+            self.X,
+            self.ACT,
+            self.JAM,
+            actions,
+            self.UCEN,
+            self._auth,
+            self.FAULT,
+            self.WIND,
+            self.T,
+            self.config.n_substeps,
+            self.params.packed(),
+            self._table,
+            self.config.ideal_actuators,
+            self.REF,
+            self.INTEG,
+            self.DETECT,
+            self.PREV,
+            self.NOISE,
+            self.BIAS,
+            self._cfg,
+            self.Y,
+            self.OBS,
+            self.TERMS,
+            self.R,
+            self.CODE,
+        )
+        self.T += self.config.dt
+        self.steps += 1
+
+    # -- information ----------------------------------------------------------------------
+    def info_one(self, i: int) -> dict[str, Any]:
+        """The per-step info of aircraft i (SI units)."""
+        y = self.Y[i]
+        info: dict[str, Any] = {
+            "t": float(self.T[i]),
+            "state": self.X[i].copy(),
+            "effectors": self.ACT[i].copy(),
+            "airspeed": float(y[2]),
+            "alpha": float(y[0]),
+            "beta": float(y[1]),
+            "nz": float(y[7]),
+            "reference": {
+                "altitude_m": float(self.REF[i, 0]),
+                "airspeed_m_s": float(self.REF[i, 1]),
+                "heading": float(self.REF[i, 2]),
+            },
+            "failure": self.failure_specs[i],
+            "failure_active": bool(any(self.T[i] >= f.onset_s for f in self.failures[i])),
+            "recoverable": bool(self.recoverable[i]),
+            "reward_terms": dict(zip(REWARD_TERMS, self.TERMS[i].tolist(), strict=True)),
+        }
+        if not self.recoverable[i]:
+            info["recoverable_reason"] = self.recoverable_reason[i]
+        if self.CODE[i]:
+            info["termination"] = TERMINATION_REASONS[int(self.CODE[i])]
+        return info
+
+    def failed_mask(self, i: int) -> np.ndarray:
+        return failed_channels(self.failures[i])
+
+
+def _number(d: Mapping[str, Any], key: str, default: float, lo: float, hi: float) -> float:
+    if key not in d:
+        return default
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not lo <= v <= hi:
+        raise ValueError(f"options['initial'][{key!r}] = {v!r} must be a number in [{lo}, {hi}]")
+    return float(v)
+
+
+@njit(cache=True)
+def _body_to_ned(x, v, out):
+    """out = C_bn v: a body-axis vector in north-east-down axes (scalar, deterministic)."""
+    cf, sf = math.cos(x[6]), math.sin(x[6])
+    ct, st = math.cos(x[7]), math.sin(x[7])
+    cp, sp = math.cos(x[8]), math.sin(x[8])
+    out[0] = ct * cp * v[0] + (sf * st * cp - cf * sp) * v[1] + (cf * st * cp + sf * sp) * v[2]
+    out[1] = ct * sp * v[0] + (sf * st * sp + cf * cp) * v[1] + (cf * st * sp - sf * cp) * v[2]
+    out[2] = -st * v[0] + sf * ct * v[1] + cf * ct * v[2]

@@ -1,0 +1,311 @@
+"""FaultAircraft-v0: API conformance, determinism, batching, termination and bad input."""
+
+import math
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import fault_aircraft_env  # noqa: F401
+from fault_aircraft_env.env import FaultAircraftEnv
+from fault_aircraft_env.failures import FailureError
+
+THESIS_INIT = {"altitude_m": 4000.0, "mach": 0.5, "heading_deg": 0.0}
+NO_FAILURE = {"failure": {"type": "none"}}
+
+
+def test_make_with_and_without_import():
+    env = gym.make("fault_aircraft_env:FaultAircraft-v0")
+    assert env.spec.max_episode_steps == 1200
+    assert env.observation_space.shape == (26,) and env.action_space.shape == (6,)
+    assert env.action_space.dtype == np.float32 and np.all(env.action_space.low == -1)
+    env2 = gym.make("FaultAircraft-v0")
+    assert env2.unwrapped.dt == pytest.approx(0.05)
+
+
+def test_gymnasium_and_sb3_checkers_pass_without_warnings():
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(gym.make("FaultAircraft-v0").unwrapped, skip_render_check=True)
+        sb3_check_env(FaultAircraftEnv(), warn=True)
+        check_env(gym.make("FaultAircraft-v0", render_mode="rgb_array").unwrapped)
+
+
+def _rollout(env, seed, n, action_seed=1, options=None):
+    obs, _ = env.reset(seed=seed, options=options)
+    rng = np.random.default_rng(action_seed)
+    out = [obs]
+    rewards = []
+    for _ in range(n):
+        a = (0.05 * rng.standard_normal(6)).astype(np.float32)
+        obs, r, te, tr, info = env.step(a)
+        out.append(obs)
+        rewards.append(r)
+        if te or tr:
+            obs, _ = env.reset()
+            out.append(obs)
+    return np.array(out), np.array(rewards)
+
+
+def test_same_seed_bit_identical():
+    kw = {"turbulence": "moderate", "sensor_noise": 0.02, "sensor_bias": 0.01}
+    a = _rollout(FaultAircraftEnv(**kw), 123, 400)
+    b = _rollout(FaultAircraftEnv(**kw), 123, 400)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    c = _rollout(FaultAircraftEnv(**kw), 124, 400)
+    assert not np.array_equal(a[0][:50], c[0][:50])
+
+
+def test_batched_equals_single_envs():
+    n, steps, seed = 4, 260, 7
+    kw = {"turbulence": "light", "sensor_noise": 0.01}
+    venv = gym.make_vec("FaultAircraft-v0", num_envs=n, max_episode_steps=100, **kw)
+    assert isinstance(venv, gym.vector.VectorEnv)
+    singles = [gym.wrappers.TimeLimit(FaultAircraftEnv(**kw), 100) for _ in range(n)]
+    vobs, _ = venv.reset(seed=seed)
+    sobs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(singles)])
+    np.testing.assert_array_equal(vobs, sobs)
+    rng = np.random.default_rng(0)
+    n_done = 0
+    for _ in range(steps):
+        acts = (0.3 * rng.standard_normal((n, 6))).astype(np.float32)
+        vobs, vr, vte, vtr, vinfo = venv.step(acts)
+        for i, e in enumerate(singles):
+            o, r, te, tr, info = e.step(acts[i])
+            assert (te, tr) == (bool(vte[i]), bool(vtr[i]))
+            assert r == vr[i]
+            if te or tr:
+                n_done += 1
+                np.testing.assert_array_equal(vinfo["final_obs"][i], o)
+                o, _ = e.reset()
+            np.testing.assert_array_equal(vobs[i], o)
+    assert n_done >= n * 2  # autoreset was exercised
+
+
+def test_observations_stay_in_space_and_rewards_in_bounds():
+    env = FaultAircraftEnv(turbulence="severe", sensor_noise=0.05, sensor_bias=0.05)
+    penalty = env.config.penalty
+    rng = np.random.default_rng(5)
+    env.reset(seed=5)
+    for _ in range(3000):
+        obs, r, te, tr, _ = env.step(rng.uniform(-1, 1, 6).astype(np.float32))
+        assert env.observation_space.contains(obs)
+        assert 0.0 <= r <= 1.0 or (te and r == -penalty)
+        if te or tr:
+            env.reset()
+
+
+def test_pickle_round_trip_continues_identically():
+    env = FaultAircraftEnv(turbulence="light")
+    env.reset(seed=3)
+    for _ in range(50):
+        env.step(np.full(6, 0.01, np.float32))
+    clone = pickle.loads(pickle.dumps(env))
+    a = np.full(6, -0.02, np.float32)
+    for _ in range(50):
+        o1 = env.step(a)
+        o2 = clone.step(a)
+        np.testing.assert_array_equal(o1[0], o2[0])
+        assert o1[1] == o2[1]
+
+
+def _until_termination(action, options, steps=2400, **kw):
+    env = FaultAircraftEnv(**kw)
+    env.reset(seed=0, options=options)
+    for _ in range(steps):
+        _, r, te, _, info = env.step(np.asarray(action, np.float32))
+        if te:
+            assert r == -env.config.penalty and info["reward_terms"]["crash"] == r
+            return info["termination"], info["t"]
+    return None, info["t"]
+
+
+@pytest.mark.parametrize(
+    ("action", "options", "kw", "reason"),
+    [
+        ([0, 0, -1, 0, 0, 0], NO_FAILURE, {}, "stall"),
+        ([0, 0, -0.3, 0, 0, 0], {**NO_FAILURE, "initial": {"mach": 0.7, "altitude_m": 3000.0}}, {}, "load_factor"),
+        ([1, 1, 0, 0, 0, 0], {**NO_FAILURE, "initial": {"mach": 0.76, "altitude_m": 3000.0}}, {}, "overspeed"),
+        ([0, 0, 0, 0.3, 0, 0], NO_FAILURE, {}, "attitude"),
+        (
+            [0, 0, 0.02, 0, 0, 0],
+            {**NO_FAILURE, "initial": {"altitude_m": 300.0}},
+            {"max_altitude_loss_m": None},
+            "ground_impact",
+        ),
+        (
+            [0] * 6,
+            {"failure": {"type": "engine_out", "engine": 1, "onset_s": 5.0}},
+            {"max_altitude_loss_m": 200.0, "envelope_limits": False},
+            "altitude_loss",
+        ),
+    ],
+)
+def test_each_termination_reason_can_be_provoked(action, options, kw, reason):
+    assert _until_termination(action, options, **kw)[0] == reason
+
+
+def test_underspeed_and_nonfinite_terminations():
+    env = FaultAircraftEnv()
+    env.reset(seed=0, options=NO_FAILURE)
+    env.unwrapped.task.X[0, :3] *= 55.0 / 162.0  # a sudden speed loss, same alpha
+    assert env.step(np.zeros(6, np.float32))[4]["termination"] in ("underspeed", "stall")
+    env.reset(seed=0, options=NO_FAILURE)
+    env.unwrapped.task.X[0, 2] = np.nan  # a blown-up state ends the episode, never raises
+    obs, _, te, _, info = env.step(np.zeros(6, np.float32))
+    assert te and info["termination"] == "nonfinite" and np.all(np.isfinite(obs))
+
+
+@pytest.mark.parametrize(
+    ("failure", "expected_s"),
+    [
+        ({"type": "engine_out", "engine": 1, "onset_s": 10.0, "ramp_s": 5.0}, 46.2),
+        ({"type": "engine_out", "engine": 2, "onset_s": 10.0, "ramp_s": 5.0}, 46.2),  # mirror image
+        ({"type": "rudder_jam", "angle_deg": 2.0, "onset_s": 10.0}, 35.1),
+    ],
+)
+def test_thesis_scenarios_through_reset_options(failure, expected_s):
+    # AIRCRAFT.md reference run at dt = 0.02 s; the env's 0.025 s substeps stay within 0.15 s
+    reason, t = _until_termination(
+        [0] * 6,
+        {"failure": failure, "initial": THESIS_INIT},
+        steps=3000,
+        episode_s=150.0,
+        ideal_actuators=True,
+        envelope_limits=False,
+        max_altitude_loss_m=None,
+    )
+    assert reason == "ground_impact"
+    assert t - 10.0 == pytest.approx(expected_s, abs=0.15)
+
+
+def test_info_carries_truth_and_detection_is_delayed():
+    env = FaultAircraftEnv(detection="delayed", detection_delay_s=0.5)
+    _, info = env.reset(seed=0, options={"failure": {"type": "rudder_jam", "angle_deg": 2.0, "onset_s": 1.0}})
+    assert info["failure"] == [{"type": "rudder_jam", "angle_deg": pytest.approx(2.0), "onset_s": 1.0}]
+    assert info["recoverable"] and info["state"].shape == (12,)
+    flags = []
+    for _ in range(40):
+        obs, _, _, _, info = env.step(np.zeros(6, np.float32))
+        flags.append((info["t"], obs[24], info["failure_active"]))
+    detected = [t for t, f, _ in flags if f == 1.0]
+    assert detected[0] == pytest.approx(1.5, abs=1e-9)  # onset + delay
+    assert [t for t, _, a in flags if a][0] == pytest.approx(1.0, abs=1e-9)
+    # the jammed rudder reached 2 deg through its 0.05 s lag: exp(-1 s / 0.05 s) of the way left
+    assert math.degrees(info["effectors"][4]) == pytest.approx(2.0, abs=1e-7)
+    env_none = FaultAircraftEnv(detection="none")
+    env_none.reset(seed=0, options={"failure": {"type": "rudder_jam", "angle_deg": 2.0, "onset_s": 0.1}})
+    assert all(env_none.step(np.zeros(6, np.float32))[0][20:].sum() == 0 for _ in range(20))
+
+
+def test_unrecoverable_scenario_is_labelled():
+    env = FaultAircraftEnv()
+    _, info = env.reset(seed=0, options={"failure": {"type": "rudder_jam", "angle_deg": 25.0, "onset_s": 5.0}})
+    assert info["recoverable"] is False and "outside its travel" in info["recoverable_reason"]
+
+
+def test_zero_action_holds_trim_before_failure():
+    env = FaultAircraftEnv()
+    obs0, _ = env.reset(seed=1, options=NO_FAILURE)
+    for _ in range(200):
+        obs, r, *_ = env.step(np.zeros(6, np.float32))
+    assert r == pytest.approx(1.0, abs=1e-6)
+    np.testing.assert_allclose(obs[:14], obs0[:14], atol=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("action", "message"),
+    [
+        ([np.nan, 0, 0, 0, 0, 0], "NaN or inf at index [0]"),
+        ([0, 0, np.inf, 0, 0, 0], "NaN or inf at index [2]"),
+        ([0, 0, 0], "shape (6,)"),
+        (["a"] * 6, "real numeric array"),
+        (np.zeros(6, dtype=complex), "real numeric array"),
+    ],
+)
+def test_bad_actions_raise_clear_errors(action, message):
+    env = FaultAircraftEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError) as exc:
+        env.step(action)
+    assert message in str(exc.value)
+
+
+def test_huge_actions_are_clipped():
+    env = FaultAircraftEnv()
+    env.reset(seed=0, options=NO_FAILURE)
+    obs, *_ = env.step(np.full(6, 1e30))
+    assert np.all(np.isfinite(obs))
+
+
+@pytest.mark.parametrize(
+    ("options", "error", "message"),
+    [
+        ({"failure": {"type": "engine_out", "engine": 3}}, FailureError, "allowed engines are 1 (left) and 2 (right)"),
+        ({"failure": {"type": "teleport"}}, FailureError, "allowed types"),
+        ({"failure": {"type": "rudder_jam", "angle_deg": 99}}, FailureError, "outside the rudder's travel"),
+        ({"initial": {"altitude_m": "high"}}, ValueError, "options['initial']['altitude_m']"),
+        ({"initial": {"speed": 3}}, ValueError, "unknown key(s) ['speed']"),
+        ({"initial": {"mach": 0.8, "altitude_m": 3000.0}}, ValueError, "outside the envelope"),
+        ({"fail": {}}, ValueError, "unknown reset option(s) ['fail']"),
+    ],
+)
+def test_bad_reset_options(options, error, message):
+    env = FaultAircraftEnv()
+    with pytest.raises(error) as exc:
+        env.reset(seed=0, options=options)
+    assert message in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"detection": "psychic"}, "detection = 'psychic'"),
+        ({"failure_types": ("engine_out", "meteor")}, "failure type 'meteor' is unknown"),
+        ({"turbulence": "extreme"}, "turbulence = 'extreme'"),
+        ({"w_altitude": 0.9}, "must sum to at most 1"),
+        ({"control_hz": 0.0}, "control_hz"),
+        ({"aircraft": "/nonexistent.toml"}, "does not exist"),
+    ],
+)
+def test_bad_constructor_arguments(kw, message):
+    with pytest.raises(ValueError) as exc:
+        FaultAircraftEnv(**kw)
+    assert message in str(exc.value)
+
+
+def test_render_rgb_array_headless():
+    env = FaultAircraftEnv(render_mode="rgb_array")
+    env.reset(seed=0, options={"failure": {"type": "engine_out", "engine": 1, "onset_s": 0.5}})
+    for _ in range(30):
+        env.step(np.zeros(6, np.float32))
+    img = env.render()
+    assert img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8
+    assert img.std() > 10  # something is drawn
+    human = FaultAircraftEnv(render_mode="human")
+    human.reset(seed=0)
+    human.step(np.zeros(6, np.float32))
+    assert human.render() is None
+
+
+def test_vector_env_seeds_and_per_env_options():
+    venv = gym.make_vec("FaultAircraft-v0", num_envs=3)
+    opts = {
+        "envs": [
+            {"failure": {"type": "none"}},
+            {"failure": {"type": "rudder_jam", "angle_deg": 2.0, "onset_s": 1.0}},
+            {"failure": {"type": "engine_out", "engine": 2, "onset_s": 1.0}},
+        ]
+    }
+    _, info = venv.reset(seed=0, options=opts)
+    assert info["failure"][0] == [] and info["failure"][1][0]["type"] == "rudder_jam"
+    with pytest.raises(ValueError, match="NaN or inf"):
+        venv.step(np.full((3, 6), np.nan, np.float32))
+    with pytest.raises(ValueError, match="list of 3"):
+        venv.reset(options={"envs": [{}]})
