@@ -143,7 +143,7 @@ class FaultAircraftEnv(gym.Env):
         self.params = self.task.params
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (N_OBS,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (6,), np.float32)
-        self.metadata = dict(self.metadata, render_fps=int(round(self.config.control_hz)))
+        self.metadata = dict(self.metadata, render_fps=round(self.config.control_hz))
         self._dash = Dashboard() if render_mode is not None else None
 
     @property

@@ -43,7 +43,7 @@ def _rollout(env, seed, n, action_seed=1, options=None):
     rewards = []
     for _ in range(n):
         a = (0.05 * rng.standard_normal(6)).astype(np.float32)
-        obs, r, te, tr, info = env.step(a)
+        obs, r, te, tr, _info = env.step(a)
         out.append(obs)
         rewards.append(r)
         if te or tr:
@@ -77,7 +77,7 @@ def test_batched_equals_single_envs():
         acts = (0.3 * rng.standard_normal((n, 6))).astype(np.float32)
         vobs, vr, vte, vtr, vinfo = venv.step(acts)
         for i, e in enumerate(singles):
-            o, r, te, tr, info = e.step(acts[i])
+            o, r, te, tr, _info = e.step(acts[i])
             assert (te, tr) == (bool(vte[i]), bool(vtr[i]))
             assert r == vr[i]
             if te or tr:
@@ -196,7 +196,7 @@ def test_info_carries_truth_and_detection_is_delayed():
         flags.append((info["t"], obs[24], info["failure_active"]))
     detected = [t for t, f, _ in flags if f == 1.0]
     assert detected[0] == pytest.approx(1.5, abs=1e-9)  # onset + delay
-    assert [t for t, _, a in flags if a][0] == pytest.approx(1.0, abs=1e-9)
+    assert next(t for t, _, a in flags if a) == pytest.approx(1.0, abs=1e-9)
     # the jammed rudder reached 2 deg through its 0.05 s lag: exp(-1 s / 0.05 s) of the way left
     assert math.degrees(info["effectors"][4]) == pytest.approx(2.0, abs=1e-7)
     env_none = FaultAircraftEnv(detection="none")
