@@ -31,4 +31,26 @@ if ENV_ID not in registry:
         max_episode_steps=MAX_EPISODE_STEPS,
     )
 
-__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__"]
+__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__", "make", "make_vec"]
+
+
+def make(**kwargs):
+    """``gymnasium.make("FaultAircraft-v0", **kwargs)`` with the time limit matching
+    ``episode_s`` and ``control_hz`` (the registered limit fits only the defaults)."""
+    import gymnasium as gym
+
+    from .task import TaskConfig
+
+    render_mode = kwargs.pop("render_mode", None)
+    steps = TaskConfig(**kwargs).episode_steps
+    return gym.make(ENV_ID, max_episode_steps=steps, render_mode=render_mode, **kwargs)
+
+
+def make_vec(num_envs: int, **kwargs):
+    """``gymnasium.make_vec("FaultAircraft-v0", num_envs, **kwargs)`` with the matching time limit."""
+    import gymnasium as gym
+
+    from .task import TaskConfig
+
+    steps = TaskConfig(**kwargs).episode_steps
+    return gym.make_vec(ENV_ID, num_envs=num_envs, max_episode_steps=steps, **kwargs)

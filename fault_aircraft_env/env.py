@@ -61,7 +61,7 @@ class FaultAircraftEnv(gym.Env):
     lags (0.05 s, 0.1 s, engine spool 1.5 s), or act at once with ``ideal_actuators``.
     A jammed surface ignores its command. NaN or inf actions raise ``ValueError``.
 
-    **Observation** ``Box(-10, 10, (26,), float32)``, each entry value / scale, clipped:
+    **Observation** ``Box(-10, 10, (28,), float32)``, each entry value / scale, clipped:
 
     ====  ===========  =====================================================  ============
     idx   name         meaning                                                scale
@@ -73,17 +73,19 @@ class FaultAircraftEnv(gym.Env):
     5-6   alpha, beta  angle of attack, sideslip                              0.1 rad
     7-9   p, q, r      body rates                                             0.5 rad/s
     10    h_dot        climb rate                                             20 m/s
-    11-13 int_*        integrals of the three scaled tracking errors (h, V,   / 10 s
+    11    altitude     h - 4000 m (air data)                                  1000 m
+    12    airspeed     V - 160 m/s (air data)                                 40 m/s
+    13-15 int_*        integrals of the three scaled tracking errors (h, V,   / 10 s
                        psi, each error over its reward scale), held in +-10
-    14-19 pos_*        effector positions, -1..1 over travel                  travel
-    20-25 fdi_*        fault-detection signal per effector (dT1 .. ih): 1     flag
+    16-21 pos_*        effector positions, -1..1 over travel                  travel
+    22-27 fdi_*        fault-detection signal per effector (dT1 .. ih): 1     flag
                        once the failure is detected, after ``detection``
                        "delayed" (onset + ``detection_delay_s`` = 0.5 s),
                        "instant" or "none" (never)
     ====  ===========  =====================================================  ============
 
     Sensor noise (std ``sensor_noise``) and a per-episode bias (std ``sensor_bias``), in
-    these scaled units, apply to entries 0-19; the detection flags are exact. The
+    these scaled units, apply to entries 0-21; the detection flags are exact. The
     observation holds no failure truth beyond the detection signal; the failure itself
     (type, engine or surface, angle, onset) is only in ``info``.
 
@@ -111,7 +113,9 @@ class FaultAircraftEnv(gym.Env):
     "altitude_loss" (more than ``max_altitude_loss_m`` = 1000 m below the reference;
     None disables it) and "nonfinite" (the state blew up). ``envelope_limits=False``
     keeps only ground impact, altitude loss and blow-ups (the thesis runs fly to the
-    ground). Truncation at the time limit is the ``TimeLimit`` wrapper's job.
+    ground). The episode is truncated after ``episode_s``; ``gymnasium.make`` adds the
+    registered ``TimeLimit`` (1200 steps) on top, so change both together, or use
+    ``fault_aircraft_env.make(episode_s=...)``, which does.
 
     **Info**: ``t`` (s), ``state`` (12 SI values, ``state.X``), ``effectors`` (6),
     ``airspeed``, ``alpha``, ``beta``, ``nz``, ``reference``, ``failure`` (the ground truth,
@@ -166,7 +170,8 @@ class FaultAircraftEnv(gym.Env):
         if self._dash is not None:
             self._record()
         code = int(self.task.CODE[0])
-        return self.task.OBS[0].copy(), float(self.task.R[0]), code != 0, False, self.task.info_one(0)
+        truncated = code == 0 and self.task.steps[0] >= self.config.episode_steps
+        return self.task.OBS[0].copy(), float(self.task.R[0]), code != 0, bool(truncated), self.task.info_one(0)
 
     def _record(self) -> None:
         t = self.task

@@ -12,9 +12,10 @@ import dataclasses
 import math
 
 import numpy as np
+from numba import njit
 
 from .atmosphere import G0, RHO_SL
-from .dynamics import derivatives
+from .dynamics import N_OUT, derivatives, eom
 from .params import AircraftParams
 from .trim import TrimResult
 
@@ -25,6 +26,7 @@ __all__ = [
     "dimensional_derivatives",
     "linearize",
     "modes",
+    "sdc_matrix",
     "small_perturbation_model",
     "to_stability_axes",
 ]
@@ -268,3 +270,69 @@ def modes(model: LinearModel) -> dict[str, dict[str, float]]:
         out["spiral"] = {"time_constant_s": float(-1.0 / real[0]), "eigenvalue": float(real[0])}
         out["roll"] = {"time_constant_s": float(-1.0 / real[1]), "eigenvalue": float(real[1])}
     return out
+
+
+@njit(cache=True)
+def _jacobians(x, u, k1, k2, wind, p, rows, cols, rel_step, Jx, Ju):
+    """Central-difference Jacobians of eom (rows x cols of df/dx, rows x 6 of df/du)."""
+    fp = np.empty(12)
+    fm = np.empty(12)
+    y = np.empty(N_OUT)
+    xx = x.copy()
+    for j in range(cols.size):
+        c = cols[j]
+        h = rel_step * max(1.0, abs(x[c]))
+        xx[c] = x[c] + h
+        eom(xx, u, k1, k2, wind, p, fp, y)
+        xx[c] = x[c] - h
+        eom(xx, u, k1, k2, wind, p, fm, y)
+        xx[c] = x[c]
+        for i in range(rows.size):
+            Jx[i, j] = (fp[rows[i]] - fm[rows[i]]) / (2.0 * h)
+    uu = u.copy()
+    for j in range(6):
+        h = rel_step * max(1.0, abs(u[j]))
+        uu[j] = u[j] + h
+        eom(x, uu, k1, k2, wind, p, fp, y)
+        uu[j] = u[j] - h
+        eom(x, uu, k1, k2, wind, p, fm, y)
+        uu[j] = u[j]
+        for i in range(rows.size):
+            Ju[i, j] = (fp[rows[i]] - fm[rows[i]]) / (2.0 * h)
+
+
+_GL2 = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))  # Gauss-Legendre nodes on [0, 1]
+
+
+def sdc_matrix(
+    params: AircraftParams,
+    x_e: np.ndarray,
+    x: np.ndarray,
+    u: np.ndarray,
+    states,
+    thrust_available: tuple[float, float] = (1.0, 1.0),
+) -> tuple[np.ndarray, np.ndarray]:
+    """State-dependent coefficient form f(x, u) - f(x_e, u) = A(x) (x - x_e), and B(x).
+
+    A(x) is the mean-value Jacobian, the integral over s in [0, 1] of df/dx at
+    x_e + s (x - x_e), taken with two-point Gauss-Legendre quadrature (exact for f
+    quadratic along the path). It is an exact SDC parameterisation as the quadrature
+    error vanishes (Cimen 2008, "State-dependent Riccati equation control: a survey",
+    on the non-uniqueness of SDC forms), and equals the Jacobian at x_e. B(x) = df/du at x.
+    ``states`` selects the rows and columns (indices into the 12-state vector).
+    """
+    idx = np.asarray(states, dtype=np.int64)
+    p = params.packed()
+    wind = np.zeros(3)
+    n = idx.size
+    A = np.zeros((n, n))
+    Jx = np.empty((n, n))
+    Ju = np.empty((n, 6))
+    d = np.asarray(x, float) - np.asarray(x_e, float)
+    k1, k2 = float(thrust_available[0]), float(thrust_available[1])
+    u = np.ascontiguousarray(u, dtype=float)
+    for s in _GL2:
+        _jacobians(np.asarray(x_e, float) + s * d, u, k1, k2, wind, p, idx, idx, 1e-6, Jx, Ju)
+        A += 0.5 * Jx
+    _jacobians(np.ascontiguousarray(x, dtype=float), u, k1, k2, wind, p, idx, idx, 1e-6, Jx, Ju)
+    return A, Ju.copy()

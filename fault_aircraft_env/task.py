@@ -37,6 +37,9 @@ __all__ = [
     "OBS_CLIP",
     "OBS_LABELS",
     "OBS_SCALES",
+    "O_FDI",
+    "O_INT",
+    "O_POS",
     "REWARD_TERMS",
     "TERMINATION_REASONS",
     "FaultTask",
@@ -57,6 +60,8 @@ OBS_LABELS = (
     "q",  # / 0.5 rad/s
     "r",  # / 0.5 rad/s
     "h_dot",  # climb rate / 20 m/s
+    "altitude",  # (h - 4000 m) / 1000 m
+    "airspeed",  # (V - 160 m/s) / 40 m/s
     "int_h_err",  # integral of h_err (scaled) dt / 10 s, held in +-OBS_CLIP
     "int_V_err",
     "int_psi_err",
@@ -75,6 +80,9 @@ OBS_LABELS = (
 )
 OBS_SCALES = (100.0, 10.0, 0.5, 0.5, 0.5, 0.1, 0.1, 0.5, 0.5, 0.5, 20.0)
 N_OBS = len(OBS_LABELS)
+O_INT = OBS_LABELS.index("int_h_err")  # first of the three error integrals
+O_POS = OBS_LABELS.index("pos_dT1")  # first of the six effector positions
+O_FDI = OBS_LABELS.index("fdi_dT1")  # first of the six fault-detection flags (exact, never noisy)
 INTEGRAL_TIME_S = 10.0
 N_TMP = 12 + N_OBS  # kernel scratch: command, errors, raw observation
 
@@ -129,17 +137,18 @@ def _observe(x, y, act, t, ref, integ, detect, table, noise, bias, obs, raw):
     raw[8] = x[4] / 0.5
     raw[9] = x[5] / 0.5
     raw[10] = hdot / 20.0
-    raw[11] = integ[0]
-    raw[12] = integ[1]
-    raw[13] = integ[2]
+    raw[11] = (x[11] - 4000.0) / 1000.0
+    raw[12] = (V - 160.0) / 40.0
+    for k in range(3):
+        raw[O_INT + k] = integ[k]
     for c in range(6):
         lo = table[c, 0]
         hi = table[c, 1]
-        raw[14 + c] = 2.0 * (act[c] - lo) / (hi - lo) - 1.0
-        raw[20 + c] = 1.0 if t >= detect[c] else 0.0
+        raw[O_POS + c] = 2.0 * (act[c] - lo) / (hi - lo) - 1.0
+        raw[O_FDI + c] = 1.0 if t >= detect[c] else 0.0
     for i in range(N_OBS):
         v = raw[i]
-        if i < 20:  # sensors are noisy; the detection flags are not
+        if i < O_FDI:  # sensors are noisy; the detection flags are not
             v += noise[i] + bias[i]
         obs[i] = min(max(v, -OBS_CLIP), OBS_CLIP)
 
@@ -633,7 +642,7 @@ class FaultTask:
                 ch = (f.engine - 1) if hasattr(f, "engine") else f.channel
                 self.DETECT[i, ch] = f.onset_s + delay
         self.BIAS[i] = rng.normal(0.0, c.sensor_bias, N_OBS) if c.sensor_bias > 0 else 0.0
-        self.BIAS[i, 20:] = 0.0
+        self.BIAS[i, O_FDI:] = 0.0
         self.NOISE[i] = 0.0
         if self._turb is not None:
             self._turb.reset(i, rng)
@@ -654,7 +663,7 @@ class FaultTask:
         except TrimError as exc:
             self.recoverable[i], self.recoverable_reason[i] = False, str(exc)
         if self._noisy:
-            self.NOISE[i, :20] = rng.normal(0.0, c.sensor_noise, 20)
+            self.NOISE[i, :O_FDI] = rng.normal(0.0, c.sensor_noise, O_FDI)
         _observe(
             self.X[i],
             self.Y[i],
@@ -680,7 +689,7 @@ class FaultTask:
                 self.WIND[i] += self._wind_mean
         if self._noisy:
             for i in range(self.n):
-                self.NOISE[i, :20] = rngs[i].normal(0.0, self.config.sensor_noise, 20)
+                self.NOISE[i, :O_FDI] = rngs[i].normal(0.0, self.config.sensor_noise, O_FDI)
         fn = _batch_parallel if self.n >= PARALLEL_MIN_BATCH else _batch_serial
         fn(
             self.X,

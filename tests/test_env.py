@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import fault_aircraft_env  # noqa: F401
+import fault_aircraft_env
 from fault_aircraft_env.env import FaultAircraftEnv
 from fault_aircraft_env.failures import FailureError
+from fault_aircraft_env.task import O_FDI, O_POS
 
 THESIS_INIT = {"altitude_m": 4000.0, "mach": 0.5, "heading_deg": 0.0}
 NO_FAILURE = {"failure": {"type": "none"}}
@@ -20,7 +21,7 @@ NO_FAILURE = {"failure": {"type": "none"}}
 def test_make_with_and_without_import():
     env = gym.make("fault_aircraft_env:FaultAircraft-v0")
     assert env.spec.max_episode_steps == 1200
-    assert env.observation_space.shape == (26,) and env.action_space.shape == (6,)
+    assert env.observation_space.shape == (28,) and env.action_space.shape == (6,)
     assert env.action_space.dtype == np.float32 and np.all(env.action_space.low == -1)
     env2 = gym.make("FaultAircraft-v0")
     assert env2.unwrapped.dt == pytest.approx(0.05)
@@ -193,7 +194,7 @@ def test_info_carries_truth_and_detection_is_delayed():
     flags = []
     for _ in range(40):
         obs, _, _, _, info = env.step(np.zeros(6, np.float32))
-        flags.append((info["t"], obs[24], info["failure_active"]))
+        flags.append((info["t"], obs[O_FDI + 4], info["failure_active"]))
     detected = [t for t, f, _ in flags if f == 1.0]
     assert detected[0] == pytest.approx(1.5, abs=1e-9)  # onset + delay
     assert next(t for t, _, a in flags if a) == pytest.approx(1.0, abs=1e-9)
@@ -201,7 +202,7 @@ def test_info_carries_truth_and_detection_is_delayed():
     assert math.degrees(info["effectors"][4]) == pytest.approx(2.0, abs=1e-7)
     env_none = FaultAircraftEnv(detection="none")
     env_none.reset(seed=0, options={"failure": {"type": "rudder_jam", "angle_deg": 2.0, "onset_s": 0.1}})
-    assert all(env_none.step(np.zeros(6, np.float32))[0][20:].sum() == 0 for _ in range(20))
+    assert all(env_none.step(np.zeros(6, np.float32))[0][O_FDI:].sum() == 0 for _ in range(20))
 
 
 def test_unrecoverable_scenario_is_labelled():
@@ -216,7 +217,7 @@ def test_zero_action_holds_trim_before_failure():
     for _ in range(200):
         obs, r, *_ = env.step(np.zeros(6, np.float32))
     assert r == pytest.approx(1.0, abs=1e-6)
-    np.testing.assert_allclose(obs[:14], obs0[:14], atol=1e-4)
+    np.testing.assert_allclose(obs[:O_POS], obs0[:O_POS], atol=1e-4)
 
 
 @pytest.mark.parametrize(
@@ -309,3 +310,14 @@ def test_vector_env_seeds_and_per_env_options():
         venv.step(np.full((3, 6), np.nan, np.float32))
     with pytest.raises(ValueError, match="list of 3"):
         venv.reset(options={"envs": [{}]})
+
+
+def test_episode_length_is_consistent_everywhere():
+    env = FaultAircraftEnv(episode_s=2.0)
+    env.reset(seed=0, options=NO_FAILURE)
+    flags = [env.step(np.zeros(6, np.float32))[3] for _ in range(40)]
+    assert flags.index(True) == 39  # 2 s at 20 Hz, truncated by the env itself
+    wrapped = fault_aircraft_env.make(episode_s=110.0)
+    assert wrapped.spec.max_episode_steps == 2200
+    venv = fault_aircraft_env.make_vec(2, episode_s=3.0)
+    assert venv.max_episode_steps == 60

@@ -1,0 +1,35 @@
+"""Classical reference controllers for FaultAircraft-v0, all behind SB3's ``predict`` protocol.
+
+``make_policy(name, env)`` builds one by name; ``POLICIES`` lists them:
+
+- ``none``: hold the pre-failure trim (the thesis' "without control");
+- ``trim``: open-loop post-failure trim, ramped in over 5 s (thesis chapter 4);
+- ``lqr``: switched LQR with integral action (thesis 5.2-5.3);
+- ``sdre``: SDRE with redistributed pseudo-inverse control allocation (thesis chapter 6).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .base import ClassicalPolicy, PolicyError
+from .lqr import LQRPolicy
+from .open_loop import HoldTrimPolicy, OpenLoopTrimPolicy
+from .sdre import SDREPolicy
+
+POLICIES: dict[str, type[ClassicalPolicy]] = {
+    "none": HoldTrimPolicy,
+    "trim": OpenLoopTrimPolicy,
+    "lqr": LQRPolicy,
+    "sdre": SDREPolicy,
+}
+
+__all__ = ["POLICIES", "ClassicalPolicy", "PolicyError", "make_policy"]
+
+
+def make_policy(name: str, env: Any, **kwargs: Any) -> ClassicalPolicy:
+    """The classical policy ``name`` for ``env`` (a FaultAircraft-v0 env, batched env or
+    SB3 adapter); ``kwargs`` go to its constructor."""
+    if name not in POLICIES:
+        raise PolicyError(f"unknown policy {name!r}; available: {', '.join(sorted(POLICIES))}")
+    return POLICIES[name].for_env(env, **kwargs)

@@ -1,0 +1,189 @@
+"""``lqr``: switched multivariable optimal control (thesis 5.2-5.3).
+
+Before the failure, a discrete LQR designed on the numerical linearization of the
+nominal model at the pre-failure trim. On detection (the thesis' "switched hybrid
+system", switched by "a sensor reading indicating a thrust loss"), the controller
+switches to gains designed at the post-failure trim of the identified failure, with
+the failed effector's column removed from B, so the healthy effectors take over.
+
+Design model (per design point), discretised with a zero-order hold at the decision
+step: the rigid-body states (u, v, w, p, q, r, phi, theta, psi, h), the first-order
+lags of the healthy effectors (unless the env's actuators are ideal), and integrators
+of the altitude, airspeed and heading errors, so that all three return to their
+references. Weights by Bryson's rule (Bryson & Ho 1975): Q_ii = 1 / (allowed deviation)^2,
+R_jj = 1 / (allowed effector motion)^2, the allowed values in :data:`ALLOWED`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import control
+import numpy as np
+from scipy.linalg import expm
+
+from fault_aircraft_env.linearize import linearize
+from fault_aircraft_env.trim import TrimError, trim_for_failures
+
+from .base import ClassicalPolicy, Decoded, EpisodeContext, PolicyError
+
+__all__ = ["ALLOWED", "LQRDesign", "LQRPolicy", "design_lqr"]
+
+_RIGID = (0, 1, 2, 3, 4, 5, 6, 7, 8, 11)  # u v w p q r phi theta psi h
+
+# Bryson's rule: allowed deviations of states (SI, rad) and effector motions
+ALLOWED: dict[str, Any] = {
+    "state": np.array(
+        [
+            2.0,
+            2.0,
+            2.0,
+            math.radians(3),
+            math.radians(3),
+            math.radians(3),
+            math.radians(3),
+            math.radians(3),
+            math.radians(2),
+            5.0,
+        ]
+    ),
+    "integral": np.array([20.0, 4.0, math.radians(2.0)]),  # m s, m, rad s
+    "effector": np.array([0.1, 0.1, math.radians(3), math.radians(5), math.radians(5), math.radians(1)]),
+}
+
+
+@dataclasses.dataclass
+class LQRDesign:
+    """Gains about a trim: ``cmd = u0 - K [x_rigid - x0_rigid, u_act - u0 (healthy, if lagged), z]``."""
+
+    K: np.ndarray
+    x0: np.ndarray
+    u0: np.ndarray
+    healthy: np.ndarray  # indices of the effectors the design uses
+    lagged: bool
+    closed_loop_poles: np.ndarray  # continuous-equivalent (log of the discrete poles / dt)
+
+
+def design_lqr(params, trim, healthy, dt: float, lags: np.ndarray | None, allowed: dict | None = None) -> LQRDesign:
+    """Discrete LQR with integral action at ``trim`` for the ``healthy`` effector indices.
+
+    Raises
+    ------
+    PolicyError
+        If the design is uncontrollable or singular with these effectors, naming them.
+    """
+    allowed = ALLOWED if allowed is None else allowed
+    healthy = np.asarray(healthy, dtype=int)
+    lm = linearize(params, trim)
+    A = lm.A[np.ix_(_RIGID, _RIGID)]
+    B = lm.B[np.ix_(_RIGID, healthy)]
+    n, m = A.shape[0], len(healthy)
+    V = float(np.linalg.norm(trim.x[:3]))
+    # integrator rows: h error, airspeed error (dV = x.dx / V), heading error
+    Cz = np.zeros((3, n))
+    Cz[0, 9] = 1.0
+    Cz[1, 0:3] = trim.x[:3] / V
+    Cz[2, 8] = 1.0
+    lagged = lags is not None
+    if lagged:
+        tau = np.asarray(lags)[healthy]
+        Aa = np.zeros((n + m + 3, n + m + 3))
+        Aa[:n, :n] = A
+        Aa[:n, n : n + m] = B
+        Aa[n : n + m, n : n + m] = np.diag(-1.0 / tau)
+        Aa[n + m :, :n] = Cz
+        Ba = np.zeros((n + m + 3, m))
+        Ba[n : n + m, :] = np.diag(1.0 / tau)
+        q = np.concatenate([1 / allowed["state"] ** 2, np.full(m, 1e-6), 1 / allowed["integral"] ** 2])
+    else:
+        Aa = np.zeros((n + 3, n + 3))
+        Aa[:n, :n] = A
+        Aa[n:, :n] = Cz
+        Ba = np.vstack([B, np.zeros((3, m))])
+        q = np.concatenate([1 / allowed["state"] ** 2, 1 / allowed["integral"] ** 2])
+    R = np.diag(1 / allowed["effector"][healthy] ** 2)
+    # zero-order-hold discretisation
+    N = Aa.shape[0]
+    M = np.zeros((N + m, N + m))
+    M[:N, :N] = Aa
+    M[:N, N:] = Ba
+    E = expm(M * dt)
+    Ad, Bd = E[:N, :N], E[:N, N:]
+    names = [("dT1", "dT2", "de", "da", "dr", "ih")[j] for j in healthy]
+    ctrb_rank = np.linalg.matrix_rank(control.ctrb(Ad, Bd), tol=1e-9 * np.abs(Bd).max())
+    if ctrb_rank < N - 1:  # heading and position integrate; one near-uncontrollable direction is tolerated
+        raise PolicyError(f"LQR design uncontrollable with effectors {names}: controllability rank {ctrb_rank} < {N}")
+    try:
+        K, _S, E_cl = control.dlqr(Ad, Bd, np.diag(q), R)
+    except Exception as exc:  # python-control raises several types for a singular Riccati problem
+        raise PolicyError(f"LQR design failed with effectors {names}: {exc}") from exc
+    poles = np.log(np.asarray(E_cl, dtype=complex)) / dt
+    return LQRDesign(
+        K=np.asarray(K), x0=trim.x.copy(), u0=trim.u.copy(), healthy=healthy, lagged=lagged, closed_loop_poles=poles
+    )
+
+
+class LQRPolicy(ClassicalPolicy):
+    """``lqr``: switched LQR (see the module docstring).
+
+    Reads the physical state from the observation (``baselines.base.decode``), keeps its
+    own error integrators, and uses the env's fault-detection signal to switch. A
+    detected engine is designed for as a full loss; a detected surface as jammed at its
+    observed position. If no post-failure trim exists, it designs about the pre-failure
+    trim without the failed effector and notes this in ``diagnostics[i]["lqr"]``.
+    """
+
+    name = "lqr"
+
+    def __init__(self, config, params, allowed: dict | None = None, integrator_limit: float = 5.0):
+        super().__init__(config, params)
+        self.allowed = ALLOWED if allowed is None else allowed
+        self.lags = None if config.ideal_actuators else self.table[:, 3]
+        self.integrator_limit = integrator_limit  # anti-windup, in units of the allowed integral
+        self._cache: dict[Any, LQRDesign] = {}
+
+    def _design(self, trim, healthy) -> LQRDesign:
+        key = (tuple(np.round(trim.x, 9)), tuple(np.round(trim.u, 9)), tuple(healthy), trim.thrust_available)
+        if key not in self._cache:
+            if len(self._cache) > 256:
+                self._cache.clear()
+            self._cache[key] = design_lqr(self.params, trim, healthy, self.dt, self.lags, self.allowed)
+        return self._cache[key]
+
+    def on_start(self, ctx: EpisodeContext, d: Decoded) -> None:
+        ctx.extra["design"] = self._design(ctx.trim, np.arange(6))
+        ctx.extra["z"] = np.zeros(3)
+
+    def on_detection(self, ctx: EpisodeContext, d: Decoded, diag: dict) -> None:
+        failures = self.identified_failures(ctx, d)
+        healthy = np.flatnonzero(~ctx.detected)
+        try:
+            post = trim_for_failures(self.params, ctx.condition, failures, ctx.trim.u, initial=ctx.trim.values)
+            diag["lqr"] = "switched to the post-failure design"
+        except TrimError as exc:
+            post = ctx.trim
+            diag["lqr"] = f"no post-failure trim ({exc}); designed about the pre-failure trim"
+        post = dataclasses.replace(post, x=post.x.copy())
+        post.x[8] = 0.0  # heading is tracked as an error
+        ctx.extra["design"] = self._design(post, healthy)
+
+    def command(self, ctx: EpisodeContext, d: Decoded) -> np.ndarray:
+        des: LQRDesign = ctx.extra["design"]
+        z = ctx.extra["z"]
+        dx = d.x[list(_RIGID)] - des.x0[list(_RIGID)]
+        dx[8] = d.psi_err  # heading relative to the reference (the trim flies along it)
+        dx[9] = d.h_err
+        parts = [dx]
+        if des.lagged:
+            parts.append(d.positions[des.healthy] - des.u0[des.healthy])
+        parts.append(z)
+        du = -des.K @ np.concatenate(parts)
+        cmd = des.u0.copy()
+        cmd[des.healthy] += du
+        # integrate the errors (rectangular, at the decision rate), with anti-windup
+        lim = self.integrator_limit * self.allowed["integral"]
+        err = np.array([d.h_err, d.V_err, d.psi_err])
+        ctx.extra["z"] = np.clip(z + err * self.dt, -lim, lim)
+        return cmd

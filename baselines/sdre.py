@@ -1,0 +1,182 @@
+"""``sdre``: state-dependent Riccati equation control with pseudo-inverse control
+allocation (thesis chapter 6, whose text breaks off before its equations; this follows
+Cloutier 1997, "State-dependent Riccati equation techniques: an overview", ACC, and
+Cimen 2008, "State-dependent Riccati equation (SDRE) control: a survey", IFAC).
+
+At each decision step:
+
+1. the nonlinear model about the target trim (pre- or post-failure, as for ``lqr``) is
+   put in state-dependent coefficient form, f(x) - f(x_e) = A(x)(x - x_e), with the
+   exact mean-value factorisation of ``linearize.sdc_matrix``, augmented with the
+   altitude, airspeed and heading error integrators;
+2. the continuous algebraic Riccati equation A(x)'P + P A(x) - P Bv R^-1 Bv' P + Q = 0
+   is solved (python-control ``care``, slycot where installed) for *virtual* controls v,
+   the demanded axial, roll, pitch and yaw accelerations (Bv selects u_dot, p_dot,
+   q_dot, r_dot), giving v = -R^-1 Bv' P [x - x_e; z];
+3. a weighted, redistributed pseudo-inverse (``baselines.allocation``) maps v onto the
+   healthy effectors through their state-dependent effectiveness B(x) (rows u_dot,
+   p_dot, q_dot, r_dot of df/du), within travel and per-step rate limits. After a
+   rudder jam this is where the yaw demand passes to differential thrust and aileron.
+
+Effectors are not instantaneous: the stabilizer moves at 1 deg/s and the engines spool
+with a 1.5 s lag, and an SDRE that ignored this drove the stabilizer-only pitch loop
+(elevator jam) into a growing oscillation. So unless the env's actuators are ideal, each
+virtual axis is modelled as a first-order lag, with the time constant of its dominant
+healthy effector, max(lag, allowed motion / rate limit) (the "virtual actuator" of the
+allocation literature); the achieved accelerations, B(x) (positions - trim), are
+measured from the observed effector positions and are part of the state.
+
+Q is the LQR's Bryson weighting; R weights each virtual axis by the acceleration the
+LQR's allowed effector motion produces on it. ``riccati_every`` > 1 solves the
+Riccati equation every that many steps and holds the gain in between.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import control
+import numpy as np
+
+from fault_aircraft_env.linearize import linearize, sdc_matrix
+from fault_aircraft_env.trim import TrimError, trim_for_failures
+
+from .allocation import redistributed_pseudo_inverse
+from .base import ClassicalPolicy, Decoded, EpisodeContext, PolicyError
+from .lqr import _RIGID, ALLOWED
+
+__all__ = ["SDREPolicy"]
+
+_VIRTUAL_ROWS = (0, 3, 4, 5)  # u_dot, p_dot, q_dot, r_dot (indices into the 12-state derivative)
+
+
+class SDREPolicy(ClassicalPolicy):
+    """``sdre`` (see the module docstring). Same information as ``lqr``: the observation
+    and the fault-detection signal."""
+
+    name = "sdre"
+
+    def __init__(
+        self, config, params, allowed: dict | None = None, riccati_every: int = 1, integrator_limit: float = 5.0
+    ):
+        super().__init__(config, params)
+        if not (isinstance(riccati_every, int) and riccati_every >= 1):
+            raise ValueError(f"riccati_every = {riccati_every!r} must be a positive integer")
+        self.allowed = ALLOWED if allowed is None else allowed
+        self.riccati_every = riccati_every
+        self.integrator_limit = integrator_limit
+        self.lagged = not config.ideal_actuators
+        # effective time constant of each effector: its lag, or the time its rate limit
+        # needs for the allowed motion, whichever is longer
+        self.tau_eff = np.maximum(self.table[:, 3], self.allowed["effector"] / self.table[:, 2])
+        self._R_cache: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
+
+    def _weights(self, trim, healthy) -> tuple[np.ndarray, np.ndarray]:
+        """R of the virtual axes and each axis' time constant, for the healthy effectors."""
+        key = (tuple(np.round(trim.x[[0, 2, 11]], 3)), tuple(healthy))
+        if key not in self._R_cache:
+            B = linearize(self.params, trim).B[np.ix_(list(_VIRTUAL_ROWS), healthy)]
+            contrib = np.abs(B) * self.allowed["effector"][healthy]
+            reach = contrib.max(axis=1)
+            tau = self.tau_eff[healthy][contrib.argmax(axis=1)]
+            self._R_cache[key] = (np.diag(1.0 / reach**2), tau)
+        return self._R_cache[key]
+
+    def on_start(self, ctx: EpisodeContext, d: Decoded) -> None:
+        self._target(ctx, ctx.trim, np.arange(6))
+        ctx.extra["z"] = np.zeros(3)
+
+    def _target(self, ctx: EpisodeContext, trim, healthy) -> None:
+        x_e = trim.x.copy()
+        x_e[8] = 0.0
+        R, tau = self._weights(ctx.trim, np.asarray(healthy))
+        ctx.extra.update(
+            x_e=x_e,
+            u_e=trim.u.copy(),
+            k=trim.thrust_available,
+            healthy=np.asarray(healthy),
+            R=R,
+            tau=tau,
+            K=None,
+            step=0,
+        )
+
+    def on_detection(self, ctx: EpisodeContext, d: Decoded, diag: dict) -> None:
+        failures = self.identified_failures(ctx, d)
+        healthy = np.flatnonzero(~ctx.detected)
+        if healthy.size == 0:
+            raise PolicyError("sdre: every effector is reported failed; nothing is left to allocate to")
+        try:
+            post = trim_for_failures(self.params, ctx.condition, failures, ctx.trim.u, initial=ctx.trim.values)
+            diag["sdre"] = "regulating about the post-failure trim"
+        except TrimError as exc:
+            post = dataclasses.replace(ctx.trim)
+            diag["sdre"] = f"no post-failure trim ({exc}); regulating about the pre-failure trim"
+        self._target(ctx, post, healthy)
+
+    def _augmented(self, A_x: np.ndarray, e: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """[rigid; virtual-axis lags (if lagged); integrators] and the input matrix."""
+        n = A_x.shape[0]
+        nv = 4 if self.lagged else 0
+        N = n + nv + 3
+        Aa = np.zeros((N, N))
+        Aa[:n, :n] = A_x
+        Ba = np.zeros((N, 4))
+        vrows = [_RIGID.index(r) for r in _VIRTUAL_ROWS]
+        if self.lagged:
+            for k, row in enumerate(vrows):
+                Aa[row, n + k] = 1.0
+                Aa[n + k, n + k] = -1.0 / e["tau"][k]
+                Ba[n + k, k] = 1.0 / e["tau"][k]
+        else:
+            for k, row in enumerate(vrows):
+                Ba[row, k] = 1.0
+        V = float(np.linalg.norm(e["x_e"][:3]))
+        zi = n + nv
+        Aa[zi, 9] = 1.0
+        Aa[zi + 1, 0:3] = e["x_e"][:3] / V
+        Aa[zi + 2, 8] = 1.0
+        q = [1 / self.allowed["state"] ** 2, np.full(nv, 1e-6), 1 / self.allowed["integral"] ** 2]
+        return Aa, Ba, np.diag(np.concatenate(q))
+
+    def command(self, ctx: EpisodeContext, d: Decoded) -> np.ndarray:
+        e = ctx.extra
+        x = d.x.copy()
+        x[8] = d.psi_err
+        x[11] = e["x_e"][11] + d.h_err
+        idx = list(_RIGID)
+        A_x, B_x = sdc_matrix(self.params, e["x_e"], x, e["u_e"], idx, e["k"])
+        len(idx)
+        healthy = e["healthy"]
+        vrows = [_RIGID.index(r) for r in _VIRTUAL_ROWS]
+        Beff = B_x[vrows][:, healthy]
+        if e["K"] is None or e["step"] % self.riccati_every == 0:
+            Aa, Ba, Q = self._augmented(A_x, e)
+            try:
+                _P, _poles, K = control.care(Aa, Ba, Q, e["R"])
+            except Exception as exc:  # the SDC pair lost stabilisability far from trim
+                if e["K"] is None:
+                    raise PolicyError(f"sdre: no stabilising Riccati solution at the start: {exc}") from exc
+                K = e["K"]  # hold the last gain
+            e["K"] = np.asarray(K)
+        e["step"] += 1
+        dx = x[idx] - e["x_e"][idx]
+        parts = [dx]
+        if self.lagged:  # the accelerations the effectors deliver now
+            parts.append(Beff @ (d.positions[healthy] - e["u_e"][healthy]))
+        parts.append(e["z"])
+        v = -e["K"] @ np.concatenate(parts)
+        lo_t, hi_t = self.table[healthy, 0], self.table[healthy, 1]
+        rate_room = self.table[healthy, 2] * 2.0 * self.dt  # Bodson: rate limits as per-sample bounds
+        pos = d.positions[healthy]
+        lo = np.maximum(lo_t, pos - rate_room) - e["u_e"][healthy]
+        hi = np.minimum(hi_t, pos + rate_room) - e["u_e"][healthy]
+        lo = np.minimum(lo, 0.0)
+        hi = np.maximum(hi, 0.0)
+        du, _sat = redistributed_pseudo_inverse(Beff, v, lo, hi, weights=1.0 / self.allowed["effector"][healthy] ** 2)
+        cmd = e["u_e"].copy()
+        cmd[healthy] += du
+        lim = self.integrator_limit * self.allowed["integral"]
+        e["z"] = np.clip(e["z"] + np.array([d.h_err, d.V_err, d.psi_err]) * self.dt, -lim, lim)
+        return cmd

@@ -1,0 +1,146 @@
+"""The classical baselines fly the failed aircraft (issue 4's evidence), with the bands
+they achieve, tight enough that a regression fails."""
+
+import math
+
+import numpy as np
+import pytest
+
+from baselines import POLICIES, PolicyError, make_policy
+from baselines.allocation import redistributed_pseudo_inverse
+from baselines.lqr import design_lqr
+from baselines.rollout import fly
+from fault_aircraft_env.env import FaultAircraftEnv
+from fault_aircraft_env.trim import trim_for_failures, trim_normal
+
+THESIS_INIT = {"altitude_m": 4000.0, "mach": 0.5, "heading_deg": 0.0}
+FAILURES = {
+    "engine_out_left": {"type": "engine_out", "engine": 1, "onset_s": 10.0, "ramp_s": 5.0},
+    "engine_out_right": {"type": "engine_out", "engine": 2, "onset_s": 10.0, "ramp_s": 5.0},
+    "rudder_jam_2deg": {"type": "rudder_jam", "angle_deg": 2.0, "onset_s": 10.0},
+    "elevator_jam_8deg": {"type": "elevator_jam", "angle_deg": 8.0, "onset_s": 10.0},
+    "elevator_jam_0deg": {"type": "elevator_jam", "angle_deg": 0.0, "onset_s": 10.0},
+}
+# (max |h - h_ref| after onset [m]) achieved by lqr / sdre at the env's default settings
+# (realistic actuators, 0.5 s detection delay), with ~50 % margin: measured 0.1, 0.6 /
+# 0.5, 15.5 / 18.6 m
+MAX_ALT_DEV_M = {"engine_out": 1.0, "rudder_jam": 2.0, "elevator_jam": 25.0}
+
+
+def _flown(policy_name, failure, episode_s=100.0, **kw):
+    env = FaultAircraftEnv(episode_s=episode_s, **kw)
+    pol = make_policy(policy_name, env)
+    return fly(env, pol, {"failure": failure, "initial": THESIS_INIT}), pol
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("policy", ["lqr", "sdre"])
+@pytest.mark.parametrize("case", list(FAILURES))
+def test_lqr_and_sdre_fly_every_thesis_failure(policy, case):
+    h, _ = _flown(policy, FAILURES[case])
+    info = h["info"]
+    assert "termination" not in info, info.get("termination")
+    assert h["t"][-1] == pytest.approx(100.0)
+    ref = info["reference"]
+    after = h["t"] > 10.0
+    dh = h["x"][:, 11] - ref["altitude_m"]
+    assert np.max(np.abs(dh[after])) < MAX_ALT_DEV_M[case.rsplit("_", 1)[0] if "engine" not in case else "engine_out"]
+    # back at the references at the end: 0.5 m, 0.1 m/s, 0.1 deg; sideslip at most the
+    # rudder-jam trim's 0.77 deg, bank at most the engine-out trim's 1.76 deg
+    assert abs(dh[-1]) < 0.5
+    assert abs(h["airspeed"][-1] - ref["airspeed_m_s"]) < 0.1
+    assert abs(math.degrees(h["x"][-1, 8] - ref["heading"])) < 0.1
+    assert abs(math.degrees(h["beta"][-1])) < 0.8
+    assert abs(math.degrees(h["x"][-1, 6])) < 1.8
+
+
+THESIS_ENV = {"ideal_actuators": True, "detection": "instant", "envelope_limits": False, "max_altitude_loss_m": None}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["engine_out_left", "rudder_jam_2deg"])
+def test_trim_survives_and_none_crashes_in_the_thesis_condition(case):
+    # the thesis' assumptions: ideal actuators, the trim applied from the failure on
+    h, pol = _flown("trim", FAILURES[case], episode_s=110.0, **THESIS_ENV)
+    assert "termination" not in h["info"] and pol.diagnostics[0]["trim"] == "post-failure trim found"
+    assert abs(h["x"][-1, 11] - 4000.0) < 100.0
+    h, _ = _flown("none", FAILURES[case], episode_s=110.0, **THESIS_ENV)
+    assert h["info"]["termination"] == "ground_impact"
+
+
+def test_lqr_closed_loop_poles_are_stable(params):
+    n = trim_normal(params)
+    lags = FaultAircraftEnv().task._table[:, 3]
+    for failure in [None, *FAILURES.values()]:
+        if failure is None:
+            tr, healthy = n, np.arange(6)
+        else:
+            pos = {}
+            tr = trim_for_failures(params, None, failure, n.u, pos)
+            fmask = np.zeros(6, bool)
+            fmask[{"engine_out": failure.get("engine", 1) - 1, "rudder_jam": 4, "elevator_jam": 2}[failure["type"]]] = 1
+            healthy = np.flatnonzero(~fmask)
+        for lag in (None, lags):
+            des = design_lqr(params, tr, healthy, 0.05, lag)
+            # the heading integrator's pole pair may sit at the origin only to within 1e-6
+            assert np.all(des.closed_loop_poles.real < 1e-6), (failure, des.closed_loop_poles.real.max())
+            assert np.sum(des.closed_loop_poles.real < -1e-3) >= len(des.closed_loop_poles) - 1
+
+
+def test_uncontrollable_design_names_the_effectors(params):
+    # elevator and stabilizer only: nothing controls roll, yaw or speed
+    with pytest.raises(PolicyError, match=r"uncontrollable with effectors \['de', 'ih'\]"):
+        design_lqr(params, trim_normal(params), np.array([2, 5]), 0.05, None)
+
+
+def test_allocation_is_exact_without_saturation_and_redistributes():
+    rng = np.random.default_rng(0)
+    B = rng.normal(size=(4, 6))
+    v = rng.normal(size=4) * 0.1
+    du, sat = redistributed_pseudo_inverse(B, v, -np.ones(6), np.ones(6), weights=rng.uniform(0.5, 2, 6))
+    np.testing.assert_allclose(B @ du, v, atol=1e-12)
+    assert not sat.any()
+    # tight bounds on two effectors: they saturate, the others take over, demand still met
+    lo, hi = -np.ones(6), np.ones(6)
+    free = redistributed_pseudo_inverse(B, v, lo, hi)[0]
+    big = np.argsort(-np.abs(free))[:2]
+    lo[big] = -0.3 * np.abs(free[big])
+    hi[big] = 0.3 * np.abs(free[big])
+    du, sat = redistributed_pseudo_inverse(B, v, lo, hi)
+    assert sat[big].all() and np.all(du >= lo - 1e-12) and np.all(du <= hi + 1e-12)
+    np.testing.assert_allclose(B @ du, v, atol=1e-10)
+
+
+def test_registry_and_bad_input():
+    env = FaultAircraftEnv()
+    assert set(POLICIES) == {"none", "trim", "lqr", "sdre"}
+    with pytest.raises(PolicyError, match="unknown policy 'pid'; available: lqr, none, sdre, trim"):
+        make_policy("pid", env)
+    pol = make_policy("lqr", env)
+    with pytest.raises(PolicyError, match=r"shape \(28,\)"):
+        pol.predict(np.zeros(5))
+    import gymnasium as gym
+
+    with pytest.raises(PolicyError, match="fly FaultAircraft-v0 only"):
+        make_policy("lqr", gym.make("Pendulum-v1"))
+
+
+def test_policies_work_batched_and_with_sb3_evaluate_policy():
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
+
+    env = Monitor(FaultAircraftEnv(episode_s=5.0))
+    for name in POLICIES:
+        pol = make_policy(name, env)
+        mean, _ = evaluate_policy(pol, env, n_eval_episodes=2, deterministic=True, warn=False)
+        assert mean == pytest.approx(100.0, abs=1.5)  # 5 s, before any failure: ~ full reward
+    pol = make_policy("lqr", env)
+    a, _ = pol.predict(np.zeros((3, 28), np.float32), episode_start=np.ones(3, bool))
+    assert a.shape == (3, 6) and np.all(np.abs(a) <= 1)
+
+
+def test_none_policy_is_the_zero_action():
+    env = FaultAircraftEnv()
+    obs, _ = env.reset(seed=0)
+    a, _ = make_policy("none", env).predict(obs, episode_start=np.array([True]))
+    np.testing.assert_allclose(a, 0.0, atol=1e-7)
