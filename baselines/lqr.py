@@ -10,8 +10,10 @@ Design model (per design point), discretised with a zero-order hold at the decis
 step: the rigid-body states (u, v, w, p, q, r, phi, theta, psi, h), the first-order
 lags of the healthy effectors (unless the env's actuators are ideal), and integrators
 of the altitude, airspeed and heading errors, so that all three return to their
-references. Weights by Bryson's rule (Bryson & Ho 1975): Q_ii = 1 / (allowed deviation)^2,
-R_jj = 1 / (allowed effector motion)^2, the allowed values in :data:`ALLOWED`.
+references. Each lag's time constant is that of :func:`effective_lags`, so the design
+respects the rate limits (the stabilizer's 1 deg/s above all). Weights by Bryson's
+rule (Bryson & Ho 1975): Q_ii = 1 / (allowed deviation)^2, R_jj = 1 / (allowed effector
+motion)^2, the allowed values in :data:`ALLOWED`.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from fault_aircraft_env.trim import TrimError, trim_for_failures
 
 from .base import ClassicalPolicy, Decoded, EpisodeContext, PolicyError
 
-__all__ = ["ALLOWED", "LQRDesign", "LQRPolicy", "design_lqr"]
+__all__ = ["ALLOWED", "LQRDesign", "LQRPolicy", "design_lqr", "effective_lags", "relaxed_pitch"]
 
 _RIGID = (0, 1, 2, 3, 4, 5, 6, 7, 8, 11)  # u v w p q r phi theta psi h
 
@@ -54,6 +56,25 @@ ALLOWED: dict[str, Any] = {
 }
 
 
+def effective_lags(table: np.ndarray, allowed: dict | None = None) -> np.ndarray:
+    """Per-effector design time constant: the actuator lag, or the time the rate limit
+    needs for the allowed motion, whichever is longer. A design that took the
+    stabilizer's 0.1 s lag at face value drove it against its 1 deg/s rate limit into a
+    slow pitch oscillation after elevator jams."""
+    allowed = ALLOWED if allowed is None else allowed
+    return np.maximum(table[:, 3], allowed["effector"] / table[:, 2])
+
+
+def relaxed_pitch(allowed: dict, factor: float) -> dict:
+    """Allowed deviations with the pitch-loop ones (q, theta, h and its integral) widened
+    by ``factor``: without the elevator, the 1 deg/s stabilizer cannot hold the tight
+    loop, and a design that tries makes a rate-limited pitch oscillation."""
+    out = {k: np.array(v, dtype=float) for k, v in allowed.items()}
+    out["state"][[4, 7, 9]] *= factor  # q, theta, h in the rigid-state order
+    out["integral"][0] *= factor
+    return out
+
+
 @dataclasses.dataclass
 class LQRDesign:
     """Gains about a trim: ``cmd = u0 - K [x_rigid - x0_rigid, u_act - u0 (healthy, if lagged), z]``."""
@@ -64,6 +85,7 @@ class LQRDesign:
     healthy: np.ndarray  # indices of the effectors the design uses
     lagged: bool
     closed_loop_poles: np.ndarray  # continuous-equivalent (log of the discrete poles / dt)
+    allowed_integral: np.ndarray  # the integral deviations the design allows (anti-windup scale)
 
 
 def design_lqr(params, trim, healthy, dt: float, lags: np.ndarray | None, allowed: dict | None = None) -> LQRDesign:
@@ -115,13 +137,27 @@ def design_lqr(params, trim, healthy, dt: float, lags: np.ndarray | None, allowe
     ctrb_rank = np.linalg.matrix_rank(control.ctrb(Ad, Bd), tol=1e-9 * np.abs(Bd).max())
     if ctrb_rank < N - 1:  # heading and position integrate; one near-uncontrollable direction is tolerated
         raise PolicyError(f"LQR design uncontrollable with effectors {names}: controllability rank {ctrb_rank} < {N}")
-    try:
-        K, _S, E_cl = control.dlqr(Ad, Bd, np.diag(q), R)
-    except Exception as exc:  # python-control raises several types for a singular Riccati problem
-        raise PolicyError(f"LQR design failed with effectors {names}: {exc}") from exc
+    K = E_cl = None
+    errors = []
+    # slycot first (fast); scipy's solver when slycot's Schur reordering loses accuracy,
+    # which the near-unit-circle heading-integrator eigenvalue can provoke
+    for method in (None, "scipy"):
+        try:
+            K, _S, E_cl = control.dlqr(Ad, Bd, np.diag(q), R, method=method)
+            break
+        except Exception as exc:  # python-control raises several types for a singular Riccati problem
+            errors.append(f"{method or 'default'}: {str(exc).strip()}")
+    if K is None:
+        raise PolicyError(f"LQR design failed with effectors {names}: " + "; ".join(errors))
     poles = np.log(np.asarray(E_cl, dtype=complex)) / dt
     return LQRDesign(
-        K=np.asarray(K), x0=trim.x.copy(), u0=trim.u.copy(), healthy=healthy, lagged=lagged, closed_loop_poles=poles
+        K=np.asarray(K),
+        x0=trim.x.copy(),
+        u0=trim.u.copy(),
+        healthy=healthy,
+        lagged=lagged,
+        closed_loop_poles=poles,
+        allowed_integral=np.asarray(allowed["integral"], float),
     )
 
 
@@ -137,10 +173,13 @@ class LQRPolicy(ClassicalPolicy):
 
     name = "lqr"
 
-    def __init__(self, config, params, allowed: dict | None = None, integrator_limit: float = 5.0):
+    def __init__(
+        self, config, params, allowed: dict | None = None, integrator_limit: float = 5.0, slow_pitch_relax: float = 2.0
+    ):
         super().__init__(config, params)
         self.allowed = ALLOWED if allowed is None else allowed
-        self.lags = None if config.ideal_actuators else self.table[:, 3]
+        self.slow_pitch_relax = float(slow_pitch_relax)
+        self.lags = None if config.ideal_actuators else effective_lags(self.table, self.allowed)
         self.integrator_limit = integrator_limit  # anti-windup, in units of the allowed integral
         self._cache: dict[Any, LQRDesign] = {}
 
@@ -149,7 +188,10 @@ class LQRPolicy(ClassicalPolicy):
         if key not in self._cache:
             if len(self._cache) > 256:
                 self._cache.clear()
-            self._cache[key] = design_lqr(self.params, trim, healthy, self.dt, self.lags, self.allowed)
+            allowed = self.allowed
+            if 2 not in healthy:  # pitch left to the rate-limited stabilizer and throttles: a slower pitch loop
+                allowed = relaxed_pitch(allowed, self.slow_pitch_relax)
+            self._cache[key] = design_lqr(self.params, trim, healthy, self.dt, self.lags, allowed)
         return self._cache[key]
 
     def on_start(self, ctx: EpisodeContext, d: Decoded) -> None:
@@ -183,7 +225,7 @@ class LQRPolicy(ClassicalPolicy):
         cmd = des.u0.copy()
         cmd[des.healthy] += du
         # integrate the errors (rectangular, at the decision rate), with anti-windup
-        lim = self.integrator_limit * self.allowed["integral"]
+        lim = self.integrator_limit * des.allowed_integral
         err = np.array([d.h_err, d.V_err, d.psi_err])
         ctx.extra["z"] = np.clip(z + err * self.dt, -lim, lim)
         return cmd

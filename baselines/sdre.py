@@ -44,7 +44,7 @@ from fault_aircraft_env.trim import TrimError, trim_for_failures
 
 from .allocation import redistributed_pseudo_inverse
 from .base import ClassicalPolicy, Decoded, EpisodeContext, PolicyError
-from .lqr import _RIGID, ALLOWED
+from .lqr import _RIGID, ALLOWED, effective_lags, relaxed_pitch
 
 __all__ = ["SDREPolicy"]
 
@@ -58,18 +58,23 @@ class SDREPolicy(ClassicalPolicy):
     name = "sdre"
 
     def __init__(
-        self, config, params, allowed: dict | None = None, riccati_every: int = 1, integrator_limit: float = 5.0
+        self,
+        config,
+        params,
+        allowed: dict | None = None,
+        riccati_every: int = 1,
+        integrator_limit: float = 5.0,
+        slow_pitch_relax: float = 2.0,
     ):
         super().__init__(config, params)
         if not (isinstance(riccati_every, int) and riccati_every >= 1):
             raise ValueError(f"riccati_every = {riccati_every!r} must be a positive integer")
         self.allowed = ALLOWED if allowed is None else allowed
         self.riccati_every = riccati_every
+        self.slow_pitch_relax = float(slow_pitch_relax)
         self.integrator_limit = integrator_limit
         self.lagged = not config.ideal_actuators
-        # effective time constant of each effector: its lag, or the time its rate limit
-        # needs for the allowed motion, whichever is longer
-        self.tau_eff = np.maximum(self.table[:, 3], self.allowed["effector"] / self.table[:, 2])
+        self.tau_eff = effective_lags(self.table, self.allowed)
         self._R_cache: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
 
     def _weights(self, trim, healthy) -> tuple[np.ndarray, np.ndarray]:
@@ -91,6 +96,8 @@ class SDREPolicy(ClassicalPolicy):
         x_e = trim.x.copy()
         x_e[8] = 0.0
         R, tau = self._weights(ctx.trim, np.asarray(healthy))
+        # as lqr: without the elevator, a pitch loop the 1 deg/s stabilizer can follow
+        allowed = self.allowed if 2 in healthy else relaxed_pitch(self.allowed, self.slow_pitch_relax)
         ctx.extra.update(
             x_e=x_e,
             u_e=trim.u.copy(),
@@ -100,6 +107,7 @@ class SDREPolicy(ClassicalPolicy):
             tau=tau,
             K=None,
             step=0,
+            allowed=allowed,
         )
 
     def on_detection(self, ctx: EpisodeContext, d: Decoded, diag: dict) -> None:
@@ -137,7 +145,8 @@ class SDREPolicy(ClassicalPolicy):
         Aa[zi, 9] = 1.0
         Aa[zi + 1, 0:3] = e["x_e"][:3] / V
         Aa[zi + 2, 8] = 1.0
-        q = [1 / self.allowed["state"] ** 2, np.full(nv, 1e-6), 1 / self.allowed["integral"] ** 2]
+        al = e["allowed"]
+        q = [1 / al["state"] ** 2, np.full(nv, 1e-6), 1 / al["integral"] ** 2]
         return Aa, Ba, np.diag(np.concatenate(q))
 
     def command(self, ctx: EpisodeContext, d: Decoded) -> np.ndarray:
@@ -177,6 +186,6 @@ class SDREPolicy(ClassicalPolicy):
         du, _sat = redistributed_pseudo_inverse(Beff, v, lo, hi, weights=1.0 / self.allowed["effector"][healthy] ** 2)
         cmd = e["u_e"].copy()
         cmd[healthy] += du
-        lim = self.integrator_limit * self.allowed["integral"]
+        lim = self.integrator_limit * e["allowed"]["integral"]
         e["z"] = np.clip(e["z"] + np.array([d.h_err, d.V_err, d.psi_err]) * self.dt, -lim, lim)
         return cmd
