@@ -39,8 +39,10 @@ class FaultAircraftEnv(gym.Env):
     with RK4 (``fault_aircraft_env.dynamics``). An episode starts in trimmed, level
     cruise (by default 3500-4500 m, Mach 0.45-0.55, any heading; the thesis' condition
     is 4000 m, Mach 0.5). At a random onset (5-15 s) a failure hits: one engine loses
-    all thrust over 5 s (and windmills), the rudder jams (-4..4 deg, including the
-    thesis' 2 deg) or the elevator jams (-2..10 deg, including 8 and 0 deg). The policy
+    all thrust over 5 s (and windmills), the rudder jams (-8..8 deg, including the
+    thesis' 2 deg; beyond about 6.5 deg no post-failure trim exists and
+    ``info["recoverable"]`` is False) or the elevator jams (-2..10 deg, including 8 and
+    0 deg). The policy
     must hold the pre-failure altitude, airspeed and heading, wings level and with
     small sideslip, to the end of the episode, with whatever effectors still work.
 

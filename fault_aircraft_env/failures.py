@@ -290,7 +290,7 @@ class FailureSampler:
     thrust_remaining_range: tuple[float, float] = (0.0, 0.0)
     jam_range_deg: Mapping[str, tuple[float, float]] = dataclasses.field(
         default_factory=lambda: {
-            "rudder": (-4.0, 4.0),
+            "rudder": (-8.0, 8.0),
             "elevator": (-2.0, 10.0),
             "aileron": (-5.0, 5.0),
             "stabilizer": (-3.0, 1.0),

@@ -24,6 +24,7 @@ __all__ = [
     "TRIM_VARIABLES",
     "FlightCondition",
     "TrimError",
+    "TrimLimitError",
     "TrimResult",
     "post_failure_setup",
     "trim",
@@ -38,6 +39,15 @@ __all__ = [
 
 class TrimError(RuntimeError):
     """No trim exists (within the limits) or the solver could not find it; says why."""
+
+
+class TrimLimitError(TrimError):
+    """The trim exists but needs ``variable`` beyond its travel; ``limit`` is the bound it crosses."""
+
+    def __init__(self, message: str, variable: str, limit: float):
+        super().__init__(message)
+        self.variable = variable
+        self.limit = limit
 
 
 TRIM_VARIABLES = ("alpha", "beta", "phi", "dT", "dT1", "dT2", "de", "da", "dr", "ih")
@@ -165,9 +175,11 @@ def _check_limits(params: AircraftParams, vals: Mapping[str, float], free: Seque
         c = _CTRL_OF[name]
         if not lo[c] - tol <= v <= hi[c] + tol:
             scale, unit = (1.0, "") if name.startswith("dT") else (180 / math.pi, " deg")
-            raise TrimError(
+            raise TrimLimitError(
                 f"no trim within the actuator limits: {name} = {v * scale:.4g}{unit} is outside its travel "
-                f"[{lo[c] * scale:.4g}, {hi[c] * scale:.4g}]{unit} (free variables: {list(free)})"
+                f"[{lo[c] * scale:.4g}, {hi[c] * scale:.4g}]{unit} (free variables: {list(free)})",
+                name,
+                float(lo[c] if v < lo[c] else hi[c]),
             )
     a = vals["alpha"]
     if not params.alpha_min <= a <= params.alpha_stall:
@@ -445,7 +457,10 @@ def trim_elevator_jam(
 
 
 def post_failure_setup(
-    failures: Iterable[Failure], reference_u: np.ndarray, jam_positions: Mapping[int, float] | None = None
+    failures: Iterable[Failure],
+    reference_u: np.ndarray,
+    jam_positions: Mapping[int, float] | None = None,
+    lateral: str = "auto",
 ) -> tuple[tuple[str, ...], dict[str, float], tuple[float, float]]:
     """Free variables, fixed values and thrust availability of the trim after ``failures``.
 
@@ -454,8 +469,10 @@ def post_failure_setup(
     for a freeze); the stabilizer stays at its pre-failure setting unless the elevator is
     jammed, when it takes over pitch; all healthy throttles, aileron and rudder are free;
     phi (engine failures, as Table 4.2) or beta (otherwise, as Table 4.4) fill the six
-    unknowns.
+    unknowns. ``lateral="phi"`` or ``"beta"`` picks which of the two is filled first.
     """
+    if lateral not in ("auto", "phi", "beta"):
+        raise TrimError(f"lateral = {lateral!r}: allowed 'auto', 'phi' or 'beta'")
     failures = tuple(failures)
     jam_positions = dict(jam_positions or {})
     fixed: dict[str, float] = {}
@@ -486,7 +503,8 @@ def post_failure_setup(
         raise TrimError("elevator and stabilizer are both jammed: no pitch effector is left to trim with")
     free += [n for n in ("dT1", "dT2") if n not in fixed]
     free += [n for n in ("da", "dr") if n not in jammed]
-    for n in ("phi", "beta") if engine_fail else ("beta", "phi"):
+    phi_first = engine_fail if lateral == "auto" else lateral == "phi"
+    for n in ("phi", "beta") if phi_first else ("beta", "phi"):
         if len(free) < 6:
             free.append(n)
         else:
@@ -506,7 +524,44 @@ def trim_for_failures(
     jam_positions: Mapping[int, float] | None = None,
     initial: Mapping[str, float] | None = None,
 ) -> TrimResult:
-    """Post-failure trim for any failure set, with :func:`post_failure_setup`'s rules."""
-    free, fixed, k = post_failure_setup(parse_failures(failures), reference_u, jam_positions)
+    """Post-failure trim for any failure set, with :func:`post_failure_setup`'s rules.
+
+    If the preferred lateral set-up (phi free for engine failures, beta free otherwise)
+    has no trim within the limits, the other is tried; and when an effector runs out of
+    travel, it is held at its limit with both beta and phi free (a rudder jam beyond
+    about 3 deg saturates one throttle at idle and is flown banked and sideslipping).
+    Raises :class:`TrimError` with every reason if none exists.
+    """
+    failures = parse_failures(failures)
     init = {"dT1": 0.45, "dT2": 0.45} | dict(initial or {})
-    return trim(params, condition, free=free, fixed=fixed, thrust_available=k, initial=init)
+    engine_fail = any(isinstance(f, EngineFailure) for f in failures)
+    setups = [post_failure_setup(failures, reference_u, jam_positions)]
+    other = post_failure_setup(failures, reference_u, jam_positions, "beta" if engine_fail else "phi")
+    if other != setups[0]:
+        setups.append(other)
+    reasons = []
+    for free, fixed, k in setups:
+        try:
+            return trim(params, condition, free=free, fixed=fixed, thrust_available=k, initial=init)
+        except TrimLimitError as exc:
+            reasons.append(str(exc))
+            saturated = _saturated_retry(params, condition, free, fixed, k, init, exc)
+            if saturated is not None:
+                return saturated
+        except TrimError as exc:
+            reasons.append(str(exc))
+    raise TrimError("; ".join(reasons))
+
+
+def _saturated_retry(params, condition, free, fixed, k, init, exc: TrimLimitError) -> TrimResult | None:
+    """Hold the effector that ran out of travel at its limit and free both beta and phi
+    (what a feedback controller does when, say, one throttle saturates at idle after a
+    large rudder jam); None if that has no trim either."""
+    if exc.variable not in free or {"beta", "phi"} <= set(free):
+        return None
+    free2 = [n for n in free if n != exc.variable] + [n for n in ("beta", "phi") if n not in free]
+    fixed2 = {n: v for n, v in fixed.items() if n not in ("beta", "phi")} | {exc.variable: exc.limit}
+    try:
+        return trim(params, condition, free=tuple(free2), fixed=fixed2, thrust_available=k, initial=init)
+    except TrimError:
+        return None
