@@ -1,0 +1,175 @@
+"""The ``evaluate.py`` command: argument parsing and output, all logic imported."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import platform
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from baselines import PolicyError
+from fault_aircraft_env import __version__
+from fault_aircraft_env.atomic import atomic_write_json
+from fault_aircraft_env.evaluation import run_suite, score_policy
+from fault_aircraft_env.failures import FailureError, parse_failures
+from fault_aircraft_env.params import ParamsError
+from fault_aircraft_env.report import format_table, json_safe, plot_histories, plot_summary, write_csv
+from fault_aircraft_env.suites import EVAL_SEED_MIN, THESIS_INIT, SuiteError, load_suite, recoverable
+
+from .policies import check_policy_spec, make_policy
+
+__all__ = ["build_parser", "main"]
+
+CLASSICAL = "none,trim,lqr,sdre"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="evaluate.py", description="Score policies on a FaultAircraft-v0 suite.")
+    ap.add_argument(
+        "--policy",
+        default=CLASSICAL,
+        help=f"comma-separated: none, trim, lqr, sdre, or paths to trained SB3 model .zip (default {CLASSICAL})",
+    )
+    ap.add_argument("--algo", default=None, help="algorithm of a model .zip when its run folder has no config.json")
+    ap.add_argument("--suite", default="default", help="thesis, default, hard, validation, or a suite JSON file")
+    ap.add_argument(
+        "--failure",
+        default=None,
+        help='one ad-hoc scenario instead of a suite, e.g. \'{"type": "rudder_jam", "angle_deg": -4, '
+        '"onset_s": 10}\' (at 4000 m, Mach 0.5)',
+    )
+    ap.add_argument("--episodes", type=int, default=None, help="only the first N scenarios of the suite")
+    ap.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="re-seed scenario i with SEED + i (turbulence and noise draws; failure and start are kept)",
+    )
+    ap.add_argument("--workers", type=int, default=1, help="process-parallel episodes (same results as 1)")
+    ap.add_argument("--out", type=Path, default=None, help="folder for results.json, episodes.csv and plots")
+    ap.add_argument("--json", type=Path, default=None, help="write the results JSON here too")
+    ap.add_argument("--plots", action="store_true", help="time-history and summary PNGs (needs --out)")
+    ap.add_argument("--plot-scenarios", type=int, default=12, help="time histories for this many scenarios")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return ap
+
+
+def _adhoc_suite(text: str, seed: int | None) -> dict:
+    try:
+        failure = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise FailureError(f"--failure is not valid JSON ({exc.msg} at column {exc.colno}): {text!r}") from None
+    parse_failures(failure)
+    ok, _ = recoverable(failure, THESIS_INIT)
+    return {
+        "name": "adhoc",
+        "version": 0,
+        "env_kwargs": {},
+        "scenarios": [
+            {
+                "id": "adhoc",
+                "failure": failure,
+                "initial": dict(THESIS_INIT),
+                "seed": EVAL_SEED_MIN if seed is None else seed,
+                "recoverable": ok,
+            }
+        ],
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    argv_list = list(sys.argv[1:] if argv is None else argv)
+    if args.workers < 1:
+        ap.error(f"--workers {args.workers} must be >= 1")
+    if args.episodes is not None and args.episodes < 1:
+        ap.error(f"--episodes {args.episodes} must be >= 1")
+    if args.plots and args.out is None:
+        ap.error("--plots needs --out DIR")
+    specs = [s.strip() for s in args.policy.split(",") if s.strip()]
+    if not specs:
+        ap.error("--policy is empty")
+    try:
+        for s in specs:
+            check_policy_spec(s, args.algo)
+        if args.failure is not None:
+            suite = _adhoc_suite(args.failure, args.seed)
+        else:
+            suite = load_suite(args.suite)
+            if args.seed is not None:
+                for i, sc in enumerate(suite["scenarios"]):
+                    sc["seed"] = args.seed + i
+    except (PolicyError, SuiteError, FailureError, ParamsError, ValueError) as exc:
+        print(f"evaluate.py: error: {exc}", file=sys.stderr)
+        return 2
+    n_sc = len(suite["scenarios"][: args.episodes])
+    total = n_sc * len(specs)
+    bar = None
+    if not args.no_progress and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, desc=f"{suite['name']}", unit="ep")
+    t0 = time.perf_counter()
+    factory = functools.partial(make_policy, algo=args.algo)
+    try:
+        episodes = run_suite(
+            specs,
+            suite,
+            factory,
+            workers=args.workers,
+            episodes=args.episodes,
+            history_for=args.plot_scenarios if args.plots else 0,
+            progress=bar.update if bar else None,
+        )
+    except (PolicyError, ValueError) as exc:
+        print(f"evaluate.py: error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if bar:
+            bar.close()
+    wall = time.perf_counter() - t0
+    scored = {p: score_policy(rows) for p, rows in episodes.items()}
+    print(
+        f"suite {suite['name']} v{suite['version']}: {n_sc} scenarios x {len(specs)} policies, "
+        f"{wall:.1f} s with {args.workers} worker(s)"
+    )
+    print(format_table(scored))
+    print("score: 100 x mean step reward over the episode, crashes 0; +- is the 95 % t-interval half-width")
+    result = {
+        "suite": suite["name"],
+        "suite_version": suite["version"],
+        "package_version": __version__,
+        "command": "python evaluate.py " + shlex.join(argv_list),
+        "policies": {p: {**scored[p], "episodes": [_strip(r) for r in episodes[p]]} for p in specs},
+        "timing": {
+            "wall_time_s": wall,
+            "workers": args.workers,
+            "machine": platform.platform(),
+            "episode_wall_time_s": {p: sum(r["wall_time_s"] for r in episodes[p]) for p in specs},
+        },
+    }
+    safe = json_safe(result)
+    if args.out is not None:
+        atomic_write_json(args.out / "results.json", safe)
+        write_csv(args.out / "episodes.csv", episodes)
+        if args.plots:
+            plot_summary(args.out / "summary.png", scored)
+            plot_histories(args.out, episodes, args.plot_scenarios)
+        print(f"wrote {args.out}/results.json, episodes.csv" + (" and plots" if args.plots else ""))
+    if args.json is not None:
+        atomic_write_json(args.json, safe)
+    return 0
+
+
+def _strip(row: dict) -> dict:
+    return {k: v for k, v in row.items() if not k.startswith("_") and k != "wall_time_s"}
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,40 @@
+"""Resolve a policy spec (a classical baseline's name or a trained SB3 model's path) for an env.
+
+Module-level and picklable, so process-parallel evaluation can use it. SB3 and torch
+are imported only when a model path is given.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from baselines import POLICIES, PolicyError
+from baselines import make_policy as make_classical
+
+__all__ = ["check_policy_spec", "make_policy"]
+
+
+def check_policy_spec(spec: str, algo: str | None = None) -> None:
+    """Fail early with a clear message: unknown name, missing or corrupt model file."""
+    if spec in POLICIES:
+        return
+    path = Path(spec)
+    if spec.endswith(".zip") or path.suffix or "/" in spec:
+        from .loading import load_agent
+
+        load_agent(path, algo=algo, check_only=True)
+        return
+    raise PolicyError(
+        f"unknown policy {spec!r}; available: {', '.join(sorted(POLICIES))}, or a path to a trained SB3 model .zip"
+    )
+
+
+def make_policy(spec: str, env: Any, algo: str | None = None) -> Any:
+    """A ``predict``-protocol policy for ``env``."""
+    if spec in POLICIES:
+        return make_classical(spec, env)
+    check_policy_spec(spec, algo)
+    from .loading import load_agent
+
+    return load_agent(Path(spec), algo=algo, env=env)

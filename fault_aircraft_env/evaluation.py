@@ -1,0 +1,321 @@
+"""Rollouts, metrics and summaries for the seeded benchmark suites.
+
+Policy-agnostic: a policy is named by a string and built by a ``make_policy(spec, env)``
+callable that the caller supplies (``evaluate.py`` passes one that knows the classical
+baselines and SB3 models). One episode per (policy, scenario), each on its own env
+seeded by the scenario, with a fresh policy, so results do not depend on the order
+or the process an episode runs in: ``workers=1`` and ``workers=N`` agree exactly.
+
+Metrics per episode (errors against the pre-failure references; angles in degrees):
+
+- ``survived`` (reached the time limit) and ``termination`` ("time_limit" or the reason);
+- ``score``: 100 x the mean step reward over the full episode, 0 if it crashed; the
+  headline score of a policy is the mean over episodes (crashes count as 0);
+- ``return``: the sum of rewards (a crash adds the crash penalty);
+- ``max_altitude_loss_m``; ``final_altitude_err_m``, ``final_airspeed_err_m_s``,
+  ``final_heading_err_deg``, ``final_sideslip_deg`` (absolute, at the last step);
+- ``ise_altitude`` (m^2 s), ``ise_airspeed`` (m^2 s^-1), ``ise_heading``, ``ise_sideslip``
+  (deg^2 s): the thesis' integral squared error (eq. 5.36), per tracked signal;
+- ``nmae``: the normalised mean absolute error of the TU Delft fault-tolerant SAC papers
+  (Dally & van Kampen 2022), the mean over altitude, airspeed, heading, bank and
+  sideslip of MAE / normaliser. They normalise by each reference signal's range; our
+  references are constant (range 0), so the normaliser is the reward scale of the
+  signal (50 m, 5 m/s, 10 deg, 10 deg, 2 deg). Comparable in spirit, not in value;
+- ``control_effort``: the integral of the squared normalised action (sum over channels, s);
+- ``surface_travel_deg`` (elevator + aileron + rudder + stabilizer) and
+  ``throttle_travel`` (both engines): total actuator travel;
+- ``time_to_recover_s``: time after onset from which all of |h err| <= 20 m,
+  |V err| <= 2 m/s, |heading err| <= 2 deg, |bank| <= 5 deg, |sideslip| <= 2 deg hold to the
+  end (NaN if never, or if the episode crashed);
+- ``peak_sideslip_deg``, ``peak_bank_deg``, ``peak_nz``, ``min_nz``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from .env import FaultAircraftEnv
+from .task import TaskConfig
+
+__all__ = ["METRICS", "RECOVERY_BAND", "aggregate", "episode_metrics", "failure_label", "run_suite", "score_policy"]
+
+RECOVERY_BAND = {"altitude_m": 20.0, "airspeed_m_s": 2.0, "heading_deg": 2.0, "bank_deg": 5.0, "sideslip_deg": 2.0}
+METRICS = (
+    "score",
+    "return",
+    "max_altitude_loss_m",
+    "final_altitude_err_m",
+    "final_airspeed_err_m_s",
+    "final_heading_err_deg",
+    "final_sideslip_deg",
+    "ise_altitude",
+    "ise_airspeed",
+    "ise_heading",
+    "ise_sideslip",
+    "nmae",
+    "control_effort",
+    "surface_travel_deg",
+    "throttle_travel",
+    "time_to_recover_s",
+    "peak_sideslip_deg",
+    "peak_bank_deg",
+    "peak_nz",
+    "min_nz",
+)
+
+
+def failure_label(failure: Any) -> str:
+    """'none', the failure type, or 'combined' for several failures."""
+    if isinstance(failure, list):
+        kinds = [f["type"] for f in failure if f.get("type") != "none"]
+        return "none" if not kinds else (kinds[0] if len(kinds) == 1 else "combined")
+    return failure.get("type", "none")
+
+
+def episode_metrics(
+    hist: dict[str, np.ndarray],
+    dt: float,
+    episode_steps: int,
+    onset_s: float | None,
+    termination: str | None,
+    scales: Sequence[float],
+) -> dict[str, Any]:
+    """Metrics of one episode from its history (see the module docstring).
+
+    ``hist`` holds per-step arrays after each step: ``t``, ``h_err`` (m), ``V_err`` (m/s),
+    ``psi_err``, ``phi``, ``beta`` (rad), ``nz``, ``reward``, ``action`` (n, 6) and
+    ``positions`` (n + 1, 6, including the start; throttle ratio and rad).
+    ``scales``: normalisers of h, V, psi, phi, beta for nMAE (SI, rad).
+    """
+    t = np.asarray(hist["t"], float)
+    h, V, psi = (np.asarray(hist[k], float) for k in ("h_err", "V_err", "psi_err"))
+    phi, beta, nz = (np.asarray(hist[k], float) for k in ("phi", "beta", "nz"))
+    r = np.asarray(hist["reward"], float)
+    a = np.asarray(hist["action"], float)
+    pos = np.asarray(hist["positions"], float)
+    survived = termination is None
+    deg = math.degrees
+    out: dict[str, Any] = {
+        "survived": survived,
+        "termination": "time_limit" if survived else termination,
+        "steps": int(t.size),
+        "return": float(r.sum()),
+        "score": float(100.0 * r.sum() / episode_steps) if survived else 0.0,
+        "max_altitude_loss_m": float(max(0.0, -h.min())) if h.size else 0.0,
+        "final_altitude_err_m": float(abs(h[-1])),
+        "final_airspeed_err_m_s": float(abs(V[-1])),
+        "final_heading_err_deg": deg(abs(psi[-1])),
+        "final_sideslip_deg": deg(abs(beta[-1])),
+        "ise_altitude": float(np.sum(h**2) * dt),
+        "ise_airspeed": float(np.sum(V**2) * dt),
+        "ise_heading": float(np.sum(np.degrees(psi) ** 2) * dt),
+        "ise_sideslip": float(np.sum(np.degrees(beta) ** 2) * dt),
+        "nmae": float(np.mean([np.mean(np.abs(e)) / s for e, s in zip((h, V, psi, phi, beta), scales, strict=True)])),
+        "control_effort": float(np.sum(a**2) * dt),
+        "surface_travel_deg": deg(float(np.abs(np.diff(pos[:, 2:], axis=0)).sum())),
+        "throttle_travel": float(np.abs(np.diff(pos[:, :2], axis=0)).sum()),
+        "peak_sideslip_deg": deg(float(np.abs(beta).max())),
+        "peak_bank_deg": deg(float(np.abs(phi).max())),
+        "peak_nz": float(nz.max()),
+        "min_nz": float(nz.min()),
+    }
+    b = RECOVERY_BAND
+    inside = (
+        (np.abs(h) <= b["altitude_m"])
+        & (np.abs(V) <= b["airspeed_m_s"])
+        & (np.abs(np.degrees(psi)) <= b["heading_deg"])
+        & (np.abs(np.degrees(phi)) <= b["bank_deg"])
+        & (np.abs(np.degrees(beta)) <= b["sideslip_deg"])
+    )
+    t0 = 0.0 if onset_s is None else onset_s
+    ttr = math.nan
+    if survived and inside[-1]:
+        outside = np.flatnonzero(~inside)
+        first = 0 if outside.size == 0 else outside[-1] + 1
+        t_in = t[first] if first < t.size else t[-1]
+        ttr = max(0.0, float(t_in - t0))
+    out["time_to_recover_s"] = ttr
+    return out
+
+
+def _scenario_env_kwargs(suite: dict[str, Any], scenario: dict[str, Any], extra: dict[str, Any] | None):
+    kw = dict(suite.get("env_kwargs", {}))
+    kw.update(scenario.get("env_kwargs", {}))
+    kw.update(extra or {})
+    return kw
+
+
+def _run_one(task: tuple) -> dict[str, Any]:
+    policy_spec, scenario, env_kwargs, make_policy, keep_history = task
+    env = FaultAircraftEnv(**env_kwargs)
+    policy = make_policy(policy_spec, env)
+    cfg: TaskConfig = env.config
+    options = {"failure": scenario["failure"], "initial": scenario["initial"]}
+    obs, info = env.reset(seed=int(scenario["seed"]), options=options)
+    ref = info["reference"]
+    keys = ("t", "h_err", "V_err", "psi_err", "phi", "beta", "nz", "reward")
+    hist: dict[str, list] = {k: [] for k in keys}
+    hist["action"] = []
+    hist["positions"] = [info["effectors"].copy()]
+    hist["x"] = [info["state"].copy()]
+    hist["alpha"] = [info["alpha"]]
+    start = True
+    termination = None
+    t0 = time.perf_counter()
+    for _ in range(cfg.episode_steps):
+        action, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=True)
+        start = False
+        obs, r, terminated, truncated, info = env.step(action)
+        x = info["state"]
+        hist["t"].append(info["t"])
+        hist["h_err"].append(x[11] - ref["altitude_m"])
+        hist["V_err"].append(info["airspeed"] - ref["airspeed_m_s"])
+        hist["psi_err"].append((x[8] - ref["heading"] + math.pi) % (2 * math.pi) - math.pi)
+        hist["phi"].append(x[6])
+        hist["beta"].append(info["beta"])
+        hist["nz"].append(info["nz"])
+        hist["reward"].append(r)
+        hist["action"].append(np.clip(np.asarray(action, float), -1, 1))
+        hist["positions"].append(info["effectors"].copy())
+        hist["x"].append(x.copy())
+        hist["alpha"].append(info["alpha"])
+        if terminated:
+            termination = info["termination"]
+            break
+        if truncated:
+            break
+    onsets = [f["onset_s"] for f in info["failure"]]
+    scales = (
+        cfg.altitude_scale_m,
+        cfg.airspeed_scale_m_s,
+        math.radians(cfg.heading_scale_deg),
+        math.radians(cfg.bank_scale_deg),
+        math.radians(cfg.sideslip_scale_deg),
+    )
+    m = episode_metrics(hist, cfg.dt, cfg.episode_steps, min(onsets) if onsets else None, termination, scales)
+    row = {
+        "scenario": scenario["id"],
+        "failure_type": failure_label(scenario["failure"]),
+        "failure": scenario["failure"],
+        "initial": scenario["initial"],
+        "seed": int(scenario["seed"]),
+        "recoverable": bool(scenario.get("recoverable", info["recoverable"])),
+        **m,
+        "policy_notes": dict(getattr(policy, "diagnostics", [{}])[0]) if getattr(policy, "diagnostics", None) else {},
+    }
+    row["wall_time_s"] = time.perf_counter() - t0
+    if keep_history:
+        row["_history"] = {
+            "t": np.concatenate([[0.0], hist["t"]]),
+            "x": np.array(hist["x"]),
+            "u": np.array(hist["positions"]),
+            "alpha": np.array(hist["alpha"]),
+        }
+    return row
+
+
+def run_suite(
+    policy_specs: Sequence[str],
+    suite: dict[str, Any],
+    make_policy: Callable[[str, Any], Any],
+    workers: int = 1,
+    episodes: int | None = None,
+    env_overrides: dict[str, Any] | None = None,
+    history_for: int = 0,
+    progress: Callable[[int], None] | None = None,
+) -> dict[str, list[dict]]:
+    """Fly every policy through the suite's scenarios (the first ``episodes`` of them).
+
+    Returns ``{policy: [episode rows]}`` in scenario order. ``history_for``: keep the
+    time histories of the first that many scenarios (for plots; under ``_history``).
+    ``make_policy`` must be picklable (a module-level function) when ``workers`` > 1.
+    """
+    scenarios = suite["scenarios"][: episodes if episodes is not None else None]
+    tasks = [
+        (spec, sc, _scenario_env_kwargs(suite, sc, env_overrides), make_policy, j < history_for)
+        for spec in policy_specs
+        for j, sc in enumerate(scenarios)
+    ]
+    if workers < 1:
+        raise ValueError(f"workers = {workers!r} must be >= 1")
+    results: list[dict] = []
+    if workers == 1:
+        for task in tasks:
+            results.append(_run_one(task))
+            if progress:
+                progress(1)
+    else:
+        os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # one process per core; no nested threads
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for row in pool.map(_run_one, tasks, chunksize=1):
+                results.append(row)
+                if progress:
+                    progress(1)
+    out: dict[str, list[dict]] = {spec: [] for spec in policy_specs}
+    for task, row in zip(tasks, results, strict=True):
+        out[task[0]].append(row)
+    return out
+
+
+def _t_ci(values: np.ndarray) -> tuple[float, float, float]:
+    from scipy import stats
+
+    v = values[np.isfinite(values)]
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    mean = float(v.mean())
+    if v.size < 2:
+        return mean, math.nan, math.nan
+    half = float(stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
+    return mean, mean - half, mean + half
+
+
+def _wilson(k: int, n: int) -> tuple[float, float]:
+    if n == 0:
+        return math.nan, math.nan
+    z = 1.959963984540054
+    p = k / n
+    den = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / den
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, c - h), min(1.0, c + h)
+
+
+def aggregate(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Survival rate (Wilson 95 % interval), and mean with 95 % t-interval of every metric."""
+    n = len(rows)
+    k = sum(bool(r["survived"]) for r in rows)
+    lo, hi = _wilson(k, n)
+    out: dict[str, Any] = {"episodes": n, "survival_rate": k / n if n else math.nan, "survival_ci95": [lo, hi]}
+    terms: dict[str, int] = {}
+    for r in rows:
+        terms[r["termination"]] = terms.get(r["termination"], 0) + 1
+    out["terminations"] = terms
+    for m in METRICS:
+        vals = np.array([r[m] for r in rows], dtype=float)
+        mean, a, b = _t_ci(vals)
+        out[m] = {"mean": mean, "ci95": [a, b], "n": int(np.isfinite(vals).sum())}
+    return out
+
+
+def score_policy(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """``summary``, ``by_failure`` and ``by_recoverability`` for one policy's episodes."""
+    summary = aggregate(rows)
+    summary["score_ci95"] = summary["score"]["ci95"]
+    summary["score"] = summary["score"]["mean"]
+    by_failure: dict[str, Any] = {}
+    for label in sorted({r["failure_type"] for r in rows}):
+        by_failure[label] = aggregate([r for r in rows if r["failure_type"] == label])
+    groups = {}
+    for name, flag in (("recoverable", True), ("unrecoverable", False)):
+        sel = [r for r in rows if r["recoverable"] is flag]
+        if sel:
+            groups[name] = aggregate(sel)
+    return {"summary": summary, "by_failure": by_failure, "by_recoverability": groups}

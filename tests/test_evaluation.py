@@ -1,0 +1,152 @@
+"""Suites, metrics on known trajectories, the evaluate.py CLI and its outputs."""
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+import evaluate
+from fault_aircraft_env.atomic import atomic_open, atomic_write_json
+from fault_aircraft_env.evaluation import episode_metrics
+from fault_aircraft_env.suites import EVAL_SEED_MIN, SEED_MAX, SUITE_NAMES, VALIDATION_SEED_MIN, build_suite, load_suite
+
+SCALES = (50.0, 5.0, math.radians(10), math.radians(10), math.radians(2))
+
+
+def _hist(n, **overrides):
+    h = {k: np.zeros(n) for k in ("h_err", "V_err", "psi_err", "phi", "beta", "reward")}
+    h["t"] = 0.05 * np.arange(1, n + 1)
+    h["nz"] = np.ones(n)
+    h["reward"] = np.ones(n)
+    h["action"] = np.zeros((n, 6))
+    h["positions"] = np.zeros((n + 1, 6))
+    h.update(overrides)
+    return h
+
+
+def test_metrics_on_a_constant_error():
+    n = 200  # 10 s at 20 Hz
+    h = _hist(n, h_err=np.full(n, -10.0), action=np.full((n, 6), 0.5))
+    m = episode_metrics(h, 0.05, n, onset_s=None, termination=None, scales=SCALES)
+    assert m["ise_altitude"] == pytest.approx(100.0 * 10.0)  # e^2 T
+    assert m["max_altitude_loss_m"] == pytest.approx(10.0)
+    assert m["final_altitude_err_m"] == pytest.approx(10.0)
+    assert m["nmae"] == pytest.approx((10.0 / 50.0) / 5)
+    assert m["control_effort"] == pytest.approx(6 * 0.25 * 10.0)
+    assert m["score"] == pytest.approx(100.0) and m["survived"] and m["termination"] == "time_limit"
+    assert m["time_to_recover_s"] == pytest.approx(0.05)  # inside the 20 m band from the first step
+
+
+def test_time_to_recover_actuator_travel_and_crash():
+    n = 400
+    t = 0.05 * np.arange(1, n + 1)
+    h_err = np.where(t < 13.0, -100.0, 5.0)  # outside the band until 13 s, failure at 10 s
+    pos = np.zeros((n + 1, 6))
+    pos[1:, 4] = np.radians(2.0)  # rudder steps 2 deg once
+    pos[1:, 0] = 0.3
+    m = episode_metrics(_hist(n, h_err=h_err, positions=pos), 0.05, n, onset_s=10.0, termination=None, scales=SCALES)
+    assert m["time_to_recover_s"] == pytest.approx(3.0, abs=1e-9)
+    assert m["surface_travel_deg"] == pytest.approx(2.0)
+    assert m["throttle_travel"] == pytest.approx(0.3)
+    crashed = episode_metrics(_hist(50, reward=np.ones(50)), 0.05, n, onset_s=1.0, termination="stall", scales=SCALES)
+    assert crashed["score"] == 0.0 and not crashed["survived"] and math.isnan(crashed["time_to_recover_s"])
+    assert crashed["termination"] == "stall"
+
+
+def test_shipped_suites_are_what_the_generator_makes_and_seeds_are_disjoint():
+    seeds = {}
+    for name in SUITE_NAMES:
+        shipped = load_suite(name)
+        assert json.loads(json.dumps(build_suite(name))) == shipped
+        seeds[name] = {sc["seed"] for sc in shipped["scenarios"]}
+        lo = VALIDATION_SEED_MIN if name == "validation" else EVAL_SEED_MIN
+        hi = SEED_MAX if name == "validation" else VALIDATION_SEED_MIN
+        assert all(lo <= s < hi for s in seeds[name])
+    names = list(seeds)
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            assert not seeds[a] & seeds[b], (a, b)
+    default = load_suite("default")
+    assert len(default["scenarios"]) == 200
+    labels = [sc["recoverable"] for sc in default["scenarios"]]
+    assert 0 < labels.count(False) < 100  # both groups exist and are reported separately
+    thesis = load_suite("thesis")
+    assert thesis["env_kwargs"]["episode_s"] - 10.0 >= 90.0
+
+
+def _run(tmp_path, *args):
+    out = tmp_path / "r.json"
+    code = evaluate.main([*args, "--json", str(out), "--no-progress"])
+    assert code == 0
+    d = json.loads(out.read_text())
+    d.pop("timing")
+    d.pop("command")
+    return d
+
+
+def test_same_seed_same_json_and_workers_agree(tmp_path):
+    args = ["--suite", "default", "--episodes", "3", "--policy", "none,lqr"]
+    a = _run(tmp_path, *args)
+    b = _run(tmp_path, *args)
+    c = _run(tmp_path, *args, "--workers", "2")
+    assert a == b == c
+    lqr = a["policies"]["lqr"]
+    assert set(lqr) == {"summary", "by_failure", "by_recoverability", "episodes"}
+    ep = lqr["episodes"][0]
+    assert {"scenario", "seed", "survived", "termination", "score", "nmae", "ise_altitude"} <= set(ep)
+
+
+@pytest.mark.slow
+def test_thesis_suite_survival_pattern(tmp_path):
+    d = _run(tmp_path, "--suite", "thesis", "--workers", "2", "--out", str(tmp_path / "o"), "--plots")
+    surv = {p: {e["scenario"]: e["survived"] for e in r["episodes"]} for p, r in d["policies"].items()}
+    for case in ("engine_out_left", "engine_out_right", "rudder_jam_2deg"):
+        assert not surv["none"][case]
+        assert surv["trim"][case] and surv["lqr"][case] and surv["sdre"][case]
+    for case in ("elevator_jam_8deg", "elevator_jam_0deg"):
+        assert surv["lqr"][case] and surv["sdre"][case]
+    none_eo = next(e for e in d["policies"]["none"]["episodes"] if e["scenario"] == "engine_out_left")
+    assert none_eo["termination"] == "ground_impact"
+    files = os.listdir(tmp_path / "o")
+    assert {"results.json", "episodes.csv", "summary.png", "history_rudder_jam_2deg.png"} <= set(files)
+    assert not [f for f in files if f.endswith(".tmp")]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--policy", "pid"], "unknown policy 'pid'; available: lqr, none, sdre, trim"),
+        (["--policy", "runs/missing/model.zip"], "does not exist"),
+        (["--failure", '{"type": "rudder_jam", "angle_deg": }'], "--failure is not valid JSON"),
+        (["--failure", '{"type": "gremlins"}'], "failure type 'gremlins' is unknown"),
+        (["--suite", "nightmare"], "unknown suite 'nightmare'"),
+    ],
+)
+def test_bad_input_is_rejected_clearly(args, message, capsys):
+    assert evaluate.main([*args, "--no-progress"]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_corrupt_model_file(tmp_path, capsys):
+    bad = tmp_path / "model.zip"
+    bad.write_bytes(b"not a zip at all")
+    assert evaluate.main(["--policy", str(bad), "--algo", "sac", "--no-progress"]) == 2
+    assert "not an SB3 model" in capsys.readouterr().err
+
+
+def test_adhoc_failure(tmp_path):
+    d = _run(tmp_path, "--policy", "lqr", "--failure", '{"type": "rudder_jam", "angle_deg": -1.5, "onset_s": 5}')
+    ep = d["policies"]["lqr"]["episodes"][0]
+    assert ep["survived"] and ep["failure_type"] == "rudder_jam"
+
+
+def test_atomic_write_leaves_old_file_and_no_partial(tmp_path):
+    target = tmp_path / "results.json"
+    atomic_write_json(target, {"v": 1})
+    with pytest.raises(KeyboardInterrupt), atomic_open(target) as fh:
+        fh.write('{"v": 2, "half')
+        raise KeyboardInterrupt  # killed mid-write
+    assert json.loads(target.read_text()) == {"v": 1}
+    assert os.listdir(tmp_path) == ["results.json"]
