@@ -1,0 +1,97 @@
+"""Training callbacks: score the agent on the validation suite beside LQR, keep the best."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+from fault_aircraft_env.atomic import atomic_write_text
+from fault_aircraft_env.evaluation import run_suite, score_policy
+from fault_aircraft_env.suites import load_suite
+
+__all__ = ["ValidationCallback"]
+
+
+class ValidationCallback(BaseCallback):
+    """Every ``eval_freq`` env steps, fly the current (deterministic) agent through the
+    first ``n_scenarios`` of the ``validation`` suite (seeds disjoint from every
+    evaluation suite) and log ``eval/score`` and ``eval/survival`` with ``eval/lqr_score``
+    beside them, so the learning curve shows where the agent stands against the
+    classical reference. The best model is saved with ``save_best(folder)``;
+    ``eval.csv`` holds the curve."""
+
+    def __init__(
+        self,
+        run_dir: Path,
+        eval_freq: int,
+        n_scenarios: int,
+        make_agent,
+        save_best,
+        env_kwargs: dict[str, Any],
+        reference: str = "lqr",
+        verbose: int = 0,
+    ):
+        super().__init__(verbose)
+        self.run_dir = Path(run_dir)
+        self.eval_freq = int(eval_freq)
+        self.suite = load_suite("validation")
+        self.suite["scenarios"] = self.suite["scenarios"][:n_scenarios]
+        self.make_agent = make_agent
+        self.save_best = save_best
+        self.env_kwargs = dict(env_kwargs)
+        self.reference = reference
+        self.rows: list[dict[str, Any]] = []
+        self.best = -math.inf
+        self._next = self.eval_freq
+        self.reference_score: float | None = None
+
+    def _score(self, spec: str, factory) -> tuple[float, float]:
+        res = run_suite([spec], self.suite, factory, env_overrides=self.env_kwargs)
+        s = score_policy(res[spec])["summary"]
+        return float(s["score"]), float(s["survival_rate"])
+
+    def _on_training_start(self) -> None:
+        from .policies import make_policy
+
+        self.reference_score, self.reference_survival = self._score(self.reference, make_policy)
+        self.evaluate()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self._next += self.eval_freq
+            self.evaluate()
+        return True
+
+    def evaluate(self) -> None:
+        agent = self.make_agent()
+        score, survival = self._score("agent", lambda _spec, env: agent.for_env(env))
+        self.logger.record("eval/score", score)
+        self.logger.record("eval/survival", survival)
+        self.logger.record(f"eval/{self.reference}_score", self.reference_score)
+        self.rows.append(
+            {
+                "timesteps": self.num_timesteps,
+                "score": score,
+                "survival": survival,
+                f"{self.reference}_score": self.reference_score,
+                f"{self.reference}_survival": self.reference_survival,
+            }
+        )
+        if score > self.best:
+            self.best = score
+            self.save_best(self.run_dir / "best")
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(self.rows[0]))
+        w.writeheader()
+        w.writerows(self.rows)
+        atomic_write_text(self.run_dir / "eval.csv", buf.getvalue())
+        if self.verbose:
+            print(
+                f"[eval] {self.num_timesteps} steps: score {score:.1f} (survival {100 * survival:.0f} %), "
+                f"{self.reference} {self.reference_score:.1f}"
+            )

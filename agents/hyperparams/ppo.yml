@@ -1,0 +1,19 @@
+# PPO on FaultAircraft-v0 (rl-baselines3-zoo layout: one file per algorithm, keyed by env id).
+# 64 batched envs through the SB3 adapter; a rollout is 64 x 256 = 16384 steps. On 2 CPU
+# cores this trains at about 12k env steps/s, so the 10M-step default takes about 15 min.
+FaultAircraft-v0:
+  n_envs: 64
+  n_timesteps: 10000000
+  policy: MlpPolicy
+  normalize: true
+  normalize_kwargs: {norm_obs: true, norm_reward: true, clip_reward: 50.0, gamma: 0.995}
+  n_steps: 256
+  batch_size: 4096
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: lin_3.0e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: {net_arch: {pi: [128, 128], vf: [128, 128]}, log_std_init: -1.6}

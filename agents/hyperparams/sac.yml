@@ -1,0 +1,17 @@
+# SAC on FaultAircraft-v0. Gradient steps dominate: ~70-90 env steps/s on 2 CPU cores
+# with 256x256 networks, ~200 with the 64x64 ones below.
+FaultAircraft-v0:
+  n_envs: 1
+  n_timesteps: 100000
+  policy: MlpPolicy
+  normalize: true
+  normalize_kwargs: {norm_obs: true, norm_reward: false}
+  learning_rate: 3.0e-4
+  buffer_size: 300000
+  learning_starts: 5000
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs: {net_arch: [64, 64]}

@@ -1,0 +1,15 @@
+# TD3 on FaultAircraft-v0 (Gaussian action noise of std noise_std, see agents/training.py).
+FaultAircraft-v0:
+  n_envs: 1
+  n_timesteps: 100000
+  policy: MlpPolicy
+  normalize: true
+  normalize_kwargs: {norm_obs: true, norm_reward: false}
+  noise_type: normal
+  noise_std: 0.1
+  learning_rate: 1.0e-3
+  buffer_size: 300000
+  learning_starts: 5000
+  batch_size: 256
+  gamma: 0.99
+  policy_kwargs: {net_arch: [64, 64]}

@@ -1,0 +1,196 @@
+"""train.py end to end with tiny budgets, residual RL's zero start, and bad input."""
+
+import json
+
+import numpy as np
+import pytest
+
+import evaluate
+import train
+from agents.training import TrainError, load_hyperparams
+
+TINY = {
+    "ppo": ["n_steps=64", "batch_size=64", "n_epochs=1"],
+    "a2c": ["n_steps=8"],
+    "sac": ["learning_starts=64", "batch_size=32", "buffer_size=1000"],
+    "tqc": ["learning_starts=64", "batch_size=32", "buffer_size=1000"],
+    "td3": ["learning_starts=64", "batch_size=32", "buffer_size=1000"],
+    "ddpg": ["learning_starts=64", "batch_size=32", "buffer_size=1000"],
+}
+NETS = {"ppo": "policy_kwargs={net_arch: [16, 16]}", "a2c": "policy_kwargs={net_arch: [16, 16]}"}
+
+
+def _train(tmp_path, algo, steps=256, n_envs=None, extra=()):
+    n_envs = n_envs or (4 if algo in ("ppo", "a2c") else 1)
+    args = [
+        "--algo",
+        algo,
+        "--total-timesteps",
+        str(steps),
+        "--n-envs",
+        str(n_envs),
+        "--log-dir",
+        str(tmp_path),
+        "--eval-freq",
+        str(10**9),
+        "--eval-scenarios",
+        "1",
+        "--no-progress",
+        "--env-kwargs",
+        '{"episode_s": 10.0}',
+        "--hyperparams",
+        *TINY[algo],
+        NETS.get(algo, "policy_kwargs={net_arch: [16, 16]}"),
+        *extra,
+    ]
+    assert train.main(args) == 0
+    (run,) = [p for p in tmp_path.iterdir() if p.name.startswith(algo)]
+    return run
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["ppo", "a2c", "sac", "tqc", "td3", "ddpg"])
+def test_each_algorithm_trains_saves_reloads_and_evaluates(tmp_path, algo):
+    run = _train(tmp_path, algo)
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["algo"] == algo and cfg["seed"] == 0 and cfg["timesteps_done"] >= 256
+    assert cfg["command"].startswith("python train.py --algo " + algo)
+    assert (run / "model.zip").is_file() and (run / "vecnormalize.pkl").is_file()
+    assert (run / "best" / "model.zip").is_file() and (run / "eval.csv").is_file()
+    out = tmp_path / "eval.json"
+    assert (
+        evaluate.main(
+            [
+                "--policy",
+                str(run / "model.zip"),
+                "--suite",
+                "default",
+                "--episodes",
+                "2",
+                "--json",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    eps = json.loads(out.read_text())["policies"][str(run / "model.zip")]["episodes"]
+    assert len(eps) == 2
+
+
+@pytest.mark.slow
+def test_untrained_residual_agent_equals_its_base_controller(tmp_path):
+    run = _train(
+        tmp_path,
+        "sac",
+        steps=64,
+        extra=["learning_starts=1000"],
+    )  # no gradient step yet
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["residual"] is None
+    res = tmp_path / "res"
+    res.mkdir()
+    assert (
+        train.main(
+            [
+                "--algo",
+                "sac",
+                "--residual",
+                "lqr",
+                "--total-timesteps",
+                "64",
+                "--log-dir",
+                str(res),
+                "--eval-freq",
+                str(10**9),
+                "--eval-scenarios",
+                "1",
+                "--no-progress",
+                "--hyperparams",
+                "learning_starts=1000",
+                "buffer_size=1000",
+                "policy_kwargs={net_arch: [16, 16]}",
+            ]
+        )
+        == 0
+    )
+    (run,) = list(res.iterdir())
+    out = tmp_path / "e.json"
+    assert (
+        evaluate.main(
+            [
+                "--policy",
+                f"lqr,{run / 'model.zip'}",
+                "--suite",
+                "default",
+                "--episodes",
+                "2",
+                "--json",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    pol = json.loads(out.read_text())["policies"]
+    base = [e["score"] for e in pol["lqr"]["episodes"]]
+    agent = [e["score"] for e in pol[str(run / "model.zip")]["episodes"]]
+    assert agent == base  # zero-initialised output: exactly the base controller
+
+
+def test_zero_init_gives_exactly_zero_deterministic_output():
+    from stable_baselines3 import PPO, SAC, TD3
+
+    from agents.residual import zero_init_output
+    from agents.vec_env import make_sb3_vec_env
+
+    venv = make_sb3_vec_env(2)
+    obs = np.random.default_rng(0).normal(size=(5, 28)).astype(np.float32)
+    for cls in (SAC, TD3, PPO):
+        kw = {"n_steps": 8, "batch_size": 8} if cls is PPO else {"buffer_size": 100}
+        model = cls("MlpPolicy", venv, policy_kwargs={"net_arch": [8]}, **kw)
+        zero_init_output(model)
+        a, _ = model.predict(obs, deterministic=True)
+        np.testing.assert_array_equal(a, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--algo", "dqn"], "unknown --algo 'dqn'; choose from sac, ppo, td3, tqc, a2c, ddpg"),
+        (["--algo", "sac", "--hyperparams", "n_epochs=3"], "['n_epochs'] are not taken by SAC"),
+        (["--algo", "ppo", "--resume", "nowhere/model.zip"], "no such model file"),
+        (["--algo", "ppo", "--seed", "1500000000"], "training seeds must be integers in [0, 1000000000)"),
+        (["--algo", "ppo", "--env-kwargs", "{bad"], "--env-kwargs is not valid JSON"),
+        (["--algo", "ppo", "--env-kwargs", '{"turbulence": "hurricane"}'], "turbulence = 'hurricane'"),
+    ],
+)
+def test_bad_training_requests_fail_before_training(tmp_path, args, message, capsys):
+    assert _exit_code([*args, "--log-dir", str(tmp_path), "--no-progress"]) == 2
+    assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # nothing was trained or written
+
+
+def test_corrupt_resume_fails_before_training(tmp_path, capsys):
+    bad = tmp_path / "ckpt"
+    bad.mkdir()
+    (bad / "model.zip").write_bytes(b"\x00garbage")
+    out = tmp_path / "runs"
+    assert train.main(["--algo", "ppo", "--resume", str(bad), "--log-dir", str(out), "--no-progress"]) == 2
+    assert "not an SB3 model" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_hyperparameter_files_are_complete():
+    for algo in ("ppo", "a2c", "sac", "tqc", "td3", "ddpg"):
+        hp = load_hyperparams(algo)
+        assert {"n_timesteps", "policy"} <= set(hp)
+    with pytest.raises(TrainError, match="unknown algorithm"):
+        load_hyperparams("her")
+
+
+def _exit_code(args) -> int:
+    try:
+        return train.main(args)
+    except SystemExit as exc:  # argparse's own errors
+        return int(exc.code)
