@@ -38,10 +38,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error(f"unknown --algo {args.algo!r}; choose from {', '.join(ALGOS)}")
     try:
         env_kwargs = json.loads(args.env_kwargs)
-        if not isinstance(env_kwargs, dict):
-            raise TrainError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
     except json.JSONDecodeError as exc:
         print(f"train.py: error: --env-kwargs is not valid JSON: {exc}", file=sys.stderr)
+        return 2
+    if not isinstance(env_kwargs, dict):
+        print(f"train.py: error: --env-kwargs must be a JSON object, got {args.env_kwargs!r}", file=sys.stderr)
         return 2
     try:
         run_dir = train(

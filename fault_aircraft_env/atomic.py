@@ -1,6 +1,9 @@
 """Atomic result files: write to a temporary file beside the target, then rename.
 
-An interrupted run leaves the previous file intact and no partial file behind.
+An interrupted run leaves the previous file intact and no partial file behind: an
+exception or Ctrl-C removes the temporary file at once; a run killed outright (SIGKILL)
+cannot, so the next write of the same target removes temporary files whose writing
+process no longer exists.
 """
 
 from __future__ import annotations
@@ -21,7 +24,8 @@ def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
     """Open a temporary file next to ``path``; on success it replaces ``path`` atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    _remove_orphans(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as fh:
             yield fh
@@ -32,6 +36,23 @@ def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def _remove_orphans(path: Path) -> None:
+    for old in path.parent.glob(f".{path.name}.*.tmp"):
+        try:
+            pid = int(old.name[len(path.name) + 2 :].split(".", 1)[0])
+        except ValueError:
+            continue
+        if pid == os.getpid():
+            continue
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            with contextlib.suppress(FileNotFoundError):
+                old.unlink()
+        except PermissionError:  # alive, someone else's
+            continue
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:

@@ -17,7 +17,10 @@ __all__ = ["FaultAircraftEnv", "check_action"]
 
 def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
     """The action as float64, or a ValueError that names the problem (NaN, inf, shape, dtype)."""
-    arr = np.asarray(action)
+    try:
+        arr = np.asarray(action)
+    except (ValueError, TypeError) as exc:  # ragged lists and the like
+        raise ValueError(f"action must be a real numeric array of shape {shape}, got {action!r}: {exc}") from None
     if arr.dtype == object or not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)):
         raise ValueError(f"action must be a real numeric array of shape {shape}, got dtype {arr.dtype}: {action!r}")
     if arr.shape != shape:

@@ -1,0 +1,63 @@
+"""Learning curve of a training run: ``python scripts/learning_curve.py RUN_DIR [RUN_DIR ...] --out FILE``.
+
+Plots the validation-suite score against environment steps from each run's
+``eval.csv``, with the LQR and SDRE scores on the same validation scenarios as
+horizontal lines (computed here, with the evaluator).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+from agents.policies import make_policy
+from fault_aircraft_env.atomic import atomic_save
+from fault_aircraft_env.evaluation import run_suite, score_policy
+from fault_aircraft_env.suites import load_suite
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs="+", type=Path)
+    ap.add_argument("--out", type=Path, default=Path("results/learning_curve.png"))
+    ap.add_argument("--scenarios", type=int, default=None, help="validation scenarios (default: as the runs used)")
+    args = ap.parse_args(argv)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    n_sc = args.scenarios
+    for run in args.runs:
+        rows = list(csv.DictReader((run / "eval.csv").open()))
+        cfg = json.loads((run / "config.json").read_text())
+        label = f"{cfg['algo'].upper()}" + (f" residual on {cfg['residual']}" if cfg.get("residual") else "")
+        ax.plot([int(r["timesteps"]) for r in rows], [float(r["score"]) for r in rows], "o-", ms=3, label=label)
+        n_sc = n_sc or _eval_scenarios(run)
+    suite = load_suite("validation")
+    suite["scenarios"] = suite["scenarios"][:n_sc]
+    for name, style in (("lqr", "k--"), ("sdre", "r:")):
+        score = score_policy(run_suite([name], suite, make_policy)[name])["summary"]["score"]
+        ax.axhline(score, ls=style[1:], color=style[0], label=f"{name.upper()} ({score:.1f})")
+        print(f"{name}: {score:.2f} on {n_sc} validation scenarios")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("validation score (0-100, crashes 0)")
+    ax.set_ylim(0, 100)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    atomic_save(args.out, lambda fh: fig.savefig(fh, format="png", dpi=110))
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _eval_scenarios(run: Path) -> int:
+    cmd = json.loads((run / "config.json").read_text())["command"].split()
+    return int(cmd[cmd.index("--eval-scenarios") + 1]) if "--eval-scenarios" in cmd else 10
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
