@@ -94,6 +94,21 @@ class AgentPolicy:
         return a, state
 
 
+_MODELS: dict[tuple[str, float, str], Any] = {}  # (path, mtime, algo) -> model, per process
+
+
+def _load_model(cls, name: str, path: Path):
+    """Load once per process: evaluation builds a policy per episode, and reloading the
+    archive each time dominated its run time. The weights never change, so neither do results."""
+    key = (str(path.resolve()), path.stat().st_mtime, name)
+    if key not in _MODELS:
+        import torch
+
+        torch.set_num_threads(1)  # per-step inference of a small MLP; parallel workers must not oversubscribe
+        _MODELS[key] = cls.load(path, device="cpu")
+    return _MODELS[key]
+
+
 def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check_only: bool = False):
     """Load a model .zip (see the module docstring).
 
@@ -113,8 +128,8 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
     if name is None:
         raise PolicyError(f"cannot tell the algorithm of {str(path)!r}: its folder has no config.json; pass --algo")
     cls = algo_class(name)
-    try:
-        model = cls.load(path, device="cpu")
+    try:  # a check (train.py --resume) must not touch the process's torch threads or cache
+        model = cls.load(path, device="cpu") if check_only else _load_model(cls, name, path)
     except Exception as exc:  # SB3 raises many types for damaged archives
         raise PolicyError(f"model file {str(path)!r} could not be loaded as {name.upper()}: {exc}") from exc
     if check_only and env is None:

@@ -33,7 +33,7 @@ Metrics per episode (errors against the pre-failure references; angles in degree
 from __future__ import annotations
 
 import math
-import os
+import multiprocessing
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -252,8 +252,9 @@ def run_suite(
             if progress:
                 progress(1)
     else:
-        os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # one process per core; no nested threads
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        # spawn, not fork: a parent that has started torch's (or numba's) thread pools hangs
+        # forked children. Each worker flies single envs, which never start numba threads.
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             for row in pool.map(_run_one, tasks, chunksize=1):
                 results.append(row)
                 if progress:

@@ -116,6 +116,7 @@ def test_untrained_residual_agent_equals_its_base_controller(tmp_path):
     )
     (run,) = list(res.iterdir())
     out = tmp_path / "e.json"
+    # --workers 2 from a process that has loaded torch: forked workers would hang (spawn is used)
     assert (
         evaluate.main(
             [
@@ -124,6 +125,8 @@ def test_untrained_residual_agent_equals_its_base_controller(tmp_path):
                 "--suite",
                 "default",
                 "--episodes",
+                "2",
+                "--workers",
                 "2",
                 "--json",
                 str(out),
