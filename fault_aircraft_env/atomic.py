@@ -18,6 +18,10 @@ from typing import IO, Any
 
 __all__ = ["atomic_open", "atomic_save", "atomic_write_json", "atomic_write_text"]
 
+# the process umask, read once (os.umask can only be read by setting it)
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
 
 @contextlib.contextmanager
 def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
@@ -31,6 +35,7 @@ def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
             yield fh
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; results should be readable as usual
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

@@ -150,3 +150,13 @@ def test_atomic_write_leaves_old_file_and_no_partial(tmp_path):
         raise KeyboardInterrupt  # killed mid-write
     assert json.loads(target.read_text()) == {"v": 1}
     assert os.listdir(tmp_path) == ["results.json"]
+
+
+def test_atomic_files_follow_the_umask(tmp_path):
+    import stat
+
+    target = tmp_path / "r.json"
+    atomic_write_json(target, {})
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~mask
