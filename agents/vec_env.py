@@ -20,8 +20,6 @@ from fault_aircraft_env.vector_env import FaultAircraftVectorEnv
 
 __all__ = ["FaultAircraftSB3VecEnv", "make_sb3_vec_env"]
 
-_INFO_KEYS = ("termination",)
-
 
 class FaultAircraftSB3VecEnv(VecEnv):
     """Adapter; ``venv`` is a ``FaultAircraftVectorEnv`` (for example from ``gym.make_vec``)."""

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
@@ -196,7 +195,3 @@ class FaultAircraftEnv(gym.Env):
     def close(self) -> None:
         if self._dash is not None:
             self._dash.close()
-
-    @property
-    def reference_heading_deg(self) -> float:
-        return math.degrees(float(self.task.REF[0, 2]))

@@ -261,14 +261,6 @@ def jam_angle(fault, channel):
     return fault[_JAM0 + 2 * (channel - 2) + 1]
 
 
-def failed_channels(failures: Iterable[Failure]) -> np.ndarray:
-    """Boolean mask over (dT1, dT2, de, da, dr, ih) of the effectors a failure hits."""
-    mask = np.zeros(6, dtype=bool)
-    for f in failures:
-        mask[(f.engine - 1) if isinstance(f, EngineFailure) else f.channel] = True
-    return mask
-
-
 @dataclasses.dataclass(frozen=True)
 class FailureSampler:
     """Random failures drawn from a seeded generator (the env's ``np_random``).

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -47,11 +46,11 @@ def _fmt(v: float, digits: int = 1) -> str:
     return "-" if v is None or not math.isfinite(v) else f"{v:.{digits}f}"
 
 
-def _row(policy: str, label: str, agg: dict[str, Any]) -> str:
+def _row(policy: str, label: str, agg: dict[str, Any], width: int = 14) -> str:
     s = agg["score"]
     sc = (
         f"{_fmt(s['mean'])} +-{_fmt((s['ci95'][1] - s['ci95'][0]) / 2)}"
-        if math.isfinite(s["ci95"][0] or math.nan)
+        if s["ci95"][0] is not None and math.isfinite(s["ci95"][0])
         else _fmt(s["mean"])
     )
     cells = [
@@ -64,25 +63,23 @@ def _row(policy: str, label: str, agg: dict[str, Any]) -> str:
         _fmt(agg["ise_altitude"]["mean"], 0),
         _fmt(agg["nmae"]["mean"], 3),
     ]
-    return f"{policy:<14s} {label:<15s} " + " ".join(f"{c:>{w}s}" for c, (_, w) in zip(cells, _COLUMNS, strict=True))
+    return f"{policy:<{width}s} {label:<15s} " + " ".join(
+        f"{c:>{w}s}" for c, (_, w) in zip(cells, _COLUMNS, strict=True)
+    )
 
 
 def format_table(scored: dict[str, dict[str, Any]]) -> str:
-    """One row per policy and failure type, then all, recoverable and unrecoverable."""
-    head = f"{'policy':<14s} {'failure':<15s} " + " ".join(f"{n:>{w}s}" for n, w in _COLUMNS)
+    """One row per policy and failure type, then recoverable, unrecoverable and all."""
+    width = max([14, *(len(p) for p in scored)])
+    head = f"{'policy':<{width}s} {'failure':<15s} " + " ".join(f"{n:>{w}s}" for n, w in _COLUMNS)
     lines = [head, "-" * len(head)]
     for policy, res in scored.items():
         for label, agg in res["by_failure"].items():
-            lines.append(_row(policy, label, agg))
+            lines.append(_row(policy, label, agg, width))
         for label, agg in res.get("by_recoverability", {}).items():
-            lines.append(_row(policy, label, agg))
-        lines.append(
-            _row(
-                policy,
-                "ALL",
-                res["summary"] | {"score": {"mean": res["summary"]["score"], "ci95": res["summary"]["score_ci95"]}},
-            )
-        )
+            lines.append(_row(policy, label, agg, width))
+        summary = res["summary"] | {"score": {"mean": res["summary"]["score"], "ci95": res["summary"]["score_ci95"]}}
+        lines.append(_row(policy, "ALL", summary, width))
         lines.append("")
     return "\n".join(lines)
 
@@ -178,7 +175,3 @@ def plot_summary(path: Path, scored: dict[str, dict[str, Any]]) -> None:
     fig.tight_layout()
     atomic_save(path, lambda fh: fig.savefig(fh, format="png", dpi=100))
     plt.close(fig)
-
-
-def scenario_ids(rows: Sequence[dict]) -> list[str]:
-    return [r["scenario"] for r in rows]

@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit, prange
 
-from .dynamics import N_OUT, eom
+from .dynamics import N_OUT, derivatives, eom
 from .failures import compile_failures, jam_angle, jam_onset, parse_failures, thrust_availability
 from .params import AircraftParams
 from .state import Y
@@ -212,25 +212,18 @@ def simulate(
     y = np.empty(N_OUT)
     work = np.empty(WORK_SHAPE)
     xs, us, cs, ys, ts = [], [], [], [], []
-    from .dynamics import derivatives
-
-    _, y0 = derivatives(x, act, params, with_outputs=True)
-    cmd = act.copy()
+    _, y[:] = derivatives(x, act, params, with_outputs=True)  # outputs at the start
+    hold = act.copy() if control is None else np.asarray(control, dtype=float) if not callable(control) else None
     crash = None
     status = "time_limit"
     for i in range(n + 1):
         t = i * dt
-        if control is None:
-            cmd = act.copy() if i == 0 else cmd
-        elif callable(control):
-            cmd = np.asarray(control(t, x.copy(), y0 if i == 0 else y.copy()), dtype=float)
-        else:
-            cmd = np.asarray(control, dtype=float)
+        cmd = hold if hold is not None else np.asarray(control(t, x.copy(), y.copy()), dtype=float)
         ts.append(t)
         xs.append(x.copy())
         us.append(act.copy())
         cs.append(cmd.copy())
-        ys.append(y0.copy() if i == 0 else y.copy())
+        ys.append(y.copy())
         if i == n:
             break
         h_before = x[11]

@@ -23,7 +23,6 @@ from .dynamics import N_OUT, derivatives
 from .failures import (
     FailureSampler,
     compile_failures,
-    failed_channels,
     failures_to_spec,
     parse_failures,
 )
@@ -748,9 +747,6 @@ class FaultTask:
         if self.CODE[i]:
             info["termination"] = TERMINATION_REASONS[int(self.CODE[i])]
         return info
-
-    def failed_mask(self, i: int) -> np.ndarray:
-        return failed_channels(self.failures[i])
 
 
 def _number(d: Mapping[str, Any], key: str, default: float, lo: float, hi: float) -> float:
