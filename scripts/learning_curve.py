@@ -35,6 +35,10 @@ def main(argv=None) -> int:
         rows = list(csv.DictReader((run / "eval.csv").open()))
         cfg = json.loads((run / "config.json").read_text())
         label = f"{cfg['algo'].upper()}" + (f" residual on {cfg['residual']}" if cfg.get("residual") else "")
+        hp = cfg.get("hyperparams", {})
+        if cfg.get("residual"):
+            label += f", exploration log-std {hp.get('residual_log_std', -3.0)}"
+        label += f" (seed {cfg['seed']})"
         ax.plot([int(r["timesteps"]) for r in rows], [float(r["score"]) for r in rows], "o-", ms=3, label=label)
         n_sc = n_sc or _eval_scenarios(run)
     suite = load_suite("validation")

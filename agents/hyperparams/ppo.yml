@@ -1,6 +1,6 @@
 # PPO on FaultAircraft-v0 (rl-baselines3-zoo layout: one file per algorithm, keyed by env id).
-# 64 batched envs through the SB3 adapter; a rollout is 64 x 256 = 16384 steps. On 2 CPU
-# cores this trains at about 12k env steps/s, so the 10M-step default takes about 15 min.
+# 64 batched envs through the SB3 adapter; a rollout is 64 x 256 = 16384 steps. The
+# documented 10M-step run took 18.6 min on 2 CPU cores (about 9k env steps/s).
 FaultAircraft-v0:
   n_envs: 64
   n_timesteps: 10000000

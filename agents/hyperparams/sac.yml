@@ -1,5 +1,5 @@
-# SAC on FaultAircraft-v0. Gradient steps dominate: ~70-90 env steps/s on 2 CPU cores
-# with 256x256 networks, ~200 with the 64x64 ones below.
+# SAC on FaultAircraft-v0. Its gradient steps, not the env, set its speed; 64x64 networks keep them
+# cheap. Its throughput was not benchmarked for this release.
 FaultAircraft-v0:
   n_envs: 1
   n_timesteps: 100000
