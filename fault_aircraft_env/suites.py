@@ -28,7 +28,7 @@ from .atomic import atomic_write_json
 from .failures import FailureSampler, parse_failures
 from .params import default_params
 from .task import TaskConfig
-from .trim import FlightCondition, TrimError, trim_for_failures, trim_normal
+from .trim import FlightCondition, TrimError, recoverable_after, trim_normal
 
 __all__ = [
     "EVAL_SEED_MIN",
@@ -57,16 +57,7 @@ def recoverable(failure: Any, initial: dict[str, float]) -> tuple[bool, str]:
     cond = FlightCondition(
         altitude_m=initial["altitude_m"], mach=initial["mach"], psi=math.radians(initial.get("heading_deg", 0.0))
     )
-    failures = parse_failures(failure)
-    if not failures:
-        return True, ""
-    try:
-        pre = trim_normal(params, cond)
-        freeze = {f.channel: pre.u[f.channel] for f in failures if hasattr(f, "channel") and f.angle_rad is None}
-        trim_for_failures(params, cond, failures, pre.u, jam_positions=freeze)
-    except TrimError as exc:
-        return False, str(exc)
-    return True, ""
+    return recoverable_after(params, cond, failure, trim_normal(params, cond))
 
 
 def _thesis() -> dict[str, Any]:

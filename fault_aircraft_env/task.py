@@ -28,7 +28,7 @@ from .failures import (
 )
 from .params import AircraftParams, default_params, load_params
 from .simulate import PARALLEL_MIN_BATCH, STATUS_OK, WORK_SHAPE, actuator_table, advance
-from .trim import FlightCondition, TrimError, TrimResult, trim_for_failures, trim_normal
+from .trim import FlightCondition, TrimError, TrimResult, recoverable_after, trim_normal
 from .turbulence import DrydenTurbulence
 
 __all__ = [
@@ -646,21 +646,7 @@ class FaultTask:
         if self._turb is not None:
             self._turb.reset(i, rng)
         self.WIND[i] = self._wind_mean
-        try:
-            if failures:
-                trim_for_failures(
-                    self.params,
-                    cond,
-                    failures,
-                    tr.u,
-                    jam_positions={
-                        f.channel: tr.u[f.channel] for f in failures if hasattr(f, "channel") and f.angle_rad is None
-                    },
-                    initial=tr.values,
-                )
-            self.recoverable[i], self.recoverable_reason[i] = True, ""
-        except TrimError as exc:
-            self.recoverable[i], self.recoverable_reason[i] = False, str(exc)
+        self.recoverable[i], self.recoverable_reason[i] = recoverable_after(self.params, cond, failures, tr)
         if self._noisy:
             self.NOISE[i, :O_FDI] = rng.normal(0.0, c.sensor_noise, O_FDI)
         _observe(

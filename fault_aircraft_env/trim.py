@@ -27,6 +27,7 @@ __all__ = [
     "TrimLimitError",
     "TrimResult",
     "post_failure_setup",
+    "recoverable_after",
     "trim",
     "trim_elevator_jam",
     "trim_engine_out",
@@ -514,6 +515,27 @@ def post_failure_setup(
             f"not enough healthy effectors to trim after {[f.kind for f in failures]}: only {free} remain free"
         )
     return tuple(free[:6]), fixed, (k[0], k[1])
+
+
+def recoverable_after(
+    params: AircraftParams, condition: FlightCondition | None, failures, pre_failure: TrimResult
+) -> tuple[bool, str]:
+    """Whether a post-failure trim exists within the limits after ``failures`` strike the
+    cruise ``pre_failure`` (a surface frozen in place is taken where that trim holds it);
+    ``(True, "")`` or ``(False, the solver's reason)``."""
+    failures = parse_failures(failures)
+    if not failures:
+        return True, ""
+    freeze = {
+        f.channel: float(pre_failure.u[f.channel])
+        for f in failures
+        if isinstance(f, SurfaceJam) and f.angle_rad is None
+    }
+    try:
+        trim_for_failures(params, condition, failures, pre_failure.u, jam_positions=freeze, initial=pre_failure.values)
+    except TrimError as exc:
+        return False, str(exc)
+    return True, ""
 
 
 def trim_for_failures(
