@@ -56,6 +56,16 @@ ALLOWED: dict[str, Any] = {
 }
 
 
+def integrator_rows(x_trim: np.ndarray) -> np.ndarray:
+    """(3, 10) map from the rigid-state deviation to the rates of the altitude, airspeed
+    (dV = x . dx / V) and heading error integrators."""
+    Cz = np.zeros((3, len(_RIGID)))
+    Cz[0, _RIGID.index(11)] = 1.0
+    Cz[1, 0:3] = x_trim[:3] / float(np.linalg.norm(x_trim[:3]))
+    Cz[2, _RIGID.index(8)] = 1.0
+    return Cz
+
+
 def effective_lags(table: np.ndarray, allowed: dict | None = None) -> np.ndarray:
     """Per-effector design time constant: the actuator lag, or the time the rate limit
     needs for the allowed motion, whichever is longer. A design that took the
@@ -102,12 +112,7 @@ def design_lqr(params, trim, healthy, dt: float, lags: np.ndarray | None, allowe
     A = lm.A[np.ix_(_RIGID, _RIGID)]
     B = lm.B[np.ix_(_RIGID, healthy)]
     n, m = A.shape[0], len(healthy)
-    V = float(np.linalg.norm(trim.x[:3]))
-    # integrator rows: h error, airspeed error (dV = x.dx / V), heading error
-    Cz = np.zeros((3, n))
-    Cz[0, 9] = 1.0
-    Cz[1, 0:3] = trim.x[:3] / V
-    Cz[2, 8] = 1.0
+    Cz = integrator_rows(trim.x)
     lagged = lags is not None
     if lagged:
         tau = np.asarray(lags)[healthy]

@@ -44,7 +44,7 @@ from fault_aircraft_env.trim import TrimError, trim_for_failures
 
 from .allocation import redistributed_pseudo_inverse
 from .base import ClassicalPolicy, Decoded, EpisodeContext, PolicyError
-from .lqr import _RIGID, ALLOWED, effective_lags, relaxed_pitch
+from .lqr import _RIGID, ALLOWED, effective_lags, integrator_rows, relaxed_pitch
 
 __all__ = ["SDREPolicy"]
 
@@ -140,11 +140,7 @@ class SDREPolicy(ClassicalPolicy):
         else:
             for k, row in enumerate(vrows):
                 Ba[row, k] = 1.0
-        V = float(np.linalg.norm(e["x_e"][:3]))
-        zi = n + nv
-        Aa[zi, 9] = 1.0
-        Aa[zi + 1, 0:3] = e["x_e"][:3] / V
-        Aa[zi + 2, 8] = 1.0
+        Aa[n + nv :, :n] = integrator_rows(e["x_e"])
         al = e["allowed"]
         q = [1 / al["state"] ** 2, np.full(nv, 1e-6), 1 / al["integral"] ** 2]
         return Aa, Ba, np.diag(np.concatenate(q))
