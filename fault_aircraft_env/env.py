@@ -44,16 +44,18 @@ class FaultAircraftEnv(gym.Env):
     all thrust over 5 s (and windmills), the rudder jams (-8..8 deg, including the
     thesis' 2 deg; beyond about 6.5 deg no post-failure trim exists and
     ``info["recoverable"]`` is False) or the elevator jams (-2..10 deg, including 8 and
-    0 deg). The policy
-    must hold the pre-failure altitude, airspeed and heading, wings level and with
-    small sideslip, to the end of the episode, with whatever effectors still work.
+    0 deg). The policy must hold the pre-failure altitude, airspeed and heading, wings
+    level and with small sideslip, to the end of the episode, with whatever effectors
+    still work.
 
     **Timing.** Decisions at ``control_hz`` = 20 Hz; each is ``n_substeps`` = 2 RK4
     steps of 0.025 s (the thesis used 0.02 s; crash times move by < 0.1 s). Episodes
-    last ``episode_s`` = 60 s = 1200 steps (the registered ``max_episode_steps``): at
-    least 45 s after the failure, past the 35-46 s the uncontrolled aircraft takes to
-    crash. Post-failure dynamics (Dutch roll 4.5 s, short period 3.4 s, the spiral
-    divergence) all play out inside an episode.
+    last ``episode_s`` = 60 s = 1200 steps (the registered ``max_episode_steps``), at
+    least 45 s after the failure. Uncontrolled, the aircraft banks beyond 60 deg 3-42 s
+    after an engine loss or rudder jam (median 12 s over the default suite), well
+    before its 35-46 s fall to the ground (the thesis' crash times, reproduced with
+    ``envelope_limits=False``). The post-failure dynamics (Dutch roll 4.5 s, short
+    period 3.4 s, the spiral divergence) all play out inside an episode.
 
     **Action** ``Box(-1, 1, (6,), float32)``, channels (dT1, dT2, de, da, dr, ih), clipped
     to [-1, 1]. In ``action_mode="trim_offset"`` (default) the command is
