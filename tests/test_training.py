@@ -197,3 +197,82 @@ def _exit_code(args) -> int:
         return train.main(args)
     except SystemExit as exc:  # argparse's own errors
         return int(exc.code)
+
+
+@pytest.mark.slow
+def test_resume_continues_the_step_count(tmp_path):
+    first = _train(tmp_path / "a", "ppo")
+    assert (
+        train.main(
+            [
+                "--algo",
+                "ppo",
+                "--total-timesteps",
+                "256",
+                "--n-envs",
+                "4",
+                "--log-dir",
+                str(tmp_path / "b"),
+                "--resume",
+                str(first),
+                "--eval-freq",
+                str(10**9),
+                "--eval-scenarios",
+                "1",
+                "--no-progress",
+                "--hyperparams",
+                *TINY["ppo"],
+            ]
+        )
+        == 0
+    )
+    (second,) = list((tmp_path / "b").iterdir())
+    cfg = json.loads((second / "config.json").read_text())
+    assert cfg["timesteps_done"] >= 512 and cfg["resumed_from"] == str(first / "model.zip")
+
+
+@pytest.mark.slow
+def test_ctrl_c_saves_a_final_checkpoint(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).parents[1]
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            str(root / "train.py"),
+            "--algo",
+            "ppo",
+            "--total-timesteps",
+            "100000000",
+            "--n-envs",
+            "4",
+            "--log-dir",
+            str(tmp_path),
+            "--eval-freq",
+            str(10**9),
+            "--eval-scenarios",
+            "1",
+            "--no-progress",
+            "--hyperparams",
+            *TINY["ppo"],
+            "policy_kwargs={net_arch: [16, 16]}",
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 120
+    while not list(tmp_path.glob("*/tb/*/events*")) and time.time() < deadline:  # learning has begun
+        time.sleep(0.5)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    (run,) = list(tmp_path.iterdir())
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["interrupted"] is True and cfg["timesteps_done"] > 0
+    assert (run / "model.zip").is_file() and (run / "vecnormalize.pkl").is_file()
+    assert "final checkpoint saved" in err
