@@ -20,9 +20,8 @@ TINY = {
 NETS = {"ppo": "policy_kwargs={net_arch: [16, 16]}", "a2c": "policy_kwargs={net_arch: [16, 16]}"}
 
 
-def _train(tmp_path, algo, steps=256, n_envs=None, extra=()):
-    n_envs = n_envs or (4 if algo in ("ppo", "a2c") else 1)
-    args = [
+def _train_args(algo, steps, n_envs, log_dir, extra=()):
+    return [
         "--algo",
         algo,
         "--total-timesteps",
@@ -30,7 +29,7 @@ def _train(tmp_path, algo, steps=256, n_envs=None, extra=()):
         "--n-envs",
         str(n_envs),
         "--log-dir",
-        str(tmp_path),
+        str(log_dir),
         "--eval-freq",
         str(10**9),
         "--eval-scenarios",
@@ -43,6 +42,11 @@ def _train(tmp_path, algo, steps=256, n_envs=None, extra=()):
         NETS.get(algo, "policy_kwargs={net_arch: [16, 16]}"),
         *extra,
     ]
+
+
+def _train(tmp_path, algo, steps=256, n_envs=None, extra=()):
+    n_envs = n_envs or (4 if algo in ("ppo", "a2c") else 1)
+    args = _train_args(algo, steps, n_envs, tmp_path, extra)
     assert train.main(args) == 0
     (run,) = [p for p in tmp_path.iterdir() if p.name.startswith(algo)]
     return run
@@ -241,26 +245,7 @@ def test_ctrl_c_saves_a_final_checkpoint(tmp_path):
 
     root = Path(__file__).parents[1]
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            str(root / "train.py"),
-            "--algo",
-            "ppo",
-            "--total-timesteps",
-            "100000000",
-            "--n-envs",
-            "4",
-            "--log-dir",
-            str(tmp_path),
-            "--eval-freq",
-            str(10**9),
-            "--eval-scenarios",
-            "1",
-            "--no-progress",
-            "--hyperparams",
-            *TINY["ppo"],
-            "policy_kwargs={net_arch: [16, 16]}",
-        ],
+        [sys.executable, str(root / "train.py"), *_train_args("ppo", 100_000_000, 4, tmp_path)],
         stderr=subprocess.PIPE,
         text=True,
     )
