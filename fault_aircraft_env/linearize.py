@@ -79,18 +79,9 @@ def linearize(
     x0 = np.asarray(x0, dtype=float)
     u0 = np.asarray(u0, dtype=float)
 
-    def jac(fun, z0):
-        cols = []
-        for j in range(z0.size):
-            h = rel_step * max(1.0, abs(z0[j]))
-            zp, zm = z0.copy(), z0.copy()
-            zp[j] += h
-            zm[j] -= h
-            cols.append((fun(zp) - fun(zm)) / (2 * h))
-        return np.column_stack(cols)
-
-    A = jac(lambda x: derivatives(x, u0, params, thrust_available), x0)
-    B = jac(lambda u: derivatives(x0, u, params, thrust_available), u0)
+    all_x, all_u = np.arange(12), np.arange(6)
+    A = _jacobian(params, x0, u0, thrust_available, all_x, all_x, False, rel_step)
+    B = _jacobian(params, x0, u0, thrust_available, all_x, all_u, True, rel_step)
     return LinearModel(A=A, B=B, x0=x0, u0=u0)
 
 
@@ -273,32 +264,46 @@ def modes(model: LinearModel) -> dict[str, dict[str, float]]:
 
 
 @njit(cache=True)
-def _jacobians(x, u, k1, k2, wind, p, rows, cols, rel_step, Jx, Ju):
-    """Central-difference Jacobians of eom (rows x cols of df/dx, rows x 6 of df/du)."""
+def _fd_jacobian(x, u, k1, k2, wind, p, rows, cols, wrt_u, rel_step, J):
+    """Central-difference Jacobian of eom: rows of f against the columns of x (or of u,
+    if ``wrt_u``), step ``rel_step * max(1, |z|)``; written into ``J``."""
     fp = np.empty(12)
     fm = np.empty(12)
     y = np.empty(N_OUT)
     xx = x.copy()
+    uu = u.copy()
+    z = uu if wrt_u else xx
     for j in range(cols.size):
         c = cols[j]
-        h = rel_step * max(1.0, abs(x[c]))
-        xx[c] = x[c] + h
-        eom(xx, u, k1, k2, wind, p, fp, y)
-        xx[c] = x[c] - h
-        eom(xx, u, k1, k2, wind, p, fm, y)
-        xx[c] = x[c]
+        z0 = z[c]
+        h = rel_step * max(1.0, abs(z0))
+        z[c] = z0 + h
+        eom(xx, uu, k1, k2, wind, p, fp, y)
+        z[c] = z0 - h
+        eom(xx, uu, k1, k2, wind, p, fm, y)
+        z[c] = z0
         for i in range(rows.size):
-            Jx[i, j] = (fp[rows[i]] - fm[rows[i]]) / (2.0 * h)
-    uu = u.copy()
-    for j in range(6):
-        h = rel_step * max(1.0, abs(u[j]))
-        uu[j] = u[j] + h
-        eom(x, uu, k1, k2, wind, p, fp, y)
-        uu[j] = u[j] - h
-        eom(x, uu, k1, k2, wind, p, fm, y)
-        uu[j] = u[j]
-        for i in range(rows.size):
-            Ju[i, j] = (fp[rows[i]] - fm[rows[i]]) / (2.0 * h)
+            J[i, j] = (fp[rows[i]] - fm[rows[i]]) / (2.0 * h)
+
+
+def _jacobian(params, x, u, thrust_available, rows, cols, wrt_u: bool, rel_step: float = 1e-6) -> np.ndarray:
+    rows = np.asarray(rows, dtype=np.int64)
+    cols = np.asarray(cols, dtype=np.int64)
+    J = np.empty((rows.size, cols.size))
+    _fd_jacobian(
+        np.ascontiguousarray(x, dtype=float),
+        np.ascontiguousarray(u, dtype=float),
+        float(thrust_available[0]),
+        float(thrust_available[1]),
+        np.zeros(3),
+        params.packed(),
+        rows,
+        cols,
+        wrt_u,
+        rel_step,
+        J,
+    )
+    return J
 
 
 _GL2 = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))  # Gauss-Legendre nodes on [0, 1]
@@ -322,17 +327,9 @@ def sdc_matrix(
     ``states`` selects the rows and columns (indices into the 12-state vector).
     """
     idx = np.asarray(states, dtype=np.int64)
-    p = params.packed()
-    wind = np.zeros(3)
-    n = idx.size
-    A = np.zeros((n, n))
-    Jx = np.empty((n, n))
-    Ju = np.empty((n, 6))
-    d = np.asarray(x, float) - np.asarray(x_e, float)
-    k1, k2 = float(thrust_available[0]), float(thrust_available[1])
-    u = np.ascontiguousarray(u, dtype=float)
+    x_e = np.asarray(x_e, float)
+    d = np.asarray(x, float) - x_e
+    A = np.zeros((idx.size, idx.size))
     for s in _GL2:
-        _jacobians(np.asarray(x_e, float) + s * d, u, k1, k2, wind, p, idx, idx, 1e-6, Jx, Ju)
-        A += 0.5 * Jx
-    _jacobians(np.ascontiguousarray(x, dtype=float), u, k1, k2, wind, p, idx, idx, 1e-6, Jx, Ju)
-    return A, Ju.copy()
+        A += 0.5 * _jacobian(params, x_e + s * d, u, thrust_available, idx, idx, False)
+    return A, _jacobian(params, x, u, thrust_available, idx, np.arange(6), True)
