@@ -94,30 +94,8 @@ def test_untrained_residual_agent_equals_its_base_controller(tmp_path):
     assert cfg["residual"] is None
     res = tmp_path / "res"
     res.mkdir()
-    assert (
-        train.main(
-            [
-                "--algo",
-                "sac",
-                "--residual",
-                "lqr",
-                "--total-timesteps",
-                "64",
-                "--log-dir",
-                str(res),
-                "--eval-freq",
-                str(10**9),
-                "--eval-scenarios",
-                "1",
-                "--no-progress",
-                "--hyperparams",
-                "learning_starts=1000",
-                "buffer_size=1000",
-                "policy_kwargs={net_arch: [16, 16]}",
-            ]
-        )
-        == 0
-    )
+    # learning_starts above the budget: no gradient step, so the agent is still its zero start
+    assert train.main(_train_args("sac", 64, 1, res, ["learning_starts=1000", "--residual", "lqr"])) == 0
     (run,) = list(res.iterdir())
     out = tmp_path / "e.json"
     # --workers 2 from a process that has loaded torch: forked workers would hang (spawn is used)
@@ -206,30 +184,7 @@ def _exit_code(args) -> int:
 @pytest.mark.slow
 def test_resume_continues_the_step_count(tmp_path):
     first = _train(tmp_path / "a", "ppo")
-    assert (
-        train.main(
-            [
-                "--algo",
-                "ppo",
-                "--total-timesteps",
-                "256",
-                "--n-envs",
-                "4",
-                "--log-dir",
-                str(tmp_path / "b"),
-                "--resume",
-                str(first),
-                "--eval-freq",
-                str(10**9),
-                "--eval-scenarios",
-                "1",
-                "--no-progress",
-                "--hyperparams",
-                *TINY["ppo"],
-            ]
-        )
-        == 0
-    )
+    assert train.main(_train_args("ppo", 256, 4, tmp_path / "b", ["--resume", str(first)])) == 0
     (second,) = list((tmp_path / "b").iterdir())
     cfg = json.loads((second / "config.json").read_text())
     assert cfg["timesteps_done"] >= 512 and cfg["resumed_from"] == str(first / "model.zip")
