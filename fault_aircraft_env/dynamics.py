@@ -27,6 +27,23 @@ __all__ = ["N_OUT", "derivatives", "eom"]
 _ALPHA_DOT_PASSES = 3  # fixed-point passes; each shrinks the error ~200x (see eom)
 
 
+@njit(cache=True, inline="always")
+def body_to_ned_dcm(cphi, sphi, cth, sth, cpsi, spsi):
+    """Direction cosines body -> NED (c11 .. c33, rows N, E, D) from the Euler angles'
+    cosines and sines (3-2-1 sequence)."""
+    return (
+        cth * cpsi,
+        sphi * sth * cpsi - cphi * spsi,
+        cphi * sth * cpsi + sphi * spsi,
+        cth * spsi,
+        sphi * sth * spsi + cphi * cpsi,
+        cphi * sth * spsi - sphi * cpsi,
+        -sth,
+        sphi * cth,
+        cphi * cth,
+    )
+
+
 @njit(cache=True)
 def eom(x, u, k1, k2, wind_ned, p, xdot, y):
     """Write the 12 state derivatives into ``xdot`` and the outputs into ``y``.
@@ -87,16 +104,7 @@ def eom(x, u, k1, k2, wind_ned, p, xdot, y):
     sth = math.sin(th)
     cpsi = math.cos(psi)
     spsi = math.sin(psi)
-    # direction cosines, body -> NED (rows: N, E, D)
-    c11 = cth * cpsi
-    c12 = sphi * sth * cpsi - cphi * spsi
-    c13 = cphi * sth * cpsi + sphi * spsi
-    c21 = cth * spsi
-    c22 = sphi * sth * spsi + cphi * cpsi
-    c23 = cphi * sth * spsi - sphi * cpsi
-    c31 = -sth
-    c32 = sphi * cth
-    c33 = cphi * cth
+    c11, c12, c13, c21, c22, c23, c31, c32, c33 = body_to_ned_dcm(cphi, sphi, cth, sth, cpsi, spsi)
 
     # air data (eqs. 2.8-2.15): wind rotated into body axes
     wbx = c11 * wind_ned[0] + c21 * wind_ned[1] + c31 * wind_ned[2]

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numba import njit, prange
 
-from .dynamics import N_OUT, derivatives
+from .dynamics import N_OUT, body_to_ned_dcm, derivatives
 from .failures import (
     FailureSampler,
     compile_failures,
@@ -747,9 +747,9 @@ def _number(d: Mapping[str, Any], key: str, default: float, lo: float, hi: float
 @njit(cache=True)
 def _body_to_ned(x, v, out):
     """out = C_bn v: a body-axis vector in north-east-down axes (scalar, deterministic)."""
-    cf, sf = math.cos(x[6]), math.sin(x[6])
-    ct, st = math.cos(x[7]), math.sin(x[7])
-    cp, sp = math.cos(x[8]), math.sin(x[8])
-    out[0] = ct * cp * v[0] + (sf * st * cp - cf * sp) * v[1] + (cf * st * cp + sf * sp) * v[2]
-    out[1] = ct * sp * v[0] + (sf * st * sp + cf * cp) * v[1] + (cf * st * sp - sf * cp) * v[2]
-    out[2] = -st * v[0] + sf * ct * v[1] + cf * ct * v[2]
+    c11, c12, c13, c21, c22, c23, c31, c32, c33 = body_to_ned_dcm(
+        math.cos(x[6]), math.sin(x[6]), math.cos(x[7]), math.sin(x[7]), math.cos(x[8]), math.sin(x[8])
+    )
+    out[0] = c11 * v[0] + c12 * v[1] + c13 * v[2]
+    out[1] = c21 * v[0] + c22 * v[1] + c23 * v[2]
+    out[2] = c31 * v[0] + c32 * v[1] + c33 * v[2]
