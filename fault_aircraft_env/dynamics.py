@@ -22,9 +22,15 @@ from .params import ParamIndex as P
 from .state import N_OUT
 from .state import Y as YI
 
-__all__ = ["N_OUT", "derivatives", "eom"]
+__all__ = ["N_OUT", "derivatives", "eom", "steady_windmill"]
 
 _ALPHA_DOT_PASSES = 3  # fixed-point passes; each shrinks the error ~200x (see eom)
+
+
+def steady_windmill(k: float) -> float:
+    """Windmilling fraction of an engine in steady state with thrust availability ``k``:
+    1 for a shut-down engine (k = 0), else 0 (a running engine does not windmill; see ``eom``)."""
+    return 1.0 if k == 0.0 else 0.0
 
 
 @njit(cache=True, inline="always")
@@ -45,7 +51,7 @@ def body_to_ned_dcm(cphi, sphi, cth, sth, cpsi, spsi):
 
 
 @njit(cache=True)
-def eom(x, u, k1, k2, wind_ned, p, xdot, y):
+def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y):
     """Write the 12 state derivatives into ``xdot`` and the outputs into ``y``.
 
     Parameters
@@ -55,8 +61,15 @@ def eom(x, u, k1, k2, wind_ned, p, xdot, y):
     u : (6,) float64
         Effector positions [dT1, dT2, de, da, dr, ih]: throttle ratios and rad.
     k1, k2 : float
-        Fraction of each engine's thrust still available (1 healthy, 0 failed). A failed
-        fraction ``1 - k`` windmills (thesis eq. 2.32).
+        Fraction of each engine's maximum thrust still available (1 healthy, 0 failed).
+    w1, w2 : float
+        Windmilling fraction of each engine, in [0, 1]: the drag of a shut-down engine's
+        windmilling fan is ``w C_wm A_inlet qbar`` (thesis eq. 2.32). Only an engine that
+        is shutting down windmills: during a full thrust loss w = 1 - k (the thesis' spool
+        down), and w = 0 for an engine that keeps running, even at reduced thrust, because
+        a running engine's net thrust already accounts for its inlet's ram drag
+        (``failures.engine_state`` gives w over a failure's ramp, :func:`steady_windmill`
+        in steady state).
     wind_ned : (3,) float64
         Wind velocity in earth axes (north, east, down), m/s, taken as constant in space
         over the step (thesis eqs. 2.8-2.15).
@@ -139,8 +152,8 @@ def eom(x, u, k1, k2, wind_ned, p, xdot, y):
     yT = p[P.yT]
     zT = p[P.zT]
     Dwm_coef = p[P.C_wm] * p[P.A_inlet] * qbar
-    D1 = Dwm_coef * (1.0 - k1)
-    D2 = Dwm_coef * (1.0 - k2)
+    D1 = Dwm_coef * w1
+    D2 = Dwm_coef * w2
     # engine 1 at (xT, -yT, zT) points toward +y; engine 2 at (xT, +yT, zT) toward -y
     F1x = T1 * ex - D1
     F1y = T1 * ey
@@ -239,6 +252,7 @@ def derivatives(
     thrust_available: tuple[float, float] | np.ndarray = (1.0, 1.0),
     wind_ned: np.ndarray | tuple[float, float, float] = (0.0, 0.0, 0.0),
     with_outputs: bool = False,
+    windmill: tuple[float, float] | None = None,
 ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """State derivatives ``f(x, u, params)`` of the 6DOF model (Python face of :func:`eom`).
 
@@ -250,6 +264,8 @@ def derivatives(
     thrust_available : (k1, k2), fraction of each engine's thrust still available.
     wind_ned : wind in earth axes, m/s.
     with_outputs : also return the outputs indexed by ``state.Y``.
+    windmill : (w1, w2) windmilling fractions; default: the steady state of
+        ``thrust_available`` (``failures.steady_windmill``: a shut-down engine, k = 0, windmills).
     """
     x = np.ascontiguousarray(x, dtype=np.float64)
     u = np.ascontiguousarray(u, dtype=np.float64)
@@ -257,11 +273,15 @@ def derivatives(
         raise ValueError(f"x must have shape (12,) and u shape (6,), got {x.shape} and {u.shape}")
     xdot = np.empty(12)
     y = np.empty(N_OUT)
+    k1, k2 = float(thrust_available[0]), float(thrust_available[1])
+    w1, w2 = (steady_windmill(k1), steady_windmill(k2)) if windmill is None else map(float, windmill)
     eom(
         x,
         u,
-        float(thrust_available[0]),
-        float(thrust_available[1]),
+        k1,
+        k2,
+        w1,
+        w2,
         np.ascontiguousarray(wind_ned, dtype=np.float64),
         params.packed(),
         xdot,

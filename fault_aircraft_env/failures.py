@@ -31,6 +31,7 @@ __all__ = [
     "FailureSampler",
     "SurfaceJam",
     "compile_failures",
+    "engine_state",
     "failures_to_spec",
     "parse_failures",
     "thrust_availability",
@@ -62,7 +63,9 @@ class EngineFailure:
     onset_s : time the loss starts, s.
     ramp_s : duration of the linear spool-down, s (thesis: 5 s). 0 is a step.
     thrust_remaining : fraction of thrust left once the ramp ends (0 = full loss).
-        The lost fraction windmills (thesis eq. 2.32).
+        A full loss shuts the engine down, and it windmills (thesis eq. 2.32), its drag
+        growing over the ramp; an engine left with some thrust keeps running and does
+        not windmill (see ``dynamics.eom``).
     """
 
     engine: int
@@ -244,9 +247,31 @@ def _engine_k(onset, ramp, remaining, t):
 
 
 @njit(cache=True, inline="always")
+def _engine_w(onset, ramp, remaining, t):
+    # only an engine that loses all its thrust is shut down and windmills; its windmilling
+    # drag grows as its thrust spools down (thesis eq. 2.32). An engine that keeps running at
+    # reduced thrust does not windmill: its net thrust already includes its ram drag.
+    if remaining > 0.0:
+        return 0.0
+    return 1.0 - _engine_k(onset, ramp, remaining, t)
+
+
+@njit(cache=True, inline="always")
 def thrust_availability(fault, t):
     """(k1, k2): fraction of each engine's thrust available at time t (linear ramp)."""
     return _engine_k(fault[0], fault[1], fault[2], t), _engine_k(fault[3], fault[4], fault[5], t)
+
+
+@njit(cache=True, inline="always")
+def engine_state(fault, t):
+    """(k1, k2, w1, w2) at time t: thrust availability and windmilling fraction of each
+    engine (``dynamics.eom``'s engine inputs)."""
+    return (
+        _engine_k(fault[0], fault[1], fault[2], t),
+        _engine_k(fault[3], fault[4], fault[5], t),
+        _engine_w(fault[0], fault[1], fault[2], t),
+        _engine_w(fault[3], fault[4], fault[5], t),
+    )
 
 
 @njit(cache=True, inline="always")

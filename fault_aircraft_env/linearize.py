@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from .atmosphere import G0, RHO_SL
-from .dynamics import N_OUT, derivatives, eom
+from .dynamics import N_OUT, derivatives, eom, steady_windmill
 from .params import AircraftParams
 from .trim import TrimResult
 
@@ -264,7 +264,7 @@ def modes(model: LinearModel) -> dict[str, dict[str, float]]:
 
 
 @njit(cache=True)
-def _fd_jacobian(x, u, k1, k2, wind, p, rows, cols, wrt_u, rel_step, J):
+def _fd_jacobian(x, u, k1, k2, w1, w2, wind, p, rows, cols, wrt_u, rel_step, J):
     """Central-difference Jacobian of eom: rows of f against the columns of x (or of u,
     if ``wrt_u``), step ``rel_step * max(1, |z|)``; written into ``J``."""
     fp = np.empty(12)
@@ -278,9 +278,9 @@ def _fd_jacobian(x, u, k1, k2, wind, p, rows, cols, wrt_u, rel_step, J):
         z0 = z[c]
         h = rel_step * max(1.0, abs(z0))
         z[c] = z0 + h
-        eom(xx, uu, k1, k2, wind, p, fp, y)
+        eom(xx, uu, k1, k2, w1, w2, wind, p, fp, y)
         z[c] = z0 - h
-        eom(xx, uu, k1, k2, wind, p, fm, y)
+        eom(xx, uu, k1, k2, w1, w2, wind, p, fm, y)
         z[c] = z0
         for i in range(rows.size):
             J[i, j] = (fp[rows[i]] - fm[rows[i]]) / (2.0 * h)
@@ -290,11 +290,14 @@ def _jacobian(params, x, u, thrust_available, rows, cols, wrt_u: bool, rel_step:
     rows = np.asarray(rows, dtype=np.int64)
     cols = np.asarray(cols, dtype=np.int64)
     J = np.empty((rows.size, cols.size))
+    k1, k2 = float(thrust_available[0]), float(thrust_available[1])
     _fd_jacobian(
         np.ascontiguousarray(x, dtype=float),
         np.ascontiguousarray(u, dtype=float),
-        float(thrust_available[0]),
-        float(thrust_available[1]),
+        k1,
+        k2,
+        steady_windmill(k1),
+        steady_windmill(k2),
         np.zeros(3),
         params.packed(),
         rows,

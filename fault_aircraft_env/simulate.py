@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit, prange
 
 from .dynamics import N_OUT, derivatives, eom
-from .failures import compile_failures, jam_angle, jam_onset, parse_failures, thrust_availability
+from .failures import compile_failures, engine_state, jam_angle, jam_onset, parse_failures
 from .params import AircraftParams
 from .state import Y
 
@@ -79,6 +79,7 @@ def actuate(act, cmd, fault, jam_pos, t, dt, table, ideal):
 @njit(cache=True)
 def rk4_step(x, act, fault, wind, t, dt, p, y, work):
     """One classical RK4 step of ``x`` in place (thesis 3.2); engine thrust availability is
+    and windmilling are
     evaluated at each stage time, the effectors are held. ``y`` gets the outputs at the
     start; ``work`` is (6, 12) scratch (stage slopes, stage state, later stages' outputs)."""
     k1 = work[0]
@@ -87,19 +88,19 @@ def rk4_step(x, act, fault, wind, t, dt, p, y, work):
     k4 = work[3]
     xt = work[4]
     ys = work[5]
-    ea, eb = thrust_availability(fault, t)
-    eom(x, act, ea, eb, wind, p, k1, y)
+    ea, eb, wa, wb = engine_state(fault, t)
+    eom(x, act, ea, eb, wa, wb, wind, p, k1, y)
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k1[i]
-    ea, eb = thrust_availability(fault, t + 0.5 * dt)
-    eom(xt, act, ea, eb, wind, p, k2, ys)
+    ea, eb, wa, wb = engine_state(fault, t + 0.5 * dt)
+    eom(xt, act, ea, eb, wa, wb, wind, p, k2, ys)
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k2[i]
-    eom(xt, act, ea, eb, wind, p, k3, ys)
+    eom(xt, act, ea, eb, wa, wb, wind, p, k3, ys)
     for i in range(12):
         xt[i] = x[i] + dt * k3[i]
-    ea, eb = thrust_availability(fault, t + dt)
-    eom(xt, act, ea, eb, wind, p, k4, ys)
+    ea, eb, wa, wb = engine_state(fault, t + dt)
+    eom(xt, act, ea, eb, wa, wb, wind, p, k4, ys)
     for i in range(12):
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
@@ -126,8 +127,8 @@ def advance(x, act, jam_pos, cmd, fault, wind, t0, dt, n_sub, p, table, ideal, y
                 return STATUS_NONFINITE
         if x[0] <= 0.0:  # flying backwards: the model (and alpha) is meaningless
             return STATUS_NONFINITE
-    ea, eb = thrust_availability(fault, t)
-    eom(x, act, ea, eb, wind, p, work[0], y)
+    ea, eb, wa, wb = engine_state(fault, t)
+    eom(x, act, ea, eb, wa, wb, wind, p, work[0], y)
     for i in range(N_OUT):
         if not math.isfinite(y[i]):
             return STATUS_NONFINITE

@@ -212,7 +212,7 @@ def _hard() -> dict[str, Any]:
 
     return _drawn(
         "hard",
-        1,
+        2,  # v2: partial engine losses trimmed at the throttle limit (17 labels now recoverable), no windmilling
         100,
         20261213,
         EVAL_SEED_MIN + 5000,

@@ -15,7 +15,7 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 
 from .atmosphere import isa_kernel
-from .dynamics import N_OUT, eom
+from .dynamics import N_OUT, eom, steady_windmill
 from .failures import EngineFailure, Failure, SurfaceJam, parse_failures
 from .params import AircraftParams
 from .state import Ctrl
@@ -209,13 +209,14 @@ def _residual_fn(params, cond, free, fixed, k, eqs):
     eq = np.asarray(eqs)
     p = params.packed()
     k1, k2 = float(k[0]), float(k[1])
+    w1, w2 = steady_windmill(k1), steady_windmill(k2)
     wind = np.zeros(3)
     xdot = np.empty(12)
     y = np.empty(N_OUT)
 
     def residual(z):
         x, u = _assemble(_expand(free, z, fixed), cond, V)
-        eom(x, u, k1, k2, wind, p, xdot, y)
+        eom(x, u, k1, k2, w1, w2, wind, p, xdot, y)
         return xdot[eq]
 
     return residual
@@ -304,7 +305,8 @@ def trim(
         ties both throttles together.
     fixed : values of other variables (rad / ratio); those not named take neutral defaults
         (beta = phi = 0, surfaces 0).
-    thrust_available : (k1, k2) engine thrust fractions; a failed engine also windmills.
+    thrust_available : (k1, k2) engine thrust fractions; a shut-down engine (k = 0) also
+        windmills, one still running at reduced thrust does not.
     initial : starting guesses for free variables.
     tol : convergence on the largest of the six accelerations (m/s^2, rad/s^2).
 
@@ -562,12 +564,13 @@ def trim_for_failures(
     if other != setups[0]:
         setups.append(other)
     reasons = []
+    lateral_order = ("phi", "beta") if engine_fail else ("beta", "phi")
     for free, fixed, k in setups:
         try:
             return trim(params, condition, free=free, fixed=fixed, thrust_available=k, initial=init)
         except TrimLimitError as exc:
             reasons.append(str(exc))
-            saturated = _saturated_retry(params, condition, free, fixed, k, init, exc)
+            saturated = _saturated_retry(params, condition, free, fixed, k, init, exc, lateral_order, reasons)
             if saturated is not None:
                 return saturated
         except TrimError as exc:
@@ -575,15 +578,23 @@ def trim_for_failures(
     raise TrimError("; ".join(reasons))
 
 
-def _saturated_retry(params, condition, free, fixed, k, init, exc: TrimLimitError) -> TrimResult | None:
-    """Hold the effector that ran out of travel at its limit and free both beta and phi
-    (what a feedback controller does when, say, one throttle saturates at idle after a
-    large rudder jam); None if that has no trim either."""
-    if exc.variable not in free or {"beta", "phi"} <= set(free):
+def _saturated_retry(
+    params, condition, free, fixed, k, init, exc: TrimLimitError, lateral_order, reasons: list[str]
+) -> TrimResult | None:
+    """Hold the effector that ran out of travel at its limit and free a lateral variable
+    in its place (what a feedback controller does when, say, one throttle saturates at
+    idle after a large rudder jam, or the failed engine's throttle at full after a partial
+    thrust loss). The lateral variables beta and phi are freed in ``lateral_order`` until
+    six unknowns stand again; each candidate set-up is tried. None if none has a trim."""
+    if exc.variable not in free:
         return None
-    free2 = [n for n in free if n != exc.variable] + [n for n in ("beta", "phi") if n not in free]
-    fixed2 = {n: v for n, v in fixed.items() if n not in ("beta", "phi")} | {exc.variable: exc.limit}
-    try:
-        return trim(params, condition, free=tuple(free2), fixed=fixed2, thrust_available=k, initial=init)
-    except TrimError:
-        return None
+    base = [n for n in free if n != exc.variable]  # five unknowns are left
+    for lateral in (n for n in lateral_order if n not in base):
+        free2 = (*base, lateral)
+        fixed2 = {n: v for n, v in fixed.items() if n != lateral} | {exc.variable: exc.limit}
+        fixed2.update({n: 0.0 for n in ("beta", "phi") if n not in free2 and n not in fixed2})
+        try:
+            return trim(params, condition, free=free2, fixed=fixed2, thrust_available=k, initial=init)
+        except TrimError as exc2:
+            reasons.append(f"with {exc.variable} held at its limit and {lateral} free: {exc2}")
+    return None

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_save, atomic_write_json
-from .failures import parse_failures, thrust_availability
+from .failures import engine_state, parse_failures
 from .params import AircraftParams, default_params
 from .simulate import compile_failures, simulate
 from .trim import trim_normal
@@ -44,7 +44,18 @@ R_EARTH_GEOPOT = 6356766.0  # m, JSBSim's geometric <-> geopotential radius
 PLANET_R = 1.0e10  # m
 DT_JSBSIM = 1.0 / 200.0
 
-_INPUTS = ("fcs/dT1", "fcs/dT2", "fcs/de-rad", "fcs/da-rad", "fcs/dr-rad", "fcs/ih-rad", "fcs/k1", "fcs/k2")
+_INPUTS = (
+    "fcs/dT1",
+    "fcs/dT2",
+    "fcs/de-rad",
+    "fcs/da-rad",
+    "fcs/dr-rad",
+    "fcs/ih-rad",
+    "fcs/k1",
+    "fcs/k2",
+    "fcs/w1",
+    "fcs/w2",
+)
 
 
 def _deg(x: float) -> float:
@@ -166,7 +177,7 @@ def jsbsim_model_xml(p: AircraftParams) -> str:
             f'<location unit="M"><x>{-p.xT!r}</x><y>{side * p.yT!r}</y><z>{-p.zT!r}</z></location>'
             f"<direction><x>{ex!r}</x><y>{sy * ey!r}</y><z>{ez!r}</z></direction></force>"
         )
-        wm = _prod(_v(p.C_wm * p.A_inlet / FT**2), _p("aero/qbar-psf"), _sum(_v(1.0), _prod(_v(-1.0), _p(f"fcs/k{i}"))))
+        wm = _prod(_v(p.C_wm * p.A_inlet / FT**2), _p("aero/qbar-psf"), _p(f"fcs/w{i}"))
         forces.append(
             f'<force name="windmill{i}" frame="BODY">{_fn(wm)}'
             f'<location unit="M"><x>{-p.xT!r}</x><y>{side * p.yT!r}</y><z>0.0</z></location>'
@@ -295,8 +306,8 @@ def run_jsbsim(params: AircraftParams, name: str, duration_s: float, workdir: Pa
     n = round(duration_s / DT_JSBSIM)
     for i in range(n + 1):
         u = _controls(tr, du, t)
-        k1, k2 = thrust_availability(fault, t)
-        for prop, val in zip(_INPUTS, (u[0], u[1], u[2], u[3], u[4], u[5], k1, k2), strict=True):
+        k1, k2, w1, w2 = engine_state(fault, t)
+        for prop, val in zip(_INPUTS, (u[0], u[1], u[2], u[3], u[4], u[5], k1, k2, w1, w2), strict=True):
             fdm.set_property_value(prop, float(val))
         if i % 2 == 0:
             g = fdm.get_property_value

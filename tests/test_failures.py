@@ -69,3 +69,40 @@ def test_sampler_is_seeded_and_covers_types(params):
     assert kinds == {"engine_out", "rudder_jam", "elevator_jam"}
     for _ in range(200):
         compile_failures(parse_failures(s.sample(rng)), params)  # every draw is valid
+
+
+def test_only_a_shut_down_engine_windmills(params, normal_trim):
+    """Windmilling drag (thesis eq. 2.32) belongs to a shut-down engine; an engine still running
+    at reduced thrust has none. Exact identities of the model, to rounding."""
+    from fault_aircraft_env.dynamics import derivatives
+    from fault_aircraft_env.failures import engine_state
+    from fault_aircraft_env.state import Y
+
+    x, u = normal_trim.x, normal_trim.u.copy()
+    # a running engine at 30 % thrust and throttle d is exactly a healthy engine at throttle 0.3 d
+    scaled = u.copy()
+    scaled[0] *= 0.3
+    np.testing.assert_allclose(
+        derivatives(x, u, params, (0.3, 1.0)), derivatives(x, scaled, params, (1.0, 1.0)), rtol=0, atol=1e-12
+    )
+    # a shut-down engine: the change from a healthy engine at idle is the -x drag
+    # C_wm A_inlet qbar at z = 0: u_dot changes by -D/m, to 1e-5 relative, because u_dot
+    # also enters alpha_dot (a 2e-6 effect at trim); q_dot only through Cm_alphadot
+    idle = u.copy()
+    idle[0] = 0.0
+    f_h, y_h = derivatives(x, idle, params, (1.0, 1.0), with_outputs=True)
+    f_w, y_w = derivatives(x, idle, params, (0.0, 1.0), with_outputs=True)
+    drag = params.C_wm * params.A_inlet * y_h[Y.qbar]
+    d = f_w - f_h
+    assert d[0] == pytest.approx(-drag / params.m, rel=1e-5)
+    V = y_h[Y.V]
+    d_ad = y_w[Y.alpha_dot] - y_h[Y.alpha_dot]
+    q_dot = y_h[Y.qbar] * params.S * params.cbar / params.Iyy * params.cbar / (2 * V) * params.Cmad * d_ad
+    assert d[4] == pytest.approx(q_dot, rel=1e-6)
+    # over time: a full loss windmills more as it spools down; a partial loss never does
+    full = compile_failures([EngineFailure(engine=1, onset_s=10.0, ramp_s=5.0)], params)
+    part = compile_failures([EngineFailure(engine=2, onset_s=10.0, ramp_s=5.0, thrust_remaining=0.3)], params)
+    assert engine_state(full, 5.0) == (1.0, 1.0, 0.0, 0.0)
+    assert engine_state(full, 12.5) == pytest.approx((0.5, 1.0, 0.5, 0.0))
+    assert engine_state(full, 20.0) == (0.0, 1.0, 1.0, 0.0)
+    assert engine_state(part, 20.0) == pytest.approx((1.0, 0.3, 0.0, 0.0))

@@ -19,6 +19,7 @@ from fault_aircraft_env.trim import (
     FlightCondition,
     TrimError,
     post_failure_setup,
+    recoverable_after,
     trim,
     trim_elevator_jam,
     trim_engine_out,
@@ -164,3 +165,28 @@ def test_post_failure_setup_rules(params, normal_trim):
             [{"type": "elevator_jam", "angle_deg": 0.0}, {"type": "stabilizer_jam", "angle_deg": 0.0}],
             normal_trim.u,
         )
+
+
+def test_partial_engine_loss_trims_in_closed_form_and_at_the_throttle_limit(params, normal_trim):
+    from fault_aircraft_env.failures import EngineFailure
+
+    # 30 % left: a running engine does not windmill, so the symmetric aircraft trims with the
+    # failed engine's throttle raised until its thrust equals the normal trim's: dT1 * 0.3 = dT.
+    # Exact up to the solver's tolerance (1e-9 on the accelerations).
+    tr = trim_for_failures(params, None, [EngineFailure(engine=1, thrust_remaining=0.3)], normal_trim.u)
+    dT = normal_trim.u[0]
+    assert tr.u[0] * 0.3 == pytest.approx(dT, abs=1e-7) and tr.u[1] == pytest.approx(dT, abs=1e-7)
+    assert abs(tr.u[3]) < 1e-9 and abs(tr.u[4]) < 1e-9 and abs(tr.values["phi"]) < 1e-9
+    # 10 % left would need dT1 = 2.36: the throttle is held at full and phi is freed in its
+    # place (before the fix the retry freed both beta and phi, 7 unknowns, and the failure
+    # was labelled unrecoverable)
+    failure = [EngineFailure(engine=1, thrust_remaining=0.1)]
+    assert recoverable_after(params, None, failure, normal_trim) == (True, "")
+    tr = trim_for_failures(params, None, failure, normal_trim.u)
+    assert tr.u[0] == 1.0 and "phi" in tr.free and "dT1" not in tr.free and tr.values["beta"] == 0.0
+    assert tr.residual < 1e-9
+    # the live engine supplies the rest, and the yaw from the asymmetry is trimmed with a
+    # small bank toward the live engine and opposite rudder (signs as the full engine-out trim)
+    full = trim_engine_out(params, engine=1)
+    assert 0.0 < tr.u[1] < full.u[1]
+    assert np.sign(tr.values["phi"]) == np.sign(full.values["phi"]) and np.sign(tr.u[4]) == np.sign(full.u[4])
