@@ -49,6 +49,19 @@ from .lqr import _RIGID, ALLOWED, effective_lags, integrator_rows, relaxed_pitch
 __all__ = ["SDREPolicy"]
 
 _VIRTUAL_ROWS = (0, 3, 4, 5)  # u_dot, p_dot, q_dot, r_dot (indices into the 12-state derivative)
+_ROLL_ROW = 3
+_AILERON = 3
+
+
+def virtual_rows(healthy) -> tuple[int, ...]:
+    """The virtual axes for a set of healthy effectors. Roll is one only while the aileron
+    works: the rudder's direct rolling moment (Cl_dr > 0) is reversed within a Dutch-roll
+    period by the dihedral effect of the sideslip it makes (steady state: beta = -Cn_dr/Cn_beta dr,
+    net Cl = (Cl_beta beta + Cl_dr dr), about -0.21 dr against +0.045 dr direct). An allocation that
+    asked the rudder for roll acceleration rolled the aircraft the wrong way and lost every
+    aileron jam; without the aileron, roll is flown through yaw and sideslip, which the
+    Riccati design sees in A(x)."""
+    return _VIRTUAL_ROWS if _AILERON in set(np.asarray(healthy).tolist()) else (0, 4, 5)
 
 
 class SDREPolicy(ClassicalPolicy):
@@ -81,7 +94,7 @@ class SDREPolicy(ClassicalPolicy):
         """R of the virtual axes and each axis' time constant, for the healthy effectors."""
         key = (tuple(np.round(trim.x[[0, 2, 11]], 3)), tuple(healthy))
         if key not in self._R_cache:
-            B = linearize(self.params, trim).B[np.ix_(list(_VIRTUAL_ROWS), healthy)]
+            B = linearize(self.params, trim).B[np.ix_(list(virtual_rows(healthy)), healthy)]
             contrib = np.abs(B) * self.allowed["effector"][healthy]
             reach = contrib.max(axis=1)
             tau = self.tau_eff[healthy][contrib.argmax(axis=1)]
@@ -103,6 +116,7 @@ class SDREPolicy(ClassicalPolicy):
             u_e=trim.u.copy(),
             k=trim.thrust_available,
             healthy=np.asarray(healthy),
+            vrows=virtual_rows(healthy),
             R=R,
             tau=tau,
             K=None,
@@ -123,23 +137,34 @@ class SDREPolicy(ClassicalPolicy):
             diag["sdre"] = f"no post-failure trim ({exc}); regulating about the pre-failure trim"
         self._target(ctx, post, healthy)
 
-    def _augmented(self, A_x: np.ndarray, e: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """[rigid; virtual-axis lags (if lagged); integrators] and the input matrix."""
+    def _augmented(
+        self, A_x: np.ndarray, e: dict, side_roll: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """[rigid; virtual-axis lags (if lagged); integrators] and the input matrix.
+        ``side_roll``: roll acceleration per unit of each virtual axis' demand, if roll is
+        not a virtual axis (the allocated effectors' own rolling moment)."""
         n = A_x.shape[0]
-        nv = 4 if self.lagged else 0
+        nu = len(e["vrows"])
+        nv = nu if self.lagged else 0
         N = n + nv + 3
         Aa = np.zeros((N, N))
         Aa[:n, :n] = A_x
-        Ba = np.zeros((N, 4))
-        vrows = [_RIGID.index(r) for r in _VIRTUAL_ROWS]
+        Ba = np.zeros((N, nu))
+        vrows = [_RIGID.index(r) for r in e["vrows"]]
+        # the roll the allocated effectors make as a side effect when roll is no virtual axis
+        side = None if side_roll is None else (_RIGID.index(_ROLL_ROW), side_roll)
         if self.lagged:
             for k, row in enumerate(vrows):
                 Aa[row, n + k] = 1.0
                 Aa[n + k, n + k] = -1.0 / e["tau"][k]
                 Ba[n + k, k] = 1.0 / e["tau"][k]
+            if side is not None:
+                Aa[side[0], n : n + nu] = side[1]
         else:
             for k, row in enumerate(vrows):
                 Ba[row, k] = 1.0
+            if side is not None:
+                Ba[side[0], :] = side[1]
         Aa[n + nv :, :n] = integrator_rows(e["x_e"])
         al = e["allowed"]
         q = [1 / al["state"] ** 2, np.full(nv, 1e-6), 1 / al["integral"] ** 2]
@@ -152,12 +177,17 @@ class SDREPolicy(ClassicalPolicy):
         x[11] = e["x_e"][11] + d.h_err
         idx = list(_RIGID)
         A_x, B_x = sdc_matrix(self.params, e["x_e"], x, e["u_e"], idx, e["k"])
-        len(idx)
         healthy = e["healthy"]
-        vrows = [_RIGID.index(r) for r in _VIRTUAL_ROWS]
+        vrows = [_RIGID.index(r) for r in e["vrows"]]
         Beff = B_x[vrows][:, healthy]
+        weights = 1.0 / self.allowed["effector"][healthy] ** 2
         if e["K"] is None or e["step"] % self.riccati_every == 0:
-            Aa, Ba, Q = self._augmented(A_x, e)
+            side_roll = None
+            if _ROLL_ROW not in e["vrows"]:  # roll per unit demand: B_roll times the allocation's pseudo-inverse
+                winv = 1.0 / weights
+                G = (winv[:, None] * Beff.T) @ np.linalg.pinv((Beff * winv) @ Beff.T, rcond=1e-10)
+                side_roll = B_x[_RIGID.index(_ROLL_ROW), healthy] @ G
+            Aa, Ba, Q = self._augmented(A_x, e, side_roll)
             try:
                 _P, _poles, K = control.care(Aa, Ba, Q, e["R"])
             except Exception as exc:  # the SDC pair lost stabilisability far from trim
@@ -179,7 +209,7 @@ class SDREPolicy(ClassicalPolicy):
         hi = np.minimum(hi_t, pos + rate_room) - e["u_e"][healthy]
         lo = np.minimum(lo, 0.0)
         hi = np.maximum(hi, 0.0)
-        du, _sat = redistributed_pseudo_inverse(Beff, v, lo, hi, weights=1.0 / self.allowed["effector"][healthy] ** 2)
+        du, _sat = redistributed_pseudo_inverse(Beff, v, lo, hi, weights=weights)
         cmd = e["u_e"].copy()
         cmd[healthy] += du
         lim = self.integrator_limit * e["allowed"]["integral"]

@@ -144,3 +144,24 @@ def test_none_policy_is_the_zero_action():
     obs, _ = env.reset(seed=0)
     a, _ = make_policy("none", env).predict(obs, episode_start=np.array([True]))
     np.testing.assert_allclose(a, 0.0, atol=1e-7)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("angle_deg", [-7.0, -2.0, 4.0])
+def test_sdre_flies_aileron_jams_without_asking_the_rudder_for_roll(angle_deg):
+    """Before roll was dropped from SDRE's virtual axes with the aileron jammed, the allocation
+    asked the rudder for roll acceleration, whose sideslip then rolled the aircraft the other
+    way: SDRE lost every aileron jam of the hard suite (it put the rudder hard over ~3 s after
+    the jam). Now it must fly them, level and on heading at the end (bank within 5 deg, heading
+    within 1 deg: the jammed aileron's trim needs some bank and sideslip), as LQR does."""
+    from baselines.sdre import virtual_rows
+
+    assert virtual_rows(range(6)) == (0, 3, 4, 5) and virtual_rows([0, 1, 2, 4, 5]) == (0, 4, 5)
+    failure = {"type": "aileron_jam", "angle_deg": angle_deg, "onset_s": 10.0}
+    for name in ("lqr", "sdre"):
+        h, _ = _flown(name, failure, episode_s=60.0)
+        assert "termination" not in h["info"], (name, h["info"].get("termination"))
+        ref = h["info"]["reference"]
+        assert abs(h["x"][-1, 11] - ref["altitude_m"]) < 5.0
+        assert abs(math.degrees(h["x"][-1, 8] - ref["heading"])) < 1.0
+        assert abs(math.degrees(h["x"][-1, 6])) < 5.0
