@@ -189,7 +189,7 @@ def train(
     hyperparams = copy.deepcopy(hyperparams)
     hp = copy.deepcopy(load_hyperparams(algo, hyperparams))  # SB3 mutates policy_kwargs in place
     env_kwargs = dict(env_kwargs or {})
-    TaskConfig(**env_kwargs)  # fail now, naming the setting, not inside the first reset
+    TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
     if residual not in (None, "lqr", "sdre"):
         raise TrainError(f"--residual {residual!r}: choose lqr or sdre")
     resume_path = _check_resume(resume, algo)

@@ -42,7 +42,7 @@ def make(**kwargs):
     from .task import TaskConfig
 
     render_mode = kwargs.pop("render_mode", None)
-    steps = TaskConfig(**kwargs).episode_steps
+    steps = TaskConfig.from_kwargs(kwargs).episode_steps
     return gym.make(ENV_ID, max_episode_steps=steps, render_mode=render_mode, **kwargs)
 
 
@@ -52,5 +52,5 @@ def make_vec(num_envs: int, **kwargs):
 
     from .task import TaskConfig
 
-    steps = TaskConfig(**kwargs).episode_steps
+    steps = TaskConfig.from_kwargs(kwargs).episode_steps
     return gym.make_vec(ENV_ID, num_envs=num_envs, max_episode_steps=steps, **kwargs)

@@ -148,7 +148,7 @@ class FaultAircraftEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r}: allowed {self.metadata['render_modes']} or None")
         self.render_mode = render_mode
-        self.config = TaskConfig(**config)
+        self.config = TaskConfig.from_kwargs(config)
         self.task = FaultTask(self.config, 1)
         self.params = self.task.params
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (N_OBS,), np.float32)
@@ -162,8 +162,13 @@ class FaultAircraftEnv(gym.Env):
         return self.config.dt
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        old_rng, old_seed = self._np_random, self._np_random_seed
         super().reset(seed=seed)
-        self.task.reset_one(0, self.np_random, options)
+        try:
+            self.task.reset_many([(0, self.np_random, options)], restore_rngs=[] if old_rng is None else [old_rng])
+        except BaseException:  # a failed reset leaves the env as it was, generator included
+            self._np_random, self._np_random_seed = old_rng, old_seed
+            raise
         if self._dash is not None:
             onsets = [f.onset_s for f in self.task.failures[0]]
             self._dash.reset(min(onsets) if onsets else None)

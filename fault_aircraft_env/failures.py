@@ -33,6 +33,7 @@ __all__ = [
     "compile_failures",
     "engine_state",
     "failures_to_spec",
+    "jam_travel",
     "parse_failures",
     "thrust_availability",
 ]
@@ -74,7 +75,7 @@ class EngineFailure:
     thrust_remaining: float = 0.0
 
     def __post_init__(self) -> None:
-        if isinstance(self.engine, bool) or self.engine not in (1, 2):
+        if not isinstance(self.engine, int | np.integer) or isinstance(self.engine, bool) or self.engine not in (1, 2):
             raise FailureError(f"engine = {self.engine!r}: allowed engines are 1 (left) and 2 (right)")
         _check_time("onset_s", self.onset_s)
         _check_time("ramp_s", self.ramp_s)
@@ -198,6 +199,14 @@ def failures_to_spec(failures: Iterable[Failure]) -> list[dict[str, Any]]:
     return [f.to_spec() for f in failures]
 
 
+def jam_travel(params: AircraftParams, surface: str) -> tuple[float, float]:
+    """(min, max) travel of a surface, rad: the range its jam angle must lie in."""
+    if surface not in SURFACES:
+        raise FailureError(f"surface = {surface!r}: allowed surfaces are {list(SURFACES)}")
+    lim = _SURF_LIMITS[surface]
+    return getattr(params, f"{lim}_min"), getattr(params, f"{lim}_max")
+
+
 def compile_failures(failures: Iterable[Failure], params: AircraftParams) -> np.ndarray:
     """The fault table (float64, length ``N_FAULT``) the kernels read.
 
@@ -224,8 +233,7 @@ def compile_failures(failures: Iterable[Failure], params: AircraftParams) -> np.
             i = _ENG0 + 3 * (f.engine - 1)
             row[i : i + 3] = (f.onset_s, f.ramp_s, f.thrust_remaining)
         else:
-            lim = _SURF_LIMITS[f.surface]
-            lo, hi = getattr(params, f"{lim}_min"), getattr(params, f"{lim}_max")
+            lo, hi = jam_travel(params, f.surface)
             if f.angle_rad is not None and not lo <= f.angle_rad <= hi:
                 raise FailureError(
                     f"{f.surface} jam angle {math.degrees(f.angle_rad):.3g} deg is outside the {f.surface}'s "
@@ -315,6 +323,8 @@ class FailureSampler:
     )
 
     def __post_init__(self) -> None:
+        if not self.types:
+            raise FailureError("types is empty: allowed is at least one failure type (or 'none')")
         for t in self.types:
             if t not in FAILURE_TYPES:
                 raise FailureError(f"failure type {t!r} is unknown; allowed types: {list(FAILURE_TYPES)}")
@@ -325,13 +335,14 @@ class FailureSampler:
                     f"probabilities {self.probabilities!r} must be {len(self.types)} non-negative numbers summing to 1"
                 )
         lo, hi = self.onset_range_s
-        if not 0 <= lo <= hi:
-            raise FailureError(f"onset_range_s {self.onset_range_s!r}: allowed is 0 <= lo <= hi")
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
+            raise FailureError(f"onset_range_s {self.onset_range_s!r}: allowed is finite 0 <= lo <= hi (s)")
+        _check_time("engine_ramp_s", self.engine_ramp_s)
         lo, hi = self.thrust_remaining_range
         if not 0 <= lo <= hi <= 1:
             raise FailureError(f"thrust_remaining_range {self.thrust_remaining_range!r}: allowed is 0 <= lo <= hi <= 1")
         for surf, (lo, hi) in self.jam_range_deg.items():
-            if surf not in SURFACES or not lo <= hi:
+            if surf not in SURFACES or not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
                 raise FailureError(f"jam_range_deg[{surf!r}] = {(lo, hi)!r}: surfaces are {list(SURFACES)}, lo <= hi")
 
     def sample(self, rng: np.random.Generator) -> dict[str, Any]:

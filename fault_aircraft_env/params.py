@@ -361,11 +361,16 @@ def _validate(p: AircraftParams) -> None:
         raise ParamsError(f"throttle limits [{p.dT_min}, {p.dT_max}] must lie within [0, 1]")
     if not p.V_min < p.V_max:
         raise ParamsError(f"V_min = {p.V_min!r} must be below V_max = {p.V_max!r}")
+    if not p.nz_min < p.nz_max:
+        raise ParamsError(f"nz_min = {p.nz_min!r} must be below nz_max = {p.nz_max!r} (load factor limits, g)")
     if not p.alpha_min < p.alpha_stall:
         raise ParamsError(f"alpha_min = {p.alpha_min!r} must be below alpha_stall = {p.alpha_stall!r}")
 
 
 def _parse(doc: dict, source: str) -> AircraftParams:
+    meta = doc.get("meta", {})
+    if not isinstance(meta, dict):
+        raise ParamsError(f"{source}: [meta] must be a table (name, description, ...), got {meta!r}")
     values: dict[str, float] = {}
     for key, (section, allowed) in _SCHEMA.items():
         sec = doc.get(section)
@@ -377,6 +382,8 @@ def _parse(doc: dict, source: str) -> AircraftParams:
         if not isinstance(entry, dict) or "value" not in entry or "unit" not in entry:
             raise ParamsError(f"{source}: key {key!r} must be a table {{value = ..., unit = ...}}, got {entry!r}")
         value, unit = entry["value"], entry["unit"]
+        if not isinstance(unit, str):
+            raise ParamsError(f"{source}: key {key!r} has unit {unit!r}; a unit is a string, one of {list(allowed)}")
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ParamsError(f"{source}: key {key!r} has non-numeric value {value!r}")
         if not math.isfinite(value):
@@ -392,7 +399,7 @@ def _parse(doc: dict, source: str) -> AircraftParams:
         for key in sec:
             if key not in _SCHEMA:
                 raise ParamsError(f"{source}: unknown key {key!r} in section [{section}]")
-    name = str(doc.get("meta", {}).get("name", Path(source).stem))
+    name = str(meta.get("name", Path(source).stem))
     params = AircraftParams(name=name, source=source, **values)
     _validate(params)
     return params

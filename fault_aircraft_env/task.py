@@ -21,9 +21,11 @@ from numba import njit, prange
 
 from .dynamics import N_OUT, body_to_ned_dcm, derivatives
 from .failures import (
+    FailureError,
     FailureSampler,
     compile_failures,
     failures_to_spec,
+    jam_travel,
     parse_failures,
 )
 from .params import AircraftParams, default_params, load_params
@@ -363,13 +365,42 @@ def _batch_parallel(
 
 
 def _pair(name: str, v: Sequence[float], lo: float = -math.inf, hi: float = math.inf) -> tuple[float, float]:
-    try:
-        a, b = (float(v[0]), float(v[1]))
-    except (TypeError, ValueError, IndexError):
-        raise ValueError(f"{name} = {v!r} must be a (low, high) pair of numbers") from None
-    if len(v) != 2 or not (math.isfinite(a) and math.isfinite(b) and lo <= a <= b <= hi):
+    if isinstance(v, str) or not isinstance(v, Sequence | np.ndarray) or len(v) != 2 or not all(map(_is_real, v)):
+        raise ValueError(f"{name} = {v!r} must be a (low, high) pair of numbers")
+    a, b = float(v[0]), float(v[1])
+    if not (math.isfinite(a) and math.isfinite(b) and lo <= a <= b <= hi):
         raise ValueError(f"{name} = {v!r} must be (low, high) with {lo} <= low <= high <= {hi}")
     return a, b
+
+
+def _is_real(v: object) -> bool:
+    return isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool | np.bool_)
+
+
+def _check_jam_travel(sampler: FailureSampler, params: AircraftParams) -> None:
+    for surf, (lo, hi) in sampler.jam_range_deg.items():
+        if f"{surf}_jam" not in sampler.types:
+            continue
+        tlo, thi = (math.degrees(v) for v in jam_travel(params, surf))
+        if not (tlo - 1e-9 <= lo and hi <= thi + 1e-9):
+            raise ValueError(
+                f"jam_range_deg[{surf!r}] = {(lo, hi)!r} deg reaches beyond the {surf}'s travel "
+                f"[{tlo:.4g}, {thi:.4g}] deg; allowed is a range within it"
+            )
+
+
+def _check_envelope_start(config: TaskConfig, params: AircraftParams) -> None:
+    """Every start the ranges can draw must lie inside the speed envelope (a trim may still
+    fail at a corner, which reset reports; a range wholly outside is a config error)."""
+    from .atmosphere import isa_kernel
+
+    lo_v = config.mach_range[0] * isa_kernel(config.altitude_range_m[1])[3]
+    hi_v = config.mach_range[1] * isa_kernel(config.altitude_range_m[0])[3]
+    if not (params.V_min < lo_v and hi_v < params.V_max):
+        raise ValueError(
+            f"altitude_range_m = {config.altitude_range_m!r} with mach_range = {config.mach_range!r} gives "
+            f"airspeeds {lo_v:.1f}-{hi_v:.1f} m/s, outside the envelope ({params.V_min:.0f}, {params.V_max:.0f}) m/s"
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -413,14 +444,39 @@ class TaskConfig:
     max_altitude_loss_m: float | None = 1000.0
     envelope_limits: bool = True
 
+    @classmethod
+    def from_kwargs(cls, kwargs: Mapping[str, Any]) -> TaskConfig:
+        """The config from user keywords (``gym.make`` or a suite's ``env_kwargs``); an unknown
+        key or a bad value is a ValueError that names it and says what is allowed."""
+        if not isinstance(kwargs, Mapping):
+            raise ValueError(f"env settings must be a mapping of keyword to value, got {type(kwargs).__name__}")
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(str(k) for k in kwargs if k not in names)
+        if unknown:
+            raise ValueError(f"unknown env setting(s) {unknown}; allowed: {', '.join(names)}")
+        return cls(**kwargs)
+
     def __post_init__(self) -> None:
+        for name in _BOOL_FIELDS:
+            v = getattr(self, name)
+            if not isinstance(v, bool | np.bool_):
+                raise ValueError(f"{name} = {v!r} must be a boolean (True or False)")
+        for name in _NUMBER_FIELDS + _OPTIONAL_NUMBER_FIELDS:
+            v = getattr(self, name)
+            if v is None and name in _OPTIONAL_NUMBER_FIELDS:
+                continue
+            if not _is_real(v):
+                allowed = "a number or None" if name in _OPTIONAL_NUMBER_FIELDS else "a number"
+                raise ValueError(f"{name} = {v!r} must be {allowed}, got {type(v).__name__}")
+        for name in ("aircraft", "turbulence"):
+            v = getattr(self, name)
+            if v is not None and not isinstance(v, str | Path):
+                raise ValueError(f"{name} = {v!r} must be a string or None")
         if not (math.isfinite(self.control_hz) and 1.0 <= self.control_hz <= 200.0):
             raise ValueError(f"control_hz = {self.control_hz!r} must be in [1, 200] Hz")
-        n_sub = self.n_substeps
-        if (
-            not (math.isfinite(self.substep_s) and 0 < self.substep_s <= 0.05)
-            or abs(n_sub * self.substep_s - 1.0 / self.control_hz) > 1e-9
-        ):
+        if not (math.isfinite(self.substep_s) and 0 < self.substep_s <= 0.05):
+            raise ValueError(f"substep_s = {self.substep_s!r} must be in (0, 0.05] s and divide 1/control_hz")
+        if abs(self.n_substeps * self.substep_s - 1.0 / self.control_hz) > 1e-9:
             raise ValueError(
                 f"substep_s = {self.substep_s!r} must divide the control step 1/{self.control_hz} s "
                 "and be at most 0.05 s"
@@ -436,6 +492,16 @@ class TaskConfig:
         _pair("altitude_range_m", self.altitude_range_m, 100.0, 12000.0)
         _pair("mach_range", self.mach_range, 0.2, 0.8)
         _pair("heading_range_deg", self.heading_range_deg, -360.0, 720.0)
+        _pair("onset_range_s", self.onset_range_s, 0.0, 1e6)
+        _pair("thrust_remaining_range", self.thrust_remaining_range, 0.0, 1.0)
+        if not (math.isfinite(self.engine_ramp_s) and self.engine_ramp_s >= 0):
+            raise ValueError(f"engine_ramp_s = {self.engine_ramp_s!r} must be a finite number of seconds >= 0")
+        if isinstance(self.failure_types, str) or not isinstance(self.failure_types, Sequence):
+            raise ValueError(f"failure_types = {self.failure_types!r} must be a list of failure types")
+        if len(self.failure_types) == 0:
+            raise ValueError(
+                "failure_types = () is empty: give at least one type, or ('none',) for flights without failures"
+            )
         if self.turbulence not in (None, "light", "moderate", "severe"):
             raise ValueError(f"turbulence = {self.turbulence!r}: allowed None, 'light', 'moderate', 'severe'")
         for name in (
@@ -469,11 +535,29 @@ class TaskConfig:
                 raise ValueError(f"{name} = {v!r} must be positive")
         if self.crash_penalty is not None and not (math.isfinite(self.crash_penalty) and self.crash_penalty >= 0):
             raise ValueError(f"crash_penalty = {self.crash_penalty!r} must be a non-negative number or None")
-        if self.max_altitude_loss_m is not None and not self.max_altitude_loss_m > 0:
+        if self.max_altitude_loss_m is not None and not (
+            math.isfinite(self.max_altitude_loss_m) and self.max_altitude_loss_m > 0
+        ):
             raise ValueError(f"max_altitude_loss_m = {self.max_altitude_loss_m!r} must be positive or None")
-        if len(self.wind_ned_m_s) != 3 or not all(math.isfinite(float(w)) for w in self.wind_ned_m_s):
+        if (
+            isinstance(self.wind_ned_m_s, str)
+            or not isinstance(self.wind_ned_m_s, Sequence)
+            or len(self.wind_ned_m_s) != 3
+            or not all(_is_real(w) and math.isfinite(w) for w in self.wind_ned_m_s)
+        ):
             raise ValueError(f"wind_ned_m_s = {self.wind_ned_m_s!r} must be three finite numbers (m/s)")
-        self.sampler()  # validates failure types, probabilities and ranges
+        if self.jam_range_deg is not None:
+            if not isinstance(self.jam_range_deg, Mapping):
+                raise ValueError(f"jam_range_deg = {self.jam_range_deg!r} must map a surface to a (low, high) pair")
+            for surf, rng in self.jam_range_deg.items():
+                _pair(f"jam_range_deg[{surf!r}]", rng)
+        try:
+            sampler = self.sampler()  # failure types, probabilities and ranges
+        except FailureError as exc:
+            raise ValueError(str(exc)) from None
+        params = self.load_params()  # a bad aircraft file fails here, not at the first reset
+        _check_jam_travel(sampler, params)
+        _check_envelope_start(self, params)
 
     @property
     def n_substeps(self) -> int:
@@ -511,6 +595,30 @@ class TaskConfig:
     def load_params(self) -> AircraftParams:
         return default_params() if self.aircraft is None else load_params(Path(self.aircraft))
 
+
+_BOOL_FIELDS = ("ideal_actuators", "envelope_limits")
+_NUMBER_FIELDS = (
+    "control_hz",
+    "substep_s",
+    "episode_s",
+    "engine_ramp_s",
+    "detection_delay_s",
+    "sensor_noise",
+    "sensor_bias",
+    "w_altitude",
+    "w_airspeed",
+    "w_heading",
+    "w_bank",
+    "w_sideslip",
+    "w_smoothness",
+    "altitude_scale_m",
+    "airspeed_scale_m_s",
+    "heading_scale_deg",
+    "bank_scale_deg",
+    "sideslip_scale_deg",
+    "smoothness_scale",
+)
+_OPTIONAL_NUMBER_FIELDS = ("crash_penalty", "max_altitude_loss_m")
 
 _INITIAL_KEYS = {"altitude_m", "mach", "heading_deg"}
 _OPTION_KEYS = {"failure", "initial"}
@@ -582,8 +690,64 @@ class FaultTask:
         self._noisy = config.sensor_noise > 0.0
 
     # -- reset ----------------------------------------------------------------------------
+    _ARRAYS = (
+        "X",
+        "ACT",
+        "JAM",
+        "FAULT",
+        "WIND",
+        "T",
+        "REF",
+        "INTEG",
+        "DETECT",
+        "PREV",
+        "UCEN",
+        "NOISE",
+        "BIAS",
+        "Y",
+        "OBS",
+        "TERMS",
+        "R",
+        "CODE",
+        "steps",
+        "recoverable",
+    )
+    _LISTS = ("trims", "failures", "failure_specs", "recoverable_reason")
+
+    def reset_many(
+        self,
+        items: Sequence[tuple[int, np.random.Generator, Mapping[str, Any] | None]],
+        restore_rngs: Sequence[np.random.Generator] = (),
+    ) -> None:
+        """Reset aircraft ``i`` with generator ``rng`` and ``options`` for each item, all or
+        none: if one reset fails, every aircraft of ``items`` and the state of every generator
+        (those of ``items`` and ``restore_rngs``) are put back as they were, then the error
+        is raised. So a bad reset leaves the env exactly as it was."""
+        idx = [i for i, _, _ in items]
+        arrays = {k: getattr(self, k)[idx].copy() for k in self._ARRAYS}
+        lists = {k: [getattr(self, k)[i] for i in idx] for k in self._LISTS}
+        turb = None if self._turb is None else self._turb.state[idx].copy()
+        gens = {id(g): g for g in [*(r for _, r, _ in items), *restore_rngs]}
+        states = {k: g.bit_generator.state for k, g in gens.items()}
+        try:
+            for i, rng, options in items:
+                self.reset_one(i, rng, options)
+        except BaseException:
+            for k, v in arrays.items():
+                getattr(self, k)[idx] = v
+            for k, v in lists.items():
+                for i, item in zip(idx, v, strict=True):
+                    getattr(self, k)[i] = item
+            if turb is not None:
+                self._turb.state[idx] = turb
+            for k, g in gens.items():
+                g.bit_generator.state = states[k]
+            raise
+
     def reset_one(self, i: int, rng: np.random.Generator, options: Mapping[str, Any] | None = None) -> None:
-        """Trimmed cruise for aircraft i with a drawn (or given) initial condition and failure."""
+        """Trimmed cruise for aircraft i with a drawn (or given) initial condition and failure.
+        Every check that can fail runs before aircraft i is touched; :meth:`reset_many` also
+        puts its generator back."""
         options = dict(options or {})
         extra = set(options) - _OPTION_KEYS
         if extra:
@@ -605,7 +769,7 @@ class FaultTask:
         hdg = _number(init, "heading_deg", hdg, -360.0, 720.0)
         spec = options["failure"] if "failure" in options else drawn
         failures = parse_failures(spec)
-        self.FAULT[i] = compile_failures(failures, self.params)
+        fault = compile_failures(failures, self.params)
         cond = FlightCondition(altitude_m=h, mach=mach, psi=math.radians(hdg))
         if not self.params.V_min < cond.airspeed < self.params.V_max:
             raise ValueError(
@@ -617,6 +781,7 @@ class FaultTask:
         except TrimError as exc:
             raise ValueError(f"no cruise trim at h = {h:.0f} m, Mach {mach:.3f}: {exc}") from exc
         self.trims[i] = tr
+        self.FAULT[i] = fault
         self.failures[i] = failures
         self.failure_specs[i] = failures_to_spec(failures)
         self.X[i] = tr.x

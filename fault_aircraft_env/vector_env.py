@@ -46,7 +46,7 @@ class FaultAircraftVectorEnv(VectorEnv):
             raise ValueError(f"num_envs = {num_envs!r} must be a positive integer")
         if render_mode is not None:
             raise ValueError("the batched env does not render; use FaultAircraftEnv(render_mode=...)")
-        self.config = TaskConfig(**config)
+        self.config = TaskConfig.from_kwargs(config)
         self.num_envs = num_envs
         self.max_episode_steps = self.config.episode_steps if max_episode_steps is None else int(max_episode_steps)
         if self.max_episode_steps < 1:
@@ -70,12 +70,13 @@ class FaultAircraftVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != n:
                 raise ValueError(f"seed list has {len(seeds)} entries; need num_envs = {n}")
-        for i, s in enumerate(seeds):
-            if s is not None:
-                self._rngs[i], _ = seeding.np_random(s)
         per_env = self._per_env_options(options)
+        old_rngs = list(self._rngs)
+        rngs = [old_rngs[i] if s is None else seeding.np_random(s)[0] for i, s in enumerate(seeds)]
+        # all sub-envs or none: a failed reset leaves every sub-env (and generator) as it was
+        self.task.reset_many([(i, rngs[i], per_env[i]) for i in range(n)], restore_rngs=old_rngs)
+        self._rngs = rngs
         for i in range(n):
-            self.task.reset_one(i, self._rngs[i], per_env[i])
             self._fail[i] = self.task.failure_specs[i]
         return self.task.OBS.copy(), self._infos()
 

@@ -13,6 +13,7 @@ import fault_aircraft_env
 from fault_aircraft_env.env import FaultAircraftEnv
 from fault_aircraft_env.failures import FailureError
 from fault_aircraft_env.task import O_FDI, O_POS
+from fault_aircraft_env.vector_env import FaultAircraftVectorEnv
 
 THESIS_INIT = {"altitude_m": 4000.0, "mach": 0.5, "heading_deg": 0.0}
 NO_FAILURE = {"failure": {"type": "none"}}
@@ -273,12 +274,61 @@ def test_bad_reset_options(options, error, message):
         ({"w_altitude": 0.9}, "must sum to at most 1"),
         ({"control_hz": 0.0}, "control_hz"),
         ({"aircraft": "/nonexistent.toml"}, "does not exist"),
+        # these passed make and raised at some later reset, or were taken for True
+        ({"jam_range_deg": {"rudder": (-40.0, 40.0)}}, "reaches beyond the rudder's travel [-30, 30] deg"),
+        ({"engine_ramp_s": -5.0}, "engine_ramp_s = -5.0 must be a finite number of seconds >= 0"),
+        ({"onset_range_s": (0.0, math.inf)}, "onset_range_s = (0.0, inf) must be (low, high)"),
+        ({"failure_types": ()}, "failure_types = () is empty"),
+        ({"ideal_actuators": "false"}, "ideal_actuators = 'false' must be a boolean"),
+        ({"envelope_limits": "false"}, "envelope_limits = 'false' must be a boolean"),
+        ({"substep_s": 0}, "substep_s = 0 must be in (0, 0.05]"),
+        ({"sensor_noise": "0.1"}, "sensor_noise = '0.1' must be a number"),
+        ({"altitude_range_m": ("3500", 4500.0)}, "altitude_range_m = ('3500', 4500.0) must be a (low, high) pair"),
+        ({"colour": "red"}, "unknown env setting(s) ['colour']; allowed: aircraft, control_hz"),
     ],
 )
 def test_bad_constructor_arguments(kw, message):
     with pytest.raises(ValueError) as exc:
         FaultAircraftEnv(**kw)
     assert message in str(exc.value)
+
+
+def test_bad_settings_fail_at_make_for_both_envs():
+    with pytest.raises(ValueError, match="engine_ramp_s"):
+        gym.make("FaultAircraft-v0", engine_ramp_s=-5.0)
+    with pytest.raises(ValueError, match="engine_ramp_s"):
+        gym.make_vec("FaultAircraft-v0", num_envs=2, engine_ramp_s=-5.0)
+
+
+def test_a_failed_reset_leaves_the_env_exactly_as_it_was():
+    """A start with no cruise trim (100 m at Mach 0.2 needs alpha 20 deg) fails in reset. Before,
+    the new failure was already written: the old episode flew on with it while info reported none."""
+    bad = {"failure": {"type": "rudder_jam", "angle_deg": 2.0}, "initial": {"altitude_m": 100.0, "mach": 0.2}}
+    env = FaultAircraftEnv()
+    env.reset(seed=3, options={"failure": {"type": "none"}})
+    for _ in range(5):
+        env.step(np.zeros(6))
+    before = (env.task.X.copy(), env.task.FAULT.copy(), env.np_random.bit_generator.state, env.task.info_one(0))
+    with pytest.raises(ValueError, match="no cruise trim at h = 100 m"):
+        env.reset(seed=4, options=bad)
+    assert np.array_equal(env.task.X, before[0]) and np.array_equal(env.task.FAULT, before[1], equal_nan=True)
+    assert env.np_random.bit_generator.state == before[2] and env.task.info_one(0)["failure"] == []
+    twin = FaultAircraftEnv()
+    twin.reset(seed=3, options={"failure": {"type": "none"}})
+    for _ in range(5):
+        twin.step(np.zeros(6))
+    for _ in range(20):  # and it flies on exactly as an env that never saw the bad reset
+        a = env.np_random.uniform(-0.1, 0.1, 6)
+        assert twin.np_random.uniform(-0.1, 0.1, 6).tolist() == a.tolist()
+        assert env.step(a)[0].tolist() == twin.step(a)[0].tolist()
+    # the vector env: one bad sub-env of four, and none of them resets
+    venv = FaultAircraftVectorEnv(4)
+    venv.reset(seed=0)
+    venv.step(np.zeros((4, 6)))
+    X, states = venv.task.X.copy(), [g.bit_generator.state for g in venv._rngs]
+    with pytest.raises(ValueError, match="no cruise trim"):
+        venv.reset(seed=9, options={"envs": [None, None, bad, None]})
+    assert np.array_equal(venv.task.X, X) and [g.bit_generator.state for g in venv._rngs] == states
 
 
 def test_render_rgb_array_headless():

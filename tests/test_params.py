@@ -63,6 +63,12 @@ def test_user_file_with_same_schema_loads(tmp_path):
         (r"^b = \{ value = 31.419209", 'b = { value = "wide"', "non-numeric value"),
         (r"^de_max = \{ value = 20.0", "de_max = { value = -40.0", "de_min"),
         (r"^CLa = ", "CLx = ", "missing key 'CLa'"),
+        # found by testing from outside: a traceback (unhashable unit), or a file that loads and
+        # then ends every episode at its first step
+        (r'^m = \{ value = 72030.75, unit = "kg"', 'm = { value = 72030.75, unit = ["kg"]', "a unit is a string"),
+        (r'^m = \{ value = 72030.75, unit = "kg"', 'm = { value = 72030.75, unit = {u = "kg"}', "a unit is a string"),
+        (r"^nz_min = \{ value = -1.0", "nz_min = { value = 3.0", "nz_min = 3.0 must be below nz_max"),
+        (r"^\[meta\]$", 'meta = "x"\n[meta_old]', "[meta] must be a table"),
     ],
 )
 def test_bad_files_name_the_key(tmp_path, pattern, repl, message):
