@@ -67,6 +67,12 @@ class ValidationCallback(BaseCallback):
             self.evaluate()
         return True
 
+    def finish(self) -> None:
+        """Score the final model unless the last score was of it: ``eval.csv`` always ends at
+        the end of training (a short run would otherwise hold only the untrained row)."""
+        if not self.rows or self.rows[-1]["timesteps"] != self.num_timesteps:
+            self.evaluate()
+
     def evaluate(self) -> None:
         agent = self.make_agent()
         score, survival = self._score("agent", lambda _spec, env: agent.for_env(env))

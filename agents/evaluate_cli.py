@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import os
 import platform
 import shlex
 import sys
@@ -14,12 +15,12 @@ from pathlib import Path
 
 from baselines import PolicyError
 from fault_aircraft_env import __version__
-from fault_aircraft_env.atomic import atomic_write_json
+from fault_aircraft_env.atomic import atomic_write_files, atomic_write_json
 from fault_aircraft_env.evaluation import run_suite, score_policy
 from fault_aircraft_env.failures import FailureError, parse_failures
 from fault_aircraft_env.params import ParamsError
-from fault_aircraft_env.report import format_table, json_safe, plot_histories, plot_summary, write_csv
-from fault_aircraft_env.suites import EVAL_SEED_MIN, THESIS_INIT, SuiteError, load_suite, recoverable
+from fault_aircraft_env.report import csv_text, format_table, json_safe, plot_histories, plot_summary
+from fault_aircraft_env.suites import EVAL_SEED_MIN, SEED_LIMIT, THESIS_INIT, SuiteError, load_suite, recoverable
 
 from .policies import check_policy_spec, make_policy
 
@@ -46,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--episodes", type=int, default=None, help="only the first N scenarios of the suite")
     ap.add_argument(
         "--seed",
-        type=int,
+        type=_seed,
         default=None,
         help="re-seed scenario i with SEED + i (turbulence and noise draws; failure and start are kept)",
     )
@@ -59,11 +60,42 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= v < SEED_LIMIT:
+        raise argparse.ArgumentTypeError(f"{v} is outside [0, 2**32); seeds are non-negative 32-bit integers")
+    return v
+
+
+def _check_outputs(out: Path | None, json_path: Path | None) -> None:
+    """Refuse an unusable --out or --json before anything flies (a run that fails to save
+    at the end loses all its work)."""
+    for path, want_dir, flag in ((out, True, "--out"), (json_path, False, "--json")):
+        if path is None:
+            continue
+        if path.exists() and path.is_dir() != want_dir:
+            kind = "a folder" if want_dir else "a file path"
+            raise ValueError(f"{flag} {str(path)!r} is {'a file' if want_dir else 'a folder'}; allowed is {kind}")
+        parent = path if want_dir else path.parent
+        while not parent.exists():
+            parent = parent.parent
+        if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+            raise ValueError(f"{flag} {str(path)!r} cannot be written: {str(parent)!r} is not a writable folder")
+
+
 def _adhoc_suite(text: str, seed: int | None) -> dict:
     try:
         failure = json.loads(text)
     except json.JSONDecodeError as exc:
         raise FailureError(f"--failure is not valid JSON ({exc.msg} at column {exc.colno}): {text!r}") from None
+    if not isinstance(failure, dict | list) or not failure:
+        raise FailureError(
+            f'--failure {text!r}: allowed is a failure object, e.g. {{"type": "rudder_jam", "angle_deg": 2}}, '
+            'or a list of them ({"type": "none"} for no failure)'
+        )
     parse_failures(failure)
     ok, _ = recoverable(failure, THESIS_INIT)
     return {
@@ -96,6 +128,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not specs:
         ap.error("--policy is empty")
     try:
+        _check_outputs(args.out, args.json)
         for s in specs:
             check_policy_spec(s, args.algo)
         if args.failure is not None:
@@ -103,6 +136,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             suite = load_suite(args.suite)
             if args.seed is not None:
+                n = len(suite["scenarios"])
+                if args.seed + n > SEED_LIMIT:
+                    raise ValueError(f"--seed {args.seed}: seed + {n} scenarios must stay below 2**32")
                 for i, sc in enumerate(suite["scenarios"]):
                     sc["seed"] = args.seed + i
     except (PolicyError, SuiteError, FailureError, ParamsError, ValueError) as exc:
@@ -155,9 +191,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         },
     }
     safe = json_safe(result)
-    if args.out is not None:
-        atomic_write_json(args.out / "results.json", safe)
-        write_csv(args.out / "episodes.csv", episodes)
+    if args.out is not None:  # the two files as a pair: neither replaced unless both are written
+        atomic_write_files(
+            {
+                args.out / "results.json": json.dumps(safe, indent=2) + "\n",
+                args.out / "episodes.csv": csv_text(episodes),
+            }
+        )
         if args.plots:
             plot_summary(args.out / "summary.png", scored)
             plot_histories(args.out, episodes, args.plot_scenarios)

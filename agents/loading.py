@@ -1,16 +1,22 @@
 """Load a trained run for evaluation: the SB3 model, its VecNormalize statistics, its env
 settings and (for residual agents) its base controller.
 
-A run folder written by ``train.py`` holds ``model.zip`` (and ``best_model.zip``),
-``config.json`` (algorithm, env settings, residual set-up, seed, command, version) and,
-if observations were normalised, ``vecnormalize.pkl``. Loading checks that the
-evaluation env means the same by its observations and actions as the training env did.
+A run folder written by ``train.py`` holds ``model.zip``, ``config.json`` (algorithm,
+env settings, residual set-up, seed, command, version) and, if observations were
+normalised, ``normalization.json`` (JSON: loading it runs no code). Loading refuses an
+evaluation env whose observations or actions mean something else than in training
+(:data:`SEMANTIC_ENV_KEYS`); other differences (detection timing, ideal actuators,
+disturbances, episode length) change the flight, not the meaning, and are recorded in the
+policy's ``notes``.
+
+Load only models you trust: ``model.zip`` is SB3's archive, which can hold pickled
+objects, and unpickling can run arbitrary code.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
-import pickle
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -19,11 +25,11 @@ import numpy as np
 
 from baselines import PolicyError, make_policy
 
-__all__ = ["ALGOS", "SEMANTIC_ENV_KEYS", "AgentPolicy", "algo_class", "load_agent"]
+__all__ = ["ALGOS", "SEMANTIC_ENV_KEYS", "AgentPolicy", "algo_class", "env_differences", "load_agent", "run_config"]
 
 ALGOS = ("sac", "ppo", "td3", "tqc", "a2c", "ddpg")
 # settings that change what an observation or action means: training and evaluation must agree
-SEMANTIC_ENV_KEYS = ("action_mode", "control_hz", "substep_s", "aircraft", "detection")
+SEMANTIC_ENV_KEYS = ("action_mode", "control_hz", "substep_s", "aircraft")
 
 
 def algo_class(name: str):
@@ -40,14 +46,58 @@ def algo_class(name: str):
     return getattr(sb3, name.upper())
 
 
-def _run_config(path: Path) -> dict[str, Any] | None:
-    cfg = path.parent / "config.json"
+def run_config(path: Path) -> dict[str, Any] | None:
+    """The ``config.json`` beside a model file, checked; None if there is none."""
+    cfg = Path(path).parent / "config.json"
     if not cfg.is_file():
         return None
     try:
-        return json.loads(cfg.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
+        doc = json.loads(cfg.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise PolicyError(f"run config {str(cfg)!r} is not valid JSON: {exc}") from exc
+    if not isinstance(doc, dict):
+        raise PolicyError(f"run config {str(cfg)!r} must be a JSON object, got {type(doc).__name__}")
+    algo = doc.get("algo")
+    if algo is not None and algo not in ALGOS:
+        raise PolicyError(f"run config {str(cfg)!r}: algo = {algo!r}; allowed: {', '.join(ALGOS)}")
+    if not isinstance(doc.get("env_kwargs", {}), dict):
+        raise PolicyError(f"run config {str(cfg)!r}: env_kwargs = {doc['env_kwargs']!r} must be a JSON object")
+    if doc.get("residual") not in (None, "lqr", "sdre"):
+        raise PolicyError(f"run config {str(cfg)!r}: residual = {doc['residual']!r}; allowed: null, lqr, sdre")
+    if doc.get("normalize") not in (None, True, False):
+        raise PolicyError(f"run config {str(cfg)!r}: normalize = {doc['normalize']!r} must be true or false")
+    scale = doc.get("residual_scale")
+    if doc.get("residual") and not (isinstance(scale, int | float) and not isinstance(scale, bool) and 0 < scale <= 1):
+        raise PolicyError(f"run config {str(cfg)!r}: residual_scale = {scale!r} must be a number in (0, 1]")
+    try:
+        from fault_aircraft_env.task import TaskConfig
+
+        TaskConfig.from_kwargs(doc.get("env_kwargs", {}))
+    except ValueError as exc:
+        raise PolicyError(f"run config {str(cfg)!r}: env_kwargs: {exc}") from exc
+    return doc
+
+
+def env_differences(trained: dict[str, Any], config) -> dict[str, dict[str, Any]]:
+    """Task settings in which the evaluation env ``config`` differs from the training env
+    (``trained``: the run's ``env_kwargs``): ``{key: {"trained": ..., "evaluated": ...}}``."""
+    from fault_aircraft_env.task import TaskConfig
+
+    train_cfg = TaskConfig.from_kwargs(trained)
+    out = {}
+    for f in dataclasses.fields(TaskConfig):
+        a, b = getattr(train_cfg, f.name), getattr(config, f.name)
+        if _jsonable(a) != _jsonable(b):
+            out[f.name] = {"trained": _jsonable(a), "evaluated": _jsonable(b)}
+    return out
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, tuple | list):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    return v
 
 
 class AgentPolicy:
@@ -57,31 +107,22 @@ class AgentPolicy:
 
     oracle = False
 
-    def __init__(
-        self,
-        model,
-        obs_rms=None,
-        clip_obs: float = 10.0,
-        epsilon: float = 1e-8,
-        base=None,
-        residual_scale: float = 0.0,
-        name: str = "agent",
-    ):
+    def __init__(self, model, stats=None, base=None, residual_scale: float = 0.0, name: str = "agent", notes=None):
         self.model = model
-        self.obs_rms = obs_rms
-        self.clip_obs = clip_obs
-        self.epsilon = epsilon
+        self.stats = stats  # normalization.NormStats, or None
         self.base = base
         self.residual_scale = residual_scale
         self.name = name
+        self.notes = dict(notes or {})  # per-policy facts for the evaluator (e.g. env differences)
         self.diagnostics = getattr(base, "diagnostics", [])
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
-        if self.obs_rms is None:
+        st = self.stats
+        if st is None or not st.settings["norm_obs"]:
             return obs
-        return np.clip(
-            (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip_obs, self.clip_obs
-        ).astype(np.float32)
+        return np.clip((obs - st.obs_mean) / np.sqrt(st.obs_var + st.epsilon), -st.clip_obs, st.clip_obs).astype(
+            np.float32
+        )
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(observation, dtype=np.float32)
@@ -123,7 +164,7 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
         raise PolicyError(f"model file {str(path)!r} does not exist")
     if not zipfile.is_zipfile(path):
         raise PolicyError(f"model file {str(path)!r} is not an SB3 model (not a zip archive)")
-    cfg = _run_config(path)
+    cfg = run_config(path)
     name = algo or (cfg or {}).get("algo")
     if name is None:
         raise PolicyError(f"cannot tell the algorithm of {str(path)!r}: its folder has no config.json; pass --algo")
@@ -132,27 +173,31 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
         model = cls.load(path, device="cpu") if check_only else _load_model(cls, name, path)
     except Exception as exc:  # SB3 raises many types for damaged archives
         raise PolicyError(f"model file {str(path)!r} could not be loaded as {name.upper()}: {exc}") from exc
+    stats = None
+    if cfg and cfg.get("normalize"):
+        from .normalization import FILE_NAME, load_stats
+
+        stats_file = path.parent / FILE_NAME
+        if not stats_file.is_file():
+            raise PolicyError(f"run {str(path.parent)!r} normalised observations but {FILE_NAME} is missing")
+        stats = load_stats(stats_file, int(model.observation_space.shape[0]))
     if check_only and env is None:
         return None
-    obs_rms, clip_obs, eps = None, 10.0, 1e-8
-    if cfg and cfg.get("normalize"):
-        stats = path.parent / "vecnormalize.pkl"
-        if not stats.is_file():
-            raise PolicyError(f"run {str(path.parent)!r} normalised observations but vecnormalize.pkl is missing")
-        try:
-            with stats.open("rb") as fh:
-                vn = pickle.load(fh)
-        except Exception as exc:
-            raise PolicyError(f"{str(stats)!r} is corrupt: {exc}") from exc
-        obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
+    notes = {}
     if env is not None:
         _check_env(path, cfg, model, env)
+        if cfg:
+            from baselines.base import env_setup
+
+            diff = env_differences(cfg.get("env_kwargs", {}), env_setup(env)[0])
+            if diff:
+                notes["env_differs_from_training"] = diff
     base = None
     scale = 0.0
     if cfg and cfg.get("residual"):
         base = make_policy(cfg["residual"], env)
         scale = float(cfg.get("residual_scale", 0.1))
-    return AgentPolicy(model, obs_rms, clip_obs, eps, base, scale, name=f"{name}:{path}")
+    return AgentPolicy(model, stats, base, scale, name=f"{name}:{path}", notes=notes)
 
 
 def _check_env(path: Path, cfg: dict[str, Any] | None, model, env) -> None:
@@ -170,7 +215,8 @@ def _check_env(path: Path, cfg: dict[str, Any] | None, model, env) -> None:
             if want != have:
                 raise PolicyError(
                     f"model {str(path)!r} was trained with {key} = {want!r}, but the evaluation env "
-                    f"has {key} = {have!r}; observations or actions would mean something else"
+                    f"has {key} = {have!r}; observations or actions would mean something else "
+                    f"(only {', '.join(SEMANTIC_ENV_KEYS)} must agree)"
                 )
 
 

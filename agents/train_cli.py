@@ -1,4 +1,7 @@
-"""The ``train.py`` command: argument parsing; the logic is in ``agents.training``."""
+"""The ``train.py`` command: argument parsing; the logic is in ``agents.training``.
+
+Kept light: ``--help`` and bad arguments answer without importing torch or SB3.
+"""
 
 from __future__ import annotations
 
@@ -8,42 +11,82 @@ import sys
 from collections.abc import Sequence
 
 from .loading import ALGOS
-from .training import TrainError, parse_overrides, train
 
-__all__ = ["main"]
+__all__ = ["build_parser", "main"]
+
+
+def _int_at_least(minimum: int):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if v < minimum:
+            raise argparse.ArgumentTypeError(f"{v} is below {minimum}; allowed: an integer >= {minimum}")
+        return v
+
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="train.py",
+        description="Train an SB3 agent on FaultAircraft-v0. Each run gets its own folder "
+        "LOG_DIR/ALGO_DATE-TIME_sSEED with model.zip, normalization.json, config.json (command, seed, "
+        "settings, versions), best/ (best on the validation suite), eval.csv and TensorBoard logs.",
+        epilog="Step counts and batched envs default to agents/hyperparams/ALGO.yml: sac and tqc 100k steps "
+        "with 1 env, ppo 10M with 64, td3 and ddpg 100k with 1, a2c as its file says. Ctrl-C or SIGTERM saves "
+        "a final checkpoint (exit 130 or 143). Load only models you trust: an SB3 model.zip can hold pickled "
+        "objects, and unpickling runs code.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    ap.add_argument("--algo", required=True, choices=ALGOS, help="the SB3 (or sb3-contrib) algorithm")
+    ap.add_argument(
+        "--total-timesteps", type=_int_at_least(1), default=None, help="env steps (default: the YAML n_timesteps)"
+    )
+    ap.add_argument("--seed", type=int, default=0, help="training seed, in [0, 1e9) (evaluation seeds are above)")
+    ap.add_argument("--n-envs", type=_int_at_least(1), default=None, help="batched envs (default: the YAML n_envs)")
+    ap.add_argument(
+        "--env-kwargs",
+        default=None,
+        help='JSON object of FaultAircraftEnv settings, e.g. \'{"turbulence": "light"}\' (default: the env '
+        "defaults, or the resumed run's own)",
+    )
+    ap.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE", help="override YAML hyperparameters")
+    ap.add_argument("--device", default="cpu", help="torch device (cpu, cuda, auto)")
+    ap.add_argument("--log-dir", default="runs", help="folder that receives the run folder")
+    ap.add_argument("--resume", default=None, help="model.zip (or its folder) to continue, with its run's settings")
+    ap.add_argument("--residual", default=None, choices=["lqr", "sdre"], help="learn a correction to this controller")
+    ap.add_argument(
+        "--residual-scale", type=float, default=None, help="scale of the correction, in (0, 1] (default 0.1)"
+    )
+    ap.add_argument("--eval-freq", type=_int_at_least(1), default=50_000, help="env steps between validation scores")
+    ap.add_argument(
+        "--eval-scenarios", type=_int_at_least(1), default=10, help="validation scenarios per score (at most 30)"
+    )
+    ap.add_argument(
+        "--checkpoint-freq", type=_int_at_least(0), default=0, help="env steps between checkpoints (0: none)"
+    )
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar (there is none off a terminal)")
+    ap.add_argument("-v", "--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2), and validation lines")
+    return ap
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="train.py", description="Train an SB3 agent on FaultAircraft-v0.")
-    ap.add_argument("--algo", required=True, help=f"one of {', '.join(ALGOS)}")
-    ap.add_argument("--total-timesteps", type=int, default=None, help="default: n_timesteps of the YAML file")
-    ap.add_argument("--seed", type=int, default=0, help="training seed, below 1e9 (evaluation seeds are above)")
-    ap.add_argument("--n-envs", type=int, default=None, help="batched envs (default: the YAML file's n_envs)")
-    ap.add_argument(
-        "--env-kwargs", default="{}", help='JSON of FaultAircraftEnv arguments, e.g. \'{"turbulence": "light"}\''
-    )
-    ap.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE", help="override YAML hyperparameters")
-    ap.add_argument("--device", default="cpu")
-    ap.add_argument("--log-dir", default="runs")
-    ap.add_argument("--resume", default=None, help="model.zip (or its folder) to continue from")
-    ap.add_argument("--residual", default=None, choices=["lqr", "sdre"], help="learn a correction to this controller")
-    ap.add_argument("--residual-scale", type=float, default=0.1, help="scale of the correction (action units)")
-    ap.add_argument("--eval-freq", type=int, default=50_000, help="env steps between validation-suite scores")
-    ap.add_argument("--eval-scenarios", type=int, default=10, help="validation scenarios per score")
-    ap.add_argument("--checkpoint-freq", type=int, default=0, help="env steps between checkpoints (0: none)")
-    ap.add_argument("--no-progress", action="store_true")
-    ap.add_argument("-v", "--verbose", type=int, default=0)
+    ap = build_parser()
     args = ap.parse_args(argv)
-    if args.algo not in ALGOS:
-        ap.error(f"unknown --algo {args.algo!r}; choose from {', '.join(ALGOS)}")
-    try:
-        env_kwargs = json.loads(args.env_kwargs)
-    except json.JSONDecodeError as exc:
-        print(f"train.py: error: --env-kwargs is not valid JSON: {exc}", file=sys.stderr)
-        return 2
-    if not isinstance(env_kwargs, dict):
-        print(f"train.py: error: --env-kwargs must be a JSON object, got {args.env_kwargs!r}", file=sys.stderr)
-        return 2
+    env_kwargs = None
+    if args.env_kwargs is not None:
+        try:
+            env_kwargs = json.loads(args.env_kwargs)
+        except json.JSONDecodeError as exc:
+            print(f"train.py: error: --env-kwargs is not valid JSON: {exc}", file=sys.stderr)
+            return 2
+        if not isinstance(env_kwargs, dict):
+            print(f"train.py: error: --env-kwargs must be a JSON object, got {args.env_kwargs!r}", file=sys.stderr)
+            return 2
+    from .training import Interrupted, TrainError, parse_overrides, train
+
     try:
         run_dir = train(
             args.algo,
@@ -67,8 +110,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (TrainError, ValueError) as exc:
         print(f"train.py: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt as exc:
-        print(f"train.py: interrupted; final checkpoint saved in {exc}", file=sys.stderr)
-        return 130
+    except Interrupted as exc:
+        print(f"train.py: interrupted; final checkpoint saved in {exc.run_dir}", file=sys.stderr)
+        return 128 + exc.signum
     print(f"run saved in {run_dir}")
     return 0

@@ -2,7 +2,8 @@
 
 Every run writes to its own folder ``LOG_DIR/ALGO_YYYYmmdd-HHMMSS_sSEED``:
 
-- ``model.zip``, ``vecnormalize.pkl`` (if observations are normalised) and ``config.json``
+- ``model.zip``, ``normalization.json`` (if observations are normalised; JSON, so loading it
+  runs no code) and ``config.json``
   (algorithm, resolved hyperparameters, env settings, residual set-up, seed, command
   line, package versions): a model folder that ``evaluate.py --policy .../model.zip`` loads;
 - ``best/`` (the best model on the validation suite) and ``checkpoints/step_N/``, each a
@@ -18,9 +19,10 @@ from __future__ import annotations
 import copy
 import datetime as dt
 import inspect
-import json
+import math
 import platform
 import shlex
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -31,13 +33,14 @@ import yaml
 from baselines import PolicyError
 from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
-from fault_aircraft_env.suites import EVAL_SEED_MIN
+from fault_aircraft_env.suites import EVAL_SEED_MIN, load_suite
 from fault_aircraft_env.task import TaskConfig
 
 from .loading import ALGOS, AgentPolicy, algo_class
-from .residual import ResidualVecEnv, zero_init_output
+from .normalization import FILE_NAME as NORM_FILE
+from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
 
-__all__ = ["TrainError", "load_hyperparams", "parse_overrides", "train"]
+__all__ = ["Interrupted", "TrainError", "check_hyperparams", "load_hyperparams", "parse_overrides", "train"]
 
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 # keys the YAML files may hold that are ours, not the algorithm's
@@ -56,6 +59,15 @@ _OFF_POLICY = {"sac", "td3", "tqc", "ddpg"}
 
 class TrainError(ValueError):
     """A bad training request: unknown algorithm or hyperparameter, bad resume path, ..."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Training stopped by Ctrl-C (SIGINT) or SIGTERM after saving the run: ``run_dir``
+    holds the final checkpoint, ``signum`` says which signal."""
+
+    def __init__(self, run_dir: Path, signum: int):
+        super().__init__(str(run_dir))
+        self.run_dir, self.signum = run_dir, signum
 
 
 def parse_overrides(items: list[str] | None) -> dict[str, Any]:
@@ -85,7 +97,82 @@ def load_hyperparams(algo: str, overrides: dict[str, Any] | None = None) -> dict
             f"hyperparameter(s) {bad} are not taken by {algo.upper()}; it takes: "
             f"{', '.join(sorted(allowed | _OWN_KEYS))}"
         )
+    check_hyperparams(algo, hp)
     return hp
+
+
+def _num(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _rate(v: Any) -> bool:  # a positive number or rl-zoo's lin_X schedule
+    if isinstance(v, str) and v.startswith("lin_"):
+        try:
+            return float(v[4:]) > 0
+        except ValueError:
+            return False
+    return _num(v) and v > 0
+
+
+# what each common hyperparameter must be: (check, what is allowed)
+_HP_CHECKS: dict[str, tuple[Any, str]] = {
+    "learning_rate": (_rate, "a positive number or lin_X"),
+    "clip_range": (_rate, "a positive number or lin_X"),
+    "batch_size": (lambda v: _int(v) and v >= 2, "an integer >= 2"),
+    "buffer_size": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
+    "learning_starts": (lambda v: _int(v) and v >= 0, "an integer >= 0"),
+    "n_steps": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
+    "n_epochs": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
+    "gradient_steps": (lambda v: _int(v) and (v >= 1 or v == -1), "an integer >= 1, or -1 (as many as env steps)"),
+    "train_freq": (
+        lambda v: (
+            (_int(v) and v >= 1)
+            or (isinstance(v, list) and len(v) == 2 and _int(v[0]) and v[0] >= 1 and v[1] in ("step", "episode"))
+        ),
+        "an integer >= 1 or [N, 'step' | 'episode']",
+    ),
+    "gamma": (lambda v: _num(v) and 0 < v <= 1, "a number in (0, 1]"),
+    "gae_lambda": (lambda v: _num(v) and 0 <= v <= 1, "a number in [0, 1]"),
+    "tau": (lambda v: _num(v) and 0 < v <= 1, "a number in (0, 1]"),
+    "max_grad_norm": (lambda v: _num(v) and v > 0, "a positive number"),
+    "vf_coef": (lambda v: _num(v) and v >= 0, "a number >= 0"),
+    "ent_coef": (
+        lambda v: (_num(v) and v >= 0) or (isinstance(v, str) and (v == "auto" or v.startswith("auto_"))),
+        "a number >= 0, 'auto' or 'auto_X'",
+    ),
+    "target_update_interval": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
+    "policy_delay": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
+    "top_quantiles_to_drop_per_net": (lambda v: _int(v) and v >= 0, "an integer >= 0"),
+    "use_sde": (lambda v: isinstance(v, bool), "true or false"),
+    "sde_sample_freq": (lambda v: _int(v) and v >= -1, "an integer >= -1"),
+    "policy_kwargs": (lambda v: isinstance(v, dict), "a mapping, e.g. {net_arch: [64, 64]}"),
+    "n_envs": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
+    "n_timesteps": (
+        lambda v: (_int(v) and v >= 1) or (_num(v) and v >= 1 and float(v).is_integer()),
+        "an integer >= 1",
+    ),
+    "normalize": (lambda v: isinstance(v, bool), "true or false"),
+    "normalize_kwargs": (lambda v: isinstance(v, dict), "a mapping of VecNormalize arguments"),
+    "noise_type": (lambda v: v in (None, "normal"), "null or 'normal'"),
+    "noise_std": (lambda v: _num(v) and v >= 0, "a number >= 0"),
+    "residual_log_std": (_num, "a number"),
+}
+_NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
+
+
+def check_hyperparams(algo: str, hp: dict[str, Any]) -> None:
+    """Refuse wrongly typed or out-of-range hyperparameters, naming the value and what is allowed."""
+    for key, value in hp.items():
+        check = _HP_CHECKS.get(key)
+        if check is not None and not check[0](value):
+            raise TrainError(f"hyperparameter {key} = {value!r} for {algo.upper()}: allowed is {check[1]}")
+    bad = sorted(set(hp.get("normalize_kwargs") or {}) - set(_NORMALIZE_KEYS))
+    if bad:
+        raise TrainError(f"normalize_kwargs keys {bad} are unknown; allowed: {', '.join(_NORMALIZE_KEYS)}")
 
 
 def _schedule(value: Any) -> Any:
@@ -99,6 +186,7 @@ def _schedule(value: Any) -> Any:
 def _make_env(n_envs: int, env_kwargs: dict[str, Any], seed: int, residual: str | None, scale: float):
     from stable_baselines3.common.vec_env import VecMonitor
 
+    from .residual import ResidualVecEnv
     from .vec_env import make_sb3_vec_env
 
     venv = make_sb3_vec_env(n_envs, env_kwargs)
@@ -112,11 +200,8 @@ def _save_folder(folder: Path, model, vecnorm, config: dict[str, Any]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     with atomic_open(folder / "model.zip", "wb") as fh:
         model.save(fh)
-    if vecnorm is not None:
-        import pickle
-
-        with atomic_open(folder / "vecnormalize.pkl", "wb") as fh:
-            pickle.dump(vecnorm, fh)
+    if vecnorm is not None:  # JSON, not VecNormalize's pickle: loading it cannot run code
+        save_stats(folder, vecnorm)
     atomic_write_json(folder / "config.json", config | {"timesteps_done": int(model.num_timesteps)})
 
 
@@ -129,36 +214,60 @@ class _LiveAgent:
     def for_env(self, env) -> AgentPolicy:
         from baselines import make_policy
 
-        rms = None if self.vecnorm is None else copy.deepcopy(self.vecnorm.obs_rms)
+        stats = None if self.vecnorm is None else NormStats.from_vecnormalize(self.vecnorm)
         base = make_policy(self.residual, env) if self.residual else None
-        clip = 10.0 if self.vecnorm is None else self.vecnorm.clip_obs
-        eps = 1e-8 if self.vecnorm is None else self.vecnorm.epsilon
-        return AgentPolicy(self.model, rms, clip, eps, base, self.scale)
+        return AgentPolicy(self.model, stats, base, self.scale)
 
 
-def _check_resume(path: str | None, algo: str) -> Path | None:
+# run settings that --resume restores from the run's config.json; a contradicting value is refused
+_RESUMED = ("env_kwargs", "residual", "residual_scale", "normalize")
+
+
+def _check_resume(path: str | None, algo: str) -> tuple[Path | None, dict[str, Any]]:
+    """The model file to resume and its run's config (empty if it has none)."""
     if path is None:
-        return None
+        return None, {}
     p = Path(path)
     if p.is_dir():
         p = p / "model.zip"
     if not p.is_file():
         raise TrainError(f"--resume {path!r}: no such model file")
-    cfg_file = p.parent / "config.json"
-    if cfg_file.is_file():
-        try:
-            cfg = json.loads(cfg_file.read_text())
-        except json.JSONDecodeError as exc:
-            raise TrainError(f"--resume {path!r}: config.json is corrupt: {exc}") from exc
-        if cfg.get("algo") != algo:
-            raise TrainError(f"--resume {path!r} is a {cfg.get('algo')!r} run, not {algo!r}")
-    from .loading import load_agent
+    from .loading import load_agent, run_config
 
+    try:
+        cfg = run_config(p) or {}
+    except PolicyError as exc:
+        raise TrainError(f"--resume {path!r}: {exc}") from exc
+    if cfg and cfg.get("algo") != algo:
+        raise TrainError(f"--resume {path!r} is a {cfg.get('algo')!r} run, not {algo!r}")
     try:
         load_agent(p, algo=algo, check_only=True)
     except PolicyError as exc:
         raise TrainError(f"--resume {path!r}: {exc}") from exc
-    return p
+    return p, cfg
+
+
+def _resumed_settings(cfg: dict[str, Any], given: dict[str, Any], path: Path) -> dict[str, Any]:
+    """The run's own settings for a resume: what the user gave must agree with them."""
+    out = dict(given)
+    for key in _RESUMED:
+        if key not in cfg:
+            continue
+        have = cfg[key]
+        if given.get(key) is not None and given[key] != have:
+            flag = "--" + key.replace("_", "-")
+            raise TrainError(
+                f"--resume {str(path)!r}: the run was trained with {key} = {have!r}; {flag} {given[key]!r} "
+                f"contradicts it (leave {flag} out to continue with the run's own setting)"
+            )
+        out[key] = have
+    return out
+
+
+def _positive(name: str, v: Any, minimum: int = 1) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+        raise TrainError(f"{name} {v!r}: allowed is an integer >= {minimum}")
+    return v
 
 
 def train(
@@ -172,7 +281,7 @@ def train(
     log_dir: str | Path = "runs",
     resume: str | None = None,
     residual: str | None = None,
-    residual_scale: float = 0.1,
+    residual_scale: float | None = None,
     eval_freq: int = 50_000,
     eval_scenarios: int = 10,
     checkpoint_freq: int = 0,
@@ -180,37 +289,70 @@ def train(
     argv: list[str] | None = None,
     verbose: int = 0,
 ) -> Path:
-    """Train and return the run folder (see the module docstring)."""
+    """Train and return the run folder (see the module docstring).
+
+    ``env_kwargs``, ``residual`` and ``residual_scale`` left as None take the defaults, or
+    the resumed run's own settings with ``resume``. Every input is checked, and the model
+    built, before the run folder is made: a bad request leaves nothing behind.
+    """
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < EVAL_SEED_MIN:
         raise TrainError(
             f"--seed {seed!r}: training seeds must be integers in [0, {EVAL_SEED_MIN}); "
             "higher seeds belong to the evaluation suites"
         )
+    if total_timesteps is not None:
+        _positive("--total-timesteps", total_timesteps)
+    if n_envs is not None:
+        _positive("--n-envs", n_envs)
+    _positive("--eval-freq", eval_freq)
+    _positive("--eval-scenarios", eval_scenarios)
+    _positive("--checkpoint-freq", checkpoint_freq, minimum=0)
+    n_validation = len(load_suite("validation")["scenarios"])
+    if eval_scenarios > n_validation:
+        raise TrainError(f"--eval-scenarios {eval_scenarios}: the validation suite has {n_validation} scenarios")
+    log_dir = Path(log_dir)
+    if log_dir.exists() and not log_dir.is_dir():
+        raise TrainError(f"--log-dir {str(log_dir)!r} is a file; allowed is a folder (it is created if missing)")
     hyperparams = copy.deepcopy(hyperparams)
     hp = copy.deepcopy(load_hyperparams(algo, hyperparams))  # SB3 mutates policy_kwargs in place
-    env_kwargs = dict(env_kwargs or {})
+    resume_path, resume_cfg = _check_resume(resume, algo)
+    settings = {"env_kwargs": env_kwargs, "residual": residual, "residual_scale": residual_scale}
+    if resume_path is not None:
+        settings = _resumed_settings(resume_cfg, settings | {"normalize": None}, resume_path)
+        if "normalize" in resume_cfg:
+            hp["normalize"] = resume_cfg["normalize"]
+    env_kwargs = dict(settings["env_kwargs"] or {})
+    residual = settings["residual"]
+    residual_scale = 0.1 if settings["residual_scale"] is None else settings["residual_scale"]
     TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
     if residual not in (None, "lqr", "sdre"):
         raise TrainError(f"--residual {residual!r}: choose lqr or sdre")
-    resume_path = _check_resume(resume, algo)
-    n_envs = int(n_envs or hp.pop("n_envs", 1))
+    if residual and not (_num(residual_scale) and 0.0 < residual_scale <= 1.0):
+        raise TrainError(f"--residual-scale {residual_scale!r}: allowed is a number in (0, 1]")
+    n_envs = int(n_envs if n_envs is not None else hp.pop("n_envs", 1))
     hp.pop("n_envs", None)
-    steps = int(total_timesteps or hp.pop("n_timesteps"))
+    steps = int(total_timesteps if total_timesteps is not None else hp.pop("n_timesteps"))
     hp.pop("n_timesteps", None)
     normalize = bool(hp.pop("normalize", False))
     norm_kwargs = dict(hp.pop("normalize_kwargs", {}) or {})
     noise_type, noise_std = hp.pop("noise_type", None), float(hp.pop("noise_std", 0.1))
     residual_log_std = float(hp.pop("residual_log_std", -3.0))
     policy = hp.pop("policy", "MlpPolicy")
+    warnings: list[str] = []
+    starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)
+    if algo in _OFF_POLICY and starts >= steps:
+        warnings.append(
+            f"learning_starts = {starts} >= --total-timesteps {steps}: {algo.upper()} makes no gradient step, "
+            "so the saved model is untrained (lower learning_starts with --hyperparams, or train longer)"
+        )
     hp = {k: _schedule(v) for k, v in hp.items()}
 
     stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    run_dir = Path(log_dir) / f"{algo}{'_res-' + residual if residual else ''}_{stamp}_s{seed}"
+    run_dir = log_dir / f"{algo}{'_res-' + residual if residual else ''}_{stamp}_s{seed}"
     k = 1
     while run_dir.exists():
         run_dir = run_dir.with_name(f"{run_dir.name}-{k}")
         k += 1
-    run_dir.mkdir(parents=True)
 
     import stable_baselines3
     import torch
@@ -221,8 +363,13 @@ def train(
     venv = _make_env(n_envs, env_kwargs, seed, residual, residual_scale)
     vecnorm = None
     if normalize:
-        if resume_path is not None and (resume_path.parent / "vecnormalize.pkl").is_file():
-            vecnorm = VecNormalize.load(str(resume_path.parent / "vecnormalize.pkl"), venv)
+        stats_file = None if resume_path is None else resume_path.parent / NORM_FILE
+        if stats_file is not None and stats_file.is_file():
+            try:
+                vecnorm = to_vecnormalize(load_stats(stats_file, venv.observation_space.shape[0]), venv)
+            except PolicyError as exc:
+                venv.close()
+                raise TrainError(f"--resume {resume!r}: {exc}") from exc
         else:
             vecnorm = VecNormalize(venv, **norm_kwargs)
         venv = vecnorm
@@ -233,14 +380,28 @@ def train(
 
         std = noise_std * (0.1 if residual else 1.0)
         extra["action_noise"] = NormalActionNoise(np.zeros(6), np.full(6, std))
-    if resume_path is not None:
-        model = cls.load(resume_path, env=venv, device=device, tensorboard_log=str(run_dir / "tb"), **extra)
-    else:
-        model = cls(
-            policy, venv, seed=seed, device=device, tensorboard_log=str(run_dir / "tb"), verbose=verbose, **extra, **hp
-        )
-        if residual:
-            zero_init_output(model, residual_log_std)
+    try:  # SB3 checks some hyperparameters only here (and some types only in learn)
+        if resume_path is not None:
+            model = cls.load(resume_path, env=venv, device=device, tensorboard_log=str(run_dir / "tb"), **extra)
+        else:
+            model = cls(
+                policy,
+                venv,
+                seed=seed,
+                device=device,
+                tensorboard_log=str(run_dir / "tb"),
+                verbose=verbose,
+                **extra,
+                **hp,
+            )
+            if residual:
+                from .residual import zero_init_output
+
+                zero_init_output(model, residual_log_std)
+    except (ValueError, TypeError, AssertionError, KeyError) as exc:
+        venv.close()
+        raise TrainError(f"{algo.upper()} refused the hyperparameters {hyperparams or {}}: {exc!r}") from exc
+    run_dir.mkdir(parents=True)
     command = "python train.py " + shlex.join(argv if argv is not None else sys.argv[1:])
     config = {
         "algo": algo,
@@ -260,7 +421,10 @@ def train(
         "torch_version": torch.__version__,
         "python": platform.python_version(),
         "resumed_from": None if resume_path is None else str(resume_path),
+        "warnings": warnings,
     }
+    for w in warnings:
+        print(f"train.py: warning: {w}", file=sys.stderr)
     atomic_write_json(run_dir / "config.json", config)
 
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
@@ -288,6 +452,13 @@ def train(
 
         callbacks.append(_Checkpoint(max(1, checkpoint_freq // n_envs), str(run_dir / "checkpoints")))
     interrupted = False
+    stopped_by = [signal.SIGINT]
+
+    def _terminate(signum, frame):  # SIGTERM (a scheduler, kill) ends training like Ctrl-C
+        stopped_by[0] = signal.SIGTERM
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         model.learn(
             total_timesteps=steps,
@@ -295,10 +466,17 @@ def train(
             progress_bar=progress_bar,
             reset_num_timesteps=resume_path is None,
         )
+        callbacks[0].finish()  # the learning curve always ends with the final model's score
     except KeyboardInterrupt:
         interrupted = True
-    _save_folder(run_dir, model, vecnorm, config | {"interrupted": interrupted})
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    try:  # a second signal while saving must not leave a half-written run
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        _save_folder(run_dir, model, vecnorm, config | {"interrupted": interrupted})
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     venv.close()
     if interrupted:
-        raise KeyboardInterrupt(str(run_dir))
+        raise Interrupted(run_dir, int(stopped_by[0]))
     return run_dir

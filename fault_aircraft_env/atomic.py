@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["atomic_open", "atomic_save", "atomic_write_json", "atomic_write_text"]
+__all__ = ["atomic_open", "atomic_save", "atomic_write_files", "atomic_write_json", "atomic_write_text"]
 
 # the process umask, read once (os.umask can only be read by setting it)
 _UMASK = os.umask(0)
@@ -73,3 +73,29 @@ def atomic_save(path: str | Path, save: Callable[[IO[bytes]], None]) -> None:
     """Atomically write binary content produced by ``save(fileobj)`` (e.g. ``fig.savefig``)."""
     with atomic_open(path, "wb") as fh:
         save(fh)
+
+
+def atomic_write_files(texts: dict[str | Path, str]) -> None:
+    """Write several text files as a set: each is first written in full to a temporary file
+    beside its target, and only when all of them are on disk are they renamed into place.
+    If writing any fails, no target is touched (results.json and episodes.csv must agree)."""
+    staged: list[tuple[str, Path]] = []
+    try:
+        for path, text in texts.items():
+            path = Path(path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            _remove_orphans(path)
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
+            staged.append((tmp, path))
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(tmp, 0o666 & ~_UMASK)
+    except BaseException:
+        for tmp, _ in staged:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        raise
+    for tmp, path in staged:
+        os.replace(tmp, path)

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -208,7 +209,7 @@ def _run_one(task: tuple) -> dict[str, Any]:
         "seed": int(scenario["seed"]),
         "recoverable": bool(scenario.get("recoverable", info["recoverable"])),
         **m,
-        "policy_notes": dict(getattr(policy, "diagnostics", [{}])[0]) if getattr(policy, "diagnostics", None) else {},
+        "policy_notes": _policy_notes(policy),
     }
     row["wall_time_s"] = time.perf_counter() - t0
     if keep_history:
@@ -219,6 +220,37 @@ def _run_one(task: tuple) -> dict[str, Any]:
             "alpha": np.array(hist["alpha"]),
         }
     return row
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Start of each evaluation worker process.
+
+    - BLAS and OpenMP pools get one thread: workers already run side by side, one per core,
+      and SDRE's small Riccati solves ran 6.5x slower oversubscribed on a busy 2-core machine.
+    - A watchdog thread ends the worker when its parent dies (even by SIGKILL, which runs no
+      clean-up), instead of leaving it waiting forever for work.
+    """
+    import os
+    import threading
+
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            time.sleep(0.5)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
+def _policy_notes(policy) -> dict[str, Any]:
+    """What a policy reports about an episode (its ``diagnostics`` for the env) and about
+    itself (its ``notes``, e.g. how the env differs from the one it was trained in)."""
+    diag = getattr(policy, "diagnostics", None)
+    return (dict(diag[0]) if diag else {}) | dict(getattr(policy, "notes", {}))
 
 
 def run_suite(
@@ -254,7 +286,12 @@ def run_suite(
     else:
         # spawn, not fork: a parent that has started torch's (or numba's) thread pools hangs
         # forked children. Each worker flies single envs, which never start numba threads.
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_worker_init,
+            initargs=(os.getpid(),),
+        ) as pool:
             for row in pool.map(_run_one, tasks, chunksize=1):
                 results.append(row)
                 if progress:

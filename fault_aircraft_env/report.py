@@ -10,10 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import atomic_save, atomic_write_text
+from .atomic import atomic_save
 from .evaluation import METRICS
 
-__all__ = ["format_table", "json_safe", "plot_histories", "plot_summary", "write_csv"]
+__all__ = ["csv_text", "format_table", "json_safe", "plot_histories", "plot_summary"]
 
 _COLUMNS = (
     ("n", 4),
@@ -84,7 +84,8 @@ def format_table(scored: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def write_csv(path: Path, episodes: dict[str, list[dict]]) -> None:
+def csv_text(episodes: dict[str, list[dict]]) -> str:
+    """The per-episode table (one row per policy and scenario) as CSV text."""
     cols = ["policy", "scenario", "seed", "failure_type", "recoverable", "survived", "termination", "steps", *METRICS]
     buf = io.StringIO()
     w = csv.writer(buf)
@@ -97,7 +98,7 @@ def write_csv(path: Path, episodes: dict[str, list[dict]]) -> None:
                     *(("" if isinstance(r.get(c), float) and not math.isfinite(r[c]) else r.get(c)) for c in cols[1:]),
                 ]
             )
-    atomic_write_text(path, buf.getvalue())
+    return buf.getvalue()
 
 
 def plot_histories(out_dir: Path, episodes: dict[str, list[dict]], max_scenarios: int) -> list[Path]:

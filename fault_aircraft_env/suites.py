@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
@@ -32,6 +33,7 @@ from .trim import FlightCondition, TrimError, recoverable_after, trim_normal
 
 __all__ = [
     "EVAL_SEED_MIN",
+    "SEED_LIMIT",
     "SUITE_NAMES",
     "VALIDATION_SEED_MIN",
     "SuiteError",
@@ -43,6 +45,8 @@ __all__ = [
 EVAL_SEED_MIN = 1_000_000_000
 VALIDATION_SEED_MIN = 2_000_000_000
 SEED_MAX = 3_000_000_000
+SEED_LIMIT = 2**32  # numpy seeds a scenario's generator with a non-negative 32-bit integer
+_ID_OK = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")  # ids name output files: no path separators
 SUITE_NAMES = ("thesis", "default", "hard", "validation")
 THESIS_INIT = {"altitude_m": 4000.0, "mach": 0.5, "heading_deg": 0.0}
 
@@ -257,18 +261,48 @@ def _validate(suite: Any, source: str) -> dict[str, Any]:
     for key in ("name", "version"):
         if key not in suite:
             raise SuiteError(f"suite {source}: missing key {key!r}")
-    TaskConfig(**suite.get("env_kwargs", {}))  # a bad env setting fails here, naming itself
+    env_kwargs = suite.get("env_kwargs", {})
+    if not isinstance(env_kwargs, dict):
+        raise SuiteError(f"suite {source}: env_kwargs must be an object of env settings, got {env_kwargs!r}")
+    _env_config(source, "the suite", env_kwargs)  # a bad env setting fails here, naming itself
+    seen = set()
     for i, sc in enumerate(suite["scenarios"]):
         if not isinstance(sc, dict) or "seed" not in sc:
             raise SuiteError(f"suite {source}: scenario {i} must be an object with a 'seed'")
         seed = sc["seed"]
-        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_LIMIT:
             raise SuiteError(f"suite {source}: scenario {i} has seed {seed!r}; allowed: an integer in [0, 2**32)")
         sc.setdefault("id", f"{suite['name']}-{i:03d}")
+        sid = sc["id"]
+        if not isinstance(sid, str) or not _ID_OK.match(sid):
+            raise SuiteError(
+                f"suite {source}: scenario {i} has id {sid!r}; allowed: letters, digits, '.', '_' and '-' "
+                "(no path separators), starting with a letter or digit, at most 100 characters"
+            )
+        if sid in seen:
+            raise SuiteError(f"suite {source}: scenario id {sid!r} appears twice")
+        seen.add(sid)
         sc.setdefault("initial", dict(THESIS_INIT))
         sc.setdefault("failure", {"type": "none"})
+        if not isinstance(sc["failure"], dict | list) or not sc["failure"]:
+            raise SuiteError(
+                f"suite {source}: scenario {sid!r} has failure {sc['failure']!r}; allowed: a failure object or a "
+                'list of them ({"type": "none"} for no failure)'
+            )
         parse_failures(sc["failure"])  # raises FailureError naming the problem
+        own = sc.get("env_kwargs", {})
+        if not isinstance(own, dict):
+            raise SuiteError(f"suite {source}: scenario {sid!r} env_kwargs must be an object, got {own!r}")
+        if own:
+            _env_config(source, f"scenario {sid!r}", env_kwargs | own)
     return suite
+
+
+def _env_config(source: str, where: str, kwargs: dict[str, Any]) -> None:
+    try:
+        TaskConfig.from_kwargs(kwargs)
+    except ValueError as exc:
+        raise SuiteError(f"suite {source}: env_kwargs of {where}: {exc}") from None
 
 
 def load_suite(name_or_path: str | Path) -> dict[str, Any]:

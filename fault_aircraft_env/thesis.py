@@ -18,7 +18,7 @@ import numpy as np
 
 from .atomic import atomic_save, atomic_write_json
 from .linearize import linearize, modes
-from .params import AircraftParams, default_params, load_params
+from .params import AircraftParams, ParamsError, default_params, load_params
 from .simulate import SimResult, simulate
 from .trim import TrimResult, trim_elevator_jam, trim_engine_out, trim_normal, trim_rudder_jam
 
@@ -147,7 +147,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if not (math.isfinite(args.dt) and 0 < args.dt <= 0.1):
         ap.error(f"--dt {args.dt} must be in (0, 0.1] s")
-    params = load_params(args.aircraft) if args.aircraft else default_params()
+    try:
+        params = load_params(args.aircraft) if args.aircraft else default_params()
+    except ParamsError as exc:
+        ap.error(f"--aircraft: {exc}")
     t0 = time.perf_counter()
     numbers, res = reproduce(params, dt=args.dt)
     numbers["wall_time_s"] = time.perf_counter() - t0

@@ -392,6 +392,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--duration", type=float, default=None, help="seconds per manoeuvre (default: 40, rudder step 30)")
     args = ap.parse_args(argv)
+    if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= 600):
+        ap.error(f"--duration {args.duration}: allowed is a number of seconds in (0, 600]")
     params = default_params()
     result: dict = {
         "maneuvers": {},
@@ -402,7 +404,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         model.write_text(jsbsim_model_xml(params))
     for name, (_, _, default_s) in MANEUVERS.items():
-        duration = args.duration or default_s
+        duration = default_s if args.duration is None else args.duration
         ours = run_ours(params, name, duration)
         theirs = run_jsbsim(params, name, duration)
         diff = compare(ours, theirs)

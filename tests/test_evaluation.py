@@ -3,6 +3,7 @@
 import json
 import math
 import os
+import time
 
 import numpy as np
 import pytest
@@ -122,11 +123,119 @@ def test_thesis_suite_survival_pattern(tmp_path):
         (["--failure", '{"type": "rudder_jam", "angle_deg": }'], "--failure is not valid JSON"),
         (["--failure", '{"type": "gremlins"}'], "failure type 'gremlins' is unknown"),
         (["--suite", "nightmare"], "unknown suite 'nightmare'"),
+        # tracebacks found by testing from outside
+        (["--failure", "null"], "--failure 'null': allowed is a failure object"),
+        (["--failure", '{"type":"engine_out","engine":1.0}'], "engine = 1.0: allowed engines are 1 (left) and 2"),
     ],
 )
 def test_bad_input_is_rejected_clearly(args, message, capsys):
     assert evaluate.main([*args, "--no-progress"]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_a_negative_seed_is_refused_by_the_parser(capsys):
+    with pytest.raises(SystemExit) as exc:
+        evaluate.main(["--seed", "-1", "--no-progress"])
+    assert exc.value.code == 2 and "-1 is outside [0, 2**32)" in capsys.readouterr().err
+
+
+def _suite_file(tmp_path, **changes):
+    suite = {"name": "mine", "version": 1, "scenarios": [{"id": "a", "seed": 5, "failure": {"type": "none"}}]}
+    suite.update({k: v for k, v in changes.items() if k != "scenario"})
+    suite["scenarios"][0].update(changes.get("scenario", {}))
+    f = tmp_path / "suite.json"
+    f.write_text(json.dumps(suite))
+    return f
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"env_kwargs": {"colour": "red"}}, "unknown env setting(s) ['colour']"),
+        ({"env_kwargs": [1, 2]}, "env_kwargs must be an object of env settings"),
+        ({"scenario": {"env_kwargs": {"episode_s": "long"}}}, "episode_s = 'long' must be a number"),
+        ({"scenario": {"failure": None}}, "has failure None; allowed: a failure object"),
+        ({"scenario": {"id": "../../escape"}}, "has id '../../escape'; allowed: letters, digits"),
+    ],
+)
+def test_bad_suite_files_exit_2_naming_the_problem(tmp_path, changes, message, capsys):
+    suite = _suite_file(tmp_path, **changes)
+    assert evaluate.main(["--policy", "none", "--suite", str(suite), "--no-progress"]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_unusable_outputs_fail_before_anything_flies(tmp_path, capsys):
+    plain = tmp_path / "plain"
+    plain.write_text("x")
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    for args, message in (
+        (["--out", str(plain)], "--out"),
+        (["--json", str(folder)], "--json"),
+        (["--json", str(plain / "r.json")], "cannot be written"),
+    ):
+        t0 = time.perf_counter()
+        assert evaluate.main(["--policy", "sdre", *args, "--no-progress"]) == 2
+        assert message in capsys.readouterr().err and time.perf_counter() - t0 < 30  # 200 SDRE flights take minutes
+    assert sorted(os.listdir(tmp_path)) == ["folder", "plain"] and not os.listdir(folder)
+
+
+def test_results_and_episodes_are_replaced_as_a_pair(tmp_path, monkeypatch):
+    from agents import evaluate_cli
+
+    out = tmp_path / "o"
+    args = ["--policy", "none", "--episodes", "1", "--out", str(out), "--no-progress"]
+    assert evaluate.main(args) == 0
+    before = {f: (out / f).read_text() for f in ("results.json", "episodes.csv")}
+
+    def broken(_episodes):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(evaluate_cli, "csv_text", broken)
+    with pytest.raises(OSError, match="disk full"):
+        evaluate.main([*args[:-1], "--seed", "7", "--no-progress"])
+    assert {f: (out / f).read_text() for f in before} == before and sorted(os.listdir(out)) == sorted(before)
+
+
+@pytest.mark.slow
+def test_workers_exit_when_the_evaluator_is_killed(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).parents[1]
+    proc = subprocess.Popen(
+        [sys.executable, str(root / "evaluate.py"), "--policy", "sdre", "--workers", "2", "--no-progress"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+    def children():
+        out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(proc.pid)], capture_output=True, text=True).stdout
+        return [int(p) for p in out.split()]
+
+    deadline = time.time() + 60
+    while len(children()) < 2 and time.time() < deadline:
+        time.sleep(0.2)
+    kids = children()
+    assert len(kids) >= 2
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 20
+    alive = kids
+    while alive and time.time() < deadline:
+        time.sleep(0.5)
+        alive = [k for k in kids if os.path.exists(f"/proc/{k}") and "Z" not in _state(k)]
+    assert not alive, f"workers {alive} outlived their parent"
+
+
+def _state(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return "Z"
 
 
 def test_corrupt_model_file(tmp_path, capsys):

@@ -59,7 +59,8 @@ def test_each_algorithm_trains_saves_reloads_and_evaluates(tmp_path, algo):
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["algo"] == algo and cfg["seed"] == 0 and cfg["timesteps_done"] >= 256
     assert cfg["command"].startswith("python train.py --algo " + algo)
-    assert (run / "model.zip").is_file() and (run / "vecnormalize.pkl").is_file()
+    assert (run / "model.zip").is_file() and (run / "normalization.json").is_file()
+    assert not list(run.rglob("*.pkl"))  # no pickle beside the model: loading it cannot run code
     assert (run / "best" / "model.zip").is_file() and (run / "eval.csv").is_file()
     out = tmp_path / "eval.json"
     assert (
@@ -142,7 +143,27 @@ def test_zero_init_gives_exactly_zero_deterministic_output():
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--algo", "dqn"], "unknown --algo 'dqn'; choose from sac, ppo, td3, tqc, a2c, ddpg"),
+        (["--algo", "dqn"], "invalid choice: 'dqn' (choose from 'sac', 'ppo'"),
+        # found by testing from outside: each trained something it should not, or gave a traceback
+        (["--algo", "ppo", "--checkpoint-freq", "-1"], "-1 is below 0"),
+        (["--algo", "ppo", "--total-timesteps", "0"], "0 is below 1"),
+        (["--algo", "ppo", "--total-timesteps", "-5"], "-5 is below 1"),
+        (["--algo", "ppo", "--n-envs", "0"], "0 is below 1"),
+        (["--algo", "ppo", "--eval-scenarios", "-3"], "-3 is below 1"),
+        (["--algo", "ppo", "--eval-scenarios", "0"], "0 is below 1"),
+        (["--algo", "ppo", "--eval-scenarios", "31"], "the validation suite has 30 scenarios"),
+        (
+            ["--algo", "sac", "--hyperparams", "learning_rate=abc"],
+            "learning_rate = 'abc' for SAC: allowed",
+        ),
+        (["--algo", "sac", "--hyperparams", "batch_size=-1"], "batch_size = -1 for SAC: allowed is an integer >= 2"),
+        (["--algo", "sac", "--hyperparams", "gamma=[1,2]"], "gamma = [1, 2] for SAC: allowed is a number in (0, 1]"),
+        (
+            ["--algo", "sac", "--hyperparams", "normalize_kwargs=5"],
+            "normalize_kwargs = 5 for SAC: allowed",
+        ),
+        (["--algo", "ppo", "--env-kwargs", '{"colour": "red"}'], "unknown env setting(s) ['colour']"),
+        (["--algo", "ppo", "--residual", "lqr", "--residual-scale", "3"], "--residual-scale 3.0: allowed is a number"),
         (["--algo", "sac", "--hyperparams", "n_epochs=3"], "['n_epochs'] are not taken by SAC"),
         (["--algo", "ppo", "--resume", "nowhere/model.zip"], "no such model file"),
         (["--algo", "ppo", "--seed", "1500000000"], "training seeds must be integers in [0, 1000000000)"),
@@ -154,6 +175,27 @@ def test_bad_training_requests_fail_before_training(tmp_path, args, message, cap
     assert _exit_code([*args, "--log-dir", str(tmp_path), "--no-progress"]) == 2
     assert message in capsys.readouterr().err
     assert not any(tmp_path.iterdir())  # nothing was trained or written
+
+
+def test_a_log_dir_that_is_a_file_is_refused(tmp_path, capsys):
+    f = tmp_path / "runs"
+    f.write_text("")
+    assert _exit_code(["--algo", "ppo", "--log-dir", str(f), "--no-progress"]) == 2
+    assert "is a file; allowed is a folder" in capsys.readouterr().err
+
+
+def test_help_is_complete_and_does_not_import_torch():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).parents[1]
+    code = "import sys, train; train.main(['--help'])"
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True)
+    assert "load only models you trust" in out.stdout.lower() and "(default: runs)" in out.stdout
+    code = "import sys, train\ntry: train.main(['--help'])\nexcept SystemExit: pass\nprint('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True)
+    assert out.stdout.strip().endswith("False")
 
 
 def test_corrupt_resume_fails_before_training(tmp_path, capsys):
@@ -214,5 +256,77 @@ def test_ctrl_c_saves_a_final_checkpoint(tmp_path):
     (run,) = list(tmp_path.iterdir())
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["interrupted"] is True and cfg["timesteps_done"] > 0
-    assert (run / "model.zip").is_file() and (run / "vecnormalize.pkl").is_file()
+    assert (run / "model.zip").is_file() and (run / "normalization.json").is_file()
     assert "final checkpoint saved" in err
+
+
+@pytest.mark.slow
+def test_a_short_off_policy_run_warns_and_still_scores_its_final_model(tmp_path, capsys):
+    run = _train(tmp_path, "sac", steps=64, extra=["learning_starts=1000"])
+    err = capsys.readouterr().err
+    assert "learning_starts = 1000 >= --total-timesteps 64: SAC makes no gradient step" in err
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["warnings"] and "no gradient step" in cfg["warnings"][0]
+    rows = (run / "eval.csv").read_text().splitlines()
+    assert len(rows) == 3 and rows[-1].startswith("64,")  # header, the untrained row, the final model
+
+
+@pytest.mark.slow
+def test_resume_keeps_the_runs_env_settings_and_refuses_contradictions(tmp_path, capsys):
+    first_args = _train_args("ppo", 256, 4, tmp_path / "a")
+    first_args[first_args.index("--env-kwargs") + 1] = '{"episode_s": 10.0, "action_mode": "absolute"}'
+    assert train.main(first_args) == 0
+    (first,) = list((tmp_path / "a").iterdir())
+    resumed = _train_args("ppo", 256, 4, tmp_path / "b")
+    at = resumed.index("--env-kwargs")
+    del resumed[at : at + 2]
+    assert "--env-kwargs" not in resumed
+    assert train.main([*resumed, "--resume", str(first)]) == 0
+    (second,) = list((tmp_path / "b").iterdir())
+    cfg = json.loads((second / "config.json").read_text())
+    assert cfg["env_kwargs"] == {"episode_s": 10.0, "action_mode": "absolute"}
+    # the resumed model is still refused where the original is
+    assert evaluate.main(["--policy", str(second / "model.zip"), "--episodes", "1", "--no-progress"]) == 2
+    assert "trained with action_mode = 'absolute'" in capsys.readouterr().err
+    bad = _train_args("ppo", 256, 4, tmp_path / "c", ["--resume", str(first)])
+    assert train.main(bad) == 2
+    assert "the run was trained with env_kwargs" in capsys.readouterr().err and not (tmp_path / "c").exists()
+
+
+@pytest.mark.slow
+def test_an_agent_is_scored_on_a_suite_with_other_flight_conditions(tmp_path):
+    run = _train(tmp_path, "ppo")  # trained with delayed detection and realistic actuators
+    out = tmp_path / "thesis.json"
+    args = ["--policy", str(run / "model.zip"), "--suite", "thesis", "--episodes", "1", "--json", str(out)]
+    assert evaluate.main([*args, "--no-progress"]) == 0
+    (ep,) = json.loads(out.read_text())["policies"][str(run / "model.zip")]["episodes"]
+    diff = ep["policy_notes"]["env_differs_from_training"]
+    assert diff["detection"] == {"trained": "delayed", "evaluated": "instant"}
+    assert diff["ideal_actuators"] == {"trained": False, "evaluated": True}
+    assert diff["episode_s"] == {"trained": 10.0, "evaluated": 110.0}
+
+
+@pytest.mark.slow
+def test_sigterm_saves_a_final_checkpoint(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).parents[1]
+    proc = subprocess.Popen(
+        [sys.executable, str(root / "train.py"), *_train_args("ppo", 100_000_000, 4, tmp_path)],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 120
+    while not list(tmp_path.glob("*/tb/*/events*")) and time.time() < deadline:
+        time.sleep(0.5)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    (run,) = list(tmp_path.iterdir())
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["interrupted"] is True and cfg["timesteps_done"] > 0 and (run / "model.zip").is_file()
