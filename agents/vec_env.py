@@ -1,7 +1,7 @@
 """SB3 ``VecEnv`` over the natively batched ``FaultAircraftVectorEnv``.
 
 SB3 accepts only its own VecEnv; this adapter turns the Gymnasium VectorEnv's batched
-step (same-step autoreset) into SB3's conventions: ``reset()`` returns only the
+step (in same-step autoreset mode, which SB3's conventions need) into SB3's conventions: ``reset()`` returns only the
 observations, ``infos`` is a list of dicts, a finished sub-env's last observation is
 ``infos[i]["terminal_observation"]`` and a time-limit end sets ``"TimeLimit.truncated"``.
 """
@@ -13,6 +13,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv
 
 import fault_aircraft_env  # noqa: F401  (registers the env)
@@ -28,6 +29,8 @@ class FaultAircraftSB3VecEnv(VecEnv):
         venv = getattr(venv, "unwrapped", venv)
         if not isinstance(venv, FaultAircraftVectorEnv):
             raise TypeError(f"expected a FaultAircraftVectorEnv, got {type(venv).__name__}")
+        if venv.autoreset_mode != AutoresetMode.SAME_STEP:  # SB3 reads final observations from the same step
+            raise ValueError(f"SB3 needs autoreset_mode=SAME_STEP, got {venv.autoreset_mode}; make_sb3_vec_env sets it")
         self.venv = venv
         self.render_mode = None
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
@@ -95,7 +98,7 @@ def make_sb3_vec_env(
     n_envs: int, env_kwargs: dict[str, Any] | None = None, max_episode_steps: int | None = None
 ) -> FaultAircraftSB3VecEnv:
     """``gym.make_vec("FaultAircraft-v0", n_envs, ...)`` wrapped for SB3."""
-    kw = dict(env_kwargs or {})
+    kw = dict(env_kwargs or {}) | {"autoreset_mode": AutoresetMode.SAME_STEP}
     if max_episode_steps is not None:
         kw["max_episode_steps"] = max_episode_steps
     return FaultAircraftSB3VecEnv(gym.make_vec("FaultAircraft-v0", num_envs=n_envs, **kw))

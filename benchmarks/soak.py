@@ -63,8 +63,8 @@ def soak(steps: int, n_envs: int = 64, seed: int = 0) -> dict:
             obs, _ = env.reset()
             continue
         bad += int((~np.isfinite(obs)).any(axis=1).sum() + (~np.isfinite(r)).sum())
-        if "final_info" in info and "termination" in info["final_info"]:
-            for k, m in zip(info["final_info"]["termination"], info["final_info"]["_termination"], strict=False):
+        if "termination" in info:  # the step that ends an episode reports why (any autoreset mode)
+            for k, m in zip(info["termination"], info["_termination"] & _te, strict=True):
                 if m:
                     terms[k] = terms.get(k, 0) + 1
         done += n_envs

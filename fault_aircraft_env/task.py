@@ -14,7 +14,7 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -244,124 +244,80 @@ def _task_step(
     return reward, 0
 
 
-@njit(cache=True)
-def _batch_serial(
-    X,
-    ACT,
-    JAM,
-    A,
-    UCEN,
-    auth,
-    FAULT,
-    WIND,
-    T,
-    n_sub,
-    p,
-    table,
-    ideal,
-    REF,
-    INTEG,
-    DETECT,
-    PREV,
-    NOISE,
-    BIAS,
-    cfg,
-    Y,
-    OBS,
-    TERMS,
-    R,
-    CODE,
-):
-    work = np.empty(WORK_SHAPE)
-    tmp = np.empty(N_TMP)
-    for n in range(X.shape[0]):
-        R[n], CODE[n] = _task_step(
-            X[n],
-            ACT[n],
-            JAM[n],
-            A[n],
-            UCEN[n],
-            auth,
-            FAULT[n],
-            WIND[n],
-            T[n],
-            n_sub,
-            p,
-            table,
-            ideal,
-            REF[n],
-            INTEG[n],
-            DETECT[n],
-            PREV[n],
-            NOISE[n],
-            BIAS[n],
-            cfg,
-            Y[n],
-            OBS[n],
-            TERMS[n],
-            work,
-            tmp,
-        )
+class Batch(NamedTuple):
+    """The per-aircraft arrays the batched kernel reads and writes (first axis: aircraft)."""
+
+    X: np.ndarray  # (n, 12) state
+    ACT: np.ndarray  # (n, 6) effector positions
+    JAM: np.ndarray  # (n, 4) latched jam positions (NaN until a jam latches)
+    A: np.ndarray  # (n, 6) actions
+    UCEN: np.ndarray  # (n, 6) action centre (the pre-failure trim)
+    FAULT: np.ndarray  # (n, N_FAULT) fault table
+    WIND: np.ndarray  # (n, 3) wind, NED
+    T: np.ndarray  # (n,) time
+    REF: np.ndarray  # (n, 3) references
+    INTEG: np.ndarray  # (n, 3) error integrals
+    DETECT: np.ndarray  # (n, 6) detection times
+    PREV: np.ndarray  # (n, 6) previous actions
+    NOISE: np.ndarray  # (n, N_OBS) sensor noise of this step
+    BIAS: np.ndarray  # (n, N_OBS) sensor bias of the episode
+    Y: np.ndarray  # (n, N_OUT) outputs
+    OBS: np.ndarray  # (n, N_OBS) observations
+    TERMS: np.ndarray  # (n, 7) reward terms
+    R: np.ndarray  # (n,) rewards
+    CODE: np.ndarray  # (n,) termination codes
+    ACTIVE: np.ndarray  # (n,) bool: only these aircraft are stepped
 
 
-@njit(cache=True, parallel=True)
-def _batch_parallel(
-    X,
-    ACT,
-    JAM,
-    A,
-    UCEN,
-    auth,
-    FAULT,
-    WIND,
-    T,
-    n_sub,
-    p,
-    table,
-    ideal,
-    REF,
-    INTEG,
-    DETECT,
-    PREV,
-    NOISE,
-    BIAS,
-    cfg,
-    Y,
-    OBS,
-    TERMS,
-    R,
-    CODE,
-):
-    work = np.empty((X.shape[0], *WORK_SHAPE))
-    tmp = np.empty((X.shape[0], N_TMP))
-    for n in prange(X.shape[0]):
-        R[n], CODE[n] = _task_step(
-            X[n],
-            ACT[n],
-            JAM[n],
-            A[n],
-            UCEN[n],
-            auth,
-            FAULT[n],
-            WIND[n],
-            T[n],
-            n_sub,
-            p,
-            table,
-            ideal,
-            REF[n],
-            INTEG[n],
-            DETECT[n],
-            PREV[n],
-            NOISE[n],
-            BIAS[n],
-            cfg,
-            Y[n],
-            OBS[n],
-            TERMS[n],
-            work[n],
-            tmp[n],
-        )
+def _batch_kernel(parallel: bool):
+    """The batched task kernel, compiled serial or threaded. ``parallel`` is read in the body,
+    so it is a closure variable: numba's cache key includes closure variables, and the two
+    compiled copies cache apart instead of one loading the other's machine code."""
+
+    @njit(cache=True, parallel=parallel)
+    def kernel(b, auth, n_sub, p, table, ideal, cfg):
+        n = b.X.shape[0]
+        threaded = parallel
+        work = np.empty((n if threaded else 1, *WORK_SHAPE))
+        tmp = np.empty((n if threaded else 1, N_TMP))
+        R, CODE = b.R, b.CODE  # parfor drops stores through a tuple's attribute (b.R[i] = ...)
+        for i in prange(n):
+            if not b.ACTIVE[i]:
+                continue
+            k = i if threaded else 0
+            R[i], CODE[i] = _task_step(
+                b.X[i],
+                b.ACT[i],
+                b.JAM[i],
+                b.A[i],
+                b.UCEN[i],
+                auth,
+                b.FAULT[i],
+                b.WIND[i],
+                b.T[i],
+                n_sub,
+                p,
+                table,
+                ideal,
+                b.REF[i],
+                b.INTEG[i],
+                b.DETECT[i],
+                b.PREV[i],
+                b.NOISE[i],
+                b.BIAS[i],
+                cfg,
+                b.Y[i],
+                b.OBS[i],
+                b.TERMS[i],
+                work[k],
+                tmp[k],
+            )
+
+    return kernel
+
+
+_batch_serial = _batch_kernel(False)
+_batch_parallel = _batch_kernel(True)
 
 
 def _pair(name: str, v: Sequence[float], lo: float = -math.inf, hi: float = math.inf) -> tuple[float, float]:
@@ -678,6 +634,7 @@ class FaultTask:
         self.R = np.zeros(n)
         self.CODE = np.zeros(n, dtype=np.int64)
         self.steps = np.zeros(n, dtype=np.int64)
+        self._all = np.ones(n, dtype=np.bool_)
         self.trims: list[TrimResult | None] = [None] * n
         self.failures: list[tuple] = [()] * n
         self.failure_specs: list[list[dict]] = [[] for _ in range(n)]
@@ -790,6 +747,9 @@ class FaultTask:
         self.JAM[i] = np.nan
         self.T[i] = 0.0
         self.steps[i] = 0
+        self.CODE[i] = 0  # the last episode's end is not this one's
+        self.R[i] = 0.0
+        self.TERMS[i] = 0.0
         _, y = derivatives(tr.x, tr.u, self.params, with_outputs=True)
         self.Y[i] = y
         self.REF[i] = (h, y[2], cond.psi)
@@ -830,46 +790,57 @@ class FaultTask:
         )
 
     # -- step -----------------------------------------------------------------------------
-    def step(self, actions: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
-        """Advance all aircraft one decision step; results in OBS, R, CODE, TERMS."""
+    def step(self, actions: np.ndarray, rngs: Sequence[np.random.Generator], active: np.ndarray | None = None) -> None:
+        """Advance the aircraft one decision step; results in OBS, R, CODE, TERMS. With an
+        ``active`` mask only those aircraft move (and draw turbulence and noise); the others
+        keep their state and outputs untouched."""
+        which = range(self.n) if active is None else np.flatnonzero(active)
         if self._turb is not None:
-            for i in range(self.n):
+            for i in which:
                 g = self._turb.step_one(i, rngs[i])
                 _body_to_ned(self.X[i], g, self.WIND[i])
                 self.WIND[i] += self._wind_mean
         if self._noisy:
-            for i in range(self.n):
+            for i in which:
                 self.NOISE[i, :O_FDI] = rngs[i].normal(0.0, self.config.sensor_noise, O_FDI)
         fn = _batch_parallel if self.n >= PARALLEL_MIN_BATCH else _batch_serial
-        fn(
+        batch = Batch(
             self.X,
             self.ACT,
             self.JAM,
             actions,
             self.UCEN,
-            self._auth,
             self.FAULT,
             self.WIND,
             self.T,
-            self.config.n_substeps,
-            self.params.packed(),
-            self._table,
-            self.config.ideal_actuators,
             self.REF,
             self.INTEG,
             self.DETECT,
             self.PREV,
             self.NOISE,
             self.BIAS,
-            self._cfg,
             self.Y,
             self.OBS,
             self.TERMS,
             self.R,
             self.CODE,
+            self._all if active is None else active,
         )
-        self.T += self.config.dt
-        self.steps += 1
+        fn(
+            batch,
+            self._auth,
+            self.config.n_substeps,
+            self.params.packed(),
+            self._table,
+            self.config.ideal_actuators,
+            self._cfg,
+        )
+        if active is None:
+            self.T += self.config.dt
+            self.steps += 1
+        else:
+            self.T[active] += self.config.dt
+            self.steps[active] += 1
 
     # -- information ----------------------------------------------------------------------
     def info_one(self, i: int) -> dict[str, Any]:

@@ -2,9 +2,18 @@
 
 ``gymnasium.make_vec("FaultAircraft-v0", num_envs=N)`` builds it. Sub-env i draws its
 random numbers from its own generator, seeded ``seed + i`` as Gymnasium's vector envs
-do, so it equals N single envs with those seeds. Autoreset is same-step: the
-observation returned for a finished sub-env is that of its new episode, and its last
-observation and info are in ``info["final_obs"]`` and ``info["final_info"]``.
+do, so it equals N single envs with those seeds.
+
+Autoreset follows Gymnasium 1.x's three modes (``autoreset_mode=``):
+
+- ``NEXT_STEP`` (the default, as Gymnasium's): the step after a sub-env finishes resets
+  it, returns its first observation with reward 0 and both flags False, and ignores its action;
+- ``SAME_STEP``: a finished sub-env resets in the step that ends it; the observation is
+  that of its new episode, its last observation and info are in ``info["final_obs"]`` and
+  ``info["final_info"]`` (what SB3's adapter uses);
+- ``DISABLED``: nothing resets by itself; ``reset(options={"reset_mask": mask})`` resets
+  the chosen sub-envs. A finished sub-env is not stepped further: it keeps its last
+  observation, returns reward 0, and its flags stay set.
 """
 
 from __future__ import annotations
@@ -37,15 +46,26 @@ class FaultAircraftVectorEnv(VectorEnv):
     ``{"envs": [options_0, ..., options_{N-1}]}`` for one scenario per sub-env.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(
-        self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None, **config: Any
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **config: Any,
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs = {num_envs!r} must be a positive integer")
         if render_mode is not None:
             raise ValueError("the batched env does not render; use FaultAircraftEnv(render_mode=...)")
+        try:
+            self.autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            allowed = ", ".join(f"{m.name} ({m.value!r})" for m in AutoresetMode)
+            raise ValueError(f"autoreset_mode = {autoreset_mode!r}: allowed {allowed}") from None
+        self.metadata = dict(self.metadata, autoreset_mode=self.autoreset_mode)
         self.config = TaskConfig.from_kwargs(config)
         self.num_envs = num_envs
         self.max_episode_steps = self.config.episode_steps if max_episode_steps is None else int(max_episode_steps)
@@ -59,6 +79,7 @@ class FaultAircraftVectorEnv(VectorEnv):
         self.render_mode = None
         self._rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(num_envs)]
         self._fail = np.empty(num_envs, dtype=object)
+        self._done = np.zeros(num_envs, dtype=bool)  # finished, awaiting (NEXT_STEP) or needing a reset
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         n = self.num_envs
@@ -70,19 +91,32 @@ class FaultAircraftVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != n:
                 raise ValueError(f"seed list has {len(seeds)} entries; need num_envs = {n}")
+        options = dict(options) if options else None
+        mask = self._reset_mask(options)
         per_env = self._per_env_options(options)
         old_rngs = list(self._rngs)
-        rngs = [old_rngs[i] if s is None else seeding.np_random(s)[0] for i, s in enumerate(seeds)]
+        rngs = [old_rngs[i] if s is None or not mask[i] else seeding.np_random(s)[0] for i, s in enumerate(seeds)]
         # all sub-envs or none: a failed reset leaves every sub-env (and generator) as it was
-        self.task.reset_many([(i, rngs[i], per_env[i]) for i in range(n)], restore_rngs=old_rngs)
+        which = np.flatnonzero(mask)
+        self.task.reset_many([(i, rngs[i], per_env[i]) for i in which], restore_rngs=old_rngs)
         self._rngs = rngs
-        for i in range(n):
+        self._done[which] = False
+        for i in which:
             self._fail[i] = self.task.failure_specs[i]
         return self.task.OBS.copy(), self._infos()
 
+    def _reset_mask(self, options: dict[str, Any] | None) -> np.ndarray:
+        n = self.num_envs
+        if options is None or "reset_mask" not in options:
+            return np.ones(n, dtype=bool)
+        mask = options.pop("reset_mask")
+        if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,) or not mask.any():
+            raise ValueError(f"options['reset_mask'] must be a boolean numpy array of shape ({n},) with a True entry")
+        return mask
+
     def _per_env_options(self, options):
         n = self.num_envs
-        if options is None:
+        if not options:
             return [None] * n
         if not isinstance(options, dict):
             raise ValueError(f"options must be a dict, got {type(options).__name__}")
@@ -96,26 +130,43 @@ class FaultAircraftVectorEnv(VectorEnv):
     def step(self, actions):
         a = check_action(actions, (self.num_envs, 6))
         task = self.task
-        task.step(a, self._rngs)
+        mode = self.autoreset_mode
+        waiting = self._done.copy()  # NEXT_STEP: reset now; DISABLED: finished, left alone
+        active = ~waiting if waiting.any() else None
+        if active is None or active.any():
+            task.step(a, self._rngs, active)
         obs = task.OBS.copy()
         rewards = task.R.copy()
         terminated = task.CODE != 0
         truncated = (task.steps >= self.max_episode_steps) & ~terminated
+        if waiting.any():
+            rewards[waiting] = 0.0
+            if mode == AutoresetMode.NEXT_STEP:
+                restart = np.flatnonzero(waiting)
+                task.reset_many([(i, self._rngs[i], None) for i in restart])
+                for i in restart:
+                    self._fail[i] = task.failure_specs[i]
+                obs[restart] = task.OBS[restart]
+                terminated[restart] = truncated[restart] = False
+        self._done = terminated | truncated
         infos = self._infos()
-        done = np.flatnonzero(terminated | truncated)
-        if done.size:
-            final_obs = np.empty(self.num_envs, dtype=object)
-            final_info: dict[str, Any] = {}
-            for i in done:
-                final_obs[i] = obs[i].copy()
-                final_info = self._add_info(final_info, task.info_one(i), i)
-                task.reset_one(i, self._rngs[i], None)
-                self._fail[i] = task.failure_specs[i]
-                obs[i] = task.OBS[i]
-            mask = np.zeros(self.num_envs, dtype=bool)
-            mask[done] = True
-            infos["final_obs"], infos["_final_obs"] = final_obs, mask
-            infos["final_info"], infos["_final_info"] = final_info, mask.copy()
+        if mode == AutoresetMode.SAME_STEP:
+            done = np.flatnonzero(self._done)
+            if done.size:
+                final_obs = np.empty(self.num_envs, dtype=object)
+                final_info: dict[str, Any] = {}
+                for i in done:
+                    final_obs[i] = obs[i].copy()
+                    final_info = self._add_info(final_info, task.info_one(i), i)
+                task.reset_many([(i, self._rngs[i], None) for i in done])
+                for i in done:
+                    self._fail[i] = task.failure_specs[i]
+                    obs[i] = task.OBS[i]
+                mask = np.zeros(self.num_envs, dtype=bool)
+                mask[done] = True
+                infos["final_obs"], infos["_final_obs"] = final_obs, mask
+                infos["final_info"], infos["_final_info"] = final_info, mask.copy()
+                self._done[:] = False
         return obs, rewards, terminated, truncated, infos
 
     def _infos(self) -> dict[str, Any]:

@@ -64,29 +64,49 @@ def test_same_seed_bit_identical():
     assert not np.array_equal(a[0][:50], c[0][:50])
 
 
-def test_batched_equals_single_envs():
+@pytest.mark.parametrize("mode", list(gym.vector.AutoresetMode))
+def test_batched_equals_single_envs(mode):
+    """Bit for bit, in each of Gymnasium's autoreset modes, with turbulence and noise (drawn
+    per sub-env from its own generator) and episodes that end and restart."""
+    AutoresetMode = gym.vector.AutoresetMode
     n, steps, seed = 4, 260, 7
     kw = {"turbulence": "light", "sensor_noise": 0.01}
-    venv = gym.make_vec("FaultAircraft-v0", num_envs=n, max_episode_steps=100, **kw)
+    venv = gym.make_vec("FaultAircraft-v0", num_envs=n, max_episode_steps=100, autoreset_mode=mode, **kw)
     assert isinstance(venv, gym.vector.VectorEnv)
+    assert venv.autoreset_mode == mode and venv.metadata["autoreset_mode"] == mode
     singles = [gym.wrappers.TimeLimit(FaultAircraftEnv(**kw), 100) for _ in range(n)]
     vobs, _ = venv.reset(seed=seed)
     sobs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(singles)])
     np.testing.assert_array_equal(vobs, sobs)
     rng = np.random.default_rng(0)
     n_done = 0
+    pending = np.zeros(n, bool)  # NEXT_STEP: the sub-env resets at its next step
     for _ in range(steps):
         acts = (0.3 * rng.standard_normal((n, 6))).astype(np.float32)
         vobs, vr, vte, vtr, vinfo = venv.step(acts)
         for i, e in enumerate(singles):
+            if pending[i]:
+                o, _ = e.reset()
+                assert (vr[i], vte[i], vtr[i]) == (0.0, False, False)
+                np.testing.assert_array_equal(vobs[i], o)
+                pending[i] = False
+                continue
             o, r, te, tr, _info = e.step(acts[i])
             assert (te, tr) == (bool(vte[i]), bool(vtr[i]))
             assert r == vr[i]
             if te or tr:
                 n_done += 1
-                np.testing.assert_array_equal(vinfo["final_obs"][i], o)
-                o, _ = e.reset()
+                if mode == AutoresetMode.SAME_STEP:
+                    np.testing.assert_array_equal(vinfo["final_obs"][i], o)
+                    o, _ = e.reset()
+                elif mode == AutoresetMode.NEXT_STEP:
+                    pending[i] = True
             np.testing.assert_array_equal(vobs[i], o)
+        if mode == AutoresetMode.DISABLED and (vte | vtr).any():  # the user resets the finished ones
+            mask = vte | vtr
+            vobs, _ = venv.reset(options={"reset_mask": mask})
+            for i in np.flatnonzero(mask):
+                np.testing.assert_array_equal(vobs[i], singles[i].reset()[0])
     assert n_done >= n * 2  # autoreset was exercised
 
 
@@ -371,3 +391,62 @@ def test_episode_length_is_consistent_everywhere():
     assert wrapped.spec.max_episode_steps == 2200
     venv = fault_aircraft_env.make_vec(2, episode_s=3.0)
     assert venv.max_episode_steps == 60
+
+
+def test_cleanrl_style_vector_wrapper_stack_runs_on_the_native_env():
+    """Gymnasium 1.x's vector observation wrappers refuse SAME_STEP autoreset; the native env's
+    default is NEXT_STEP, as Gymnasium's, so CleanRL's usual stack wraps it directly."""
+    from gymnasium.wrappers import vector as vw
+
+    envs = gym.make_vec("FaultAircraft-v0", num_envs=4, max_episode_steps=30)
+    assert envs.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    envs = vw.RecordEpisodeStatistics(envs)
+    envs = vw.ClipAction(envs)
+    envs = vw.NormalizeObservation(envs)
+    envs = vw.TransformObservation(envs, lambda o: np.clip(o, -10, 10))
+    envs = vw.DtypeObservation(envs, np.float64)
+    envs = vw.NormalizeReward(envs, gamma=0.99)
+    envs = vw.TransformReward(envs, lambda r: np.clip(r, -10, 10))
+    obs, _ = envs.reset(seed=0)
+    finished, lengths = 0, []
+    for _ in range(70):  # two episode ends per sub-env
+        obs, r, te, tr, info = envs.step(envs.action_space.sample())
+        assert obs.dtype == np.float64 and np.all(np.abs(obs) <= 10) and np.all(np.abs(r) <= 10)
+        finished += int((te | tr).sum())
+        if "episode" in info:
+            lengths += info["episode"]["l"][info["_episode"]].tolist()
+    assert finished >= 8 and len(lengths) == finished and max(lengths) <= 30
+
+
+def test_the_sb3_adapter_needs_same_step_autoreset():
+    from agents.vec_env import FaultAircraftSB3VecEnv, make_sb3_vec_env
+
+    assert make_sb3_vec_env(2).venv.autoreset_mode == gym.vector.AutoresetMode.SAME_STEP
+    with pytest.raises(ValueError, match="SB3 needs autoreset_mode=SAME_STEP"):
+        FaultAircraftSB3VecEnv(gym.make_vec("FaultAircraft-v0", num_envs=2))
+    with pytest.raises(ValueError, match="autoreset_mode = 'sometimes': allowed NEXT_STEP"):
+        gym.make_vec("FaultAircraft-v0", num_envs=2, autoreset_mode="sometimes")
+
+
+def test_threaded_kernel_equals_single_envs():
+    """At n >= PARALLEL_MIN_BATCH the batch runs on numba threads; rewards and termination
+    codes are stored from each thread, and must equal the single envs' (once they were lost)."""
+    from fault_aircraft_env.simulate import PARALLEL_MIN_BATCH
+
+    n = PARALLEL_MIN_BATCH
+    venv = FaultAircraftVectorEnv(n, turbulence="moderate", autoreset_mode="SameStep")
+    singles = [FaultAircraftEnv(turbulence="moderate") for _ in range(n)]
+    np.testing.assert_array_equal(venv.reset(seed=11)[0], [e.reset(seed=11 + i)[0] for i, e in enumerate(singles)])
+    rng = np.random.default_rng(1)
+    ended = 0
+    for _ in range(100):
+        a = rng.uniform(-1.0, 1.0, (n, 6)).astype(np.float32)
+        vobs, vr, vte, _, _ = venv.step(a)
+        for i, e in enumerate(singles):
+            o, r, te, _, _ = e.step(a[i])
+            assert r == vr[i] and te == vte[i]
+            if te:
+                ended += 1
+                o, _ = e.reset()
+            np.testing.assert_array_equal(vobs[i], o)
+    assert ended >= 1  # a termination code crossed from a thread too
