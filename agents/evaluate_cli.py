@@ -150,19 +150,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.no_progress and sys.stderr.isatty():
         from tqdm import tqdm
 
+        # one bar over every episode; run_suite hands work out policy after policy within each
+        # chunk of scenarios, so the rate so far is a fair sample and the estimate holds
         bar = tqdm(total=total, desc=f"{suite['name']}", unit="ep")
     t0 = time.perf_counter()
+    done = dict.fromkeys(specs, 0)
+
+    def progress(spec: str, n: int) -> None:
+        done[spec] += n
+        if bar is not None:
+            bar.update(n)
+        elif not args.no_progress and done[spec] == n_sc:  # off a terminal: a line per policy
+            print(f"evaluate.py: {spec}: {n_sc} episodes flown ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+
     factory = functools.partial(make_policy, algo=args.algo)
     try:
-        episodes = run_suite(
-            specs,
-            suite,
-            factory,
-            workers=args.workers,
-            episodes=args.episodes,
-            history_for=args.plot_scenarios if args.plots else 0,
-            progress=bar.update if bar else None,
-        )
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(1):  # small matrices: BLAS threads only contend (workers pin their own)
+            episodes = run_suite(
+                specs,
+                suite,
+                factory,
+                workers=args.workers,
+                episodes=args.episodes,
+                history_for=args.plot_scenarios if args.plots else 0,
+                progress=progress,
+            )
     except (PolicyError, ValueError) as exc:
         print(f"evaluate.py: error: {exc}", file=sys.stderr)
         return 2
@@ -204,6 +218,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"wrote {args.out}/results.json, episodes.csv" + (" and plots" if args.plots else ""))
     if args.json is not None:
         atomic_write_json(args.json, safe)
+        print(f"wrote {args.json}")
+    if args.out is None and args.json is None:
+        print("nothing was saved: pass --out DIR (or --json FILE) to keep the results")
     return 0
 
 

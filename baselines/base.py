@@ -21,10 +21,41 @@ import numpy as np
 from fault_aircraft_env.failures import EngineFailure, Failure, SurfaceJam
 from fault_aircraft_env.params import AircraftParams
 from fault_aircraft_env.simulate import actuator_table
-from fault_aircraft_env.task import ACTION_AUTHORITY, N_OBS, O_FDI, O_POS, TaskConfig
+from fault_aircraft_env.state import X
+from fault_aircraft_env.task import (
+    ACTION_AUTHORITY,
+    N_OBS,
+    O_AIRSPEED,
+    O_ALPHA,
+    O_ALT,
+    O_BETA,
+    O_FDI,
+    O_H_ERR,
+    O_INT,
+    O_P,
+    O_PHI,
+    O_POS,
+    O_PSI_ERR,
+    O_Q,
+    O_R,
+    O_THETA,
+    O_V_ERR,
+    OBS_OFFSET,
+    OBS_SCALE,
+    TaskConfig,
+)
 from fault_aircraft_env.trim import FlightCondition, TrimError, TrimResult, trim_normal
 
-__all__ = ["ClassicalPolicy", "Decoded", "EpisodeContext", "PolicyError", "decode", "env_setup"]
+__all__ = [
+    "ClassicalPolicy",
+    "Decoded",
+    "DecodedBatch",
+    "EpisodeContext",
+    "PolicyError",
+    "decode",
+    "decode_batch",
+    "env_setup",
+]
 
 _SURFACE_OF = {2: "elevator", 3: "aileron", 4: "rudder", 5: "stabilizer"}
 
@@ -48,37 +79,69 @@ class Decoded:
     detected: np.ndarray  # bool (6)
 
 
-def decode(obs: np.ndarray, table: np.ndarray) -> Decoded:
-    """Invert the observation scaling of ``FaultAircraftEnv`` (see its docstring)."""
+@dataclasses.dataclass
+class DecodedBatch:
+    """:class:`Decoded` for a batch of observations: each field with a leading batch axis."""
+
+    x: np.ndarray
+    h_err: np.ndarray
+    V: np.ndarray
+    V_err: np.ndarray
+    psi_err: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    positions: np.ndarray
+    detected: np.ndarray
+
+    def row(self, i: int) -> Decoded:
+        return Decoded(
+            x=self.x[i].copy(),
+            h_err=float(self.h_err[i]),
+            V=float(self.V[i]),
+            V_err=float(self.V_err[i]),
+            psi_err=float(self.psi_err[i]),
+            alpha=float(self.alpha[i]),
+            beta=float(self.beta[i]),
+            positions=self.positions[i].copy(),
+            detected=self.detected[i].copy(),
+        )
+
+
+def decode_batch(obs: np.ndarray, table: np.ndarray) -> DecodedBatch:
+    """Invert the observation scaling of ``FaultAircraftEnv`` for a batch (n, N_OBS), with the
+    env's own layout (``task.OBS_SCALE``, ``task.OBS_OFFSET``): one definition, so the
+    baselines cannot misread the aircraft when it changes. Row-wise, so a row decodes the same
+    whatever batch it is in."""
     o = np.asarray(obs, dtype=np.float64)
-    h_err = 100.0 * o[0]
-    V_err = 10.0 * o[1]
-    psi_err = 0.5 * o[2]
-    phi, theta = 0.5 * o[3], 0.5 * o[4]
-    alpha, beta = 0.1 * o[5], 0.1 * o[6]
-    p, q, r = 0.5 * o[7], 0.5 * o[8], 0.5 * o[9]
-    h = 4000.0 + 1000.0 * o[11]
-    V = 160.0 + 40.0 * o[12]
-    x = np.zeros(12)
-    x[0] = V * math.cos(alpha) * math.cos(beta)
-    x[1] = V * math.sin(beta)
-    x[2] = V * math.sin(alpha) * math.cos(beta)
-    x[3:6] = (p, q, r)
-    x[6:9] = (phi, theta, psi_err)
-    x[11] = h
+    v = o[:, :O_INT] * OBS_SCALE + OBS_OFFSET
+    alpha, beta = v[:, O_ALPHA], v[:, O_BETA]
+    V = v[:, O_AIRSPEED]
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    x = np.zeros((o.shape[0], 12))
+    x[:, X.u] = V * ca * cb
+    x[:, X.v] = V * sb
+    x[:, X.w] = V * sa * cb
+    x[:, X.p], x[:, X.q], x[:, X.r] = v[:, O_P], v[:, O_Q], v[:, O_R]
+    x[:, X.phi], x[:, X.theta], x[:, X.psi] = v[:, O_PHI], v[:, O_THETA], v[:, O_PSI_ERR]
+    x[:, X.h] = v[:, O_ALT]
     lo, hi = table[:, 0], table[:, 1]
-    positions = lo + 0.5 * (o[O_POS : O_POS + 6] + 1.0) * (hi - lo)
-    return Decoded(
+    return DecodedBatch(
         x=x,
-        h_err=h_err,
+        h_err=v[:, O_H_ERR],
         V=V,
-        V_err=V_err,
-        psi_err=psi_err,
+        V_err=v[:, O_V_ERR],
+        psi_err=v[:, O_PSI_ERR],
         alpha=alpha,
         beta=beta,
-        positions=positions,
-        detected=o[O_FDI : O_FDI + 6] > 0.5,
+        positions=lo + 0.5 * (o[:, O_POS : O_POS + 6] + 1.0) * (hi - lo),
+        detected=o[:, O_FDI : O_FDI + 6] > 0.5,
     )
+
+
+def decode(obs: np.ndarray, table: np.ndarray) -> Decoded:
+    """Invert the observation scaling of ``FaultAircraftEnv`` for one observation
+    (psi is relative to the reference heading; x_N, y_E are unobserved and 0)."""
+    return decode_batch(np.asarray(obs)[None, :], table).row(0)
 
 
 def env_setup(env: Any) -> tuple[TaskConfig, AircraftParams]:
@@ -109,6 +172,7 @@ class EpisodeContext:
     t_detect: float | None = None
     jam_positions: np.ndarray | None = None  # effector positions when the failure was last identified
     extra: dict[str, Any] = dataclasses.field(default_factory=dict)
+    index: int = 0  # the env's row in the batch
 
 
 class ClassicalPolicy:
@@ -129,6 +193,7 @@ class ClassicalPolicy:
         self.dt = config.dt
         self._ctx: list[EpisodeContext | None] = []
         self.diagnostics: list[dict[str, Any]] = []
+        self._resize(0)
 
     @classmethod
     def for_env(cls, env: Any, **kwargs: Any) -> ClassicalPolicy:
@@ -149,60 +214,72 @@ class ClassicalPolicy:
         if len(self._ctx) != n:
             self._ctx = [None] * n
             self.diagnostics = [{} for _ in range(n)]
+            self._resize(n)
         starts = np.zeros(n, dtype=bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
-        actions = np.empty((n, 6), dtype=np.float32)
-        for i in range(n):
-            if starts[i] or self._ctx[i] is None:
-                self._ctx[i] = self._start(batch[i])
-                self.diagnostics[i] = {}
+        D = decode_batch(batch, self.table)
+        for i in np.flatnonzero(starts | np.array([c is None for c in self._ctx])):
+            self.diagnostics[i] = {}
+            self._ctx[i] = self._start(D.row(i), i)
+            self._det[i] = False
+            self._jam_pos[i] = np.nan
+        # a newly detected effector, or a detected surface still moving (detection can precede
+        # the jam's travel): identify the failure again where it now is
+        surf = self._det.copy()
+        surf[:, :2] = False
+        moved = surf & (np.abs(D.positions - self._jam_pos) > self.JAM_REIDENTIFY_RAD)
+        for i in np.flatnonzero((D.detected & ~self._det).any(axis=1) | moved.any(axis=1)):
             ctx = self._ctx[i]
-            d = decode(batch[i], self.table)
-            new = d.detected & ~ctx.detected
-            if new.any() or self._jam_moved(ctx, d):
-                ctx.detected = ctx.detected | d.detected
-                if ctx.t_detect is None:
-                    ctx.t_detect = ctx.t
-                ctx.jam_positions = d.positions.copy()
-                self.on_detection(ctx, d, self.diagnostics[i])
-            cmd = self.command(ctx, d)
-            actions[i] = self._to_action(ctx, cmd)
+            self._det[i] |= D.detected[i]
+            ctx.detected = self._det[i].copy()
+            if ctx.t_detect is None:
+                ctx.t_detect = ctx.t
+            ctx.jam_positions = D.positions[i].copy()
+            self._jam_pos[i] = np.where(self._det[i], D.positions[i], np.nan)
+            self.on_detection(ctx, D.row(i), self.diagnostics[i])
+        cmd = self.command_batch(D)
+        actions = self._to_action(cmd)
+        for ctx in self._ctx:
             ctx.t += self.dt
         return (actions[0] if single else actions), state
+
+    def command_batch(self, D: DecodedBatch) -> np.ndarray:
+        """Effector commands (n, 6) for the batch; by default :meth:`command` env by env.
+        Policies whose law is the same matrix arithmetic for every env override it."""
+        return np.array([self.command(ctx, D.row(i)) for i, ctx in enumerate(self._ctx)])
+
+    def _resize(self, n: int) -> None:
+        """Per-env arrays for a batch of n (subclasses add their own)."""
+        self._det = np.zeros((n, 6), dtype=bool)
+        self._jam_pos = np.full((n, 6), np.nan)
+        self._trim_u = np.zeros((n, 6))
 
     def reset(self) -> None:
         """Forget all episode context (the next predict starts new episodes)."""
         self._ctx = []
         self.diagnostics = []
+        self._resize(0)
 
     # -- helpers for subclasses --------------------------------------------------------------
-    def _start(self, obs: np.ndarray) -> EpisodeContext:
-        d = decode(obs, self.table)
+    def _start(self, d: Decoded, i: int) -> EpisodeContext:
         cond = FlightCondition(altitude_m=float(d.x[11]), mach=None, airspeed_m_s=float(d.V))
         try:
             tr = trim_normal(self.params, cond)
         except TrimError as exc:
             raise PolicyError(f"{self.name}: no pre-failure trim at the observed flight condition: {exc}") from exc
-        ctx = EpisodeContext(trim=tr, condition=cond)
+        ctx = EpisodeContext(trim=tr, condition=cond, index=i)
+        self._trim_u[i] = tr.u
         self.on_start(ctx, d)
         return ctx
 
     JAM_REIDENTIFY_RAD = math.radians(0.1)
 
-    def _jam_moved(self, ctx: EpisodeContext, d: Decoded) -> bool:
-        """A detected surface still moving (detection can precede the jam's travel):
-        identify it again where it now is."""
-        if ctx.jam_positions is None:
-            return False
-        surf = ctx.detected.copy()
-        surf[:2] = False
-        return bool(np.any(np.abs(d.positions[surf] - ctx.jam_positions[surf]) > self.JAM_REIDENTIFY_RAD))
-
-    def _to_action(self, ctx: EpisodeContext, cmd: np.ndarray) -> np.ndarray:
+    def _to_action(self, cmd: np.ndarray) -> np.ndarray:
+        """Actions (n, 6) for commands (n, 6), in the env's action mode."""
         lo, hi = self.table[:, 0], self.table[:, 1]
         if self.config.action_mode == "absolute":
             a = 2.0 * (cmd - lo) / (hi - lo) - 1.0
         else:
-            a = (cmd - ctx.trim.u) / ACTION_AUTHORITY
+            a = (cmd - self._trim_u) / ACTION_AUTHORITY
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
     def identified_failures(self, ctx: EpisodeContext, d: Decoded) -> tuple[Failure, ...]:

@@ -97,6 +97,19 @@ class LQRDesign:
     closed_loop_poles: np.ndarray  # continuous-equivalent (log of the discrete poles / dt)
     allowed_integral: np.ndarray  # the integral deviations the design allows (anti-windup scale)
 
+    def padded_gain(self) -> np.ndarray:
+        """K on all six effectors, (6, 19), acting on [x_rigid - x0 (10), u_act - u0 (all 6), z (3)]:
+        zero rows for the effectors the design does not use, zero columns for positions it does
+        not feed back. The batch law uses it; the zeros add nothing to the products."""
+        n_r = len(_RIGID)
+        Kp = np.zeros((6, n_r + 6 + 3))
+        h = self.healthy
+        Kp[h, :n_r] = self.K[:, :n_r]
+        if self.lagged:
+            Kp[np.ix_(h, n_r + h)] = self.K[:, n_r : n_r + h.size]
+        Kp[h, n_r + 6 :] = self.K[:, -3:]
+        return Kp
+
 
 def design_lqr(params, trim, healthy, dt: float, lags: np.ndarray | None, allowed: dict | None = None) -> LQRDesign:
     """Discrete LQR with integral action at ``trim`` for the ``healthy`` effector indices.
@@ -199,9 +212,25 @@ class LQRPolicy(ClassicalPolicy):
             self._cache[key] = design_lqr(self.params, trim, healthy, self.dt, self.lags, allowed)
         return self._cache[key]
 
+    def _resize(self, n: int) -> None:
+        super()._resize(n)
+        self._K = np.zeros((n, 6, len(_RIGID) + 9))
+        self._x0 = np.zeros((n, len(_RIGID)))
+        self._u0 = np.zeros((n, 6))
+        self._lim = np.zeros((n, 3))
+        self._z = np.zeros((n, 3))
+
+    def _use(self, ctx: EpisodeContext, des: LQRDesign) -> None:
+        i = ctx.index
+        ctx.extra["design"] = des
+        self._K[i] = des.padded_gain()
+        self._x0[i] = des.x0[list(_RIGID)]
+        self._u0[i] = des.u0
+        self._lim[i] = self.integrator_limit * des.allowed_integral
+
     def on_start(self, ctx: EpisodeContext, d: Decoded) -> None:
-        ctx.extra["design"] = self._design(ctx.trim, np.arange(6))
-        ctx.extra["z"] = np.zeros(3)
+        self._use(ctx, self._design(ctx.trim, np.arange(6)))
+        self._z[ctx.index] = 0.0
 
     def on_detection(self, ctx: EpisodeContext, d: Decoded, diag: dict) -> None:
         failures = self.identified_failures(ctx, d)
@@ -214,23 +243,16 @@ class LQRPolicy(ClassicalPolicy):
             diag["lqr"] = f"no post-failure trim ({exc}); designed about the pre-failure trim"
         post = dataclasses.replace(post, x=post.x.copy())
         post.x[8] = 0.0  # heading is tracked as an error
-        ctx.extra["design"] = self._design(post, healthy)
+        self._use(ctx, self._design(post, healthy))
 
-    def command(self, ctx: EpisodeContext, d: Decoded) -> np.ndarray:
-        des: LQRDesign = ctx.extra["design"]
-        z = ctx.extra["z"]
-        dx = d.x[list(_RIGID)] - des.x0[list(_RIGID)]
-        dx[8] = d.psi_err  # heading relative to the reference (the trim flies along it)
-        dx[9] = d.h_err
-        parts = [dx]
-        if des.lagged:
-            parts.append(d.positions[des.healthy] - des.u0[des.healthy])
-        parts.append(z)
-        du = -des.K @ np.concatenate(parts)
-        cmd = des.u0.copy()
-        cmd[des.healthy] += du
+    def command_batch(self, D) -> np.ndarray:
+        """The gain matrices times the batch of states: cmd = u0 - K [dx, u_act - u0, z]."""
+        dx = D.x[:, list(_RIGID)] - self._x0
+        dx[:, 8] = D.psi_err  # heading relative to the reference (the trim flies along it)
+        dx[:, 9] = D.h_err
+        v = np.concatenate([dx, D.positions - self._u0, self._z], axis=1)
+        cmd = self._u0 - np.einsum("nij,nj->ni", self._K, v)
         # integrate the errors (rectangular, at the decision rate), with anti-windup
-        lim = self.integrator_limit * des.allowed_integral
-        err = np.array([d.h_err, d.V_err, d.psi_err])
-        ctx.extra["z"] = np.clip(z + err * self.dt, -lim, lim)
+        err = np.stack([D.h_err, D.V_err, D.psi_err], axis=1)
+        self._z = np.clip(self._z + err * self.dt, -self._lim, self._lim)
         return cmd

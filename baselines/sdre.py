@@ -34,6 +34,7 @@ Riccati equation every that many steps and holds the gain in between.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import control
@@ -65,16 +66,17 @@ def virtual_rows(healthy) -> tuple[int, ...]:
     return _VIRTUAL_ROWS if _AILERON in set(np.asarray(healthy).tolist()) else (0, 4, 5)
 
 
-def riccati(A, B, Q, R, P0=None, rtol: float = 1e-11, max_iter: int = 8):
+def riccati(A, B, Q, R, P0=None, rtol: float = 1e-12, max_iter: int = 8):
     """The stabilising solution P of A'P + P A - P B R^-1 B' P + Q = 0, or None if none exists.
 
     SDRE solves this at every step for an A(x) that moves little between steps, so the last
     solution ``P0`` starts a Newton-Kleinman iteration (Kleinman 1968, "On an iterative
     technique for Riccati equation computations", IEEE TAC 13(1)): each iteration is one
     Lyapunov equation, (A - B K)'P + P (A - B K) = -(Q + K'R K) with K = R^-1 B'P, and
-    the iteration converges quadratically from any stabilising K. It stops when P changes by
-    less than ``rtol`` relative; about 0.25 ms against 2-3 ms for the Schur method on the
-    17-state SDRE design. Without ``P0``, or if K(P0) does not stabilise A, or if the
+    the iteration converges quadratically from any stabilising K, so once an iteration
+    changes P by less than sqrt(``rtol``) relative, the error left is about ``rtol``: it
+    stops there (two Lyapunov solves at most steps, about 0.2 ms against 2-3 ms for the
+    Schur method on the 17-state SDRE design). Without ``P0``, or if K(P0) does not stabilise A, or if the
     iteration does not converge, the Schur-method solver (python-control ``care``) answers.
     """
     if P0 is not None and P0.shape == A.shape:
@@ -86,7 +88,7 @@ def riccati(A, B, Q, R, P0=None, rtol: float = 1e-11, max_iter: int = 8):
                 break  # K(P0) does not stabilise the new A: no Newton start
             P_new = scipy.linalg.solve_continuous_lyapunov(Ak.T, -(Q + K.T @ R @ K))
             P_new = 0.5 * (P_new + P_new.T)
-            done = np.linalg.norm(P_new - P) <= rtol * np.linalg.norm(P_new)
+            done = np.linalg.norm(P_new - P) <= math.sqrt(rtol) * np.linalg.norm(P_new)
             P = P_new
             if done:
                 return P

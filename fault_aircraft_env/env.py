@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .render import Dashboard
+from .state import Y
 from .task import N_OBS, OBS_CLIP, FaultTask, TaskConfig
 
 __all__ = ["FaultAircraftEnv", "check_action"]
@@ -187,7 +188,13 @@ class FaultAircraftEnv(gym.Env):
     def _record(self) -> None:
         t = self.task
         self._dash.record(
-            float(t.T[0]), t.X[0], t.ACT[0], float(t.Y[0, 2]), float(t.Y[0, 0]), float(t.Y[0, 1]), float(t.REF[0, 2])
+            float(t.T[0]),
+            t.X[0],
+            t.ACT[0],
+            float(t.Y[0, Y.V]),
+            float(t.Y[0, Y.alpha]),
+            float(t.Y[0, Y.beta]),
+            float(t.REF[0, 2]),
         )
 
     def render(self):

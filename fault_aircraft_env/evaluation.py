@@ -32,6 +32,7 @@ Metrics per episode (errors against the pre-failure references; angles in degree
 
 from __future__ import annotations
 
+import json
 import math
 import multiprocessing
 import os
@@ -192,7 +193,25 @@ def _run_one(task: tuple) -> dict[str, Any]:
             break
         if truncated:
             break
-    onsets = [f["onset_s"] for f in info["failure"]]
+    row = _episode_row(scenario, cfg, hist, termination, info["failure"], info["recoverable"], policy, 0)
+    row["wall_time_s"] = time.perf_counter() - t0
+    if keep_history:
+        row["_history"] = _history(hist)
+    return row
+
+
+def _history(hist: dict[str, list]) -> dict[str, np.ndarray]:
+    return {
+        "t": np.concatenate([[0.0], hist["t"]]),
+        "x": np.array(hist["x"]),
+        "u": np.array(hist["positions"]),
+        "alpha": np.array(hist["alpha"]),
+    }
+
+
+def _episode_row(scenario, cfg: TaskConfig, hist, termination, failure, recoverable, policy, i: int) -> dict[str, Any]:
+    """One episode's result row from its history (the same for the per-episode and batch paths)."""
+    onsets = [f["onset_s"] for f in failure]
     scales = (
         cfg.altitude_scale_m,
         cfg.airspeed_scale_m_s,
@@ -201,25 +220,93 @@ def _run_one(task: tuple) -> dict[str, Any]:
         math.radians(cfg.sideslip_scale_deg),
     )
     m = episode_metrics(hist, cfg.dt, cfg.episode_steps, min(onsets) if onsets else None, termination, scales)
-    row = {
+    return {
         "scenario": scenario["id"],
         "failure_type": failure_label(scenario["failure"]),
         "failure": scenario["failure"],
         "initial": scenario["initial"],
         "seed": int(scenario["seed"]),
-        "recoverable": bool(scenario.get("recoverable", info["recoverable"])),
+        "recoverable": bool(scenario.get("recoverable", recoverable)),
         **m,
-        "policy_notes": _policy_notes(policy),
+        "policy_notes": _policy_notes(policy, i),
     }
-    row["wall_time_s"] = time.perf_counter() - t0
-    if keep_history:
-        row["_history"] = {
-            "t": np.concatenate([[0.0], hist["t"]]),
-            "x": np.array(hist["x"]),
-            "u": np.array(hist["positions"]),
-            "alpha": np.array(hist["alpha"]),
-        }
-    return row
+
+
+def _run_batch(task: tuple) -> list[dict[str, Any]]:
+    """Fly one policy through scenarios that share their env settings, all at once: one
+    natively batched env (autoreset disabled) and one ``predict`` per step for the batch.
+    Sub-env i equals the single env of scenario i bit for bit, and a policy acts on each
+    row of its batch as on a single observation, so every row equals :func:`_run_one`'s."""
+    import numba
+
+    from .vector_env import FaultAircraftVectorEnv
+
+    policy_spec, scenarios, env_kwargs, make_policy, keep_history = task
+    n = len(scenarios)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)  # the kernel's threads would only fight the policy's numpy for the cores
+    try:
+        t0 = time.perf_counter()
+        venv = FaultAircraftVectorEnv(n, autoreset_mode="Disabled", **env_kwargs)
+        cfg: TaskConfig = venv.config
+        policy = make_policy(policy_spec, venv)
+        options = {"envs": [{"failure": sc["failure"], "initial": sc["initial"]} for sc in scenarios]}
+        obs, info = venv.reset(seed=[int(sc["seed"]) for sc in scenarios], options=options)
+        ref = venv.task.REF.copy()
+        steps = cfg.episode_steps
+        X = np.empty((steps + 1, n, 12))
+        POS = np.empty((steps + 1, n, 6))
+        ALPHA = np.empty((steps + 1, n))
+        T, V, BETA, NZ, REW = (np.empty((steps, n)) for _ in range(5))
+        ACT = np.empty((steps, n, 6))
+        X[0], POS[0], ALPHA[0] = info["state"], info["effectors"], info["alpha"]
+        length = np.full(n, steps)
+        termination: list[str | None] = [None] * n
+        alive = np.ones(n, dtype=bool)
+        start = np.ones(n, dtype=bool)
+        k = 0
+        for k in range(steps):
+            action, _ = policy.predict(obs, episode_start=start, deterministic=True)
+            start[:] = False
+            obs, r, terminated, truncated, info = venv.step(action)
+            T[k], V[k], BETA[k], NZ[k], REW[k] = info["t"], info["airspeed"], info["beta"], info["nz"], r
+            ACT[k] = np.clip(np.asarray(action, float), -1, 1)
+            X[k + 1], POS[k + 1], ALPHA[k + 1] = info["state"], info["effectors"], info["alpha"]
+            ended = alive & (terminated | truncated)
+            for i in np.flatnonzero(ended & terminated):
+                termination[i] = str(info["termination"][i])
+            length[ended] = k + 1
+            alive &= ~ended
+            if not alive.any():
+                break
+        wall = (time.perf_counter() - t0) / n
+        rows = []
+        for i, sc in enumerate(scenarios):
+            m = int(length[i])
+            x = X[1 : m + 1, i]
+            hist = {
+                "t": T[:m, i],
+                "h_err": x[:, 11] - ref[i, 0],
+                "V_err": V[:m, i] - ref[i, 1],
+                "psi_err": (x[:, 8] - ref[i, 2] + math.pi) % (2 * math.pi) - math.pi,
+                "phi": x[:, 6],
+                "beta": BETA[:m, i],
+                "nz": NZ[:m, i],
+                "reward": REW[:m, i],
+                "action": ACT[:m, i],
+                "positions": POS[: m + 1, i],
+                "x": X[: m + 1, i],
+                "alpha": ALPHA[: m + 1, i],
+            }
+            failure = venv.task.failure_specs[i]
+            row = _episode_row(sc, cfg, hist, termination[i], failure, venv.task.recoverable[i], policy, i)
+            row["wall_time_s"] = wall
+            if keep_history[i]:
+                row["_history"] = _history(hist)
+            rows.append(row)
+        return rows
+    finally:
+        numba.set_num_threads(threads)
 
 
 def _worker_init(parent_pid: int) -> None:
@@ -246,11 +333,14 @@ def _worker_init(parent_pid: int) -> None:
     threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
 
 
-def _policy_notes(policy) -> dict[str, Any]:
-    """What a policy reports about an episode (its ``diagnostics`` for the env) and about
+def _policy_notes(policy, i: int = 0) -> dict[str, Any]:
+    """What a policy reports about env i's episode (its ``diagnostics[i]``) and about
     itself (its ``notes``, e.g. how the env differs from the one it was trained in)."""
     diag = getattr(policy, "diagnostics", None)
-    return (dict(diag[0]) if diag else {}) | dict(getattr(policy, "notes", {}))
+    return (dict(diag[i]) if diag else {}) | dict(getattr(policy, "notes", {}))
+
+
+BATCH_CHUNK = 50  # scenarios per batch: large enough to amortise a step, small enough to share out
 
 
 def run_suite(
@@ -261,45 +351,69 @@ def run_suite(
     episodes: int | None = None,
     env_overrides: dict[str, Any] | None = None,
     history_for: int = 0,
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[str, int], None] | None = None,
+    batched: bool = True,
 ) -> dict[str, list[dict]]:
     """Fly every policy through the suite's scenarios (the first ``episodes`` of them).
 
     Returns ``{policy: [episode rows]}`` in scenario order. ``history_for``: keep the
     time histories of the first that many scenarios (for plots; under ``_history``).
     ``make_policy`` must be picklable (a module-level function) when ``workers`` > 1.
+    ``progress(policy, n)`` is called as n more episodes of ``policy`` finish.
+
+    ``batched`` (default) flies scenarios that share their env settings together through the
+    natively batched env, up to ``BATCH_CHUNK`` at a time, and the policy acts on the whole
+    batch; the rows equal those of the per-episode path (``batched=False``: one single env
+    and one fresh policy per episode) exactly, which the tests check. Work is handed out
+    policy after policy within each chunk of scenarios, so what is done at any time is a fair
+    sample of the whole, and a progress estimate from it holds.
     """
-    scenarios = suite["scenarios"][: episodes if episodes is not None else None]
-    tasks = [
-        (spec, sc, _scenario_env_kwargs(suite, sc, env_overrides), make_policy, j < history_for)
-        for spec in policy_specs
-        for j, sc in enumerate(scenarios)
-    ]
     if workers < 1:
         raise ValueError(f"workers = {workers!r} must be >= 1")
-    results: list[dict] = []
+    scenarios = suite["scenarios"][: episodes if episodes is not None else None]
+    kwargs = [_scenario_env_kwargs(suite, sc, env_overrides) for sc in scenarios]
+    if batched:
+        groups: dict[str, list[int]] = {}
+        for j, kw in enumerate(kwargs):
+            groups.setdefault(json.dumps(kw, sort_keys=True, default=str), []).append(j)
+        chunks = [idx[c : c + BATCH_CHUNK] for idx in groups.values() for c in range(0, len(idx), BATCH_CHUNK)]
+    else:
+        chunks = [[j] for j in range(len(scenarios))]
+    units = [(spec, chunk) for chunk in chunks for spec in policy_specs]
+    if batched:
+        tasks = [
+            (spec, [scenarios[j] for j in c], kwargs[c[0]], make_policy, [j < history_for for j in c])
+            for spec, c in units
+        ]
+        fn = _run_batch
+    else:
+        tasks = [(spec, scenarios[c[0]], kwargs[c[0]], make_policy, c[0] < history_for) for spec, c in units]
+        fn = _run_one
+    out: dict[str, list[dict | None]] = {spec: [None] * len(scenarios) for spec in policy_specs}
+
+    def collect(unit, result) -> None:
+        spec, chunk = unit
+        rows = result if batched else [result]
+        for j, row in zip(chunk, rows, strict=True):
+            out[spec][j] = row
+        if progress:
+            progress(spec, len(chunk))
+
     if workers == 1:
-        for task in tasks:
-            results.append(_run_one(task))
-            if progress:
-                progress(1)
+        for unit, task in zip(units, tasks, strict=True):
+            collect(unit, fn(task))
     else:
         # spawn, not fork: a parent that has started torch's (or numba's) thread pools hangs
-        # forked children. Each worker flies single envs, which never start numba threads.
+        # forked children
         with ProcessPoolExecutor(
             max_workers=workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_worker_init,
             initargs=(os.getpid(),),
         ) as pool:
-            for row in pool.map(_run_one, tasks, chunksize=1):
-                results.append(row)
-                if progress:
-                    progress(1)
-    out: dict[str, list[dict]] = {spec: [] for spec in policy_specs}
-    for task, row in zip(tasks, results, strict=True):
-        out[task[0]].append(row)
-    return out
+            for unit, result in zip(units, pool.map(fn, tasks, chunksize=1), strict=True):
+                collect(unit, result)
+    return {spec: [r for r in rows if r is not None] for spec, rows in out.items()}
 
 
 def _t_ci(values: np.ndarray) -> tuple[float, float, float]:

@@ -30,6 +30,7 @@ from .failures import (
 )
 from .params import AircraftParams, default_params, load_params
 from .simulate import PARALLEL_MIN_BATCH, STATUS_OK, WORK_SHAPE, actuator_table, advance
+from .state import X, Y
 from .trim import FlightCondition, TrimError, TrimResult, recoverable_after, trim_normal
 from .turbulence import DrydenTurbulence
 
@@ -37,7 +38,8 @@ __all__ = [
     "ACTION_AUTHORITY",
     "OBS_CLIP",
     "OBS_LABELS",
-    "OBS_SCALES",
+    "OBS_OFFSET",
+    "OBS_SCALE",
     "O_FDI",
     "O_INT",
     "O_POS",
@@ -79,11 +81,16 @@ OBS_LABELS = (
     "fdi_dr",
     "fdi_ih",
 )
-OBS_SCALES = (100.0, 10.0, 0.5, 0.5, 0.5, 0.1, 0.1, 0.5, 0.5, 0.5, 20.0)
 N_OBS = len(OBS_LABELS)
+# entries 0 .. O_INT - 1 are (value - OBS_OFFSET) / OBS_SCALE, value in SI units and rad: the one
+# definition the kernel's observer and every decoder (baselines.base.decode_batch) use
+OBS_SCALE = np.array([100.0, 10.0, 0.5, 0.5, 0.5, 0.1, 0.1, 0.5, 0.5, 0.5, 20.0, 1000.0, 40.0])
+OBS_OFFSET = np.array([0.0] * 11 + [4000.0, 160.0])
+O_H_ERR, O_V_ERR, O_PSI_ERR, O_PHI, O_THETA, O_ALPHA, O_BETA, O_P, O_Q, O_R, O_HDOT, O_ALT, O_AIRSPEED = range(13)
 O_INT = OBS_LABELS.index("int_h_err")  # first of the three error integrals
 O_POS = OBS_LABELS.index("pos_dT1")  # first of the six effector positions
 O_FDI = OBS_LABELS.index("fdi_dT1")  # first of the six fault-detection flags (exact, never noisy)
+assert OBS_SCALE.size == OBS_OFFSET.size == O_INT == OBS_LABELS.index("int_h_err")
 INTEGRAL_TIME_S = 10.0
 N_TMP = 12 + N_OBS  # kernel scratch: command, errors, raw observation
 
@@ -124,22 +131,24 @@ _N_CFG = 24
 
 @njit(cache=True)
 def _observe(x, y, act, t, ref, integ, detect, table, noise, bias, obs, raw):
-    V = y[2]
-    hdot = x[0] * math.sin(x[7]) - x[1] * math.sin(x[6]) * math.cos(x[7]) - x[2] * math.cos(x[6]) * math.cos(x[7])
-    dpsi = (x[8] - ref[2] + math.pi) % (2.0 * math.pi) - math.pi
-    raw[0] = (x[11] - ref[0]) / 100.0
-    raw[1] = (V - ref[1]) / 10.0
-    raw[2] = dpsi / 0.5
-    raw[3] = x[6] / 0.5
-    raw[4] = x[7] / 0.5
-    raw[5] = y[0] / 0.1
-    raw[6] = y[1] / 0.1
-    raw[7] = x[3] / 0.5
-    raw[8] = x[4] / 0.5
-    raw[9] = x[5] / 0.5
-    raw[10] = hdot / 20.0
-    raw[11] = (x[11] - 4000.0) / 1000.0
-    raw[12] = (V - 160.0) / 40.0
+    V = y[Y.V]
+    sth, cth = math.sin(x[X.theta]), math.cos(x[X.theta])
+    hdot = x[X.u] * sth - x[X.v] * math.sin(x[X.phi]) * cth - x[X.w] * math.cos(x[X.phi]) * cth
+    raw[O_H_ERR] = x[X.h] - ref[0]
+    raw[O_V_ERR] = V - ref[1]
+    raw[O_PSI_ERR] = (x[X.psi] - ref[2] + math.pi) % (2.0 * math.pi) - math.pi
+    raw[O_PHI] = x[X.phi]
+    raw[O_THETA] = x[X.theta]
+    raw[O_ALPHA] = y[Y.alpha]
+    raw[O_BETA] = y[Y.beta]
+    raw[O_P] = x[X.p]
+    raw[O_Q] = x[X.q]
+    raw[O_R] = x[X.r]
+    raw[O_HDOT] = hdot
+    raw[O_ALT] = x[X.h]
+    raw[O_AIRSPEED] = V
+    for k in range(O_INT):  # one layout: OBS_OFFSET and OBS_SCALE, shared with the decoders
+        raw[k] = (raw[k] - OBS_OFFSET[k]) / OBS_SCALE[k]
     for k in range(3):
         raw[O_INT + k] = integ[k]
     for c in range(6):
@@ -206,13 +215,13 @@ def _task_step(
             obs[i] = 0.0
         terms[6] = -cfg[_C_PEN]
         return -cfg[_C_PEN], _T_NONFINITE
-    V = y[2]
+    V = y[Y.V]
     e = tmp[6:12]
-    e[0] = x[11] - ref[0]
+    e[0] = x[X.h] - ref[0]
     e[1] = V - ref[1]
-    e[2] = (x[8] - ref[2] + math.pi) % (2.0 * math.pi) - math.pi
-    e[3] = x[6]
-    e[4] = y[1]
+    e[2] = (x[X.psi] - ref[2] + math.pi) % (2.0 * math.pi) - math.pi
+    e[3] = x[X.phi]
+    e[4] = y[Y.beta]
     e[5] = du
     reward = 1.0
     for k in range(6):
@@ -224,19 +233,19 @@ def _task_step(
         integ[k] = min(max(integ[k] + e[k] / cfg[_C_S + k] * dt_ctrl / INTEGRAL_TIME_S, -OBS_CLIP), OBS_CLIP)
     _observe(x, y, act, t_new, ref, integ, detect, table, noise, bias, obs, tmp[12 : 12 + N_OBS])
     code = 0
-    if x[11] <= 0.0:
+    if x[X.h] <= 0.0:
         code = _T_GROUND
-    elif y[0] > cfg[_C_ALPHA_MAX] or y[0] < cfg[_C_ALPHA_MIN]:
+    elif y[Y.alpha] > cfg[_C_ALPHA_MAX] or y[Y.alpha] < cfg[_C_ALPHA_MIN]:
         code = _T_STALL
     elif V > cfg[_C_VMAX]:
         code = _T_OVER
     elif V < cfg[_C_VMIN]:
         code = _T_UNDER
-    elif y[7] > cfg[_C_NZMAX] or y[7] < cfg[_C_NZMIN]:
+    elif y[Y.nz] > cfg[_C_NZMAX] or y[Y.nz] < cfg[_C_NZMIN]:
         code = _T_LOAD
-    elif abs(x[6]) > cfg[_C_PHIMAX] or abs(x[7]) > cfg[_C_THMAX]:
+    elif abs(x[X.phi]) > cfg[_C_PHIMAX] or abs(x[X.theta]) > cfg[_C_THMAX]:
         code = _T_ATT
-    elif ref[0] - x[11] > cfg[_C_ALTLOSS]:
+    elif ref[0] - x[X.h] > cfg[_C_ALTLOSS]:
         code = _T_ALT
     if code != 0:
         terms[6] = -cfg[_C_PEN]
@@ -752,7 +761,7 @@ class FaultTask:
         self.TERMS[i] = 0.0
         _, y = derivatives(tr.x, tr.u, self.params, with_outputs=True)
         self.Y[i] = y
-        self.REF[i] = (h, y[2], cond.psi)
+        self.REF[i] = (h, y[Y.V], cond.psi)
         self.INTEG[i] = 0.0
         self.PREV[i] = (
             0.0
@@ -850,10 +859,10 @@ class FaultTask:
             "t": float(self.T[i]),
             "state": self.X[i].copy(),
             "effectors": self.ACT[i].copy(),
-            "airspeed": float(y[2]),
-            "alpha": float(y[0]),
-            "beta": float(y[1]),
-            "nz": float(y[7]),
+            "airspeed": float(y[Y.V]),
+            "alpha": float(y[Y.alpha]),
+            "beta": float(y[Y.beta]),
+            "nz": float(y[Y.nz]),
             "reference": {
                 "altitude_m": float(self.REF[i, 0]),
                 "airspeed_m_s": float(self.REF[i, 1]),
@@ -884,7 +893,12 @@ def _number(d: Mapping[str, Any], key: str, default: float, lo: float, hi: float
 def _body_to_ned(x, v, out):
     """out = C_bn v: a body-axis vector in north-east-down axes (scalar, deterministic)."""
     c11, c12, c13, c21, c22, c23, c31, c32, c33 = body_to_ned_dcm(
-        math.cos(x[6]), math.sin(x[6]), math.cos(x[7]), math.sin(x[7]), math.cos(x[8]), math.sin(x[8])
+        math.cos(x[X.phi]),
+        math.sin(x[X.phi]),
+        math.cos(x[X.theta]),
+        math.sin(x[X.theta]),
+        math.cos(x[X.psi]),
+        math.sin(x[X.psi]),
     )
     out[0] = c11 * v[0] + c12 * v[1] + c13 * v[2]
     out[1] = c21 * v[0] + c22 * v[1] + c23 * v[2]

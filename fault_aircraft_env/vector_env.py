@@ -28,6 +28,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .env import check_action
+from .state import Y
 from .task import N_OBS, OBS_CLIP, REWARD_TERMS, TERMINATION_REASONS, FaultTask, TaskConfig
 
 __all__ = ["FaultAircraftVectorEnv"]
@@ -177,10 +178,10 @@ class FaultAircraftVectorEnv(VectorEnv):
             "t": t.T.copy(),
             "state": t.X.copy(),
             "effectors": t.ACT.copy(),
-            "airspeed": t.Y[:, 2].copy(),
-            "alpha": t.Y[:, 0].copy(),
-            "beta": t.Y[:, 1].copy(),
-            "nz": t.Y[:, 7].copy(),
+            "airspeed": t.Y[:, Y.V].copy(),
+            "alpha": t.Y[:, Y.alpha].copy(),
+            "beta": t.Y[:, Y.beta].copy(),
+            "nz": t.Y[:, Y.nz].copy(),
             "failure": self._fail.copy(),
             "recoverable": t.recoverable.copy(),
             "reward_terms": {k: t.TERMS[:, j].copy() for j, k in enumerate(REWARD_TERMS)},

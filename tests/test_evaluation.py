@@ -269,3 +269,44 @@ def test_atomic_files_follow_the_umask(tmp_path):
     mask = os.umask(0)
     os.umask(mask)
     assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~mask
+
+
+def _same(a, b, path=""):
+    if isinstance(a, dict):
+        assert set(a) == set(b), (path, set(a) ^ set(b))
+        for k in a:
+            if k != "wall_time_s":  # the only field that may differ
+                _same(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, float) and math.isnan(a):
+        assert isinstance(b, float) and math.isnan(b), path
+    elif isinstance(a, np.ndarray):
+        assert np.array_equal(a, b, equal_nan=True), path
+    else:
+        assert a == b, (path, a, b)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("suite_name", "n", "episode_s"), [("default", 6, 30.0), ("hard", 4, 25.0)])
+def test_batched_evaluation_equals_the_per_episode_path(suite_name, n, episode_s):
+    """Every row, metric and time history of the batched evaluator (one natively batched env,
+    one predict per step for the batch) equals the per-episode path's exactly, for all four
+    classical policies, with turbulence and sensor noise (hard) and across batch chunks."""
+    from agents.policies import make_policy
+    from fault_aircraft_env import evaluation
+    from fault_aircraft_env.evaluation import run_suite
+
+    suite = load_suite(suite_name)
+    suite["scenarios"] = suite["scenarios"][:n]
+    policies = ["none", "trim", "lqr", "sdre"]
+    kw = {"env_overrides": {"episode_s": episode_s}, "history_for": 2}
+    per_episode = run_suite(policies, suite, make_policy, batched=False, **kw)
+    chunk = evaluation.BATCH_CHUNK
+    try:
+        evaluation.BATCH_CHUNK = 3  # several chunks per policy, interleaved with the others
+        batched = run_suite(policies, suite, make_policy, **kw)
+    finally:
+        evaluation.BATCH_CHUNK = chunk
+    for p in policies:
+        assert [r["scenario"] for r in batched[p]] == [sc["id"] for sc in suite["scenarios"]]
+        for a, b in zip(batched[p], per_episode[p], strict=True):
+            _same(a, b, f"{suite_name}:{p}:{a['scenario']}")
