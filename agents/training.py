@@ -16,6 +16,7 @@ never seen in training.
 
 from __future__ import annotations
 
+import ast
 import copy
 import datetime as dt
 import inspect
@@ -49,7 +50,6 @@ _OWN_KEYS = {
     "n_timesteps",
     "policy",
     "normalize",
-    "normalize_kwargs",
     "noise_type",
     "noise_std",
     "residual_log_std",
@@ -155,13 +155,26 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
         lambda v: (_int(v) and v >= 1) or (_num(v) and v >= 1 and float(v).is_integer()),
         "an integer >= 1",
     ),
-    "normalize": (lambda v: isinstance(v, bool), "true or false"),
-    "normalize_kwargs": (lambda v: isinstance(v, dict), "a mapping of VecNormalize arguments"),
+    "normalize": (
+        lambda v: isinstance(v, bool) or _normalize_kwargs(v) is not None,
+        "true, false, or VecNormalize arguments as a mapping or its string form (rl-zoo's)",
+    ),
     "noise_type": (lambda v: v in (None, "normal"), "null or 'normal'"),
     "noise_std": (lambda v: _num(v) and v >= 0, "a number >= 0"),
     "residual_log_std": (_num, "a number"),
 }
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
+
+
+def _normalize_kwargs(v: Any) -> dict[str, Any] | None:
+    """VecNormalize arguments from rl-zoo's ``normalize`` entry: a mapping, or its string form
+    ("{'norm_obs': True, ...}", read as a literal, never evaluated); None if it is neither."""
+    if isinstance(v, str):
+        try:
+            v = ast.literal_eval(v)
+        except (ValueError, SyntaxError):
+            return None
+    return dict(v) if isinstance(v, dict) else None
 
 
 def check_hyperparams(algo: str, hp: dict[str, Any]) -> None:
@@ -170,9 +183,10 @@ def check_hyperparams(algo: str, hp: dict[str, Any]) -> None:
         check = _HP_CHECKS.get(key)
         if check is not None and not check[0](value):
             raise TrainError(f"hyperparameter {key} = {value!r} for {algo.upper()}: allowed is {check[1]}")
-    bad = sorted(set(hp.get("normalize_kwargs") or {}) - set(_NORMALIZE_KEYS))
+    norm = hp.get("normalize")
+    bad = [] if isinstance(norm, bool | None) else sorted(set(_normalize_kwargs(norm)) - set(_NORMALIZE_KEYS))
     if bad:
-        raise TrainError(f"normalize_kwargs keys {bad} are unknown; allowed: {', '.join(_NORMALIZE_KEYS)}")
+        raise TrainError(f"normalize keys {bad} are unknown; allowed: {', '.join(_NORMALIZE_KEYS)}")
 
 
 def _schedule(value: Any) -> Any:
@@ -333,8 +347,9 @@ def train(
     hp.pop("n_envs", None)
     steps = int(total_timesteps if total_timesteps is not None else hp.pop("n_timesteps"))
     hp.pop("n_timesteps", None)
-    normalize = bool(hp.pop("normalize", False))
-    norm_kwargs = dict(hp.pop("normalize_kwargs", {}) or {})
+    norm = hp.pop("normalize", False)
+    normalize = norm if isinstance(norm, bool) else True
+    norm_kwargs = {} if isinstance(norm, bool) else _normalize_kwargs(norm)
     noise_type, noise_std = hp.pop("noise_type", None), float(hp.pop("noise_std", 0.1))
     residual_log_std = float(hp.pop("residual_log_std", -3.0))
     policy = hp.pop("policy", "MlpPolicy")

@@ -2,7 +2,7 @@
 
 Flies each policy through a rudder jam at 4000 m, Mach 0.5 (onset 5 s, 40 s episode),
 timing only ``policy.predict`` calls; the design work at reset and at detection is
-included, spread over the steps. Target (issue 4): sdre under 1 ms per step.
+included, spread over the steps. Target: sdre under 1 ms per step.
 """
 
 from __future__ import annotations

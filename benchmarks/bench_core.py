@@ -2,7 +2,7 @@
 
 Prints RK4 steps/s for one aircraft called from Python (one ``advance`` call per step,
 actuators and failures included), aircraft-steps/s for batches of 64 and 1024, and
-the wall time of a 6DOF trim. Targets (issue 2): 200k steps/s, 2M aircraft-steps/s, 20 ms.
+the wall time of a 6DOF trim. Targets: 200k steps/s, 2M aircraft-steps/s, 20 ms.
 """
 
 from __future__ import annotations

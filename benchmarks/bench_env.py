@@ -3,7 +3,7 @@
 Steps/s and real-time factor (simulated s per wall s) for one env through
 ``gymnasium.make`` and for the batched env at 64 and 1024 envs, at default settings,
 with zero actions (a = 0 holds the trim) so episodes run their full length and
-autoresets are included at their natural rate. Targets (issue 3): 20k and 500k steps/s.
+autoresets are included at their natural rate. Targets: 20k and 500k steps/s.
 """
 
 from __future__ import annotations

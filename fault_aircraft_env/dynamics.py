@@ -6,7 +6,7 @@ linearization, simulation, the env and the batched env all call it. It knows not
 about failures schedules, actuators, envs or controllers.
 
 References: thesis eqs. 2.1-2.35 (forces, moments, thrust, windmilling drag),
-3.26-3.39 (rigid body, kinematics, navigation); shared/AIRCRAFT.md "Equations".
+3.26-3.39 (rigid body, kinematics, navigation); docs/aircraft.md "Equations".
 """
 
 from __future__ import annotations

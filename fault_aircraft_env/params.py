@@ -216,7 +216,7 @@ _NONNEGATIVE = ("K_polar", "CD0", "C_wm", "A_inlet", "yT")
 class AircraftParams:
     """Aircraft parameters in SI units and radians (see the data file for sources).
 
-    Attributes are named as in ``shared/AIRCRAFT.md``: mass and inertia (kg, kg m^2),
+    Attributes are named as in ``docs/aircraft.md``: mass and inertia (kg, kg m^2),
     geometry (m, m^2), aerodynamic derivatives (1/rad or unitless), propulsion
     (N, m, rad), actuator travel (throttle ratio or rad), rates (1/s or rad/s),
     lags (s) and the flight envelope (rad, m/s, g).

@@ -1,6 +1,6 @@
 """Reproduce the thesis' numbers and chapter-4 figures: ``python -m fault_aircraft_env.thesis``.
 
-Recomputes every row of shared/AIRCRAFT.md "Numbers to reproduce": the normal,
+Recomputes every thesis number of docs/aircraft.md "How the model was checked": the normal,
 engine-out (both set-ups) and rudder-jam trims, the crash times without control, and
 the open-loop application of the post-failure trims (thesis Figures 4.1-4.8).
 """

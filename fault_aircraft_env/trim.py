@@ -390,7 +390,7 @@ def _gauss_seidel(params, cond, free, fixed, k, z, tol, max_iter):
     raise TrimError(f"Gauss-Seidel trim did not converge in {max_iter} iterations")
 
 
-# --- the thesis set-ups (AIRCRAFT.md "Trim problems") -----------------------------------
+# --- the thesis set-ups (docs/aircraft.md "Trim problems") -----------------------------------
 
 THESIS_DE = math.radians(4.0)
 THESIS_IH = math.radians(-1.1)

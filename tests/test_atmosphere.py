@@ -29,7 +29,7 @@ def test_isa_table(h, T, p, rho):
 
 
 def test_thesis_condition():
-    # AIRCRAFT.md: at 4000 m, Mach 0.5: U1 = 162.289 m/s, rho = 0.81913, qbar = 10787.0 Pa
+    # docs/aircraft.md: at 4000 m, Mach 0.5: U1 = 162.289 m/s, rho = 0.81913, qbar = 10787.0 Pa
     a = isa(4000.0)
     U1 = 0.5 * a["a"]
     assert U1 == pytest.approx(162.289, abs=5e-4)

@@ -1,4 +1,4 @@
-"""The classical baselines fly the failed aircraft (issue 4's evidence), with the bands
+"""The classical baselines fly the failed aircraft, with the bands
 they achieve, tight enough that a regression fails."""
 
 import math

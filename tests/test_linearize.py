@@ -1,5 +1,5 @@
 """Linear models: numerical Jacobians against the algebraic small-perturbation model and
-Table 2.3, and the modes against AIRCRAFT.md's ranges."""
+Table 2.3, and the modes against the ranges of docs/aircraft.md."""
 
 import numpy as np
 import pytest

@@ -16,7 +16,7 @@ def test_units_are_converted_once(params):
     assert params.de_max == pytest.approx(math.radians(20.0), rel=1e-15)
     assert params.surface_rate == pytest.approx(math.radians(40.0), rel=1e-15)
     assert params.toe_in == pytest.approx(0.038876447)
-    # AIRCRAFT.md derived ratios at 4000 m, Mach 0.5 (qbar = 10787.0 Pa)
+    # docs/aircraft.md derived ratios at 4000 m, Mach 0.5 (qbar = 10787.0 Pa)
     q = 10787.0
     assert q * params.S / params.m == pytest.approx(18.7195, rel=1e-4)
     assert q * params.S * params.b / params.Ixx == pytest.approx(33.415, rel=1e-4)
@@ -25,7 +25,7 @@ def test_units_are_converted_once(params):
 
 
 def test_polar_constants_are_consistent(params):
-    # K = CDa / (2 CL1 CLa) and CD0 = CD1 - K CL1^2 (AIRCRAFT.md, source D)
+    # K = CDa / (2 CL1 CLa) and CD0 = CD1 - K CL1^2 (docs/aircraft.md, source D)
     assert params.K_polar == pytest.approx(params.CDa / (2 * params.CL1 * params.CLa), rel=1e-4)
     assert params.CD0 == pytest.approx(params.CD1 - params.K_polar * params.CL1**2, rel=1e-4)
 

@@ -1,10 +1,10 @@
-"""The thesis reproduction command: crash times and open-loop survival (AIRCRAFT.md).
+"""The thesis reproduction command: crash times and open-loop survival (docs/aircraft.md).
 
-Tolerances: AIRCRAFT.md's reference run gives 146.2 s (engine-out, 46.2 s after the
+Tolerances: the reference run of docs/aircraft.md gives 146.2 s (engine-out, 46.2 s after the
 failure) and 35.1 s after the rudder jam at dt = 0.02 s, printed to 0.1 s; dt = 0.01 s
 moves them by 0.03 s, so 0.15 s covers both rounding and integrator differences. The
 thesis itself says "144 s" and "30 s", read off its figures, so those are only checked
-to within a few seconds as AIRCRAFT.md documents (crash 46 s vs 44 s, 35 s vs ~30 s).
+to within a few seconds as docs/aircraft.md documents (crash 46 s vs 44 s, 35 s vs ~30 s).
 """
 
 import json

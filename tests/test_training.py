@@ -160,7 +160,11 @@ def test_zero_init_gives_exactly_zero_deterministic_output():
         (["--algo", "sac", "--hyperparams", "gamma=[1,2]"], "gamma = [1, 2] for SAC: allowed is a number in (0, 1]"),
         (
             ["--algo", "sac", "--hyperparams", "normalize_kwargs=5"],
-            "normalize_kwargs = 5 for SAC: allowed",
+            "['normalize_kwargs'] are not taken by SAC",
+        ),
+        (
+            ["--algo", "sac", "--hyperparams", "normalize=5"],
+            "normalize = 5 for SAC: allowed is true, false, or VecNormalize arguments",
         ),
         (["--algo", "ppo", "--env-kwargs", '{"colour": "red"}'], "unknown env setting(s) ['colour']"),
         (["--algo", "ppo", "--residual", "lqr", "--residual-scale", "3"], "--residual-scale 3.0: allowed is a number"),
@@ -330,3 +334,24 @@ def test_sigterm_saves_a_final_checkpoint(tmp_path):
     (run,) = list(tmp_path.iterdir())
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["interrupted"] is True and cfg["timesteps_done"] > 0 and (run / "model.zip").is_file()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("conf", [None, "agents/hyperparams/ppo.yml"])
+def test_rl_zoo3_trains_the_env(tmp_path, conf):
+    """The ecosystem's own trainer: rl-baselines3-zoo finds the env through --gym-packages, with
+    its default hyperparameters or with ours (our YAML files use rl-zoo's conventions)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).parents[1]
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "FaultAircraft-v0"]
+    cmd += ["--gym-packages", "fault_aircraft_env", "-n", "2048", "--log-folder", str(tmp_path), "--eval-freq", "-1"]
+    if conf:
+        cmd += ["--conf-file", str(root / conf)]
+    cmd += ["-params", "n_envs:4", "n_steps:256", "batch_size:256", "n_epochs:1"]
+    out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    (model,) = tmp_path.glob("ppo/FaultAircraft-v0_1/FaultAircraft-v0.zip")
+    assert model.stat().st_size > 0

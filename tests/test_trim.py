@@ -1,12 +1,12 @@
 """Trims: thesis Tables 4.2 and 4.4, invariants, and the errors for impossible trims.
 
-Which numbers are calibrated (K) and which are independent (I), from AIRCRAFT.md:
+Which numbers are calibrated (K) and which are independent (I), from docs/aircraft.md:
 the normal dT, ih; engine-out dT2, de; rudder-jam dT1, de, da were used to calibrate
 Cm0, Tmax_SL, yT, zT, toe_in and A_inlet, so they must match the thesis to the
 digits printed (tolerance: half a unit of the last printed digit, plus 1e-6 for the
 solver). Engine-out da, dr and rudder-jam dT2 are independent predictions: they are
-checked against AIRCRAFT.md's reference run to 1e-4 and against the thesis with the
-gap AIRCRAFT.md documents (engine-out da 0.09 deg, dr 0.015 deg; dT2 1e-6).
+checked against the reference run of docs/aircraft.md to 1e-4 and against the thesis with the
+gap docs/aircraft.md documents (engine-out da 0.09 deg, dr 0.015 deg; dT2 1e-6).
 """
 
 import math
@@ -67,7 +67,7 @@ def test_engine_out_trim_beta0_table_4_2(params):
 
 
 def test_engine_out_trim_phi0_setup(params):
-    # the set-up the thesis text describes; AIRCRAFT.md: beta -1.23, da -1.75, dr -3.25 deg
+    # the set-up the thesis text describes; docs/aircraft.md: beta -1.23, da -1.75, dr -3.25 deg
     s = trim_engine_out(params, setup="phi0").summary_deg()
     assert s["dT2"] == pytest.approx(0.600453, abs=2e-6)  # thesis Table 4.2 digit for digit
     assert s["de_deg"] == pytest.approx(4.021679, abs=1e-5)

@@ -1,4 +1,4 @@
-"""Verification and hardening (issue 7): JSBSim cross-check, rigid-body check cases,
+"""Verification and hardening: JSBSim cross-check, rigid-body check cases,
 property-based tests and hostile input."""
 
 import json

@@ -3,8 +3,7 @@ FaultAircraft-v0:
   n_envs: 64
   n_timesteps: 2000000
   policy: MlpPolicy
-  normalize: true
-  normalize_kwargs: {norm_obs: true, norm_reward: true, clip_reward: 50.0, gamma: 0.995}
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'clip_reward': 50.0, 'gamma': 0.995}"  # rl-zoo's form: VecNormalize arguments
   n_steps: 16
   gamma: 0.995
   gae_lambda: 0.95

@@ -3,8 +3,7 @@ FaultAircraft-v0:
   n_envs: 1
   n_timesteps: 100000
   policy: MlpPolicy
-  normalize: true
-  normalize_kwargs: {norm_obs: true, norm_reward: false}
+  normalize: "{'norm_obs': True, 'norm_reward': False}"  # rl-zoo's form: VecNormalize arguments
   noise_type: normal
   noise_std: 0.1
   learning_rate: 1.0e-3

@@ -3,8 +3,7 @@ FaultAircraft-v0:
   n_envs: 1
   n_timesteps: 100000
   policy: MlpPolicy
-  normalize: true
-  normalize_kwargs: {norm_obs: true, norm_reward: false}
+  normalize: "{'norm_obs': True, 'norm_reward': False}"  # rl-zoo's form: VecNormalize arguments
   learning_rate: 3.0e-4
   buffer_size: 300000
   learning_starts: 5000
