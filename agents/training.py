@@ -50,6 +50,7 @@ _OWN_KEYS = {
     "n_timesteps",
     "policy",
     "normalize",
+    "env_kwargs",
     "noise_type",
     "noise_std",
     "residual_log_std",
@@ -162,6 +163,7 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     "noise_type": (lambda v: v in (None, "normal"), "null or 'normal'"),
     "noise_std": (lambda v: _num(v) and v >= 0, "a number >= 0"),
     "residual_log_std": (_num, "a number"),
+    "env_kwargs": (lambda v: isinstance(v, dict), "a mapping of FaultAircraftEnv settings"),
 }
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
 
@@ -335,7 +337,10 @@ def train(
         settings = _resumed_settings(resume_cfg, settings | {"normalize": None}, resume_path)
         if "normalize" in resume_cfg:
             hp["normalize"] = resume_cfg["normalize"]
-    env_kwargs = dict(settings["env_kwargs"] or {})
+    # the algorithm's own env settings (its YAML's env_kwargs, as in rl-zoo), under the command line's;
+    # a resumed run keeps exactly the settings it recorded
+    yaml_env = dict(hp.pop("env_kwargs", None) or {})
+    env_kwargs = (yaml_env if resume_path is None else {}) | dict(settings["env_kwargs"] or {})
     residual = settings["residual"]
     residual_scale = 0.1 if settings["residual_scale"] is None else settings["residual_scale"]
     TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset

@@ -59,6 +59,9 @@ def test_each_algorithm_trains_saves_reloads_and_evaluates(tmp_path, algo):
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["algo"] == algo and cfg["seed"] == 0 and cfg["timesteps_done"] >= 256
     assert cfg["command"].startswith("python train.py --algo " + algo)
+    # the YAML's own env settings (rl-zoo's env_kwargs key) lie under the command line's
+    yaml_env = load_hyperparams(algo).get("env_kwargs", {})
+    assert cfg["env_kwargs"] == yaml_env | {"episode_s": 10.0}
     assert (run / "model.zip").is_file() and (run / "normalization.json").is_file()
     assert not list(run.rglob("*.pkl"))  # no pickle beside the model: loading it cannot run code
     assert (run / "best" / "model.zip").is_file() and (run / "eval.csv").is_file()

@@ -1,14 +1,20 @@
-# TQC (sb3-contrib) on FaultAircraft-v0.
+# TQC (sb3-contrib) on FaultAircraft-v0: SAC's settings (see sac.yml for why each is chosen)
+# with truncated quantile critics. Two critics of 25 quantiles, 2 dropped per critic.
 FaultAircraft-v0:
-  n_envs: 1
-  n_timesteps: 100000
+  n_envs: 4
+  n_timesteps: 1000000
   policy: MlpPolicy
   normalize: "{'norm_obs': True, 'norm_reward': False}"  # rl-zoo's form: VecNormalize arguments
+  env_kwargs: {crash_penalty: 100.0}
   learning_rate: 3.0e-4
-  buffer_size: 300000
-  learning_starts: 5000
+  buffer_size: 1000000
+  learning_starts: 2000
   batch_size: 256
   tau: 0.005
   gamma: 0.99
+  train_freq: 1
+  gradient_steps: 2
+  use_sde: true
+  sde_sample_freq: 8
   top_quantiles_to_drop_per_net: 2
-  policy_kwargs: {net_arch: [64, 64], n_critics: 2}
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -3, n_critics: 2}
