@@ -27,6 +27,17 @@ from .policies import check_policy_spec, make_policy
 __all__ = ["build_parser", "main"]
 
 CLASSICAL = "none,trim,lqr,sdre"
+# rough cost per aircraft-step, s, on this project's 2-core machines: the batched policies are
+# cheap; SDRE solves a Riccati equation per aircraft and step
+STEP_COST_S = {"sdre": 5e-4}
+DEFAULT_STEP_COST_S = 2e-5
+AUTO_PARALLEL_S = 20.0
+
+
+def _auto_workers(specs: list[str], n_scenarios: int, episode_steps: int) -> int:
+    """One process for short runs (a pool costs seconds to start); one per core for long ones."""
+    est = n_scenarios * episode_steps * sum(STEP_COST_S.get(s, DEFAULT_STEP_COST_S) for s in specs)
+    return max(1, len(os.sched_getaffinity(0))) if est > AUTO_PARALLEL_S else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -51,7 +62,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="re-seed scenario i with SEED + i (turbulence and noise draws; failure and start are kept)",
     )
-    ap.add_argument("--workers", type=int, default=1, help="process-parallel episodes (same results as 1)")
+    ap.add_argument(
+        "--workers",
+        default="auto",
+        help="processes (same results for any number); auto: one per core when the run would take "
+        f"more than {AUTO_PARALLEL_S:.0f} s in one (SDRE's per-aircraft Riccati solves), else one",
+    )
     ap.add_argument("--out", type=Path, default=None, help="folder for results.json, episodes.csv and plots")
     ap.add_argument("--json", type=Path, default=None, help="write the results JSON here too")
     ap.add_argument("--plots", action="store_true", help="time-history and summary PNGs (needs --out)")
@@ -118,8 +134,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
     argv_list = list(sys.argv[1:] if argv is None else argv)
-    if args.workers < 1:
-        ap.error(f"--workers {args.workers} must be >= 1")
+    if args.workers != "auto":
+        try:
+            args.workers = int(args.workers)
+        except ValueError:
+            ap.error(f"--workers {args.workers!r}: allowed is auto or an integer >= 1")
+        if args.workers < 1:
+            ap.error(f"--workers {args.workers} must be >= 1 (or auto)")
     if args.episodes is not None and args.episodes < 1:
         ap.error(f"--episodes {args.episodes} must be >= 1")
     if args.plots and args.out is None:
@@ -146,6 +167,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     n_sc = len(suite["scenarios"][: args.episodes])
     total = n_sc * len(specs)
+    if args.workers == "auto":
+        from fault_aircraft_env.task import TaskConfig
+
+        steps = TaskConfig.from_kwargs(suite.get("env_kwargs", {})).episode_steps
+        args.workers = _auto_workers(specs, n_sc, steps)
     bar = None
     if not args.no_progress and sys.stderr.isatty():
         from tqdm import tqdm

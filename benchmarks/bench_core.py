@@ -1,8 +1,9 @@
 """Speed of the flight-dynamics core: ``python benchmarks/bench_core.py``.
 
 Prints RK4 steps/s for one aircraft called from Python (one ``advance`` call per step,
-actuators and failures included), aircraft-steps/s for batches of 64 and 1024, and
-the wall time of a 6DOF trim. Targets: 200k steps/s, 2M aircraft-steps/s, 20 ms.
+actuators and failures included), env-steps/s of the task kernel that both envs run
+(``FaultTask.step``: actuators, two RK4 substeps, observation and reward per aircraft) for
+batches of 64 and 1024, and the wall time of a 6DOF trim. Targets: 200k RK4 steps/s, 20 ms.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ import numpy as np
 from fault_aircraft_env.dynamics import N_OUT
 from fault_aircraft_env.failures import compile_failures, parse_failures
 from fault_aircraft_env.params import default_params
-from fault_aircraft_env.simulate import WORK_SHAPE, actuator_table, advance, advance_batch
+from fault_aircraft_env.simulate import WORK_SHAPE, actuator_table, advance
+from fault_aircraft_env.task import FaultTask, TaskConfig
 from fault_aircraft_env.trim import trim_engine_out, trim_normal
 
 
@@ -52,27 +54,19 @@ def main(argv=None) -> dict:
         "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores",
         "single_steps_per_s": args.steps / _best(single, 3),
     }
-    for n in (64, 1024):
-        X = np.tile(tr.x, (n, 1))
-        ACT = np.tile(tr.u, (n, 1))
-        JAM = np.full((n, 4), np.nan)
-        CMD = ACT.copy()
-        FAULT = np.tile(fault, (n, 1))
-        WIND = np.zeros((n, 3))
-        T = np.zeros(n)
-        Y = np.empty((n, N_OUT))
-        st = np.empty(n, dtype=np.int64)
-        n_sub = 50
-        advance_batch(X, ACT, JAM, CMD, FAULT, WIND, T, 0.02, 1, p, table, True, Y, st)
-        reps = max(1, 200_000 // (n * n_sub))
+    for n in (64, 1024):  # the task kernel the envs run: actuators, 2 RK4 substeps, observation, reward
+        task = FaultTask(TaskConfig(), n)
+        rngs = [np.random.default_rng(i) for i in range(n)]
+        task.reset_many([(i, rngs[i], {"failure": {"type": "none"}}) for i in range(n)])
+        actions = np.zeros((n, 6))
+        task.step(actions, rngs)  # compile / load cache
+        reps = max(1, 200_000 // n)
 
-        batch_args = (X, ACT, JAM, CMD, FAULT, WIND, T, 0.02, n_sub, p, table, True, Y, st)
-
-        def batch(reps=reps, a=batch_args):
+        def batch(reps=reps, task=task, actions=actions, rngs=rngs):
             for _ in range(reps):
-                advance_batch(*a)
+                task.step(actions, rngs)
 
-        out[f"batch{n}_aircraft_steps_per_s"] = reps * n * n_sub / _best(batch)
+        out[f"task_kernel_{n}_env_steps_per_s"] = reps * n / _best(batch, 3)
     trim_normal(params)
     out["trim_normal_ms"] = 1e3 * _best(lambda: trim_normal(params), 20)
     out["trim_engine_out_ms"] = 1e3 * _best(lambda: trim_engine_out(params), 20)

@@ -20,8 +20,9 @@ try:
 except PackageNotFoundError:  # running from a source tree that was not installed
     __version__ = "0.0.0+unknown"
 
+from .timing import MAX_EPISODE_STEPS  # 60 s at 20 Hz, TaskConfig's default episode
+
 ENV_ID = "FaultAircraft-v0"
-MAX_EPISODE_STEPS = 1200  # 60 s at 20 Hz; keep equal to TaskConfig's defaults
 
 if ENV_ID not in registry:
     register(

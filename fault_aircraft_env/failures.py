@@ -24,6 +24,7 @@ from .state import Ctrl
 
 __all__ = [
     "N_FAULT",
+    "SPEC_KEYS",
     "SURFACES",
     "EngineFailure",
     "Failure",
@@ -89,10 +90,11 @@ class EngineFailure:
     def to_spec(self) -> dict[str, Any]:
         return {
             "type": "engine_out",
-            "engine": self.engine,
             "onset_s": self.onset_s,
+            "engine": self.engine,
             "ramp_s": self.ramp_s,
             "thrust_remaining": self.thrust_remaining,
+            "angle_deg": None,
         }
 
 
@@ -129,7 +131,14 @@ class SurfaceJam:
 
     def to_spec(self) -> dict[str, Any]:
         angle = None if self.angle_rad is None else math.degrees(self.angle_rad)
-        return {"type": self.kind, "angle_deg": angle, "onset_s": self.onset_s}
+        return {
+            "type": self.kind,
+            "onset_s": self.onset_s,
+            "engine": None,
+            "ramp_s": None,
+            "thrust_remaining": None,
+            "angle_deg": angle,
+        }
 
 
 Failure = EngineFailure | SurfaceJam
@@ -145,6 +154,9 @@ def _check_time(name: str, v: object) -> None:
 
 
 _ENGINE_KEYS = {"type", "engine", "onset_s", "ramp_s", "thrust_remaining"}
+# every spec ``to_spec`` writes has these keys, None where one does not apply, so that specs of
+# different failures stack (batched clients such as torchrl)
+SPEC_KEYS = ("type", "onset_s", "engine", "ramp_s", "thrust_remaining", "angle_deg")
 _JAM_KEYS = {"type", "angle_deg", "onset_s"}
 
 
@@ -160,6 +172,8 @@ def _one_from_spec(spec: Mapping[str, Any]) -> Failure | None:
             raise FailureError(f"failure type 'none' takes no other keys, got {sorted(extra)}")
         return None
     allowed = _ENGINE_KEYS if kind == "engine_out" else _JAM_KEYS
+    # the uniform form of ``to_spec`` (every key, None where it does not apply) reads back too
+    spec = {k: v for k, v in spec.items() if k in allowed or not (v is None and k in SPEC_KEYS)}
     extra = set(spec) - allowed
     if extra:
         raise FailureError(f"unknown key(s) {sorted(extra)} for failure type {kind!r}; allowed: {sorted(allowed)}")
@@ -195,7 +209,8 @@ def parse_failures(spec: Any) -> tuple[Failure, ...]:
 
 
 def failures_to_spec(failures: Iterable[Failure]) -> list[dict[str, Any]]:
-    """The dict form of failures (JSON-serialisable); [] for no failure."""
+    """The dict form of failures (JSON-serialisable, every spec with the keys ``SPEC_KEYS``);
+    [] for no failure."""
     return [f.to_spec() for f in failures]
 
 

@@ -1,8 +1,8 @@
 """Actuators, failures and fixed-step RK4 around the one model, for one aircraft or a batch.
 
 The compiled :func:`advance` moves one aircraft through ``n_sub`` RK4 substeps with its
-actuators and failures; :func:`advance_batch` loops it over a batch (serially or on
-threads), so one aircraft and N aircraft run the same code. :func:`simulate` is the
+actuators and failures; the task kernel (``task.FaultTask``) calls it for each aircraft
+of a batch, so one aircraft and N aircraft run the same code. :func:`simulate` is the
 Python helper that flies a control schedule or a controller through failure events
 and returns the time history.
 """
@@ -14,7 +14,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .dynamics import N_OUT, derivatives, eom
 from .failures import compile_failures, engine_state, jam_angle, jam_onset, parse_failures
@@ -27,7 +27,6 @@ __all__ = [
     "SimResult",
     "actuator_table",
     "advance",
-    "advance_batch",
     "rk4_step",
     "simulate",
 ]
@@ -135,31 +134,7 @@ def advance(x, act, jam_pos, cmd, fault, wind, t0, dt, n_sub, p, table, ideal, y
     return STATUS_OK
 
 
-@njit(cache=True)
-def _advance_serial(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ideal, Yo, status):
-    work = np.empty(WORK_SHAPE)
-    for n in range(X.shape[0]):
-        status[n] = advance(
-            X[n], ACT[n], JAM[n], CMD[n], FAULT[n], WIND[n], T[n], dt, n_sub, p, table, ideal, Yo[n], work
-        )
-
-
-@njit(cache=True, parallel=True)
-def _advance_parallel(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ideal, Yo, status):
-    work = np.empty((X.shape[0], *WORK_SHAPE))
-    for n in prange(X.shape[0]):
-        status[n] = advance(
-            X[n], ACT[n], JAM[n], CMD[n], FAULT[n], WIND[n], T[n], dt, n_sub, p, table, ideal, Yo[n], work[n]
-        )
-
-
-PARALLEL_MIN_BATCH = 32  # below this, thread start-up costs more than it saves
-
-
-def advance_batch(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ideal, Yo, status) -> None:
-    """:func:`advance` over a batch (first axis); threads for large batches, same result."""
-    fn = _advance_parallel if X.shape[0] >= PARALLEL_MIN_BATCH else _advance_serial
-    fn(X, ACT, JAM, CMD, FAULT, WIND, T, dt, n_sub, p, table, ideal, Yo, status)
+PARALLEL_MIN_BATCH = 32  # below this, thread start-up costs more than it saves (the task kernel's threads)
 
 
 @dataclasses.dataclass

@@ -19,6 +19,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit, prange
 
+from . import timing
 from .dynamics import N_OUT, body_to_ned_dcm, derivatives
 from .failures import (
     FailureError,
@@ -36,10 +37,12 @@ from .turbulence import DrydenTurbulence
 
 __all__ = [
     "ACTION_AUTHORITY",
+    "INFO_KEYS",
     "OBS_CLIP",
     "OBS_LABELS",
     "OBS_OFFSET",
     "OBS_SCALE",
+    "OPTIONAL_INFO_KEYS",
     "O_FDI",
     "O_INT",
     "O_POS",
@@ -370,12 +373,84 @@ def _check_envelope_start(config: TaskConfig, params: AircraftParams) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class TaskConfig:
-    """Everything that defines the task; see ``FaultAircraftEnv`` for the meaning of each field."""
+    """Everything that defines the task: the keywords of ``gymnasium.make("FaultAircraft-v0", ...)``,
+    of ``make_vec`` and of suite files' ``env_kwargs``. Checked when made: a bad value is a
+    ValueError naming the field and what is allowed (``from_kwargs`` also names unknown keys).
+
+    Parameters
+    ----------
+    aircraft : str or None, default None
+        Path of an aircraft data file (TOML, the schema of ``data/thesis_transport.toml``);
+        None is the thesis transport. Changes what observations and actions mean.
+    control_hz : float, default 20.0
+        Decisions per second, Hz, in [1, 200].
+    substep_s : float, default 0.025
+        RK4 step, s, in (0, 0.05]; must divide 1 / control_hz (two substeps per decision).
+    episode_s : float, default 60.0
+        Episode length, s; the env truncates after ``episode_steps`` = episode_s x control_hz.
+    ideal_actuators : bool, default False
+        True: effectors reach their command at once (the thesis' runs); False: rate limits
+        and first-order lags of the data file (surfaces 40 deg/s, 0.05 s; stabilizer 1 deg/s;
+        engine spool 1.5 s).
+    action_mode : {"trim_offset", "absolute"}, default "trim_offset"
+        "trim_offset": command = pre-failure trim + a x (1, 1, 25 deg, 25 deg, 30 deg, 9 deg), so
+        a = 0 holds the trim; "absolute": [-1, 1] maps onto each effector's travel.
+    altitude_range_m : (float, float), default (3500, 4500)
+        Start altitude drawn uniformly, m, within [100, 12000].
+    mach_range : (float, float), default (0.45, 0.55)
+        Start Mach number drawn uniformly, within [0.2, 0.8]; every start must lie inside the
+        speed envelope.
+    heading_range_deg : (float, float), default (0, 360)
+        Start heading drawn uniformly, deg.
+    failure_types : sequence of str, default ("engine_out", "rudder_jam", "elevator_jam")
+        Failure types to draw from: "none", "engine_out", "elevator_jam", "aileron_jam",
+        "rudder_jam", "stabilizer_jam". At least one.
+    failure_probabilities : sequence of float or None, default None
+        Probability of each of ``failure_types`` (summing to 1); None is uniform.
+    onset_range_s : (float, float), default (5, 15)
+        Failure onset drawn uniformly, s, finite, >= 0.
+    engine_ramp_s : float, default 5.0
+        Spool-down time of an engine loss, s (thesis: 5 s); 0 is a step.
+    thrust_remaining_range : (float, float), default (0, 0)
+        Thrust left after an engine loss, fraction in [0, 1], drawn uniformly; 0 is a full
+        loss (the engine windmills), above 0 a partial one (it keeps running, no windmilling).
+    jam_range_deg : mapping of surface to (float, float) or None, default None
+        Jam angle ranges, deg, per surface ("elevator", "aileron", "rudder", "stabilizer"),
+        within the surface's travel; None keeps the defaults (rudder -8..8, elevator -2..10,
+        aileron -5..5, stabilizer -3..1).
+    detection : {"delayed", "instant", "none"}, default "delayed"
+        When the observation's fault-detection flags rise: ``detection_delay_s`` after onset,
+        at onset, or never.
+    detection_delay_s : float, default 0.5
+        Detection delay, s, >= 0.
+    turbulence : {None, "light", "moderate", "severe"}, default None
+        Dryden turbulence (MIL-F-8785C intensities 1.5, 3 and 6 m/s).
+    wind_ned_m_s : (float, float, float), default (0, 0, 0)
+        Constant wind, north-east-down, m/s.
+    sensor_noise : float, default 0.0
+        Standard deviation of white noise on observation entries 0-21, in scaled units, >= 0.
+    sensor_bias : float, default 0.0
+        Standard deviation of a per-episode bias on the same entries, scaled units, >= 0.
+    w_altitude, w_airspeed, w_heading, w_bank, w_sideslip, w_smoothness : float
+        Reward weights, default 0.3, 0.2, 0.2, 0.1, 0.1, 0.1; non-negative, summing to at most 1.
+    altitude_scale_m, airspeed_scale_m_s, heading_scale_deg, bank_scale_deg, sideslip_scale_deg : float
+        Error at which each reward term saturates, default 50 m, 5 m/s, 10 deg, 10 deg, 2 deg.
+    smoothness_scale : float, default 0.05
+        Mean absolute action change per step at which the smoothness term saturates.
+    crash_penalty : float or None, default None
+        Reward of a terminating step, negated; None is the episode length in steps, so a
+        crash's return is below that of any flight that stays up.
+    max_altitude_loss_m : float or None, default 1000.0
+        Terminate ("altitude_loss") this far below the reference altitude, m; None disables it.
+    envelope_limits : bool, default True
+        False keeps only ground impact, altitude loss and blow-ups as terminations (the
+        thesis' runs fly to the ground).
+    """
 
     aircraft: str | None = None
-    control_hz: float = 20.0
+    control_hz: float = timing.CONTROL_HZ
     substep_s: float = 0.025
-    episode_s: float = 60.0
+    episode_s: float = timing.EPISODE_S
     ideal_actuators: bool = False
     action_mode: str = "trim_offset"
     altitude_range_m: tuple[float, float] = (3500.0, 4500.0)
@@ -852,8 +927,43 @@ class FaultTask:
             self.steps[active] += 1
 
     # -- information ----------------------------------------------------------------------
+    def info_batch(self) -> dict[str, Any]:
+        """The per-step info of every aircraft, as arrays with a leading batch axis, with
+        Gymnasium's ``_key`` masks (True where the key applies to that aircraft). The keys are
+        ``INFO_KEYS`` and, where they apply, ``OPTIONAL_INFO_KEYS``; :meth:`info_one` is one
+        row of this, so the single and the batched env report the same things."""
+        Yv, n = self.Y, self.n
+        onsets = np.array([min((f.onset_s for f in fs), default=math.inf) for fs in self.failures])
+        out: dict[str, Any] = {
+            "t": self.T.copy(),
+            "state": self.X.copy(),
+            "effectors": self.ACT.copy(),
+            "airspeed": Yv[:, Y.V].copy(),
+            "alpha": Yv[:, Y.alpha].copy(),
+            "beta": Yv[:, Y.beta].copy(),
+            "nz": Yv[:, Y.nz].copy(),
+            "reference": {
+                "altitude_m": self.REF[:, 0].copy(),
+                "airspeed_m_s": self.REF[:, 1].copy(),
+                "heading": self.REF[:, 2].copy(),
+            },
+            "failure": _object_array(self.failure_specs),
+            "failure_active": self.T >= onsets,
+            "recoverable": self.recoverable.copy(),
+            "reward_terms": {k: self.TERMS[:, j].copy() for j, k in enumerate(REWARD_TERMS)},
+        }
+        masks = {f"_{k}": np.ones(n, dtype=bool) for k in INFO_KEYS}
+        if not self.recoverable.all():
+            out["recoverable_reason"] = _object_array(self.recoverable_reason)
+            masks["_recoverable_reason"] = ~self.recoverable
+        if self.CODE.any():
+            out["termination"] = np.array([TERMINATION_REASONS[c] for c in self.CODE], dtype=object)
+            masks["_termination"] = self.CODE != 0
+        return out | masks
+
     def info_one(self, i: int) -> dict[str, Any]:
-        """The per-step info of aircraft i (SI units)."""
+        """The per-step info of aircraft i (SI units): row i of the same key list as
+        :meth:`info_batch`, as plain Python values, without masks."""
         y = self.Y[i]
         info: dict[str, Any] = {
             "t": float(self.T[i]),
@@ -878,6 +988,30 @@ class FaultTask:
         if self.CODE[i]:
             info["termination"] = TERMINATION_REASONS[int(self.CODE[i])]
         return info
+
+
+INFO_KEYS = (
+    "t",
+    "state",
+    "effectors",
+    "airspeed",
+    "alpha",
+    "beta",
+    "nz",
+    "reference",
+    "failure",
+    "failure_active",
+    "recoverable",
+    "reward_terms",
+)
+OPTIONAL_INFO_KEYS = ("recoverable_reason", "termination")  # present only where they apply
+
+
+def _object_array(items: Sequence[Any]) -> np.ndarray:
+    out = np.empty(len(items), dtype=object)
+    for i, v in enumerate(items):
+        out[i] = v
+    return out
 
 
 def _number(d: Mapping[str, Any], key: str, default: float, lo: float, hi: float) -> float:

@@ -28,8 +28,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .env import check_action
-from .state import Y
-from .task import N_OBS, OBS_CLIP, REWARD_TERMS, TERMINATION_REASONS, FaultTask, TaskConfig
+from .task import N_OBS, OBS_CLIP, FaultTask, TaskConfig
 
 __all__ = ["FaultAircraftVectorEnv"]
 
@@ -79,7 +78,6 @@ class FaultAircraftVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = None
         self._rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(num_envs)]
-        self._fail = np.empty(num_envs, dtype=object)
         self._done = np.zeros(num_envs, dtype=bool)  # finished, awaiting (NEXT_STEP) or needing a reset
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
@@ -102,8 +100,6 @@ class FaultAircraftVectorEnv(VectorEnv):
         self.task.reset_many([(i, rngs[i], per_env[i]) for i in which], restore_rngs=old_rngs)
         self._rngs = rngs
         self._done[which] = False
-        for i in which:
-            self._fail[i] = self.task.failure_specs[i]
         return self.task.OBS.copy(), self._infos()
 
     def _reset_mask(self, options: dict[str, Any] | None) -> np.ndarray:
@@ -145,8 +141,6 @@ class FaultAircraftVectorEnv(VectorEnv):
             if mode == AutoresetMode.NEXT_STEP:
                 restart = np.flatnonzero(waiting)
                 task.reset_many([(i, self._rngs[i], None) for i in restart])
-                for i in restart:
-                    self._fail[i] = task.failure_specs[i]
                 obs[restart] = task.OBS[restart]
                 terminated[restart] = truncated[restart] = False
         self._done = terminated | truncated
@@ -160,9 +154,7 @@ class FaultAircraftVectorEnv(VectorEnv):
                     final_obs[i] = obs[i].copy()
                     final_info = self._add_info(final_info, task.info_one(i), i)
                 task.reset_many([(i, self._rngs[i], None) for i in done])
-                for i in done:
-                    self._fail[i] = task.failure_specs[i]
-                    obs[i] = task.OBS[i]
+                obs[done] = task.OBS[done]
                 mask = np.zeros(self.num_envs, dtype=bool)
                 mask[done] = True
                 infos["final_obs"], infos["_final_obs"] = final_obs, mask
@@ -171,21 +163,4 @@ class FaultAircraftVectorEnv(VectorEnv):
         return obs, rewards, terminated, truncated, infos
 
     def _infos(self) -> dict[str, Any]:
-        t = self.task
-        code = t.CODE
-        term = np.array([TERMINATION_REASONS[c] for c in code], dtype=object) if code.any() else None
-        infos: dict[str, Any] = {
-            "t": t.T.copy(),
-            "state": t.X.copy(),
-            "effectors": t.ACT.copy(),
-            "airspeed": t.Y[:, Y.V].copy(),
-            "alpha": t.Y[:, Y.alpha].copy(),
-            "beta": t.Y[:, Y.beta].copy(),
-            "nz": t.Y[:, Y.nz].copy(),
-            "failure": self._fail.copy(),
-            "recoverable": t.recoverable.copy(),
-            "reward_terms": {k: t.TERMS[:, j].copy() for j, k in enumerate(REWARD_TERMS)},
-        }
-        if term is not None:
-            infos["termination"], infos["_termination"] = term, code != 0
-        return infos
+        return self.task.info_batch()

@@ -210,7 +210,8 @@ def test_thesis_scenarios_through_reset_options(failure, expected_s):
 def test_info_carries_truth_and_detection_is_delayed():
     env = FaultAircraftEnv(detection="delayed", detection_delay_s=0.5)
     _, info = env.reset(seed=0, options={"failure": {"type": "rudder_jam", "angle_deg": 2.0, "onset_s": 1.0}})
-    assert info["failure"] == [{"type": "rudder_jam", "angle_deg": pytest.approx(2.0), "onset_s": 1.0}]
+    nothing = {"engine": None, "ramp_s": None, "thrust_remaining": None}  # uniform spec keys
+    assert info["failure"] == [{"type": "rudder_jam", "angle_deg": pytest.approx(2.0), "onset_s": 1.0} | nothing]
     assert info["recoverable"] and info["state"].shape == (12,)
     flags = []
     for _ in range(40):
@@ -450,3 +451,40 @@ def test_threaded_kernel_equals_single_envs():
                 o, _ = e.reset()
             np.testing.assert_array_equal(vobs[i], o)
     assert ended >= 1  # a termination code crossed from a thread too
+
+
+def test_single_and_vector_infos_have_one_key_list_and_equal_values():
+    from fault_aircraft_env.failures import SPEC_KEYS
+    from fault_aircraft_env.task import INFO_KEYS
+
+    n = 3
+    opts = [
+        {"failure": {"type": "engine_out", "engine": 1, "onset_s": 0.1}},
+        {"failure": {"type": "rudder_jam", "angle_deg": 7.8, "onset_s": 0.1}},  # unrecoverable
+        {"failure": [{"type": "elevator_jam", "angle_deg": 0.0, "onset_s": 0.2}, {"type": "aileron_jam"}]},
+    ]
+    venv = FaultAircraftVectorEnv(n)
+    singles = [FaultAircraftEnv() for _ in range(n)]
+    _, vinfo = venv.reset(seed=5, options={"envs": opts})
+    sinfos = [e.reset(seed=5 + i, options=opts[i])[1] for i, e in enumerate(singles)]
+    for _ in range(6):
+        a = np.full((n, 6), 0.9, np.float32)  # hard over: a termination comes soon
+        _, _, te, _, vinfo = venv.step(a)
+        sinfos = [e.step(a[i])[4] for i, e in enumerate(singles)]
+        for i, si in enumerate(sinfos):
+            assert set(si) - {"recoverable_reason", "termination"} == set(INFO_KEYS)
+            for k, v in si.items():
+                assert vinfo[f"_{k}"][i], k
+                w = vinfo[k]
+                if isinstance(v, dict):
+                    assert all(np.array_equal(v[j], w[j][i]) for j in v), k
+                else:
+                    assert np.array_equal(np.asarray(v), np.asarray(w[i])), k
+            for k in ("recoverable_reason", "termination"):
+                assert (k in si) == bool(vinfo.get(f"_{k}", np.zeros(n, bool))[i])
+    assert "recoverable_reason" in sinfos[1]
+    # every failure spec has the same keys, so batched clients can stack them, and reads back
+    specs = [f for info in sinfos for f in info["failure"]]
+    assert len(specs) == 4 and all(tuple(f) == SPEC_KEYS for f in specs)
+    again = FaultAircraftEnv()
+    assert again.reset(seed=0, options={"failure": sinfos[2]["failure"]})[1]["failure"] == sinfos[2]["failure"]

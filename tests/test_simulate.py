@@ -7,7 +7,7 @@ import pytest
 
 from fault_aircraft_env.dynamics import N_OUT
 from fault_aircraft_env.failures import compile_failures, parse_failures
-from fault_aircraft_env.simulate import WORK_SHAPE, actuator_table, advance, advance_batch, simulate
+from fault_aircraft_env.simulate import WORK_SHAPE, actuator_table, advance, simulate
 
 W = np.empty(WORK_SHAPE)
 
@@ -80,40 +80,6 @@ def test_engine_ramp(params, normal_trim):
     assert k2[np.searchsorted(r.t, 4.5)] == pytest.approx(1.0 - 0.6 * 2.5 / 5.0, abs=1e-9)
     assert k2[-1] == pytest.approx(0.4)
     assert np.all(r.output("k1") == 1.0)
-
-
-def test_batched_equals_single(params, normal_trim):
-    n = 300  # above the threads threshold
-    rng = np.random.default_rng(3)
-    X = normal_trim.x + rng.normal(0, 1.0, (n, 12)) * [1, 1, 1, 0.02, 0.02, 0.02, 0.05, 0.05, 0.1, 1, 1, 1]
-    ACT = np.tile(normal_trim.u, (n, 1))
-    CMD = ACT + rng.normal(0, 0.02, (n, 6))
-    FAULT = np.stack(
-        [
-            compile_failures(
-                parse_failures(
-                    {"type": "engine_out", "engine": 1 + i % 2, "onset_s": 0.1}
-                    if i % 3
-                    else {"type": "rudder_jam", "angle_deg": 3.0, "onset_s": 0.0}
-                ),
-                params,
-            )
-            for i in range(n)
-        ]
-    )
-    JAM = np.full((n, 4), np.nan)
-    WIND = rng.normal(0, 3, (n, 3))
-    T = np.zeros(n)
-    table = actuator_table(params)
-    Xb, ACTb, JAMb, Yb, st = X.copy(), ACT.copy(), JAM.copy(), np.empty((n, N_OUT)), np.empty(n, dtype=np.int64)
-    for _ in range(5):
-        advance_batch(Xb, ACTb, JAMb, CMD, FAULT, WIND, T, 0.02, 3, params.packed(), table, False, Yb, st)
-    for i in range(0, n, 37):
-        x, act, jam, y = X[i].copy(), ACT[i].copy(), JAM[i].copy(), np.empty(N_OUT)
-        for _ in range(5):
-            advance(x, act, jam, CMD[i], FAULT[i], WIND[i], 0.0, 0.02, 3, params.packed(), table, False, y, W)
-        np.testing.assert_array_equal(x, Xb[i])
-        np.testing.assert_array_equal(y, Yb[i])
 
 
 def test_nonfinite_state_is_reported_not_raised(params, normal_trim):
