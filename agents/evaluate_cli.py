@@ -68,6 +68,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="processes (same results for any number); auto: one per core when the run would take "
         f"more than {AUTO_PARALLEL_S:.0f} s in one (SDRE's per-aircraft Riccati solves), else one",
     )
+    ap.add_argument(
+        "--backend",
+        choices=["process", "ray"],
+        default="process",
+        help="process: --workers local processes; ray: Ray tasks on a local instance or the --address cluster",
+    )
+    ap.add_argument("--address", default=None, help="Ray cluster for --backend ray (default: RAY_ADDRESS, else local)")
     ap.add_argument("--out", type=Path, default=None, help="folder for results.json, episodes.csv and plots")
     ap.add_argument("--json", type=Path, default=None, help="write the results JSON here too")
     ap.add_argument("--plots", action="store_true", help="time-history and summary PNGs (needs --out)")
@@ -202,6 +209,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 episodes=args.episodes,
                 history_for=args.plot_scenarios if args.plots else 0,
                 progress=progress,
+                backend=args.backend,
+                address=args.address,
             )
     except (PolicyError, ValueError) as exc:
         print(f"evaluate.py: error: {exc}", file=sys.stderr)
@@ -213,7 +222,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     scored = {p: score_policy(rows) for p, rows in episodes.items()}
     print(
         f"suite {suite['name']} v{suite['version']}: {n_sc} scenarios x {len(specs)} policies, "
-        f"{wall:.1f} s with {args.workers} worker(s)"
+        f"{wall:.1f} s with " + ("Ray" if args.backend == "ray" else f"{args.workers} worker(s)")
     )
     print(format_table(scored))
     print("score: 100 x mean step reward over the episode, crashes 0; +- is the 95 % t-interval half-width")
@@ -226,6 +235,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "timing": {
             "wall_time_s": wall,
             "workers": args.workers,
+            "backend": args.backend,
             "machine": platform.platform(),
             "episode_wall_time_s": {p: sum(r["wall_time_s"] for r in episodes[p]) for p in specs},
         },

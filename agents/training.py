@@ -25,6 +25,7 @@ import platform
 import shlex
 import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -478,7 +479,9 @@ def train(
         stopped_by[0] = signal.SIGTERM
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    # signal handlers belong to the main thread (a Ray task or a caller's thread keeps its own)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
         model.learn(
             total_timesteps=steps,
@@ -490,12 +493,15 @@ def train(
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
     try:  # a second signal while saving must not leave a half-written run
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if main_thread:
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
         _save_folder(run_dir, model, vecnorm, config | {"interrupted": interrupted})
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
     venv.close()
     if interrupted:
         raise Interrupted(run_dir, int(stopped_by[0]))

@@ -353,6 +353,8 @@ def run_suite(
     history_for: int = 0,
     progress: Callable[[str, int], None] | None = None,
     batched: bool = True,
+    backend: str = "process",
+    address: str | None = None,
 ) -> dict[str, list[dict]]:
     """Fly every policy through the suite's scenarios (the first ``episodes`` of them).
 
@@ -367,7 +369,13 @@ def run_suite(
     and one fresh policy per episode) exactly, which the tests check. Work is handed out
     policy after policy within each chunk of scenarios, so what is done at any time is a fair
     sample of the whole, and a progress estimate from it holds.
+
+    ``backend="ray"`` hands the same units of work to Ray tasks instead of local processes
+    (``workers`` is then Ray's to decide): a local Ray instance, or the cluster at
+    ``address`` (or ``RAY_ADDRESS``). The rows are the same as with one process.
     """
+    if backend not in ("process", "ray"):
+        raise ValueError(f"backend = {backend!r}: allowed 'process' or 'ray'")
     if workers < 1:
         raise ValueError(f"workers = {workers!r} must be >= 1")
     scenarios = suite["scenarios"][: episodes if episodes is not None else None]
@@ -399,7 +407,9 @@ def run_suite(
         if progress:
             progress(spec, len(chunk))
 
-    if workers == 1:
+    if backend == "ray":
+        _run_on_ray(fn, units, tasks, collect, address)
+    elif workers == 1:
         for unit, task in zip(units, tasks, strict=True):
             collect(unit, fn(task))
     else:
@@ -414,6 +424,58 @@ def run_suite(
             for unit, result in zip(units, pool.map(fn, tasks, chunksize=1), strict=True):
                 collect(unit, result)
     return {spec: [r for r in rows if r is not None] for spec, rows in out.items()}
+
+
+def _pinned(fn, task):
+    """A unit of work in a Ray worker: BLAS and OpenMP on one thread, as the process workers."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):
+        return fn(task)
+
+
+def ray_init(address: str | None) -> bool:
+    """Join the Ray cluster at ``address`` (or ``RAY_ADDRESS``), or start a local instance; True
+    if this call started Ray (the caller then shuts it down). A local instance runs its workers
+    at normal priority: Ray's default niceness of 15 starved them behind any other process on
+    a small machine (a torch import took 44 s instead of 3), and here the runs are the workload.
+    ``RAY_worker_niceness`` in the environment still decides."""
+    import ray
+
+    if ray.is_initialized():
+        return False
+    address = address or os.environ.get("RAY_ADDRESS")
+    if not address:
+        os.environ.setdefault("RAY_worker_niceness", "0")
+    ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    return True
+
+
+def _run_on_ray(fn, units, tasks, collect, address: str | None) -> None:
+    """Run the units as Ray tasks (one CPU each; retried if their worker dies), collecting each
+    as it finishes; Ctrl-C cancels them all. Starts and stops a local Ray unless one is running."""
+    import ray
+
+    started = ray_init(address)
+    try:
+        remote = ray.remote(_pinned).options(
+            num_cpus=1, max_retries=2, runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}}
+        )
+        refs = [remote.remote(fn, task) for task in tasks]
+        index = {ref: k for k, ref in enumerate(refs)}
+        pending = list(refs)
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                k = index[ready[0]]
+                collect(units[k], ray.get(ready[0]))
+        except KeyboardInterrupt:
+            for ref in refs:
+                ray.cancel(ref, force=True)
+            raise
+    finally:
+        if started:
+            ray.shutdown()
 
 
 def _t_ci(values: np.ndarray) -> tuple[float, float, float]:

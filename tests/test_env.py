@@ -469,7 +469,7 @@ def test_single_and_vector_infos_have_one_key_list_and_equal_values():
     sinfos = [e.reset(seed=5 + i, options=opts[i])[1] for i, e in enumerate(singles)]
     for _ in range(6):
         a = np.full((n, 6), 0.9, np.float32)  # hard over: a termination comes soon
-        _, _, te, _, vinfo = venv.step(a)
+        _, _, _, _, vinfo = venv.step(a)
         sinfos = [e.step(a[i])[4] for i, e in enumerate(singles)]
         for i, si in enumerate(sinfos):
             assert set(si) - {"recoverable_reason", "termination"} == set(INFO_KEYS)

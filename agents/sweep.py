@@ -1,0 +1,219 @@
+"""Training sweeps (algorithms x seeds) as Ray tasks: the logic behind ``sweep.py``.
+
+Each run is one Ray task that calls :func:`agents.training.train` exactly as ``train.py``
+does, so its run folder, config and results are those of a run started by hand. Ray is the
+engine: ``ray.init()`` starts a local instance on this machine unless ``address`` (or the
+``RAY_ADDRESS`` environment variable) names a running cluster to join.
+
+- **Resources**: each run asks for ``cpus`` CPUs and ``gpus`` GPUs; Ray places it where they
+  are free, and torch and BLAS in the run use that many threads.
+- **Faults**: a run whose worker process dies (a killed process, a lost node) is retried
+  ``max_retries`` times. A run that fails for a reason of its own (a bad argument) is not:
+  retrying would fail the same way.
+- **Resume**: a run counts as done when a folder under ``log_dir`` holds a finished run with
+  the same algorithm, seed, step count and settings (its ``config.json``, not interrupted,
+  with ``model.zip``). Running the same sweep again skips those and trains the rest.
+- **Ctrl-C** cancels every pending and running run (their processes are killed) and shuts
+  Ray down; no worker is left running.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from fault_aircraft_env.evaluation import ray_init
+
+from .training import TrainError
+
+__all__ = ["RunSpec", "completed_run", "parse_seeds", "run_sweep"]
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """One training run of a sweep: ``train()``'s arguments."""
+
+    algo: str
+    seed: int
+    total_timesteps: int | None = None
+    n_envs: int | None = None
+    env_kwargs: dict[str, Any] | None = None
+    hyperparams: dict[str, Any] | None = None
+    residual: str | None = None
+    residual_scale: float | None = None
+    eval_freq: int = 50_000
+    eval_scenarios: int = 10
+    checkpoint_freq: int = 0
+
+    def argv(self) -> list[str]:
+        """The train.py arguments of this run, as recorded in its config's command."""
+        out = ["--algo", self.algo, "--seed", str(self.seed)]
+        if self.total_timesteps is not None:
+            out += ["--total-timesteps", str(self.total_timesteps)]
+        if self.n_envs is not None:
+            out += ["--n-envs", str(self.n_envs)]
+        if self.env_kwargs:
+            out += ["--env-kwargs", json.dumps(self.env_kwargs)]
+        if self.hyperparams:
+            out += ["--hyperparams", *(f"{k}={json.dumps(v)}" for k, v in self.hyperparams.items())]
+        if self.residual:
+            out += ["--residual", self.residual]
+        if self.residual_scale is not None:
+            out += ["--residual-scale", str(self.residual_scale)]
+        out += ["--eval-freq", str(self.eval_freq), "--eval-scenarios", str(self.eval_scenarios)]
+        if self.checkpoint_freq:
+            out += ["--checkpoint-freq", str(self.checkpoint_freq)]
+        return out
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-4"``, ``"3"`` or ``"0,2,5-7"`` as a sorted list of distinct seeds."""
+    seeds: set[int] = set()
+    for part in text.split(","):
+        part = part.strip()
+        try:
+            if "-" in part[1:]:
+                a, b = part.split("-", 1) if not part.startswith("-") else (part, "")
+                lo, hi = int(a), int(b)
+                if hi < lo:
+                    raise ValueError
+                seeds.update(range(lo, hi + 1))
+            else:
+                seeds.add(int(part))
+        except ValueError:
+            raise ValueError(f"--seeds {text!r}: allowed are seeds and ranges such as 0-4 or 0,2,5-7") from None
+    if any(s < 0 for s in seeds):
+        raise ValueError(f"--seeds {text!r}: seeds must be non-negative")
+    return sorted(seeds)
+
+
+def _matches(cfg: dict[str, Any], spec: RunSpec) -> bool:
+    from .training import load_hyperparams
+
+    want_steps = spec.total_timesteps or int(load_hyperparams(spec.algo)["n_timesteps"])
+    yaml_env = dict(load_hyperparams(spec.algo).get("env_kwargs", {}) or {})
+    return (
+        cfg.get("algo") == spec.algo
+        and cfg.get("seed") == spec.seed
+        and cfg.get("total_timesteps") == want_steps
+        and cfg.get("env_kwargs", {}) == yaml_env | dict(spec.env_kwargs or {})
+        and (cfg.get("residual") or None) == spec.residual
+        and cfg.get("hyperparams") == load_hyperparams(spec.algo, dict(spec.hyperparams or {}))
+        and (spec.n_envs is None or cfg.get("n_envs") == spec.n_envs)
+    )
+
+
+def completed_run(log_dir: Path, spec: RunSpec) -> Path | None:
+    """A finished run of ``spec`` under ``log_dir`` (see the module docstring), or None."""
+    for cfg_file in sorted(Path(log_dir).glob("*/config.json")):
+        try:
+            cfg = json.loads(cfg_file.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        done = isinstance(cfg, dict) and not cfg.get("interrupted", True) and "timesteps_done" in cfg
+        if done and (cfg_file.parent / "model.zip").is_file() and _matches(cfg, spec):
+            return cfg_file.parent
+    return None
+
+
+def _train_task(spec: RunSpec, log_dir: str, device: str, threads: int) -> str:
+    """Body of one Ray task: pin the threads, then train as train.py would."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    from .training import train
+
+    torch.set_num_threads(threads)
+    with threadpool_limits(threads):
+        run_dir = train(
+            spec.algo,
+            spec.total_timesteps,
+            spec.seed,
+            spec.n_envs,
+            spec.env_kwargs,
+            spec.hyperparams,
+            device,
+            log_dir,
+            None,
+            spec.residual,
+            spec.residual_scale,
+            spec.eval_freq,
+            spec.eval_scenarios,
+            spec.checkpoint_freq,
+            argv=spec.argv(),
+        )
+    return str(run_dir)
+
+
+def run_sweep(
+    specs: Sequence[RunSpec],
+    log_dir: str | Path = "runs",
+    address: str | None = None,
+    cpus: float = 1.0,
+    gpus: float = 0.0,
+    max_retries: int = 2,
+    report: Callable[[str], None] = print,
+) -> list[str]:
+    """Train every spec not already done under ``log_dir``; returns the run folder of each spec.
+
+    Raises
+    ------
+    TrainError
+        If a run fails for a reason of its own (the message names the run); the other runs
+        are finished first, so one bad run does not waste the sweep.
+    KeyboardInterrupt
+        After cancelling every run and shutting Ray down.
+    """
+    import ray
+
+    log_dir = Path(log_dir).resolve()
+    if log_dir.exists() and not log_dir.is_dir():
+        raise TrainError(f"--log-dir {str(log_dir)!r} is a file; allowed is a folder")
+    done: list[str | None] = [None] * len(specs)
+    todo: list[int] = []
+    for k, spec in enumerate(specs):
+        prev = completed_run(log_dir, spec)
+        if prev is not None:
+            done[k] = str(prev)
+            report(f"skip {spec.algo} seed {spec.seed}: done in {prev}")
+        else:
+            todo.append(k)
+    if not todo:
+        return [str(d) for d in done]
+    log_dir.mkdir(parents=True, exist_ok=True)
+    started_here = ray_init(address)
+    threads = max(1, int(cpus))
+    device = "cuda" if gpus > 0 else "cpu"
+    task = ray.remote(_train_task).options(
+        num_cpus=cpus,
+        num_gpus=gpus,
+        max_retries=max_retries,
+        runtime_env={"env_vars": {"OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}},
+    )
+    refs = {task.remote(specs[k], str(log_dir), device, threads): k for k in todo}
+    errors: list[str] = []
+    try:
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            k = refs[ready[0]]
+            spec = specs[k]
+            try:
+                done[k] = ray.get(ready[0])
+                report(f"done {spec.algo} seed {spec.seed}: {done[k]}")
+            except ray.exceptions.RayTaskError as exc:  # the run's own error, after its retries
+                errors.append(f"{spec.algo} seed {spec.seed}: {exc.cause!r}")
+                report(f"failed {spec.algo} seed {spec.seed}: {exc.cause!r}")
+    except KeyboardInterrupt:
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        if started_here:
+            ray.shutdown()
+    if errors:
+        raise TrainError("runs failed: " + "; ".join(errors))
+    return [str(d) for d in done]

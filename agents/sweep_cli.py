@@ -1,0 +1,100 @@
+"""The ``sweep.py`` command: argument parsing; the logic is in ``agents.sweep``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from .loading import ALGOS
+from .train_cli import _int_at_least
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="sweep.py",
+        description="Train algorithms x seeds as Ray tasks, on this machine or a Ray cluster. Each run is "
+        "the run 'python train.py' would make, in its own folder under --log-dir; runs already done there "
+        "are skipped, so the same command resumes a sweep.",
+        epilog="A local Ray instance is started unless --address (or RAY_ADDRESS) names a cluster: "
+        "'ray start --head' on one machine, 'ray start --address HEAD:6379' on the others, then "
+        "'python sweep.py --address HEAD:6379 ...' with --log-dir on storage every node can write. "
+        "Ctrl-C cancels every run.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    ap.add_argument("--algo", required=True, help=f"comma-separated, from {', '.join(ALGOS)}")
+    ap.add_argument("--seeds", default="0-4", help="seeds and ranges, e.g. 0-4 or 0,2,5-7")
+    ap.add_argument("--total-timesteps", type=_int_at_least(1), default=None, help="default: each YAML's")
+    ap.add_argument("--n-envs", type=_int_at_least(1), default=None, help="default: each YAML's")
+    ap.add_argument("--env-kwargs", default=None, help="JSON object of FaultAircraftEnv settings")
+    ap.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE", help="overrides, every algorithm")
+    ap.add_argument("--residual", default=None, choices=["lqr", "sdre"])
+    ap.add_argument("--residual-scale", type=float, default=None)
+    ap.add_argument("--eval-freq", type=_int_at_least(1), default=50_000)
+    ap.add_argument("--eval-scenarios", type=_int_at_least(1), default=10)
+    ap.add_argument("--checkpoint-freq", type=_int_at_least(0), default=0)
+    ap.add_argument("--log-dir", default="runs", help="folder of the run folders (shared storage on a cluster)")
+    ap.add_argument("--address", default=None, help="Ray cluster to join (default: RAY_ADDRESS, else local)")
+    ap.add_argument("--cpus-per-run", type=float, default=1.0, help="CPUs Ray reserves for each run")
+    ap.add_argument("--gpus-per-run", type=float, default=0.0, help="GPUs Ray reserves for each run (cuda if > 0)")
+    ap.add_argument("--max-retries", type=_int_at_least(0), default=2, help="retries of a run whose worker dies")
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    algos = [a.strip() for a in args.algo.split(",") if a.strip()]
+    bad = [a for a in algos if a not in ALGOS]
+    if not algos or bad:
+        ap.error(f"--algo {args.algo!r}: allowed are {', '.join(ALGOS)}")
+    if not args.cpus_per_run > 0 or args.gpus_per_run < 0:
+        ap.error("--cpus-per-run must be > 0 and --gpus-per-run >= 0")
+    from fault_aircraft_env.suites import EVAL_SEED_MIN
+    from fault_aircraft_env.task import TaskConfig
+
+    from .sweep import RunSpec, parse_seeds, run_sweep
+    from .training import TrainError, load_hyperparams, parse_overrides
+
+    try:
+        seeds = parse_seeds(args.seeds)
+        if any(s >= EVAL_SEED_MIN for s in seeds):
+            raise TrainError(f"--seeds {args.seeds!r}: training seeds must lie below {EVAL_SEED_MIN}")
+        env_kwargs = None
+        if args.env_kwargs is not None:
+            env_kwargs = json.loads(args.env_kwargs)
+            if not isinstance(env_kwargs, dict):
+                raise TrainError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+            TaskConfig.from_kwargs(env_kwargs)
+        overrides = parse_overrides(args.hyperparams)
+        for a in algos:  # every run's hyperparameters are checked before the first one starts
+            load_hyperparams(a, overrides)
+        specs = [
+            RunSpec(
+                a,
+                s,
+                args.total_timesteps,
+                args.n_envs,
+                env_kwargs,
+                overrides or None,
+                args.residual,
+                args.residual_scale,
+                args.eval_freq,
+                args.eval_scenarios,
+                args.checkpoint_freq,
+            )
+            for a in algos
+            for s in seeds
+        ]
+        runs = run_sweep(specs, args.log_dir, args.address, args.cpus_per_run, args.gpus_per_run, args.max_retries)
+    except (TrainError, ValueError) as exc:
+        print(f"sweep.py: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("sweep.py: interrupted; every run was cancelled (finished runs are kept)", file=sys.stderr)
+        return 130
+    print(f"{len(runs)} runs in {args.log_dir}")
+    return 0

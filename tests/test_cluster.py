@@ -1,0 +1,103 @@
+"""Sweeps and evaluation on Ray (the ``cluster`` extra): a tiny local instance, as CI runs it."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import evaluate
+import sweep
+from agents.sweep import parse_seeds
+
+pytest.importorskip("ray")
+ROOT = Path(__file__).parents[1]
+TINY = ["--total-timesteps", "128", "--n-envs", "2", "--eval-freq", "1000000000", "--eval-scenarios", "1"]
+TINY += ["--env-kwargs", '{"episode_s": 5.0}', "--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=1"]
+TINY += ["policy_kwargs={net_arch: [8, 8]}"]
+
+
+def test_seed_ranges_parse_and_bad_ones_are_refused():
+    assert parse_seeds("0-4") == [0, 1, 2, 3, 4] and parse_seeds("0,2,5-6") == [0, 2, 5, 6] and parse_seeds("3") == [3]
+    for bad in ("4-2", "x", "-1"):
+        with pytest.raises(ValueError, match="--seeds"):
+            parse_seeds(bad)
+
+
+@pytest.mark.slow
+def test_a_sweep_runs_on_ray_makes_ordinary_run_folders_and_resumes(tmp_path, capsys):
+    log = tmp_path / "runs"
+    assert sweep.main(["--algo", "ppo", "--seeds", "0-1", "--log-dir", str(log), *TINY]) == 0
+    runs = sorted(log.iterdir())
+    assert len(runs) == 2
+    cfgs = [json.loads((r / "config.json").read_text()) for r in runs]
+    assert sorted((c["algo"], c["seed"]) for c in cfgs) == [("ppo", 0), ("ppo", 1)]
+    for r, c in zip(runs, cfgs, strict=True):  # what train.py would have written, command included
+        assert (r / "model.zip").is_file() and not c["interrupted"] and c["timesteps_done"] >= 128
+        assert c["command"].startswith(f"python train.py --algo {c['algo']} --seed {c['seed']} --total-timesteps 128")
+    capsys.readouterr()
+    # the same command again: every run is done, none is trained again
+    assert sweep.main(["--algo", "ppo", "--seeds", "0-1", "--log-dir", str(log), *TINY]) == 0
+    assert capsys.readouterr().out.count("skip ") == 2 and len(list(log.iterdir())) == 2
+
+
+def test_bad_sweeps_fail_before_ray_starts(tmp_path, capsys):
+    for args, message in (
+        (["--algo", "dqn"], "--algo 'dqn': allowed are"),
+        (["--algo", "ppo", "--seeds", "1-0"], "--seeds '1-0'"),
+        (["--algo", "ppo", "--seeds", "1000000000"], "training seeds must lie below"),
+        (["--algo", "ppo,sac", "--hyperparams", "n_epochs=3"], "['n_epochs'] are not taken by SAC"),
+    ):
+        try:
+            code = sweep.main([*args, "--log-dir", str(tmp_path / "r")])
+        except SystemExit as exc:
+            code = exc.code
+        assert code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.slow
+def test_evaluation_on_ray_equals_one_process(tmp_path):
+    out = {}
+    for name, extra in (("one", ["--workers", "1"]), ("ray", ["--backend", "ray"])):
+        out[name] = tmp_path / f"{name}.json"
+        args = ["--policy", "lqr,none", "--suite", "thesis", "--json", str(out[name]), "--no-progress", *extra]
+        assert evaluate.main(args) == 0
+    a, b = (json.loads(out[k].read_text()) for k in ("one", "ray"))
+    assert a["policies"] == b["policies"]  # every episode; only timing and the command differ
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_sweep_and_leaves_no_worker(tmp_path):
+    log = tmp_path / "runs"
+    long = [a if a != "128" else "100000000" for a in TINY]
+    proc = subprocess.Popen(
+        [sys.executable, str(ROOT / "sweep.py"), "--algo", "ppo", "--seeds", "0-1", "--log-dir", str(log), *long],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    deadline = time.time() + 180
+    while len(list(log.glob("*/config.json"))) < 2 and time.time() < deadline:  # both runs are training
+        time.sleep(0.5)
+    assert len(list(log.glob("*/config.json"))) == 2
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    deadline = time.time() + 30
+    while _ray_processes(proc.pid) and time.time() < deadline:
+        time.sleep(0.5)
+    assert not _ray_processes(proc.pid)
+
+
+def _ray_processes(session: int) -> list[int]:
+    """Processes of the sweep's session (its Ray workers and daemons) still alive."""
+    out = subprocess.run(["ps", "-eo", "pid=,sid=,stat="], capture_output=True, text=True).stdout.split("\n")
+    return [
+        int(p) for p, sid, st in (line.split() for line in out if line.strip()) if int(sid) == session and "Z" not in st
+    ]
