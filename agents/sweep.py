@@ -25,7 +25,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from fault_aircraft_env.evaluation import ray_init
+from fault_aircraft_env.evaluation import ray_each, ray_init
 
 from .training import TrainError
 
@@ -193,24 +193,20 @@ def run_sweep(
         max_retries=max_retries,
         runtime_env={"env_vars": {"OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}},
     )
-    refs = {task.remote(specs[k], str(log_dir), device, threads): k for k in todo}
     errors: list[str] = []
+
+    def finished(j: int, fetch) -> None:
+        k = todo[j]
+        spec = specs[k]
+        try:
+            done[k] = fetch()
+            report(f"done {spec.algo} seed {spec.seed}: {done[k]}")
+        except ray.exceptions.RayTaskError as exc:  # the run's own error, after its retries
+            errors.append(f"{spec.algo} seed {spec.seed}: {exc.cause!r}")
+            report(f"failed {spec.algo} seed {spec.seed}: {exc.cause!r}")
+
     try:
-        pending = list(refs)
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            k = refs[ready[0]]
-            spec = specs[k]
-            try:
-                done[k] = ray.get(ready[0])
-                report(f"done {spec.algo} seed {spec.seed}: {done[k]}")
-            except ray.exceptions.RayTaskError as exc:  # the run's own error, after its retries
-                errors.append(f"{spec.algo} seed {spec.seed}: {exc.cause!r}")
-                report(f"failed {spec.algo} seed {spec.seed}: {exc.cause!r}")
-    except KeyboardInterrupt:
-        for ref in refs:
-            ray.cancel(ref, force=True)
-        raise
+        ray_each([task.remote(specs[k], str(log_dir), device, threads) for k in todo], finished)
     finally:
         if started_here:
             ray.shutdown()

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 
 from .loading import ALGOS
-from .train_cli import _int_at_least
+from .train_cli import HelpFormatter, _int_at_least, add_run_arguments, parse_env_kwargs
 
 __all__ = ["build_parser", "main"]
 
@@ -23,20 +22,11 @@ def build_parser() -> argparse.ArgumentParser:
         "'ray start --head' on one machine, 'ray start --address HEAD:6379' on the others, then "
         "'python sweep.py --address HEAD:6379 ...' with --log-dir on storage every node can write. "
         "Ctrl-C cancels every run.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=HelpFormatter,
     )
     ap.add_argument("--algo", required=True, help=f"comma-separated, from {', '.join(ALGOS)}")
     ap.add_argument("--seeds", default="0-4", help="seeds and ranges, e.g. 0-4 or 0,2,5-7")
-    ap.add_argument("--total-timesteps", type=_int_at_least(1), default=None, help="default: each YAML's")
-    ap.add_argument("--n-envs", type=_int_at_least(1), default=None, help="default: each YAML's")
-    ap.add_argument("--env-kwargs", default=None, help="JSON object of FaultAircraftEnv settings")
-    ap.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE", help="overrides, every algorithm")
-    ap.add_argument("--residual", default=None, choices=["lqr", "sdre"])
-    ap.add_argument("--residual-scale", type=float, default=None)
-    ap.add_argument("--eval-freq", type=_int_at_least(1), default=50_000)
-    ap.add_argument("--eval-scenarios", type=_int_at_least(1), default=10)
-    ap.add_argument("--checkpoint-freq", type=_int_at_least(0), default=0)
-    ap.add_argument("--log-dir", default="runs", help="folder of the run folders (shared storage on a cluster)")
+    add_run_arguments(ap)
     ap.add_argument("--address", default=None, help="Ray cluster to join (default: RAY_ADDRESS, else local)")
     ap.add_argument("--cpus-per-run", type=float, default=1.0, help="CPUs Ray reserves for each run")
     ap.add_argument("--gpus-per-run", type=float, default=0.0, help="GPUs Ray reserves for each run (cuda if > 0)")
@@ -63,11 +53,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         seeds = parse_seeds(args.seeds)
         if any(s >= EVAL_SEED_MIN for s in seeds):
             raise TrainError(f"--seeds {args.seeds!r}: training seeds must lie below {EVAL_SEED_MIN}")
-        env_kwargs = None
-        if args.env_kwargs is not None:
-            env_kwargs = json.loads(args.env_kwargs)
-            if not isinstance(env_kwargs, dict):
-                raise TrainError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+        env_kwargs = parse_env_kwargs(args.env_kwargs)
+        if env_kwargs is not None:
             TaskConfig.from_kwargs(env_kwargs)
         overrides = parse_overrides(args.hyperparams)
         for a in algos:  # every run's hyperparameters are checked before the first one starts

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 from .loading import ALGOS
 
-__all__ = ["build_parser", "main"]
+__all__ = ["add_run_arguments", "build_parser", "main", "parse_env_kwargs"]
 
 
 def _int_at_least(minimum: int):
@@ -28,23 +28,21 @@ def _int_at_least(minimum: int):
     return parse
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog="train.py",
-        description="Train an SB3 agent on FaultAircraft-v0. Each run gets its own folder "
-        "LOG_DIR/ALGO_DATE-TIME_sSEED with model.zip, normalization.json, config.json (command, seed, "
-        "settings, versions), best/ (best on the validation suite), eval.csv and TensorBoard logs.",
-        epilog="Step counts and batched envs default to agents/hyperparams/ALGO.yml: sac and tqc 100k steps "
-        "with 1 env, ppo 10M with 64, td3 and ddpg 100k with 1, a2c as its file says. Ctrl-C or SIGTERM saves "
-        "a final checkpoint (exit 130 or 143). Load only models you trust: an SB3 model.zip can hold pickled "
-        "objects, and unpickling runs code.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
-    ap.add_argument("--algo", required=True, choices=ALGOS, help="the SB3 (or sb3-contrib) algorithm")
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows each default, unless the help already says it or there is none (None)."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if action.default is None or action.default is False or "default" in text:
+            return text
+        return super()._get_help_string(action)
+
+
+def add_run_arguments(ap: argparse.ArgumentParser) -> None:
+    """The arguments that define a run, shared by train.py and sweep.py."""
     ap.add_argument(
         "--total-timesteps", type=_int_at_least(1), default=None, help="env steps (default: the YAML n_timesteps)"
     )
-    ap.add_argument("--seed", type=int, default=0, help="training seed, in [0, 1e9) (evaluation seeds are above)")
     ap.add_argument("--n-envs", type=_int_at_least(1), default=None, help="batched envs (default: the YAML n_envs)")
     ap.add_argument(
         "--env-kwargs",
@@ -53,9 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
         "defaults, or the resumed run's own)",
     )
     ap.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE", help="override YAML hyperparameters")
-    ap.add_argument("--device", default="cpu", help="torch device (cpu, cuda, auto)")
-    ap.add_argument("--log-dir", default="runs", help="folder that receives the run folder")
-    ap.add_argument("--resume", default=None, help="model.zip (or its folder) to continue, with its run's settings")
+    ap.add_argument("--log-dir", default="runs", help="folder that receives the run folders")
     ap.add_argument("--residual", default=None, choices=["lqr", "sdre"], help="learn a correction to this controller")
     ap.add_argument(
         "--residual-scale", type=float, default=None, help="scale of the correction, in (0, 1] (default 0.1)"
@@ -67,6 +63,38 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--checkpoint-freq", type=_int_at_least(0), default=0, help="env steps between checkpoints (0: none)"
     )
+
+
+def parse_env_kwargs(text: str | None) -> dict | None:
+    """--env-kwargs: None, or a JSON object (ValueError naming the problem otherwise)."""
+    if text is None:
+        return None
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--env-kwargs is not valid JSON: {exc}") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"--env-kwargs must be a JSON object, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="train.py",
+        description="Train an SB3 agent on FaultAircraft-v0. Each run gets its own folder "
+        "LOG_DIR/ALGO_DATE-TIME_sSEED with model.zip, normalization.json, config.json (command, seed, "
+        "settings, versions), best/ (best on the validation suite), eval.csv and TensorBoard logs.",
+        epilog="Step counts and batched envs default to agents/hyperparams/ALGO.yml: sac and tqc 100k steps "
+        "with 1 env, ppo 10M with 64, td3 and ddpg 100k with 1, a2c as its file says. Ctrl-C or SIGTERM saves "
+        "a final checkpoint (exit 130 or 143). Load only models you trust: an SB3 model.zip can hold pickled "
+        "objects, and unpickling runs code.",
+        formatter_class=HelpFormatter,
+    )
+    ap.add_argument("--algo", required=True, choices=ALGOS, help="the SB3 (or sb3-contrib) algorithm")
+    ap.add_argument("--seed", type=int, default=0, help="training seed, in [0, 1e9) (evaluation seeds are above)")
+    add_run_arguments(ap)
+    ap.add_argument("--device", default="cpu", help="torch device (cpu, cuda, auto)")
+    ap.add_argument("--resume", default=None, help="model.zip (or its folder) to continue, with its run's settings")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar (there is none off a terminal)")
     ap.add_argument("-v", "--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2), and validation lines")
     return ap
@@ -75,16 +103,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
-    env_kwargs = None
-    if args.env_kwargs is not None:
-        try:
-            env_kwargs = json.loads(args.env_kwargs)
-        except json.JSONDecodeError as exc:
-            print(f"train.py: error: --env-kwargs is not valid JSON: {exc}", file=sys.stderr)
-            return 2
-        if not isinstance(env_kwargs, dict):
-            print(f"train.py: error: --env-kwargs must be a JSON object, got {args.env_kwargs!r}", file=sys.stderr)
-            return 2
+    try:
+        env_kwargs = parse_env_kwargs(args.env_kwargs)
+    except ValueError as exc:
+        print(f"train.py: error: {exc}", file=sys.stderr)
+        return 2
     from .training import Interrupted, TrainError, parse_overrides, train
 
     try:

@@ -451,6 +451,23 @@ def ray_init(address: str | None) -> bool:
     return True
 
 
+def ray_each(refs: Sequence[Any], handle: Callable[[int, Callable[[], Any]], None]) -> None:
+    """Call ``handle(k, fetch)`` as each Ray task of ``refs`` finishes, ``k`` its position and
+    ``fetch()`` its result (raising its error); Ctrl-C cancels every task, running ones too."""
+    import ray
+
+    index = {ref: k for k, ref in enumerate(refs)}
+    pending = list(refs)
+    try:
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            handle(index[ready[0]], lambda ref=ready[0]: ray.get(ref))
+    except KeyboardInterrupt:
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        raise
+
+
 def _run_on_ray(fn, units, tasks, collect, address: str | None) -> None:
     """Run the units as Ray tasks (one CPU each; retried if their worker dies), collecting each
     as it finishes; Ctrl-C cancels them all. Starts and stops a local Ray unless one is running."""
@@ -462,17 +479,7 @@ def _run_on_ray(fn, units, tasks, collect, address: str | None) -> None:
             num_cpus=1, max_retries=2, runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}}
         )
         refs = [remote.remote(fn, task) for task in tasks]
-        index = {ref: k for k, ref in enumerate(refs)}
-        pending = list(refs)
-        try:
-            while pending:
-                ready, pending = ray.wait(pending, num_returns=1)
-                k = index[ready[0]]
-                collect(units[k], ray.get(ready[0]))
-        except KeyboardInterrupt:
-            for ref in refs:
-                ray.cancel(ref, force=True)
-            raise
+        ray_each(refs, lambda k, fetch: collect(units[k], fetch()))
     finally:
         if started:
             ray.shutdown()

@@ -240,7 +240,8 @@ def test_resume_continues_the_step_count(tmp_path):
 
 
 @pytest.mark.slow
-def test_ctrl_c_saves_a_final_checkpoint(tmp_path):
+@pytest.mark.parametrize(("signame", "code"), [("SIGINT", 130), ("SIGTERM", 143)])
+def test_ctrl_c_or_sigterm_saves_a_final_checkpoint(tmp_path, signame, code):
     import signal
     import subprocess
     import sys
@@ -257,9 +258,9 @@ def test_ctrl_c_saves_a_final_checkpoint(tmp_path):
     while not list(tmp_path.glob("*/tb/*/events*")) and time.time() < deadline:  # learning has begun
         time.sleep(0.5)
     time.sleep(2.0)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(getattr(signal, signame))
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    assert proc.returncode == code, err
     (run,) = list(tmp_path.iterdir())
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["interrupted"] is True and cfg["timesteps_done"] > 0
@@ -311,32 +312,6 @@ def test_an_agent_is_scored_on_a_suite_with_other_flight_conditions(tmp_path):
     assert diff["detection"] == {"trained": "delayed", "evaluated": "instant"}
     assert diff["ideal_actuators"] == {"trained": False, "evaluated": True}
     assert diff["episode_s"] == {"trained": 10.0, "evaluated": 110.0}
-
-
-@pytest.mark.slow
-def test_sigterm_saves_a_final_checkpoint(tmp_path):
-    import signal
-    import subprocess
-    import sys
-    import time
-    from pathlib import Path
-
-    root = Path(__file__).parents[1]
-    proc = subprocess.Popen(
-        [sys.executable, str(root / "train.py"), *_train_args("ppo", 100_000_000, 4, tmp_path)],
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    deadline = time.time() + 120
-    while not list(tmp_path.glob("*/tb/*/events*")) and time.time() < deadline:
-        time.sleep(0.5)
-    time.sleep(1.0)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 143, err
-    (run,) = list(tmp_path.iterdir())
-    cfg = json.loads((run / "config.json").read_text())
-    assert cfg["interrupted"] is True and cfg["timesteps_done"] > 0 and (run / "model.zip").is_file()
 
 
 @pytest.mark.slow
