@@ -84,10 +84,15 @@ def riccati(A, B, Q, R, P0=None, rtol: float = 1e-12, max_iter: int = 8):
         for _ in range(max_iter):
             K = np.linalg.solve(R, B.T @ P)
             Ak = A - B @ K
-            if P is P0 and np.max(np.linalg.eigvals(Ak).real) >= 0.0:
-                break  # K(P0) does not stabilise the new A: no Newton start
             P_new = scipy.linalg.solve_continuous_lyapunov(Ak.T, -(Q + K.T @ R @ K))
             P_new = 0.5 * (P_new + P_new.T)
+            if P is P0:
+                # with Q + K'RK > 0 the solution is positive definite exactly when A - B K is
+                # Hurwitz (Lyapunov): a Cholesky factor is the stability test of the start
+                try:
+                    np.linalg.cholesky(P_new)
+                except np.linalg.LinAlgError:
+                    break  # K(P0) does not stabilise the new A: no Newton start
             done = np.linalg.norm(P_new - P) <= math.sqrt(rtol) * np.linalg.norm(P_new)
             P = P_new
             if done:
