@@ -126,13 +126,23 @@ class AgentPolicy:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(observation, dtype=np.float32)
+        if self.base is None:
+            return self.model.predict(
+                self.normalize(obs), state=state, episode_start=episode_start, deterministic=deterministic
+            )
+        single = obs.ndim == 1
+        batch = obs.reshape(1, -1) if single else obs
+        b, _ = self.base.predict(batch, episode_start=episode_start)
+        seen = batch
+        if self.model.observation_space.shape[0] > batch.shape[1]:  # agents that see the base's action and state
+            from .residual import augmented_observation
+
+            seen = augmented_observation(batch, b, self.base)
         a, state = self.model.predict(
-            self.normalize(obs), state=state, episode_start=episode_start, deterministic=deterministic
+            self.normalize(seen), state=state, episode_start=episode_start, deterministic=True
         )
-        if self.base is not None:
-            b, _ = self.base.predict(obs, episode_start=episode_start)
-            a = np.clip(b + self.residual_scale * a, -1.0, 1.0).astype(np.float32)
-        return a, state
+        a = np.clip(b + self.residual_scale * a, -1.0, 1.0).astype(np.float32)
+        return (a[0] if single else a), state
 
 
 _MODELS: dict[tuple[str, float, str], Any] = {}  # (path, mtime, algo) -> model, per process
@@ -205,7 +215,13 @@ def _check_env(path: Path, cfg: dict[str, Any] | None, model, env) -> None:
 
     config, _ = env_setup(env)
     shape = getattr(model.observation_space, "shape", None)
-    if shape != (len_obs := env_obs_len(env),):
+    len_obs = env_obs_len(env)
+    allowed = {(len_obs,)}
+    if cfg and cfg.get("residual"):  # a residual agent may also see its base's action and state
+        from .residual import RESIDUAL_EXTRA
+
+        allowed.add((len_obs + RESIDUAL_EXTRA,))
+    if shape not in allowed:
         raise PolicyError(f"model {str(path)!r} expects observations of shape {shape}; this env gives ({len_obs},)")
     if cfg:
         trained = cfg.get("env_kwargs", {})

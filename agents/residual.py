@@ -1,7 +1,9 @@
 """Residual RL on top of a classical controller.
 
-The env sees ``clip(base(obs) + scale * agent(obs), -1, 1)``: the agent learns only a
-correction to a safe controller (``lqr`` or ``sdre``). Done naively this makes the
+The env sees ``clip(base(obs) + scale * agent(obs'), -1, 1)``: the agent learns only a
+correction to a safe controller (``lqr`` or ``sdre``), from an observation obs' that adds
+what it needs to correct it: the base's action and the base's own state (its integrators,
+and whether it has switched to its post-failure design). Done naively this makes the
 controller worse before it learns anything: exploration noise and a randomly
 initialised output layer push the correction away from zero. So:
 
@@ -17,43 +19,70 @@ from typing import Any
 
 import numpy as np
 import torch
+from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from baselines import make_policy
+from baselines.base import ClassicalPolicy
+from fault_aircraft_env.task import OBS_CLIP
 
-__all__ = ["ResidualVecEnv", "zero_init_output"]
+__all__ = ["RESIDUAL_EXTRA", "ResidualVecEnv", "augmented_observation", "zero_init_output"]
+
+
+RESIDUAL_EXTRA = 6 + ClassicalPolicy.N_CONTROLLER_STATE  # base action, then the base's own state
+
+
+def augmented_observation(obs: np.ndarray, base_action: np.ndarray, base) -> np.ndarray:
+    """What a residual agent sees: the env's observation, the base controller's action for it,
+    and the base's state that the observation lacks (``ClassicalPolicy.controller_state``:
+    its integrators and whether it has switched to the post-failure design)."""
+    return np.concatenate([obs, base_action, base.controller_state()], axis=1).astype(np.float32)
 
 
 class ResidualVecEnv(VecEnvWrapper):
     """Adds the agent's scaled action to the base controller's. Wrap it directly around
-    the raw env (below VecNormalize), so the base controller reads raw observations."""
+    the raw env (below VecNormalize), so the base controller reads raw observations.
+
+    The agent observes :func:`augmented_observation` (``N_OBS + RESIDUAL_EXTRA`` entries). The
+    base acts once per step on the raw observation, as it would alone, so an agent whose
+    output is zero flies exactly as the base. A finished episode's ``terminal_observation``
+    carries the base action and state of the step before (the base is already reset for the
+    next episode); SB3 uses it only to bootstrap values at the time limit.
+    """
 
     def __init__(self, venv, base: str, scale: float):
-        super().__init__(venv)
         if not 0.0 < scale <= 1.0:
             raise ValueError(f"residual scale = {scale!r} must be in (0, 1]")
+        space = venv.observation_space
+        n = space.shape[0] + RESIDUAL_EXTRA
+        obs_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (n,), np.float32)
+        super().__init__(venv, observation_space=obs_space)
         self.base_name = base
         self.base = make_policy(base, venv)
         self.scale = float(scale)
-        self._obs: np.ndarray | None = None
-        self._starts = np.ones(self.num_envs, dtype=bool)
+        self._base_action: np.ndarray | None = None
+        self._extra: np.ndarray | None = None
+
+    def _observe(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        self._base_action, _ = self.base.predict(obs, episode_start=starts)
+        out = augmented_observation(obs, self._base_action, self.base)
+        self._extra = out[:, obs.shape[1] :].copy()
+        return out
 
     def reset(self) -> np.ndarray:
-        self._obs = self.venv.reset()
-        self._starts[:] = True
-        return self._obs
+        return self._observe(self.venv.reset(), np.ones(self.num_envs, dtype=bool))
 
     def step_async(self, actions: np.ndarray) -> None:
-        base, _ = self.base.predict(self._obs, episode_start=self._starts)
-        self._starts[:] = False
-        a = np.clip(base + self.scale * np.clip(np.asarray(actions, dtype=np.float32), -1, 1), -1, 1)
+        a = np.clip(self._base_action + self.scale * np.clip(np.asarray(actions, dtype=np.float32), -1, 1), -1, 1)
         self.venv.step_async(a.astype(np.float32))
 
     def step_wait(self):
         obs, rewards, dones, infos = self.venv.step_wait()
-        self._obs = obs
-        self._starts = dones.copy()
-        return obs, rewards, dones, infos
+        before = self._extra
+        out = self._observe(obs, dones)
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = np.concatenate([infos[i]["terminal_observation"], before[i]])
+        return out, rewards, dones, infos
 
 
 def zero_init_output(model: Any, log_std: float = -3.0) -> None:

@@ -242,6 +242,23 @@ class ClassicalPolicy:
             ctx.t += self.dt
         return (actions[0] if single else actions), state
 
+    #: entries of :meth:`controller_state`: error integrators as fractions of their limits
+    #: (altitude, airspeed, heading; 0 for policies without integrators), then 1 once the
+    #: policy has switched to its post-failure design (after the detection signal)
+    N_CONTROLLER_STATE = 4
+
+    def controller_state(self) -> np.ndarray:
+        """What the policy remembers that the observation lacks, per env, (n, 4) in [-1, 1]:
+        a residual agent learning a correction to this policy sees it (``agents.residual``)."""
+        out = np.zeros((len(self._ctx), self.N_CONTROLLER_STATE), dtype=np.float32)
+        out[:, :3] = self._integrators()
+        out[:, 3] = [c is not None and c.t_detect is not None for c in self._ctx]
+        return out
+
+    def _integrators(self) -> np.ndarray:
+        """The error integrators as fractions of their limits, (n, 3); none by default."""
+        return np.zeros((len(self._ctx), 3))
+
     def command_batch(self, D: DecodedBatch) -> np.ndarray:
         """Effector commands (n, 6) for the batch; by default :meth:`command` env by env.
         Policies whose law is the same matrix arithmetic for every env override it."""

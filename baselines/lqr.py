@@ -245,6 +245,9 @@ class LQRPolicy(ClassicalPolicy):
         post.x[8] = 0.0  # heading is tracked as an error
         self._use(ctx, self._design(post, healthy))
 
+    def _integrators(self) -> np.ndarray:
+        return np.divide(self._z, self._lim, out=np.zeros_like(self._z), where=self._lim > 0)
+
     def command_batch(self, D) -> np.ndarray:
         """The gain matrices times the batch of states: cmd = u0 - K [dx, u_act - u0, z]."""
         dx = D.x[:, list(_RIGID)] - self._x0

@@ -178,6 +178,13 @@ class SDREPolicy(ClassicalPolicy):
             diag["sdre"] = f"no post-failure trim ({exc}); regulating about the pre-failure trim"
         self._target(ctx, post, healthy)
 
+    def _integrators(self) -> np.ndarray:
+        out = np.zeros((len(self._ctx), 3))
+        for i, ctx in enumerate(self._ctx):
+            if ctx is not None and "z" in ctx.extra:
+                out[i] = ctx.extra["z"] / (self.integrator_limit * ctx.extra["allowed"]["integral"])
+        return out
+
     def _augmented(
         self, A_x: np.ndarray, e: dict, side_roll: np.ndarray | None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -125,6 +125,13 @@ def test_untrained_residual_agent_equals_its_base_controller(tmp_path):
     base = [e["score"] for e in pol["lqr"]["episodes"]]
     agent = [e["score"] for e in pol[str(run / "model.zip")]["episodes"]]
     assert agent == base  # zero-initialised output: exactly the base controller
+    from stable_baselines3 import SAC
+
+    from agents.residual import RESIDUAL_EXTRA
+    from fault_aircraft_env.task import N_OBS
+
+    # it sees the base's action and state beside the observation
+    assert SAC.load(run / "model.zip").observation_space.shape == (N_OBS + RESIDUAL_EXTRA,)
 
 
 def test_zero_init_gives_exactly_zero_deterministic_output():
@@ -333,3 +340,26 @@ def test_rl_zoo3_trains_the_env(tmp_path, conf):
     assert out.returncode == 0, out.stderr[-2000:]
     (model,) = tmp_path.glob("ppo/FaultAircraft-v0_1/FaultAircraft-v0.zip")
     assert model.stat().st_size > 0
+
+
+def test_the_base_controllers_state_is_what_a_residual_agent_sees():
+    """LQR's integrators as fractions of their limits, and its switch at detection."""
+    from baselines import make_policy
+    from fault_aircraft_env.env import FaultAircraftEnv
+
+    env = FaultAircraftEnv(detection="instant")
+    pol = make_policy("lqr", env)
+    obs, _ = env.reset(seed=0, options={"failure": {"type": "engine_out", "engine": 1, "onset_s": 1.0}})
+    states = []
+    start = True
+    for _ in range(60):
+        a, _ = pol.predict(obs, episode_start=np.array([start]))
+        start = False
+        states.append(pol.controller_state()[0].copy())
+        obs, *_ = env.step(a)
+    states = np.array(states)
+    assert states.shape == (60, 4) and np.all(np.abs(states) <= 1.0)
+    assert states[:19, 3].max() == 0.0 and states[21:, 3].min() == 1.0  # switched at detection, t = 1 s
+    z = pol._z[0] / pol._lim[0]  # the integrators, scaled by the anti-windup limits
+    np.testing.assert_allclose(pol.controller_state()[0, :3], z, rtol=1e-6)
+    assert np.any(np.abs(states[:, :3]) > 0)
