@@ -47,10 +47,13 @@ class RunSpec:
     eval_freq: int = 50_000
     eval_scenarios: int = 10
     checkpoint_freq: int = 0
+    task: str | None = None
 
     def argv(self) -> list[str]:
         """The train.py arguments of this run, as recorded in its config's command."""
         out = ["--algo", self.algo, "--seed", str(self.seed)]
+        if self.task is not None:
+            out += ["--task", self.task]
         if self.total_timesteps is not None:
             out += ["--total-timesteps", str(self.total_timesteps)]
         if self.n_envs is not None:
@@ -91,15 +94,20 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def _matches(cfg: dict[str, Any], spec: RunSpec) -> bool:
+    from fault_aircraft_env.suites import TASKS
+
     from .training import load_hyperparams
 
     want_steps = spec.total_timesteps or int(load_hyperparams(spec.algo)["n_timesteps"])
     yaml_env = dict(load_hyperparams(spec.algo).get("env_kwargs", {}) or {})
+    task = spec.task or "default"
+    env = json.loads(json.dumps(TASKS[task] | yaml_env | dict(spec.env_kwargs or {})))  # as config.json holds it
     return (
         cfg.get("algo") == spec.algo
         and cfg.get("seed") == spec.seed
+        and (cfg.get("task") or "default") == task
         and cfg.get("total_timesteps") == want_steps
-        and cfg.get("env_kwargs", {}) == yaml_env | dict(spec.env_kwargs or {})
+        and cfg.get("env_kwargs", {}) == env
         and (cfg.get("residual") or None) == spec.residual
         and cfg.get("hyperparams") == load_hyperparams(spec.algo, dict(spec.hyperparams or {}))
         and (spec.n_envs is None or cfg.get("n_envs") == spec.n_envs)
@@ -143,6 +151,7 @@ def _train_task(spec: RunSpec, log_dir: str, device: str, threads: int) -> str:
             spec.eval_freq,
             spec.eval_scenarios,
             spec.checkpoint_freq,
+            task=spec.task,
             argv=spec.argv(),
         )
     return str(run_dir)

@@ -72,6 +72,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 args.eval_freq,
                 args.eval_scenarios,
                 args.checkpoint_freq,
+                args.task,
             )
             for a in algos
             for s in seeds

@@ -41,6 +41,14 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     """The arguments that define a run, shared by train.py and sweep.py."""
     ap.add_argument(
+        "--task",
+        default=None,
+        choices=["default", "hard"],
+        help="the conditions episodes are drawn from: default (the env's defaults) or hard (as the hard suite: "
+        "turbulence light to severe, sensor noise and bias, jams of every surface, partial and combined failures, "
+        "1500-8000 m, Mach 0.35-0.65, 90 s), from training seeds only; --env-kwargs go on top (default: default)",
+    )
+    ap.add_argument(
         "--total-timesteps", type=_int_at_least(1), default=None, help="env steps (default: the YAML n_timesteps)"
     )
     ap.add_argument("--n-envs", type=_int_at_least(1), default=None, help="batched envs (default: the YAML n_envs)")
@@ -126,6 +134,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.eval_freq,
             args.eval_scenarios,
             args.checkpoint_freq,
+            task=args.task,
             progress_bar=not args.no_progress and sys.stderr.isatty(),
             argv=list(sys.argv[1:] if argv is None else argv),
             verbose=args.verbose,

@@ -20,6 +20,7 @@ import ast
 import copy
 import datetime as dt
 import inspect
+import json
 import math
 import platform
 import shlex
@@ -35,7 +36,7 @@ import yaml
 from baselines import PolicyError
 from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
-from fault_aircraft_env.suites import EVAL_SEED_MIN, load_suite
+from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, load_suite
 from fault_aircraft_env.task import TaskConfig
 
 from .loading import ALGOS, AgentPolicy, algo_class
@@ -237,7 +238,7 @@ class _LiveAgent:
 
 
 # run settings that --resume restores from the run's config.json; a contradicting value is refused
-_RESUMED = ("env_kwargs", "residual", "residual_scale", "normalize")
+_RESUMED = ("env_kwargs", "residual", "residual_scale", "normalize", "task")
 
 
 def _check_resume(path: str | None, algo: str) -> tuple[Path | None, dict[str, Any]]:
@@ -302,6 +303,7 @@ def train(
     eval_freq: int = 50_000,
     eval_scenarios: int = 10,
     checkpoint_freq: int = 0,
+    task: str | None = None,
     progress_bar: bool = False,
     argv: list[str] | None = None,
     verbose: int = 0,
@@ -333,7 +335,9 @@ def train(
     hyperparams = copy.deepcopy(hyperparams)
     hp = copy.deepcopy(load_hyperparams(algo, hyperparams))  # SB3 mutates policy_kwargs in place
     resume_path, resume_cfg = _check_resume(resume, algo)
-    settings = {"env_kwargs": env_kwargs, "residual": residual, "residual_scale": residual_scale}
+    if task is not None and task not in TASKS:
+        raise TrainError(f"--task {task!r}: allowed {', '.join(TASKS)}")
+    settings = {"env_kwargs": env_kwargs, "residual": residual, "residual_scale": residual_scale, "task": task}
     if resume_path is not None:
         settings = _resumed_settings(resume_cfg, settings | {"normalize": None}, resume_path)
         if "normalize" in resume_cfg:
@@ -341,7 +345,9 @@ def train(
     # the algorithm's own env settings (its YAML's env_kwargs, as in rl-zoo), under the command line's;
     # a resumed run keeps exactly the settings it recorded
     yaml_env = dict(hp.pop("env_kwargs", None) or {})
-    env_kwargs = (yaml_env if resume_path is None else {}) | dict(settings["env_kwargs"] or {})
+    task = settings["task"] or "default"
+    fresh = json.loads(json.dumps(TASKS[task])) | yaml_env  # the task, then the algorithm's own, as JSON keeps them
+    env_kwargs = (fresh if resume_path is None else {}) | dict(settings["env_kwargs"] or {})
     residual = settings["residual"]
     residual_scale = 0.1 if settings["residual_scale"] is None else settings["residual_scale"]
     TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
@@ -436,6 +442,7 @@ def train(
         "normalize": normalize,
         "residual": residual,
         "residual_scale": residual_scale if residual else None,
+        "task": task,
         "command": command,
         "package_version": __version__,
         "sb3_version": stable_baselines3.__version__,

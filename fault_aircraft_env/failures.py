@@ -31,6 +31,7 @@ __all__ = [
     "FailureError",
     "FailureSampler",
     "SurfaceJam",
+    "combined_second",
     "compile_failures",
     "engine_state",
     "failures_to_spec",
@@ -309,6 +310,25 @@ def jam_angle(fault, channel):
     return fault[_JAM0 + 2 * (channel - 2) + 1]
 
 
+COMBINED_RUDDER_DEG = (-3.0, 3.0)
+
+
+def combined_second(first: Mapping[str, Any], rng: np.random.Generator, ramp_s: float = 5.0) -> dict[str, Any]:
+    """The second failure of a combined pair, at the first one's onset: a rudder jam within
+    ``COMBINED_RUDDER_DEG`` after an engine loss, else a full loss of either engine (the rule
+    the hard suite was drawn with)."""
+    if first["type"] == "engine_out":
+        lo, hi = COMBINED_RUDDER_DEG
+        return {"type": "rudder_jam", "angle_deg": round(float(rng.uniform(lo, hi)), 4), "onset_s": first["onset_s"]}
+    return {
+        "type": "engine_out",
+        "engine": int(rng.integers(1, 3)),
+        "onset_s": first["onset_s"],
+        "ramp_s": ramp_s,
+        "thrust_remaining": 0.0,
+    }
+
+
 @dataclasses.dataclass(frozen=True)
 class FailureSampler:
     """Random failures drawn from a seeded generator (the env's ``np_random``).
@@ -321,6 +341,8 @@ class FailureSampler:
     thrust_remaining_range : (lo, hi) thrust left after an engine loss (0 = full loss).
     jam_range_deg : per surface, (lo, hi) of the jam angle; includes the thesis cases
         (rudder 2 deg, elevator 8 and 0 deg).
+    combined_probability : probability of a second failure at the same onset
+        (:func:`combined_second`).
     """
 
     types: tuple[str, ...] = ("engine_out", "rudder_jam", "elevator_jam")
@@ -328,6 +350,7 @@ class FailureSampler:
     onset_range_s: tuple[float, float] = (5.0, 15.0)
     engine_ramp_s: float = 5.0
     thrust_remaining_range: tuple[float, float] = (0.0, 0.0)
+    combined_probability: float = 0.0
     jam_range_deg: Mapping[str, tuple[float, float]] = dataclasses.field(
         default_factory=lambda: {
             "rudder": (-8.0, 8.0),
@@ -353,6 +376,8 @@ class FailureSampler:
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
             raise FailureError(f"onset_range_s {self.onset_range_s!r}: allowed is finite 0 <= lo <= hi (s)")
         _check_time("engine_ramp_s", self.engine_ramp_s)
+        if not 0.0 <= self.combined_probability <= 1.0:
+            raise FailureError(f"combined_probability {self.combined_probability!r}: allowed is a number in [0, 1]")
         lo, hi = self.thrust_remaining_range
         if not 0 <= lo <= hi <= 1:
             raise FailureError(f"thrust_remaining_range {self.thrust_remaining_range!r}: allowed is 0 <= lo <= hi <= 1")
@@ -360,19 +385,25 @@ class FailureSampler:
             if surf not in SURFACES or not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
                 raise FailureError(f"jam_range_deg[{surf!r}] = {(lo, hi)!r}: surfaces are {list(SURFACES)}, lo <= hi")
 
-    def sample(self, rng: np.random.Generator) -> dict[str, Any]:
-        """One failure spec (dict) drawn from ``rng``."""
+    def sample(self, rng: np.random.Generator) -> dict[str, Any] | list[dict[str, Any]]:
+        """One failure spec drawn from ``rng``: a dict, or with ``combined_probability`` a
+        list of two (the draw for the second happens only when that probability is above 0,
+        so other samplers keep their sequences)."""
         kind = self.types[int(rng.choice(len(self.types), p=self.probabilities))]
         onset = float(rng.uniform(*self.onset_range_s))
         if kind == "none":
             return {"type": "none"}
         if kind == "engine_out":
-            return {
+            first = {
                 "type": "engine_out",
                 "engine": int(rng.integers(1, 3)),
                 "onset_s": onset,
                 "ramp_s": self.engine_ramp_s,
                 "thrust_remaining": float(rng.uniform(*self.thrust_remaining_range)),
             }
-        lo, hi = self.jam_range_deg[kind[: -len("_jam")]]
-        return {"type": kind, "angle_deg": float(rng.uniform(lo, hi)), "onset_s": onset}
+        else:
+            lo, hi = self.jam_range_deg[kind[: -len("_jam")]]
+            first = {"type": kind, "angle_deg": float(rng.uniform(lo, hi)), "onset_s": onset}
+        if self.combined_probability > 0.0 and rng.uniform() < self.combined_probability:
+            return [first, combined_second(first, rng, self.engine_ramp_s)]
+        return first

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_write_json
-from .failures import FailureSampler, parse_failures
+from .failures import FailureSampler, combined_second, parse_failures
 from .params import default_params
 from .task import TaskConfig
 from .trim import FlightCondition, TrimError, recoverable_after, trim_normal
@@ -35,6 +35,7 @@ __all__ = [
     "EVAL_SEED_MIN",
     "SEED_LIMIT",
     "SUITE_NAMES",
+    "TASKS",
     "VALIDATION_SEED_MIN",
     "SuiteError",
     "build_suite",
@@ -176,44 +177,60 @@ def _default() -> dict[str, Any]:
     )
 
 
+# the hard conditions, one definition for the hard suite's generator and the hard training task
+HARD_FAILURES: dict[str, Any] = {
+    "failure_types": ("engine_out", "rudder_jam", "elevator_jam", "aileron_jam", "stabilizer_jam"),
+    "failure_probabilities": (0.3, 0.25, 0.25, 0.1, 0.1),
+    "onset_range_s": (5.0, 20.0),
+    "thrust_remaining_range": (0.0, 0.5),
+    "jam_range_deg": {
+        "rudder": (-8.0, 8.0),
+        "elevator": (-5.0, 15.0),
+        "aileron": (-8.0, 8.0),
+        "stabilizer": (-4.0, 2.0),
+    },
+}
+HARD_TURBULENCE = ("light", "moderate", "severe")
+HARD_SENSORS = {"sensor_noise": 0.01, "sensor_bias": 0.005}
+HARD_COMBINED_PROBABILITY = 0.3
+HARD_START = {"altitude_range_m": (1500.0, 8000.0), "mach_range": (0.35, 0.65), "heading_range_deg": (0.0, 360.0)}
+HARD_EPISODE_S = 90.0
+
+#: named training tasks (``train.py --task``): env settings that draw episodes as a suite's
+#: scenarios are drawn, from the training seeds only
+TASKS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "hard": {
+        **HARD_FAILURES,
+        **HARD_START,
+        **HARD_SENSORS,
+        "turbulence": HARD_TURBULENCE,
+        "combined_probability": HARD_COMBINED_PROBABILITY,
+        "episode_s": HARD_EPISODE_S,
+    },
+}
+
+
 def _hard() -> dict[str, Any]:
+    f = HARD_FAILURES
     sampler = FailureSampler(
-        types=("engine_out", "rudder_jam", "elevator_jam", "aileron_jam", "stabilizer_jam"),
-        probabilities=(0.3, 0.25, 0.25, 0.1, 0.1),
-        onset_range_s=(5.0, 20.0),
-        thrust_remaining_range=(0.0, 0.5),
-        jam_range_deg={
-            "rudder": (-8.0, 8.0),
-            "elevator": (-5.0, 15.0),
-            "aileron": (-8.0, 8.0),
-            "stabilizer": (-4.0, 2.0),
-        },
+        types=f["failure_types"],
+        probabilities=f["failure_probabilities"],
+        onset_range_s=f["onset_range_s"],
+        thrust_remaining_range=f["thrust_remaining_range"],
+        jam_range_deg=f["jam_range_deg"],
     )
 
     def extra(rng, failure):
-        overrides: dict[str, Any] = {
-            "turbulence": ("light", "moderate", "severe")[int(rng.integers(0, 3))],
-            "sensor_noise": 0.01,
-            "sensor_bias": 0.005,
-        }
-        if rng.uniform() < 0.3:  # combined: an engine loss plus a surface jam
-            if failure["type"] == "engine_out":
-                second = {
-                    "type": "rudder_jam",
-                    "angle_deg": round(float(rng.uniform(-3, 3)), 4),
-                    "onset_s": failure["onset_s"],
-                }
-            else:
-                second = {
-                    "type": "engine_out",
-                    "engine": int(rng.integers(1, 3)),
-                    "onset_s": failure["onset_s"],
-                    "ramp_s": 5.0,
-                    "thrust_remaining": 0.0,
-                }
-            failure = [failure, second]
+        overrides: dict[str, Any] = {"turbulence": HARD_TURBULENCE[int(rng.integers(0, 3))], **HARD_SENSORS}
+        if rng.uniform() < HARD_COMBINED_PROBABILITY:  # combined: an engine loss plus a surface jam
+            failure = [failure, combined_second(failure, rng, 5.0)]
         return failure, overrides
 
+    start = {
+        k.replace("_range_m", "_m").replace("_range_deg", "_deg").replace("_range", ""): v
+        for k, v in HARD_START.items()
+    }
     return _drawn(
         "hard",
         2,  # v2: partial engine losses trimmed at the throttle limit (17 labels now recoverable), no windmilling
@@ -223,9 +240,9 @@ def _hard() -> dict[str, Any]:
         "100 scenarios with Dryden turbulence (light to severe), sensor noise and bias, larger jams of all four "
         "surfaces, partial thrust losses, 30 % combined engine-plus-surface failures, 1500-8000 m, "
         "Mach 0.35-0.65; 90 s episodes.",
-        {"episode_s": 90.0},
+        {"episode_s": HARD_EPISODE_S},
         sampler,
-        {"altitude_m": (1500.0, 8000.0), "mach": (0.35, 0.65), "heading_deg": (0.0, 360.0)},
+        start,
         extra,
     )
 

@@ -411,6 +411,10 @@ class TaskConfig:
         Failure onset drawn uniformly, s, finite, >= 0.
     engine_ramp_s : float, default 5.0
         Spool-down time of an engine loss, s (thesis: 5 s); 0 is a step.
+    combined_probability : float, default 0.0
+        Probability that a drawn failure comes with a second one at the same onset: an
+        engine loss with a rudder jam within +-3 deg, or a surface jam with a full loss of
+        either engine (as the hard suite draws them).
     thrust_remaining_range : (float, float), default (0, 0)
         Thrust left after an engine loss, fraction in [0, 1], drawn uniformly; 0 is a full
         loss (the engine windmills), above 0 a partial one (it keeps running, no windmilling).
@@ -423,8 +427,9 @@ class TaskConfig:
         at onset, or never.
     detection_delay_s : float, default 0.5
         Detection delay, s, >= 0.
-    turbulence : {None, "light", "moderate", "severe"}, default None
-        Dryden turbulence (MIL-F-8785C intensities 1.5, 3 and 6 m/s).
+    turbulence : {None, "light", "moderate", "severe"} or a sequence of them, default None
+        Dryden turbulence (MIL-F-8785C intensities 1.5, 3 and 6 m/s); a sequence draws the
+        level of each episode uniformly from it.
     wind_ned_m_s : (float, float, float), default (0, 0, 0)
         Constant wind, north-east-down, m/s.
     sensor_noise : float, default 0.0
@@ -461,10 +466,11 @@ class TaskConfig:
     onset_range_s: tuple[float, float] = (5.0, 15.0)
     engine_ramp_s: float = 5.0
     thrust_remaining_range: tuple[float, float] = (0.0, 0.0)
+    combined_probability: float = 0.0
     jam_range_deg: Mapping[str, tuple[float, float]] | None = None
     detection: str = "delayed"
     detection_delay_s: float = 0.5
-    turbulence: str | None = None
+    turbulence: str | tuple[str, ...] | None = None
     wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     sensor_noise: float = 0.0
     sensor_bias: float = 0.0
@@ -508,10 +514,8 @@ class TaskConfig:
             if not _is_real(v):
                 allowed = "a number or None" if name in _OPTIONAL_NUMBER_FIELDS else "a number"
                 raise ValueError(f"{name} = {v!r} must be {allowed}, got {type(v).__name__}")
-        for name in ("aircraft", "turbulence"):
-            v = getattr(self, name)
-            if v is not None and not isinstance(v, str | Path):
-                raise ValueError(f"{name} = {v!r} must be a string or None")
+        if self.aircraft is not None and not isinstance(self.aircraft, str | Path):
+            raise ValueError(f"aircraft = {self.aircraft!r} must be a path or None")
         if not (math.isfinite(self.control_hz) and 1.0 <= self.control_hz <= 200.0):
             raise ValueError(f"control_hz = {self.control_hz!r} must be in [1, 200] Hz")
         if not (math.isfinite(self.substep_s) and 0 < self.substep_s <= 0.05):
@@ -542,8 +546,13 @@ class TaskConfig:
             raise ValueError(
                 "failure_types = () is empty: give at least one type, or ('none',) for flights without failures"
             )
-        if self.turbulence not in (None, "light", "moderate", "severe"):
-            raise ValueError(f"turbulence = {self.turbulence!r}: allowed None, 'light', 'moderate', 'severe'")
+        levels = self.turbulence_levels
+        if levels is not None and (not levels or any(v not in ("light", "moderate", "severe") for v in levels)):
+            raise ValueError(
+                f"turbulence = {self.turbulence!r}: allowed None, 'light', 'moderate', 'severe', or a list of them"
+            )
+        if not (_is_real(self.combined_probability) and 0.0 <= self.combined_probability <= 1.0):
+            raise ValueError(f"combined_probability = {self.combined_probability!r} must be a number in [0, 1]")
         for name in (
             "sensor_noise",
             "sensor_bias",
@@ -600,6 +609,16 @@ class TaskConfig:
         _check_envelope_start(self, params)
 
     @property
+    def turbulence_levels(self) -> tuple[str, ...] | None:
+        """The turbulence levels episodes draw from (one for a fixed level), or None."""
+        t = self.turbulence
+        if t is None:
+            return None
+        if isinstance(t, str):
+            return (t,)
+        return tuple(t) if isinstance(t, list | tuple) else (t,)
+
+    @property
     def n_substeps(self) -> int:
         return max(1, round(1.0 / (self.control_hz * self.substep_s)))
 
@@ -629,6 +648,7 @@ class TaskConfig:
             onset_range_s=tuple(self.onset_range_s),
             engine_ramp_s=self.engine_ramp_s,
             thrust_remaining_range=tuple(self.thrust_remaining_range),
+            combined_probability=float(self.combined_probability),
             **kw,
         )
 
@@ -661,6 +681,8 @@ _NUMBER_FIELDS = (
 _OPTIONAL_NUMBER_FIELDS = ("crash_penalty", "max_altitude_loss_m")
 
 _INITIAL_KEYS = {"altitude_m", "mach", "heading_deg"}
+MAX_START_ALPHA_DEG = 10.0  # drawn starts keep this margin to the stall (as the suites' do)
+_START_DRAWS = 100
 _OPTION_KEYS = {"failure", "initial"}
 
 
@@ -725,9 +747,12 @@ class FaultTask:
         self.recoverable = np.ones(n, dtype=bool)
         self.recoverable_reason: list[str] = [""] * n
         self._wind_mean = np.asarray(config.wind_ned_m_s, dtype=float)
-        self._turb = None
-        if config.turbulence is not None:
-            self._turb = DrydenTurbulence(config.turbulence, n, config.dt, self._nominal.condition.airspeed)
+        self._turb = None  # one filter bank per level; aircraft i flies level TURB_LEVEL[i]
+        self.TURB_LEVEL = np.zeros(n, dtype=np.int64)
+        levels = config.turbulence_levels
+        if levels is not None:
+            V = self._nominal.condition.airspeed
+            self._turb = [DrydenTurbulence(level, n, config.dt, V) for level in levels]
         self._noisy = config.sensor_noise > 0.0
 
     # -- reset ----------------------------------------------------------------------------
@@ -752,6 +777,7 @@ class FaultTask:
         "CODE",
         "steps",
         "recoverable",
+        "TURB_LEVEL",
     )
     _LISTS = ("trims", "failures", "failure_specs", "recoverable_reason")
 
@@ -767,7 +793,7 @@ class FaultTask:
         idx = [i for i, _, _ in items]
         arrays = {k: getattr(self, k)[idx].copy() for k in self._ARRAYS}
         lists = {k: [getattr(self, k)[i] for i in idx] for k in self._LISTS}
-        turb = None if self._turb is None else self._turb.state[idx].copy()
+        turb = None if self._turb is None else [t.state[idx].copy() for t in self._turb]
         gens = {id(g): g for g in [*(r for _, r, _ in items), *restore_rngs]}
         states = {k: g.bit_generator.state for k, g in gens.items()}
         try:
@@ -780,7 +806,8 @@ class FaultTask:
                 for i, item in zip(idx, v, strict=True):
                     getattr(self, k)[i] = item
             if turb is not None:
-                self._turb.state[idx] = turb
+                for t, st in zip(self._turb, turb, strict=True):
+                    t.state[idx] = st
             for k, g in gens.items():
                 g.bit_generator.state = states[k]
             raise
@@ -800,11 +827,28 @@ class FaultTask:
         bad = set(init) - _INITIAL_KEYS
         if bad:
             raise ValueError(f"unknown key(s) {sorted(bad)} in options['initial']; allowed: {sorted(_INITIAL_KEYS)}")
-        # draw every random number in a fixed order, whether or not an option overrides it
-        h = float(rng.uniform(*c.altitude_range_m))
-        mach = float(rng.uniform(*c.mach_range))
-        hdg = float(rng.uniform(*c.heading_range_deg))
+        # draw every random number in a fixed order, whether or not an option overrides it; a
+        # drawn start with no cruise trim near the stall is drawn again (as the suites' starts
+        # are), so wide ranges such as the hard task's work; given starts are checked below
+        given = "altitude_m" in init or "mach" in init
+        start_trim = None
+        for _ in range(_START_DRAWS):
+            h = float(rng.uniform(*c.altitude_range_m))
+            mach = float(rng.uniform(*c.mach_range))
+            hdg = float(rng.uniform(*c.heading_range_deg))
+            if given:
+                break
+            start_trim = self._cruise_trim(h, mach)
+            if start_trim is not None:
+                break
+        else:
+            raise ValueError(
+                f"no start drawn from altitude_range_m = {c.altitude_range_m} and mach_range = {c.mach_range} "
+                f"has a cruise trim with alpha <= {MAX_START_ALPHA_DEG} deg ({_START_DRAWS} draws)"
+            )
         drawn = self._sampler.sample(rng)
+        levels = c.turbulence_levels
+        level = int(rng.integers(len(levels))) if levels is not None and len(levels) > 1 else 0
         h = _number(init, "altitude_m", h, 100.0, 12000.0)
         mach = _number(init, "mach", mach, 0.2, 0.8)
         hdg = _number(init, "heading_deg", hdg, -360.0, 720.0)
@@ -818,11 +862,15 @@ class FaultTask:
                 f"outside the envelope ({self.params.V_min:.0f}, {self.params.V_max:.0f}) m/s"
             )
         try:
-            tr = trim_normal(self.params, cond, initial=self._nominal.values)
+            tr = start_trim or trim_normal(self.params, cond, initial=self._nominal.values)
         except TrimError as exc:
             raise ValueError(f"no cruise trim at h = {h:.0f} m, Mach {mach:.3f}: {exc}") from exc
+        if start_trim is not None:  # trimmed at psi = 0 while drawing; heading does not change a trim
+            tr = dataclasses.replace(tr, x=tr.x.copy(), condition=cond)
+            tr.x[X.psi] = cond.psi
         self.trims[i] = tr
         self.FAULT[i] = fault
+        self.TURB_LEVEL[i] = level
         self.failures[i] = failures
         self.failure_specs[i] = failures_to_spec(failures)
         self.X[i] = tr.x
@@ -853,7 +901,7 @@ class FaultTask:
         self.BIAS[i, O_FDI:] = 0.0
         self.NOISE[i] = 0.0
         if self._turb is not None:
-            self._turb.reset(i, rng)
+            self._turb[self.TURB_LEVEL[i]].reset(i, rng)
         self.WIND[i] = self._wind_mean
         self.recoverable[i], self.recoverable_reason[i] = recoverable_after(self.params, cond, failures, tr)
         if self._noisy:
@@ -881,7 +929,7 @@ class FaultTask:
         which = range(self.n) if active is None else np.flatnonzero(active)
         if self._turb is not None:
             for i in which:
-                g = self._turb.step_one(i, rngs[i])
+                g = self._turb[self.TURB_LEVEL[i]].step_one(i, rngs[i])
                 _body_to_ned(self.X[i], g, self.WIND[i])
                 self.WIND[i] += self._wind_mean
         if self._noisy:
@@ -925,6 +973,18 @@ class FaultTask:
         else:
             self.T[active] += self.config.dt
             self.steps[active] += 1
+
+    def _cruise_trim(self, h: float, mach: float) -> TrimResult | None:
+        """The cruise trim at a drawn start, or None if there is none within the envelope with
+        alpha <= ``MAX_START_ALPHA_DEG`` (the suites' margin to the stall)."""
+        cond = FlightCondition(altitude_m=h, mach=mach)
+        if not self.params.V_min < cond.airspeed < self.params.V_max:
+            return None
+        try:
+            tr = trim_normal(self.params, cond, initial=self._nominal.values)
+        except TrimError:
+            return None
+        return tr if tr.values["alpha"] <= math.radians(MAX_START_ALPHA_DEG) else None
 
     # -- information ----------------------------------------------------------------------
     def info_batch(self) -> dict[str, Any]:

@@ -363,3 +363,30 @@ def test_the_base_controllers_state_is_what_a_residual_agent_sees():
     z = pol._z[0] / pol._lim[0]  # the integrators, scaled by the anti-windup limits
     np.testing.assert_allclose(pol.controller_state()[0, :3], z, rtol=1e-6)
     assert np.any(np.abs(states[:, :3]) > 0)
+
+
+@pytest.mark.slow
+def test_the_hard_task_draws_as_the_hard_suite_and_is_recorded(tmp_path):
+    from fault_aircraft_env.suites import TASKS
+    from fault_aircraft_env.vector_env import FaultAircraftVectorEnv
+
+    args = _train_args("ppo", 256, 4, tmp_path, ["--task", "hard"])
+    at = args.index("--env-kwargs")
+    del args[at : at + 2]
+    assert train.main(args) == 0
+    (run,) = list(tmp_path.iterdir())
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["task"] == "hard" and cfg["env_kwargs"] == json.loads(json.dumps(TASKS["hard"]))
+    assert cfg["command"].startswith("python train.py --algo ppo --total-timesteps 256")
+    # what it draws: every turbulence level, combined and partial failures, the wide envelope
+    venv = FaultAircraftVectorEnv(200, **TASKS["hard"])
+    venv.reset(seed=0)
+    t = venv.task
+    levels = {t.config.turbulence_levels[k] for k in t.TURB_LEVEL}
+    assert levels == {"light", "moderate", "severe"} and t.config.episode_steps == 1800
+    combined = [fs for fs in t.failures if len(fs) == 2]
+    assert 0.2 < len(combined) / 200 < 0.4
+    kinds = {f.kind for fs in t.failures for f in fs}
+    assert kinds == {"engine_out", "rudder_jam", "elevator_jam", "aileron_jam", "stabilizer_jam"}
+    assert any(f.thrust_remaining > 0 for fs in t.failures for f in fs if f.kind == "engine_out")
+    assert t.REF[:, 0].min() < 2500 and t.REF[:, 0].max() > 7000
