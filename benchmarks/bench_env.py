@@ -1,9 +1,14 @@
 """Speed of the environment: ``python benchmarks/bench_env.py``.
 
 Steps/s and real-time factor (simulated s per wall s) for one env through
-``gymnasium.make`` and for the batched env at 64 and 1024 envs, at default settings,
-with zero actions (a = 0 holds the trim) so episodes run their full length and
-autoresets are included at their natural rate. Targets: 20k and 500k steps/s.
+``gymnasium.make`` and for the batched env at 64 and 1024 envs, at default settings and
+with moderate turbulence plus sensor noise, with zero actions (a = 0 holds the trim) so
+episodes run their full length and autoresets are included at their natural rate.
+
+The reference, measured in the same run: JSBSim's A320 stepped with ``fdm.run()`` and,
+per step, 4 property writes and 15 reads (what an env step needs), at JSBSim's default
+120 Hz. Targets (on 2 cores): one env 60k steps/s; 1024 envs 1.2M steps/s (10x JSBSim);
+turbulence and noise at most 1.3x slower than clean.
 """
 
 from __future__ import annotations
@@ -31,8 +36,8 @@ def single(steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def batched(n: int, steps: int) -> float:
-    envs = gym.make_vec("FaultAircraft-v0", num_envs=n)
+def batched(n: int, steps: int, **kwargs) -> float:
+    envs = gym.make_vec("FaultAircraft-v0", num_envs=n, **kwargs)
     envs.reset(seed=0)
     a = np.zeros((n, 6), np.float32)
     for _ in range(20):
@@ -43,15 +48,51 @@ def batched(n: int, steps: int) -> float:
     return n * steps / (time.perf_counter() - t0)
 
 
+def jsbsim_a320(steps: int) -> tuple[float, float]:
+    """JSBSim's A320: steps/s of fdm.run() with 4 property writes and 15 reads, and its dt."""
+    import jsbsim
+
+    fdm = jsbsim.FGFDMExec(None)
+    fdm.set_debug_level(0)
+    fdm.load_model("A320")
+    for prop, val in (("ic/h-sl-ft", 13000.0), ("ic/vc-kts", 250.0), ("ic/gamma-deg", 0.0)):
+        fdm.set_property_value(prop, val)
+    fdm.run_ic()
+    writes = ("fcs/elevator-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm", "fcs/throttle-cmd-norm")
+    reads = (
+        "position/h-sl-ft velocities/vc-kts attitude/phi-rad attitude/theta-rad attitude/psi-rad "
+        "velocities/p-rad_sec velocities/q-rad_sec velocities/r-rad_sec aero/alpha-rad aero/beta-rad "
+        "velocities/h-dot-fps accelerations/n-pilot-z-norm fcs/elevator-pos-rad fcs/aileron-pos-rad "
+        "fcs/rudder-pos-rad"
+    ).split()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        for w in writes:
+            fdm.set_property_value(w, 0.0)
+        fdm.run()
+        for r in reads:
+            fdm.get_property_value(r)
+    return steps / (time.perf_counter() - t0), fdm.get_delta_t()
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20_000, help="single-env steps")
     args = ap.parse_args(argv)
     dt = gym.make("FaultAircraft-v0").unwrapped.dt
-    out = {"single": single(args.steps), "batch64": batched(64, 2000), "batch1024": batched(1024, 300)}
+    rough = {"turbulence": "moderate", "sensor_noise": 0.01}
+    out = {
+        "single": single(args.steps),
+        "batch64": batched(64, 2000),
+        "batch1024": batched(1024, 300),
+        "batch1024_turb_noise": batched(1024, 300, **rough),
+    }
+    ref, ref_dt = jsbsim_a320(args.steps)
     for k, v in out.items():
-        print(f"{k:10s} {v:12,.0f} env-steps/s   real-time factor {v * dt:10,.0f}x")
-    return out
+        print(f"{k:22s} {v:12,.0f} env-steps/s   real-time factor {v * dt:10,.0f}x   {v / ref:5.2f}x JSBSim")
+    print(f"{'jsbsim_a320':22s} {ref:12,.0f} steps/s       real-time factor {ref * ref_dt:10,.0f}x")
+    print(f"turbulence + noise cost {out['batch1024'] / out['batch1024_turb_noise']:.2f}x clean (1024 envs)")
+    return out | {"jsbsim_a320": ref}
 
 
 if __name__ == "__main__":
