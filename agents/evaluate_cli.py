@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import glob
 import json
 import os
 import platform
@@ -45,8 +46,14 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--policy",
         default=CLASSICAL,
-        help=f"comma-separated: none, trim, lqr, sdre, or paths to trained SB3 model .zip (default {CLASSICAL})",
+        help=f"comma-separated: none, trim, lqr, sdre, paths to trained SB3 model .zip, or NAME=GLOB: every run the "
+        "glob matches (e.g. 'sac=runs/sac_*/best/model.zip', one per seed) scored as one configuration, with IQM, "
+        f"mean and probability of improvement over --baseline (default {CLASSICAL})",
     )
+    ap.add_argument(
+        "--baseline", default="lqr", help="the policy groups are compared with (probability of improvement)"
+    )
+    ap.add_argument("--bootstrap-reps", type=int, default=2000, help="bootstrap replicates of the group intervals")
     ap.add_argument("--algo", default=None, help="algorithm of a model .zip when its run folder has no config.json")
     ap.add_argument("--suite", default="default", help="thesis, default, hard, validation, or a suite JSON file")
     ap.add_argument(
@@ -148,13 +155,26 @@ def main(argv: Sequence[str] | None = None) -> int:
             ap.error(f"--workers {args.workers!r}: allowed is auto or an integer >= 1")
         if args.workers < 1:
             ap.error(f"--workers {args.workers} must be >= 1 (or auto)")
+    if args.bootstrap_reps < 10:
+        ap.error(f"--bootstrap-reps {args.bootstrap_reps} must be >= 10")
     if args.episodes is not None and args.episodes < 1:
         ap.error(f"--episodes {args.episodes} must be >= 1")
     if args.plots and args.out is None:
         ap.error("--plots needs --out DIR")
-    specs = [s.strip() for s in args.policy.split(",") if s.strip()]
-    if not specs:
+    items = [s.strip() for s in args.policy.split(",") if s.strip()]
+    if not items:
         ap.error("--policy is empty")
+    groups: dict[str, list[str]] = {}
+    for item in items:
+        if "=" in item:
+            name, pattern = item.split("=", 1)
+            members = sorted(glob.glob(pattern))
+            if not name or not members:
+                ap.error(f"--policy {item!r}: NAME=GLOB needs a name and a glob that matches model files")
+            groups[name] = members
+        else:
+            groups[item] = [item]
+    specs = list(dict.fromkeys(m for members in groups.values() for m in members))
     try:
         _check_outputs(args.out, args.json)
         for s in specs:
@@ -226,12 +246,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     print(format_table(scored))
     print("score: 100 x mean step reward over the episode, crashes 0; +- is the 95 % t-interval half-width")
+    configurations = None
+    if any(len(m) > 1 or m != [name] for name, m in groups.items()):  # a NAME=GLOB group: over seeds too
+        from .statistics import configuration_statistics, score_matrix
+
+        matrices = {name: score_matrix([episodes[m] for m in members]) for name, members in groups.items()}
+        configurations = configuration_statistics(
+            matrices, baseline=args.baseline if args.baseline in groups else None, reps=args.bootstrap_reps
+        )
+        print(_format_configurations(configurations, args.baseline))
     result = {
         "suite": suite["name"],
         "suite_version": suite["version"],
         "package_version": __version__,
         "command": "python evaluate.py " + shlex.join(argv_list),
         "policies": {p: {**scored[p], "episodes": [_strip(r) for r in episodes[p]]} for p in specs},
+        "configurations": None
+        if configurations is None
+        else {name: {"members": groups[name], **stats} for name, stats in configurations.items()},
         "timing": {
             "wall_time_s": wall,
             "workers": args.workers,
@@ -251,6 +283,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.plots:
             plot_summary(args.out / "summary.png", scored)
             plot_histories(args.out, episodes, args.plot_scenarios)
+            if configurations is not None:
+                from .statistics import plot_performance_profiles
+
+                plot_performance_profiles(args.out / "performance_profiles.png", matrices, reps=args.bootstrap_reps)
         print(f"wrote {args.out}/results.json, episodes.csv" + (" and plots" if args.plots else ""))
     if args.json is not None:
         atomic_write_json(args.json, safe)
@@ -258,6 +294,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.out is None and args.json is None:
         print("nothing was saved: pass --out DIR (or --json FILE) to keep the results")
     return 0
+
+
+def _format_configurations(stats: dict, baseline: str) -> str:
+    key = f"p_improvement_over_{baseline}"
+    lines = [
+        f"{'configuration':30s} {'runs':>4s}  {'IQM [95 % CI]':>22s}  {'mean [95 % CI]':>22s}  "
+        f"P(improve over {baseline})",
+        "-" * 110,
+    ]
+    for name, s in stats.items():
+        p = f"{s[key]:.2f} [{s[key + '_ci95'][0]:.2f}, {s[key + '_ci95'][1]:.2f}]" if key in s else "-"
+        lines.append(
+            f"{name[:30]:30s} {s['runs']:4d}  {s['iqm']:6.1f} [{s['iqm_ci95'][0]:5.1f}, {s['iqm_ci95'][1]:5.1f}]"
+            f"  {s['mean']:6.1f} [{s['mean_ci95'][0]:5.1f}, {s['mean_ci95'][1]:5.1f}]  {p}"
+        )
+    lines.append("over seeds (runs) and scenarios; stratified bootstrap 95 % intervals (rliable, Agarwal et al. 2021)")
+    return "\n".join(lines)
 
 
 def _strip(row: dict) -> dict:

@@ -1,0 +1,95 @@
+"""Statistics over seeds and scenarios, with the conventions of Agarwal et al., "Deep
+reinforcement learning at the edge of the statistical precipice" (NeurIPS 2021), through
+their library, rliable.
+
+A configuration (an algorithm with its settings) is trained with several seeds; each run
+flies every scenario of a suite. Its scores form a (runs x scenarios) matrix, scenarios
+playing the role of rliable's tasks. For each configuration:
+
+- the interquartile mean (IQM) and the mean of the scores, each with a stratified-bootstrap
+  95 % interval: runs resampled within each scenario, and the scenarios resampled too
+  (rliable's ``task_bootstrap``), since a suite is itself a sample of scenarios;
+- against a named baseline (LQR by default): the probability of improvement, P(X > Y),
+  the chance that a run of the configuration outscores the baseline on a random scenario,
+  with its bootstrap interval;
+- performance profiles: the fraction of (run, scenario) scores above each threshold.
+
+The classical baselines are deterministic, so they are one "run" each.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["configuration_statistics", "plot_performance_profiles", "score_matrix"]
+
+
+def score_matrix(runs: Sequence[Sequence[Mapping[str, Any]]]) -> np.ndarray:
+    """(runs x scenarios) scores from each run's episode rows (in the same scenario order)."""
+    ids = [[r["scenario"] for r in rows] for rows in runs]
+    if any(i != ids[0] for i in ids):
+        raise ValueError("every run of a configuration must fly the same scenarios in the same order")
+    return np.array([[float(r["score"]) for r in rows] for rows in runs])
+
+
+def configuration_statistics(
+    scores: Mapping[str, np.ndarray], baseline: str | None = "lqr", reps: int = 2000, seed: int = 0
+) -> dict[str, dict[str, Any]]:
+    """IQM and mean with stratified-bootstrap 95 % intervals for each configuration, and the
+    probability of improvement over ``baseline`` (if it is among them)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    def aggregates(x: np.ndarray) -> np.ndarray:
+        return np.array([metrics.aggregate_iqm(x), metrics.aggregate_mean(x)])
+
+    rng = np.random.RandomState(seed)  # rliable's interface; the intervals are reproducible
+    point, interval = rly.get_interval_estimates(
+        dict(scores), aggregates, reps=reps, task_bootstrap=True, random_state=rng
+    )
+    out: dict[str, dict[str, Any]] = {}
+    for name, m in scores.items():
+        out[name] = {
+            "runs": int(m.shape[0]),
+            "scenarios": int(m.shape[1]),
+            "iqm": float(point[name][0]),
+            "iqm_ci95": [float(interval[name][0, 0]), float(interval[name][1, 0])],
+            "mean": float(point[name][1]),
+            "mean_ci95": [float(interval[name][0, 1]), float(interval[name][1, 1])],
+        }
+    if baseline is not None and baseline in scores:
+        pairs = {f"{n},{baseline}": (scores[n], scores[baseline]) for n in scores if n != baseline}
+        if pairs:
+            p_point, p_interval = rly.get_interval_estimates(
+                pairs, metrics.probability_of_improvement, reps=reps, random_state=np.random.RandomState(seed)
+            )
+            for key in pairs:
+                name = key.split(",")[0]
+                out[name][f"p_improvement_over_{baseline}"] = float(np.squeeze(p_point[key]))
+                lo, hi = np.squeeze(p_interval[key])
+                out[name][f"p_improvement_over_{baseline}_ci95"] = [float(lo), float(hi)]
+    return out
+
+
+def plot_performance_profiles(path, scores: Mapping[str, np.ndarray], reps: int = 2000) -> None:
+    """Performance profiles (fraction of scores above each threshold, with bootstrap bands)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import library as rly
+    from rliable import plot_utils
+
+    from fault_aircraft_env.atomic import atomic_save
+
+    taus = np.linspace(0.0, 100.0, 101)
+    profiles, cis = rly.create_performance_profile(dict(scores), taus, reps=reps)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, xlabel="score threshold", ax=ax)
+    ax.legend(list(scores), loc="lower left")
+    fig.tight_layout()
+    atomic_save(path, lambda fh: fig.savefig(fh, format="png", dpi=120))
+    plt.close(fig)

@@ -1,0 +1,62 @@
+"""Statistics over seeds and scenarios (rliable): closed-form cases."""
+
+import json
+
+import numpy as np
+import pytest
+
+import evaluate
+from agents.statistics import configuration_statistics, score_matrix
+
+
+def test_iqm_mean_and_probability_of_improvement_in_closed_form():
+    rng = np.random.default_rng(0)
+    base = rng.uniform(40, 60, (1, 50))  # a deterministic baseline: one run, 50 scenarios
+    better = base + 10 + rng.uniform(0, 1, (5, 50))  # five seeds, every one above it everywhere
+    stats = configuration_statistics({"agent": better, "lqr": base}, baseline="lqr", reps=100)
+    a, b = stats["agent"], stats["lqr"]
+    assert a["runs"] == 5 and a["scenarios"] == 50
+    assert a["mean"] == pytest.approx(better.mean(), rel=1e-9)
+    flat = np.sort(better.ravel())  # 250 scores: the IQM drops 62 at each end (25 %, rounded down)
+    assert a["iqm"] == pytest.approx(flat[62:188].mean(), rel=1e-9)
+    assert a["iqm_ci95"][0] <= a["iqm"] <= a["iqm_ci95"][1] and a["mean_ci95"][0] < a["mean_ci95"][1]
+    assert a["p_improvement_over_lqr"] == 1.0 and "p_improvement_over_lqr" not in b
+    same = configuration_statistics({"x": base, "lqr": base}, reps=100)
+    assert same["x"]["p_improvement_over_lqr"] == pytest.approx(0.5)  # ties count half
+
+
+def test_runs_must_fly_the_same_scenarios():
+    a = [{"scenario": "s1", "score": 1.0}, {"scenario": "s2", "score": 2.0}]
+    b = [{"scenario": "s2", "score": 1.0}, {"scenario": "s1", "score": 2.0}]
+    np.testing.assert_array_equal(score_matrix([a, a]), [[1.0, 2.0], [1.0, 2.0]])
+    with pytest.raises(ValueError, match="same scenarios"):
+        score_matrix([a, b])
+
+
+def test_evaluate_scores_a_group_of_runs_as_one_configuration(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    root = Path(__file__).parents[1]
+    for seed in (0, 1):  # two "seeds" of a configuration (copies of the shipped PPO agent)
+        shutil.copytree(root / "agents" / "pretrained" / "ppo", tmp_path / f"ppo_s{seed}")
+    out = tmp_path / "r.json"
+    group = f"ppo={tmp_path}/ppo_s*/model.zip"
+    args = [
+        "--policy",
+        f"{group},lqr",
+        "--episodes",
+        "4",
+        "--json",
+        str(out),
+        "--no-progress",
+        "--bootstrap-reps",
+        "100",
+    ]
+    assert evaluate.main(args) == 0
+    conf = json.loads(out.read_text())["configurations"]
+    assert conf["ppo"]["runs"] == 2 and conf["ppo"]["scenarios"] == 4 and len(conf["ppo"]["members"]) == 2
+    assert 0.0 <= conf["ppo"]["p_improvement_over_lqr"] <= 1.0 and conf["lqr"]["runs"] == 1
+    with pytest.raises(SystemExit) as exc:
+        evaluate.main(["--policy", "ppo=nowhere/*.zip", "--no-progress"])
+    assert exc.value.code == 2
