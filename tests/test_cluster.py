@@ -81,6 +81,7 @@ def test_ctrl_c_stops_the_sweep_and_leaves_no_worker(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=_default_sigint,
     )
     deadline = time.time() + 180
     while len(list(log.glob("*/config.json"))) < 2 and time.time() < deadline:  # both runs are training
@@ -101,3 +102,11 @@ def _ray_processes(session: int) -> list[int]:
     return [
         int(p) for p, sid, st in (line.split() for line in out if line.strip()) if int(sid) == session and "Z" not in st
     ]
+
+
+def _default_sigint() -> None:
+    """In the child: Ctrl-C's default action, whatever the test runner inherited (a shell
+    starts background jobs with SIGINT ignored, and Python keeps an ignored SIGINT)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -260,6 +260,7 @@ def test_ctrl_c_or_sigterm_saves_a_final_checkpoint(tmp_path, signame, code):
         [sys.executable, str(root / "train.py"), *_train_args("ppo", 100_000_000, 4, tmp_path)],
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_default_sigint,
     )
     deadline = time.time() + 120
     while not list(tmp_path.glob("*/tb/*/events*")) and time.time() < deadline:  # learning has begun
@@ -390,3 +391,11 @@ def test_the_hard_task_draws_as_the_hard_suite_and_is_recorded(tmp_path):
     assert kinds == {"engine_out", "rudder_jam", "elevator_jam", "aileron_jam", "stabilizer_jam"}
     assert any(f.thrust_remaining > 0 for fs in t.failures for f in fs if f.kind == "engine_out")
     assert t.REF[:, 0].min() < 2500 and t.REF[:, 0].max() > 7000
+
+
+def _default_sigint() -> None:
+    """In the child: Ctrl-C's default action, whatever the test runner inherited (a shell
+    starts background jobs with SIGINT ignored, and Python keeps an ignored SIGINT)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
