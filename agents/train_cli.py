@@ -86,14 +86,28 @@ def parse_env_kwargs(text: str | None) -> dict | None:
     return value
 
 
+def _yaml_defaults() -> str:
+    """Each algorithm's default step count and batched envs, read from its YAML file."""
+    from pathlib import Path
+
+    import yaml
+
+    parts = []
+    for algo in ALGOS:
+        doc = yaml.safe_load((Path(__file__).parent / "hyperparams" / f"{algo}.yml").read_text())
+        hp = next(iter(doc.values()))
+        parts.append(f"{algo} {hp['n_timesteps']:,} steps with {hp.get('n_envs', 1)} env(s)")
+    return "; ".join(parts)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="train.py",
         description="Train an SB3 agent on FaultAircraft-v0. Each run gets its own folder "
         "LOG_DIR/ALGO_DATE-TIME_sSEED with model.zip, normalization.json, config.json (command, seed, "
         "settings, versions), best/ (best on the validation suite), eval.csv and TensorBoard logs.",
-        epilog="Step counts and batched envs default to agents/hyperparams/ALGO.yml: sac and tqc 100k steps "
-        "with 1 env, ppo 10M with 64, td3 and ddpg 100k with 1, a2c as its file says. Ctrl-C or SIGTERM saves "
+        epilog=f"Step counts and batched envs default to agents/hyperparams/ALGO.yml: {_yaml_defaults()}. "
+        "Ctrl-C or SIGTERM saves "
         "a final checkpoint (exit 130 or 143). Load only models you trust: an SB3 model.zip can hold pickled "
         "objects, and unpickling runs code.",
         formatter_class=HelpFormatter,
