@@ -140,7 +140,11 @@ class FaultAircraftEnv(gym.Env):
     **Disturbances**: ``turbulence`` None | "light" | "moderate" | "severe" (Dryden,
     MIL-F-8785C), a constant ``wind_ned_m_s``, sensor noise and bias. All off by default.
 
-    **Version history**: v0, initial release.
+    **Version history**: v0, initial release. Since then, within v0: an engine left with
+    partial thrust keeps running and no longer windmills (only ``thrust_remaining > 0`` is
+    affected; the default task and the default suite are unchanged, the hard suite is v2);
+    every failure spec in ``info`` has the same keys; the batched env defaults to Gymnasium's
+    NEXT_STEP autoreset.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
