@@ -170,7 +170,6 @@ class EpisodeContext:
     t: float = 0.0
     detected: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6, dtype=bool))
     t_detect: float | None = None
-    jam_positions: np.ndarray | None = None  # effector positions when the failure was last identified
     extra: dict[str, Any] = dataclasses.field(default_factory=dict)
     index: int = 0  # the env's row in the batch
 
@@ -233,7 +232,6 @@ class ClassicalPolicy:
             ctx.detected = self._det[i].copy()
             if ctx.t_detect is None:
                 ctx.t_detect = ctx.t
-            ctx.jam_positions = D.positions[i].copy()
             self._jam_pos[i] = np.where(self._det[i], D.positions[i], np.nan)
             self.on_detection(ctx, D.row(i), self.diagnostics[i])
         cmd = self.command_batch(D)

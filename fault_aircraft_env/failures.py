@@ -37,7 +37,6 @@ __all__ = [
     "failures_to_spec",
     "jam_travel",
     "parse_failures",
-    "thrust_availability",
 ]
 
 
@@ -278,12 +277,6 @@ def _engine_w(onset, ramp, remaining, t):
     if remaining > 0.0:
         return 0.0
     return 1.0 - _engine_k(onset, ramp, remaining, t)
-
-
-@njit(cache=True, inline="always")
-def thrust_availability(fault, t):
-    """(k1, k2): fraction of each engine's thrust available at time t (linear ramp)."""
-    return _engine_k(fault[0], fault[1], fault[2], t), _engine_k(fault[3], fault[4], fault[5], t)
 
 
 @njit(cache=True, inline="always")

@@ -33,7 +33,7 @@ from .params import AircraftParams, default_params, load_params
 from .simulate import PARALLEL_MIN_BATCH, STATUS_OK, WORK_SHAPE, actuator_table, advance
 from .state import X, Y
 from .trim import FlightCondition, TrimError, TrimResult, recoverable_after, trim_normal
-from .turbulence import DrydenTurbulence
+from .turbulence import INTENSITY_SIGMA_M_S, DrydenTurbulence
 
 __all__ = [
     "ACTION_AUTHORITY",
@@ -547,22 +547,13 @@ class TaskConfig:
                 "failure_types = () is empty: give at least one type, or ('none',) for flights without failures"
             )
         levels = self.turbulence_levels
-        if levels is not None and (not levels or any(v not in ("light", "moderate", "severe") for v in levels)):
+        if levels is not None and (not levels or any(v not in INTENSITY_SIGMA_M_S for v in levels)):
             raise ValueError(
                 f"turbulence = {self.turbulence!r}: allowed None, 'light', 'moderate', 'severe', or a list of them"
             )
         if not (_is_real(self.combined_probability) and 0.0 <= self.combined_probability <= 1.0):
             raise ValueError(f"combined_probability = {self.combined_probability!r} must be a number in [0, 1]")
-        for name in (
-            "sensor_noise",
-            "sensor_bias",
-            "w_altitude",
-            "w_airspeed",
-            "w_heading",
-            "w_bank",
-            "w_sideslip",
-            "w_smoothness",
-        ):
+        for name in _NONNEGATIVE_FIELDS:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} = {v!r} must be a non-negative number")
@@ -571,14 +562,7 @@ class TaskConfig:
             raise ValueError(
                 f"reward weights sum to {wsum:.4g}; they must sum to at most 1 so the step reward stays in [0, 1]"
             )
-        for name in (
-            "altitude_scale_m",
-            "airspeed_scale_m_s",
-            "heading_scale_deg",
-            "bank_scale_deg",
-            "sideslip_scale_deg",
-            "smoothness_scale",
-        ):
+        for name in _SCALE_FIELDS:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} = {v!r} must be positive")
@@ -657,12 +641,7 @@ class TaskConfig:
 
 
 _BOOL_FIELDS = ("ideal_actuators", "envelope_limits")
-_NUMBER_FIELDS = (
-    "control_hz",
-    "substep_s",
-    "episode_s",
-    "engine_ramp_s",
-    "detection_delay_s",
+_NONNEGATIVE_FIELDS = (
     "sensor_noise",
     "sensor_bias",
     "w_altitude",
@@ -671,12 +650,23 @@ _NUMBER_FIELDS = (
     "w_bank",
     "w_sideslip",
     "w_smoothness",
+)
+_SCALE_FIELDS = (  # positive: the error at which a reward term saturates
     "altitude_scale_m",
     "airspeed_scale_m_s",
     "heading_scale_deg",
     "bank_scale_deg",
     "sideslip_scale_deg",
     "smoothness_scale",
+)
+_NUMBER_FIELDS = (
+    "control_hz",
+    "substep_s",
+    "episode_s",
+    "engine_ramp_s",
+    "detection_delay_s",
+    *_NONNEGATIVE_FIELDS,
+    *_SCALE_FIELDS,
 )
 _OPTIONAL_NUMBER_FIELDS = ("crash_penalty", "max_altitude_loss_m")
 
