@@ -12,6 +12,7 @@ Bodson 2002, "Evaluation of optimization methods for control allocation", J. Gui
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 __all__ = ["redistributed_pseudo_inverse"]
 
@@ -33,18 +34,34 @@ def redistributed_pseudo_inverse(
         raise ValueError(f"bounds must be two arrays of {m} with lo <= hi")
     winv = np.ones(m) if weights is None else 1.0 / np.asarray(weights, float)
     du = np.zeros(m)
-    free = np.ones(m, dtype=bool)
-    for _ in range(m):
-        if not free.any():
-            break
-        residual = v - B[:, ~free] @ du[~free]
-        Bf = B[:, free]
-        Wf = winv[free]
-        G = (Bf * Wf) @ Bf.T
-        du[free] = Wf * (Bf.T @ (np.linalg.pinv(G, rcond=1e-10) @ residual))
-        out = free & ((du < lo) | (du > hi))
-        if not out.any():
-            break
-        du[out] = np.clip(du[out], lo[out], hi[out])
-        free &= ~out
+    free = np.ones(m, dtype=np.bool_)
+    _redistribute(np.ascontiguousarray(B), np.ascontiguousarray(v), lo, hi, winv, du, free)
     return du, ~free
+
+
+@njit(cache=True)
+def _redistribute(B, v, lo, hi, winv, du, free):
+    """The redistribution loop, compiled: SDRE allocates at every step of every aircraft."""
+    m = B.shape[1]
+    for _ in range(m):
+        f = np.flatnonzero(free)
+        if f.size == 0:
+            break
+        residual = v.copy()
+        for j in range(m):
+            if not free[j]:
+                residual -= B[:, j] * du[j]
+        Bf = np.ascontiguousarray(B[:, f])
+        Wf = winv[f]
+        G = (Bf * Wf) @ Bf.T
+        step = Wf * (Bf.T @ (np.linalg.pinv(G, rcond=1e-10) @ residual))
+        out = False
+        for c in range(f.size):
+            j = f[c]
+            du[j] = step[c]
+            if du[j] < lo[j] or du[j] > hi[j]:
+                du[j] = min(max(du[j], lo[j]), hi[j])
+                free[j] = False
+                out = True
+        if not out:
+            break

@@ -52,6 +52,7 @@ __all__ = ["SDREPolicy", "riccati"]
 
 _VIRTUAL_ROWS = (0, 3, 4, 5)  # u_dot, p_dot, q_dot, r_dot (indices into the 12-state derivative)
 _ROLL_ROW = 3
+_RIGID_IDX = np.array(_RIGID)
 _AILERON = 3
 
 
@@ -66,7 +67,18 @@ def virtual_rows(healthy) -> tuple[int, ...]:
     return _VIRTUAL_ROWS if _AILERON in set(np.asarray(healthy).tolist()) else (0, 4, 5)
 
 
-def riccati(A, B, Q, R, P0=None, rtol: float = 1e-12, max_iter: int = 8):
+def _lyapunov(F: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """X with F X + X F' = C: the Bartels-Stewart method as scipy's ``solve_continuous_lyapunov``
+    (real Schur form, then LAPACK ``trsyl``), called without its input checks, which
+    cost as much as the solve at SDRE's 17 states."""
+    T, Z = scipy.linalg.schur(F, check_finite=False)
+    Y, scale, info = scipy.linalg.lapack.dtrsyl(T, T, Z.T @ C @ Z, tranb="T")
+    if info < 0:
+        raise ValueError(f"trsyl: argument {-info} is invalid")
+    return Z @ (Y / scale) @ Z.T  # info 1: eigenvalues close to -each other, perturbed (as scipy)
+
+
+def riccati(A, B, Q, R, P0=None, rtol: float = 1e-8, max_iter: int = 8):
     """The stabilising solution P of A'P + P A - P B R^-1 B' P + Q = 0, or None if none exists.
 
     SDRE solves this at every step for an A(x) that moves little between steps, so the last
@@ -75,16 +87,20 @@ def riccati(A, B, Q, R, P0=None, rtol: float = 1e-12, max_iter: int = 8):
     Lyapunov equation, (A - B K)'P + P (A - B K) = -(Q + K'R K) with K = R^-1 B'P, and
     the iteration converges quadratically from any stabilising K, so once an iteration
     changes P by less than sqrt(``rtol``) relative, the error left is about ``rtol``: it
-    stops there (two Lyapunov solves at most steps, about 0.2 ms against 2-3 ms for the
-    Schur method on the 17-state SDRE design). Without ``P0``, or if K(P0) does not stabilise A, or if the
-    iteration does not converge, the Schur-method solver (python-control ``care``) answers.
+    stops there. (Measured on a rudder-jam episode at 20 Hz: the first iteration changes P
+    by 7e-5 relative at the median, the second by 6e-9, so the error after an iteration is
+    about 1-10 times the square of its change; ``rtol`` 1e-8 leaves gains right to about
+    1e-7 with one or two Lyapunov solves per step, about 0.1 ms each, against 2-3 ms for the
+    Schur method on the 17-state SDRE design.) Without ``P0``, or if K(P0) does not
+    stabilise A, or if the iteration does not converge, the Schur-method solver
+    (python-control ``care``) answers.
     """
     if P0 is not None and P0.shape == A.shape:
         P = P0
         for _ in range(max_iter):
             K = np.linalg.solve(R, B.T @ P)
             Ak = A - B @ K
-            P_new = scipy.linalg.solve_continuous_lyapunov(Ak.T, -(Q + K.T @ R @ K))
+            P_new = _lyapunov(Ak.T, -(Q + K.T @ R @ K))
             P_new = 0.5 * (P_new + P_new.T)
             if P is P0:
                 # with Q + K'RK > 0 the solution is positive definite exactly when A - B K is
@@ -146,23 +162,38 @@ class SDREPolicy(ClassicalPolicy):
         ctx.extra["z"] = np.zeros(3)
 
     def _target(self, ctx: EpisodeContext, trim, healthy) -> None:
+        """A new design about ``trim`` for the ``healthy`` effectors: everything of it that does
+        not move with the state is built here once, not at every step."""
         x_e = trim.x.copy()
         x_e[8] = 0.0
-        R, tau = self._weights(ctx.trim, np.asarray(healthy))
+        healthy = np.asarray(healthy)
+        R, tau = self._weights(ctx.trim, healthy)
         # as lqr: without the elevator, a pitch loop the 1 deg/s stabilizer can follow
         allowed = self.allowed if 2 in healthy else relaxed_pitch(self.allowed, self.slow_pitch_relax)
+        vrows = virtual_rows(healthy)
+        Aa, Ba, Q = self._augmented(x_e, vrows, tau, allowed)
+        u_e = trim.u.copy()
         ctx.extra.update(
             x_e=x_e,
-            u_e=trim.u.copy(),
+            u_e=u_e,
             k=trim.thrust_available,
-            healthy=np.asarray(healthy),
-            vrows=virtual_rows(healthy),
+            healthy=healthy,
+            vrows=vrows,
+            vrow_idx=np.array([_RIGID.index(r) for r in vrows]),
             P=None,  # a new design: no warm start (its size may differ, too)
             R=R,
             tau=tau,
             K=None,
             step=0,
             allowed=allowed,
+            Aa=Aa,
+            Ba=Ba,
+            Q=Q,
+            weights=1.0 / self.allowed["effector"][healthy] ** 2,
+            lo_t=self.table[healthy, 0] - u_e[healthy],
+            hi_t=self.table[healthy, 1] - u_e[healthy],
+            rate_room=self.table[healthy, 2] * 2.0 * self.dt,  # Bodson: rate limits as per-sample bounds
+            z_lim=self.integrator_limit * allowed["integral"],
         )
 
     def on_detection(self, ctx: EpisodeContext, d: Decoded, diag: dict) -> None:
@@ -185,37 +216,25 @@ class SDREPolicy(ClassicalPolicy):
                 out[i] = ctx.extra["z"] / (self.integrator_limit * ctx.extra["allowed"]["integral"])
         return out
 
-    def _augmented(
-        self, A_x: np.ndarray, e: dict, side_roll: np.ndarray | None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """[rigid; virtual-axis lags (if lagged); integrators] and the input matrix.
-        ``side_roll``: roll acceleration per unit of each virtual axis' demand, if roll is
-        not a virtual axis (the allocated effectors' own rolling moment)."""
-        n = A_x.shape[0]
-        nu = len(e["vrows"])
+    def _augmented(self, x_e: np.ndarray, vrows, tau: np.ndarray, allowed: dict) -> tuple[np.ndarray, ...]:
+        """The state-independent part of [rigid; virtual-axis lags (if lagged); integrators],
+        its input matrix and Q; ``command`` writes A(x) into the rigid block (and the
+        allocated effectors' side-effect roll, when roll is no virtual axis)."""
+        n = len(_RIGID)
+        nu = len(vrows)
         nv = nu if self.lagged else 0
         N = n + nv + 3
         Aa = np.zeros((N, N))
-        Aa[:n, :n] = A_x
         Ba = np.zeros((N, nu))
-        vrows = [_RIGID.index(r) for r in e["vrows"]]
-        # the roll the allocated effectors make as a side effect when roll is no virtual axis
-        side = None if side_roll is None else (_RIGID.index(_ROLL_ROW), side_roll)
-        if self.lagged:
-            for k, row in enumerate(vrows):
+        for k, row in enumerate(_RIGID.index(r) for r in vrows):
+            if self.lagged:
                 Aa[row, n + k] = 1.0
-                Aa[n + k, n + k] = -1.0 / e["tau"][k]
-                Ba[n + k, k] = 1.0 / e["tau"][k]
-            if side is not None:
-                Aa[side[0], n : n + nu] = side[1]
-        else:
-            for k, row in enumerate(vrows):
+                Aa[n + k, n + k] = -1.0 / tau[k]
+                Ba[n + k, k] = 1.0 / tau[k]
+            else:
                 Ba[row, k] = 1.0
-            if side is not None:
-                Ba[side[0], :] = side[1]
-        Aa[n + nv :, :n] = integrator_rows(e["x_e"])
-        al = e["allowed"]
-        q = [1 / al["state"] ** 2, np.full(nv, 1e-6), 1 / al["integral"] ** 2]
+        Aa[n + nv :, :n] = integrator_rows(x_e)
+        q = [1 / allowed["state"] ** 2, np.full(nv, 1e-6), 1 / allowed["integral"] ** 2]
         return Aa, Ba, np.diag(np.concatenate(q))
 
     def command(self, ctx: EpisodeContext, d: Decoded) -> np.ndarray:
@@ -223,42 +242,44 @@ class SDREPolicy(ClassicalPolicy):
         x = d.x.copy()
         x[8] = d.psi_err
         x[11] = e["x_e"][11] + d.h_err
-        idx = list(_RIGID)
-        A_x, B_x = sdc_matrix(self.params, e["x_e"], x, e["u_e"], idx, e["k"])
+        A_x, B_x = sdc_matrix(self.params, e["x_e"], x, e["u_e"], _RIGID_IDX, e["k"])
         healthy = e["healthy"]
-        vrows = [_RIGID.index(r) for r in e["vrows"]]
-        Beff = B_x[vrows][:, healthy]
-        weights = 1.0 / self.allowed["effector"][healthy] ** 2
+        Beff = B_x[e["vrow_idx"]][:, healthy]
+        weights = e["weights"]
         if e["K"] is None or e["step"] % self.riccati_every == 0:
-            side_roll = None
-            if _ROLL_ROW not in e["vrows"]:  # roll per unit demand: B_roll times the allocation's pseudo-inverse
+            n = len(_RIGID)
+            Aa, Ba = e["Aa"].copy(), e["Ba"]
+            Aa[:n, :n] = A_x
+            if _ROLL_ROW not in e["vrows"]:
+                # the roll the allocated effectors make as a side effect, per unit demand of each
+                # virtual axis: B_roll times the allocation's pseudo-inverse
                 winv = 1.0 / weights
                 G = (winv[:, None] * Beff.T) @ np.linalg.pinv((Beff * winv) @ Beff.T, rcond=1e-10)
                 side_roll = B_x[_RIGID.index(_ROLL_ROW), healthy] @ G
-            Aa, Ba, Q = self._augmented(A_x, e, side_roll)
-            P = riccati(Aa, Ba, Q, e["R"], e.get("P"))
+                if self.lagged:
+                    Aa[_RIGID.index(_ROLL_ROW), n : n + len(e["vrows"])] = side_roll
+                else:
+                    Ba = Ba.copy()
+                    Ba[_RIGID.index(_ROLL_ROW), :] = side_roll
+            P = riccati(Aa, Ba, e["Q"], e["R"], e["P"])
             if P is None:  # the SDC pair lost stabilisability far from trim
                 if e["K"] is None:
                     raise PolicyError("sdre: no stabilising Riccati solution at the start")
             else:  # hold the last gain otherwise
                 e["P"], e["K"] = P, np.linalg.solve(e["R"], Ba.T @ P)
         e["step"] += 1
-        dx = x[idx] - e["x_e"][idx]
-        parts = [dx]
-        if self.lagged:  # the accelerations the effectors deliver now
-            parts.append(Beff @ (d.positions[healthy] - e["u_e"][healthy]))
-        parts.append(e["z"])
-        v = -e["K"] @ np.concatenate(parts)
-        lo_t, hi_t = self.table[healthy, 0], self.table[healthy, 1]
-        rate_room = self.table[healthy, 2] * 2.0 * self.dt  # Bodson: rate limits as per-sample bounds
+        dx = x[_RIGID_IDX] - e["x_e"][_RIGID_IDX]
         pos = d.positions[healthy]
-        lo = np.maximum(lo_t, pos - rate_room) - e["u_e"][healthy]
-        hi = np.minimum(hi_t, pos + rate_room) - e["u_e"][healthy]
-        lo = np.minimum(lo, 0.0)
-        hi = np.maximum(hi, 0.0)
+        u_e = e["u_e"][healthy]
+        if self.lagged:  # the accelerations the effectors deliver now
+            v = -e["K"] @ np.concatenate((dx, Beff @ (pos - u_e), e["z"]))
+        else:
+            v = -e["K"] @ np.concatenate((dx, e["z"]))
+        lo = np.minimum(np.maximum(e["lo_t"], pos - e["rate_room"] - u_e), 0.0)
+        hi = np.maximum(np.minimum(e["hi_t"], pos + e["rate_room"] - u_e), 0.0)
         du, _sat = redistributed_pseudo_inverse(Beff, v, lo, hi, weights=weights)
         cmd = e["u_e"].copy()
         cmd[healthy] += du
-        lim = self.integrator_limit * e["allowed"]["integral"]
+        lim = e["z_lim"]
         e["z"] = np.clip(e["z"] + np.array([d.h_err, d.V_err, d.psi_err]) * self.dt, -lim, lim)
         return cmd

@@ -310,6 +310,18 @@ def _jacobian(params, x, u, thrust_available, rows, cols, wrt_u: bool, rel_step:
 
 
 _GL2 = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))  # Gauss-Legendre nodes on [0, 1]
+_U_COLS = np.arange(6, dtype=np.int64)
+
+
+@njit(cache=True)
+def _sdc(x_e, x, u, k1, k2, w1, w2, wind, p, idx, rel_step, A, B):
+    """``sdc_matrix``'s arithmetic in one compiled call (SDRE makes it at every step)."""
+    J = np.empty((idx.size, idx.size))
+    for s in _GL2:
+        xs = x_e + s * (x - x_e)
+        _fd_jacobian(xs, u, k1, k2, w1, w2, wind, p, idx, idx, False, rel_step, J)
+        A += 0.5 * J
+    _fd_jacobian(x, u, k1, k2, w1, w2, wind, p, idx, _U_COLS, True, rel_step, B)
 
 
 def sdc_matrix(
@@ -330,9 +342,22 @@ def sdc_matrix(
     ``states`` selects the rows and columns (indices into the 12-state vector).
     """
     idx = np.asarray(states, dtype=np.int64)
-    x_e = np.asarray(x_e, float)
-    d = np.asarray(x, float) - x_e
     A = np.zeros((idx.size, idx.size))
-    for s in _GL2:
-        A += 0.5 * _jacobian(params, x_e + s * d, u, thrust_available, idx, idx, False)
-    return A, _jacobian(params, x, u, thrust_available, idx, np.arange(6), True)
+    B = np.empty((idx.size, 6))
+    k1, k2 = float(thrust_available[0]), float(thrust_available[1])
+    _sdc(
+        np.ascontiguousarray(x_e, dtype=float),
+        np.ascontiguousarray(x, dtype=float),
+        np.ascontiguousarray(u, dtype=float),
+        k1,
+        k2,
+        steady_windmill(k1),
+        steady_windmill(k2),
+        np.zeros(3),
+        params.packed(),
+        idx,
+        1e-6,
+        A,
+        B,
+    )
+    return A, B

@@ -111,6 +111,30 @@ def test_allocation_is_exact_without_saturation_and_redistributes():
     np.testing.assert_allclose(B @ du, v, atol=1e-10)
 
 
+def test_riccati_warm_start_and_lyapunov_match_the_schur_solvers():
+    import control
+    import scipy.linalg
+
+    from baselines.sdre import _lyapunov, riccati
+
+    rng = np.random.default_rng(3)
+    n, m = 17, 4  # the SDRE design's size
+    A = rng.normal(size=(n, n)) * 0.5
+    B = rng.normal(size=(n, m))
+    Q = np.diag(rng.uniform(0.1, 10.0, n))
+    R = np.diag(rng.uniform(0.1, 10.0, m))
+    F, C = A - 3.0 * np.eye(n), -Q
+    np.testing.assert_allclose(_lyapunov(F, C), scipy.linalg.solve_continuous_lyapunov(F, C), rtol=1e-10, atol=1e-12)
+    P_ref = np.asarray(control.care(A, B, Q, R)[0])
+    assert np.allclose(riccati(A, B, Q, R), P_ref, rtol=1e-10)  # no warm start: the Schur method
+    # warm start from the solution of a nearby A (as from the last SDRE step): Newton-Kleinman
+    P_near = np.asarray(control.care(A + 1e-3 * rng.normal(size=(n, n)), B, Q, R)[0])
+    P = riccati(A, B, Q, R, P_near)
+    assert np.linalg.norm(P - P_ref) <= 1e-6 * np.linalg.norm(P_ref)  # rtol 1e-8: gains right to about 1e-7
+    # a warm start that does not stabilise (-P_ref) falls back to the Schur method
+    assert np.allclose(riccati(A, B, Q, R, -10 * P_ref), P_ref, rtol=1e-10)
+
+
 def test_registry_and_bad_input():
     env = FaultAircraftEnv()
     assert set(POLICIES) == {"none", "trim", "lqr", "sdre"}
