@@ -129,13 +129,9 @@ def completed_run(log_dir: Path, spec: RunSpec) -> Path | None:
 
 def _train_task(spec: RunSpec, log_dir: str, device: str, threads: int) -> str:
     """Body of one Ray task: pin the threads, then train as train.py would."""
-    import torch
-    from threadpoolctl import threadpool_limits
+    from .training import pinned_threads, train
 
-    from .training import train
-
-    torch.set_num_threads(threads)
-    with threadpool_limits(threads):
+    with pinned_threads(threads):
         run_dir = train(
             spec.algo,
             spec.total_timesteps,

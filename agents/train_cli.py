@@ -116,6 +116,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--seed", type=int, default=0, help="training seed, in [0, 1e9) (evaluation seeds are above)")
     add_run_arguments(ap)
     ap.add_argument("--device", default="cpu", help="torch device (cpu, cuda, auto)")
+    ap.add_argument(
+        "--threads",
+        type=_int_at_least(1),
+        default=1,
+        help="torch and BLAS threads (small networks gain nothing from more; see benchmarks/bench_train.py)",
+    )
     ap.add_argument("--resume", default=None, help="model.zip (or its folder) to continue, with its run's settings")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar (there is none off a terminal)")
     ap.add_argument("-v", "--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2), and validation lines")
@@ -130,29 +136,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"train.py: error: {exc}", file=sys.stderr)
         return 2
-    from .training import Interrupted, TrainError, parse_overrides, train
+    from .training import Interrupted, TrainError, parse_overrides, pinned_threads, train
 
     try:
-        run_dir = train(
-            args.algo,
-            args.total_timesteps,
-            args.seed,
-            args.n_envs,
-            env_kwargs,
-            parse_overrides(args.hyperparams),
-            args.device,
-            args.log_dir,
-            args.resume,
-            args.residual,
-            args.residual_scale,
-            args.eval_freq,
-            args.eval_scenarios,
-            args.checkpoint_freq,
-            task=args.task,
-            progress_bar=not args.no_progress and sys.stderr.isatty(),
-            argv=list(sys.argv[1:] if argv is None else argv),
-            verbose=args.verbose,
-        )
+        with pinned_threads(args.threads):
+            run_dir = train(
+                args.algo,
+                args.total_timesteps,
+                args.seed,
+                args.n_envs,
+                env_kwargs,
+                parse_overrides(args.hyperparams),
+                args.device,
+                args.log_dir,
+                args.resume,
+                args.residual,
+                args.residual_scale,
+                args.eval_freq,
+                args.eval_scenarios,
+                args.checkpoint_freq,
+                task=args.task,
+                progress_bar=not args.no_progress and sys.stderr.isatty(),
+                argv=list(sys.argv[1:] if argv is None else argv),
+                verbose=args.verbose,
+            )
     except (TrainError, ValueError) as exc:
         print(f"train.py: error: {exc}", file=sys.stderr)
         return 2

@@ -17,6 +17,7 @@ never seen in training.
 from __future__ import annotations
 
 import ast
+import contextlib
 import copy
 import datetime as dt
 import inspect
@@ -280,6 +281,24 @@ def _resumed_settings(cfg: dict[str, Any], given: dict[str, Any], path: Path) ->
             )
         out[key] = have
     return out
+
+
+@contextlib.contextmanager
+def pinned_threads(threads: int):
+    """torch's intra-op threads and the BLAS/OpenMP pools at ``threads`` while training.
+    ``python benchmarks/bench_train.py`` measures SAC with 64x64 networks no faster on two
+    threads than on one on a 2-core machine, and runs side by side (a sweep) only contend."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    _positive("--threads", threads)
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        with threadpool_limits(threads):
+            yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def _positive(name: str, v: Any, minimum: int = 1) -> int:

@@ -59,12 +59,12 @@ def main(argv=None) -> dict:
         rngs = [np.random.default_rng(i) for i in range(n)]
         task.reset_many([(i, rngs[i], {"failure": {"type": "none"}}) for i in range(n)])
         actions = np.zeros((n, 6))
-        task.step(actions, rngs)  # compile / load cache
+        task.step(actions)  # compile / load cache
         reps = max(1, 200_000 // n)
 
-        def batch(reps=reps, task=task, actions=actions, rngs=rngs):
+        def batch(reps=reps, task=task, actions=actions):
             for _ in range(reps):
-                task.step(actions, rngs)
+                task.step(actions)
 
         out[f"task_kernel_{n}_env_steps_per_s"] = reps * n / _best(batch, 3)
     trim_normal(params)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -15,8 +16,15 @@ from .task import N_OBS, OBS_CLIP, FaultTask, TaskConfig
 __all__ = ["FaultAircraftEnv", "check_action"]
 
 
+_FAST_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
 def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
     """The action as float64, or a ValueError that names the problem (NaN, inf, shape, dtype)."""
+    if type(action) is np.ndarray and action.shape == shape and action.dtype in _FAST_DTYPES:
+        arr = action.astype(np.float64)
+        if math.isfinite(np.add.reduce(arr, axis=None)):  # the usual case, checked in one pass
+            return arr
     try:
         arr = np.asarray(action)
     except (ValueError, TypeError) as exc:  # ragged lists and the like
@@ -182,7 +190,7 @@ class FaultAircraftEnv(gym.Env):
 
     def step(self, action):
         a = check_action(action, (6,))
-        self.task.step(a[None, :], (self.np_random,))
+        self.task.step(a[None, :])
         if self._dash is not None:
             self._record()
         code = int(self.task.CODE[0])

@@ -30,10 +30,11 @@ from .failures import (
     parse_failures,
 )
 from .params import AircraftParams, default_params, load_params
+from .rng import standard_normals
 from .simulate import PARALLEL_MIN_BATCH, STATUS_OK, WORK_SHAPE, actuator_table, advance
 from .state import X, Y
 from .trim import FlightCondition, TrimError, TrimResult, recoverable_after, trim_normal
-from .turbulence import INTENSITY_SIGMA_M_S, DrydenTurbulence
+from .turbulence import INTENSITY_SIGMA_M_S, N_GUST_PARAMS, N_GUST_STATE, DrydenTurbulence, gust_step
 
 __all__ = [
     "ACTION_AUTHORITY",
@@ -95,7 +96,10 @@ O_POS = OBS_LABELS.index("pos_dT1")  # first of the six effector positions
 O_FDI = OBS_LABELS.index("fdi_dT1")  # first of the six fault-detection flags (exact, never noisy)
 assert OBS_SCALE.size == OBS_OFFSET.size == O_INT == OBS_LABELS.index("int_h_err")
 INTEGRAL_TIME_S = 10.0
-N_TMP = 12 + N_OBS  # kernel scratch: command, errors, raw observation
+_T_GUST = 12 + N_OBS  # kernel scratch: command (6), errors (6), raw observation, gust (3), normals
+_T_NORMALS = _T_GUST + 3
+_N_NORMALS = N_GUST_STATE + O_FDI  # per aircraft and step: the gust filters' noise, then the sensors'
+N_TMP = _T_NORMALS + _N_NORMALS
 
 REWARD_TERMS = ("altitude", "airspeed", "heading", "bank", "sideslip", "smoothness", "crash")
 TERMINATION_REASONS = (
@@ -129,7 +133,10 @@ _C_NZMAX = 20
 _C_NZMIN = 21
 _C_PHIMAX = 22
 _C_THMAX = 23
-_N_CFG = 24
+_C_NOISE = 24  # sensor noise std (observation units)
+_C_TURB = 25  # 1 with turbulence
+_C_WIND = 26  # 3: mean wind, NED
+_N_CFG = 29
 
 
 @njit(cache=True)
@@ -187,6 +194,10 @@ def _task_step(
     prev_a,
     noise,
     bias,
+    key,
+    step,
+    gust_state,
+    gust_params,
     cfg,
     y,
     obs,
@@ -195,9 +206,23 @@ def _task_step(
     tmp,
 ):
     """One decision step of one aircraft; returns (reward, termination code).
-    ``work`` is ``WORK_SHAPE`` scratch, ``tmp`` scratch of length ``N_TMP``."""
+    ``work`` is ``WORK_SHAPE`` scratch, ``tmp`` scratch of length ``N_TMP``. Turbulence and
+    sensor noise are drawn here from the aircraft's counter-based generator: Philox under
+    its episode ``key`` at counter ``step``, so they depend on nothing but the aircraft."""
     dt_ctrl = cfg[_C_DT]
     dt = dt_ctrl / n_sub
+    if cfg[_C_TURB] > 0.0 or cfg[_C_NOISE] > 0.0:
+        z = tmp[_T_NORMALS : _T_NORMALS + _N_NORMALS]
+        standard_normals(key, step, z, _N_NORMALS)
+        if cfg[_C_TURB] > 0.0:  # the gust of this step, in NED axes at the attitude it starts from
+            g = tmp[_T_GUST : _T_GUST + 3]
+            gust_step(gust_state, z, gust_params, g)
+            _body_to_ned(x, g, wind)
+            for k in range(3):
+                wind[k] += cfg[_C_WIND + k]
+        if cfg[_C_NOISE] > 0.0:
+            for k in range(O_FDI):
+                noise[k] = cfg[_C_NOISE] * z[N_GUST_STATE + k]
     cmd = tmp[0:6]
     du = 0.0
     for c in range(6):
@@ -273,6 +298,10 @@ class Batch(NamedTuple):
     PREV: np.ndarray  # (n, 6) previous actions
     NOISE: np.ndarray  # (n, N_OBS) sensor noise of this step
     BIAS: np.ndarray  # (n, N_OBS) sensor bias of the episode
+    KEY: np.ndarray  # (n, 2) uint64: the episode's key of the counter-based generator
+    STEP: np.ndarray  # (n,) int64: decision steps taken in the episode (the generator's counter)
+    GUST: np.ndarray  # (n, N_GUST_STATE) Dryden filter states
+    GUST_LEVEL: np.ndarray  # (n,) int64: row of the gust parameters each aircraft flies
     Y: np.ndarray  # (n, N_OUT) outputs
     OBS: np.ndarray  # (n, N_OBS) observations
     TERMS: np.ndarray  # (n, 7) reward terms
@@ -287,7 +316,7 @@ def _batch_kernel(parallel: bool):
     compiled copies cache apart instead of one loading the other's machine code."""
 
     @njit(cache=True, parallel=parallel)
-    def kernel(b, auth, n_sub, p, table, ideal, cfg):
+    def kernel(b, auth, n_sub, p, table, ideal, cfg, gust_params):
         n = b.X.shape[0]
         threaded = parallel
         work = np.empty((n if threaded else 1, *WORK_SHAPE))
@@ -317,6 +346,10 @@ def _batch_kernel(parallel: bool):
                 b.PREV[i],
                 b.NOISE[i],
                 b.BIAS[i],
+                b.KEY[i],
+                b.STEP[i],
+                b.GUST[i],
+                gust_params[b.GUST_LEVEL[i]],
                 cfg,
                 b.Y[i],
                 b.OBS[i],
@@ -324,6 +357,13 @@ def _batch_kernel(parallel: bool):
                 work[k],
                 tmp[k],
             )
+        # the clocks, in a loop of their own: stores to more arrays in the threaded loop above
+        # came out lost (numba 0.68 parfor; test_threaded_kernel_equals_single_envs catches it)
+        T, STEP, dt = b.T, b.STEP, cfg[_C_DT]
+        for i in range(n):
+            if b.ACTIVE[i]:
+                T[i] += dt
+                STEP[i] += 1
 
     return kernel
 
@@ -706,6 +746,9 @@ class FaultTask:
         cfg[_C_VMAX], cfg[_C_VMIN] = pr.V_max, pr.V_min
         cfg[_C_NZMAX], cfg[_C_NZMIN] = pr.nz_max, pr.nz_min
         cfg[_C_PHIMAX], cfg[_C_THMAX] = pr.phi_max, pr.theta_max
+        cfg[_C_NOISE] = c.sensor_noise
+        cfg[_C_TURB] = 0.0 if c.turbulence_levels is None else 1.0
+        cfg[_C_WIND : _C_WIND + 3] = c.wind_ned_m_s
         if not c.envelope_limits:  # only ground impact, altitude loss and blow-ups end an episode
             cfg[_C_ALPHA_MAX] = cfg[_C_VMAX] = cfg[_C_NZMAX] = cfg[_C_PHIMAX] = cfg[_C_THMAX] = math.inf
             cfg[_C_ALPHA_MIN] = cfg[_C_VMIN] = cfg[_C_NZMIN] = -math.inf
@@ -724,25 +767,36 @@ class FaultTask:
         self.UCEN = np.zeros((n, 6))
         self.NOISE = np.zeros((n, N_OBS))
         self.BIAS = np.zeros((n, N_OBS))
+        self.KEY = np.zeros((n, 2), dtype=np.uint64)
+        self.GUST = np.zeros((n, N_GUST_STATE))
         self.Y = np.zeros((n, N_OUT))
         self.OBS = np.zeros((n, N_OBS), dtype=np.float32)
         self.TERMS = np.zeros((n, 7))
         self.R = np.zeros(n)
         self.CODE = np.zeros(n, dtype=np.int64)
         self.steps = np.zeros(n, dtype=np.int64)
-        self._all = np.ones(n, dtype=np.bool_)
+        self.A = np.zeros((n, 6))  # the actions of the step being taken
+        self.ACTIVE = np.ones(n, dtype=np.bool_)
+        self._batch: Batch | None = None  # built on first use (and again after unpickling)
         self.trims: list[TrimResult | None] = [None] * n
         self.failures: list[tuple] = [()] * n
         self.failure_specs: list[list[dict]] = [[] for _ in range(n)]
         self.recoverable = np.ones(n, dtype=bool)
         self.recoverable_reason: list[str] = [""] * n
+        # the same per-episode facts as the infos hand them out, kept up to date by reset_one
+        # so that a step's info costs no Python loop over the aircraft
+        self.ONSET = np.full(n, np.inf)  # first failure onset, s
+        self._spec_obj = _object_array(self.failure_specs)
+        self._reason_obj = _object_array(self.recoverable_reason)
         self._wind_mean = np.asarray(config.wind_ned_m_s, dtype=float)
-        self._turb = None  # one filter bank per level; aircraft i flies level TURB_LEVEL[i]
+        self._turb = None  # one set of filters per level; aircraft i flies level TURB_LEVEL[i]
+        self._gust_params = np.zeros((1, N_GUST_PARAMS))
         self.TURB_LEVEL = np.zeros(n, dtype=np.int64)
         levels = config.turbulence_levels
         if levels is not None:
             V = self._nominal.condition.airspeed
-            self._turb = [DrydenTurbulence(level, n, config.dt, V) for level in levels]
+            self._turb = [DrydenTurbulence(level, config.dt, V) for level in levels]
+            self._gust_params = np.array([t.packed() for t in self._turb])
         self._noisy = config.sensor_noise > 0.0
 
     # -- reset ----------------------------------------------------------------------------
@@ -760,6 +814,8 @@ class FaultTask:
         "UCEN",
         "NOISE",
         "BIAS",
+        "KEY",
+        "GUST",
         "Y",
         "OBS",
         "TERMS",
@@ -768,6 +824,7 @@ class FaultTask:
         "steps",
         "recoverable",
         "TURB_LEVEL",
+        "ONSET",
     )
     _LISTS = ("trims", "failures", "failure_specs", "recoverable_reason")
 
@@ -783,7 +840,6 @@ class FaultTask:
         idx = [i for i, _, _ in items]
         arrays = {k: getattr(self, k)[idx].copy() for k in self._ARRAYS}
         lists = {k: [getattr(self, k)[i] for i in idx] for k in self._LISTS}
-        turb = None if self._turb is None else [t.state[idx].copy() for t in self._turb]
         gens = {id(g): g for g in [*(r for _, r, _ in items), *restore_rngs]}
         states = {k: g.bit_generator.state for k, g in gens.items()}
         try:
@@ -795,9 +851,9 @@ class FaultTask:
             for k, v in lists.items():
                 for i, item in zip(idx, v, strict=True):
                     getattr(self, k)[i] = item
-            if turb is not None:
-                for t, st in zip(self._turb, turb, strict=True):
-                    t.state[idx] = st
+            for i in idx:
+                self._spec_obj[i] = self.failure_specs[i]
+                self._reason_obj[i] = self.recoverable_reason[i]
             for k, g in gens.items():
                 g.bit_generator.state = states[k]
             raise
@@ -891,11 +947,16 @@ class FaultTask:
         self.BIAS[i, O_FDI:] = 0.0
         self.NOISE[i] = 0.0
         if self._turb is not None:
-            self._turb[self.TURB_LEVEL[i]].reset(i, rng)
+            self.GUST[i] = self._turb[self.TURB_LEVEL[i]].stationary(rng)
         self.WIND[i] = self._wind_mean
         self.recoverable[i], self.recoverable_reason[i] = recoverable_after(self.params, cond, failures, tr)
+        self.ONSET[i] = min((f.onset_s for f in failures), default=math.inf)
+        self._spec_obj[i] = self.failure_specs[i]
+        self._reason_obj[i] = self.recoverable_reason[i]
         if self._noisy:
             self.NOISE[i, :O_FDI] = rng.normal(0.0, c.sensor_noise, O_FDI)
+        # the key of the episode's turbulence and noise, drawn by every reset (noisy or not)
+        self.KEY[i] = rng.integers(0, 2**64, size=2, dtype=np.uint64, endpoint=False)
         _observe(
             self.X[i],
             self.Y[i],
@@ -912,25 +973,34 @@ class FaultTask:
         )
 
     # -- step -----------------------------------------------------------------------------
-    def step(self, actions: np.ndarray, rngs: Sequence[np.random.Generator], active: np.ndarray | None = None) -> None:
+    def step(self, actions: np.ndarray, active: np.ndarray | None = None) -> None:
         """Advance the aircraft one decision step; results in OBS, R, CODE, TERMS. With an
         ``active`` mask only those aircraft move (and draw turbulence and noise); the others
         keep their state and outputs untouched."""
-        which = range(self.n) if active is None else np.flatnonzero(active)
-        if self._turb is not None:
-            for i in which:
-                g = self._turb[self.TURB_LEVEL[i]].step_one(i, rngs[i])
-                _body_to_ned(self.X[i], g, self.WIND[i])
-                self.WIND[i] += self._wind_mean
-        if self._noisy:
-            for i in which:
-                self.NOISE[i, :O_FDI] = rngs[i].normal(0.0, self.config.sensor_noise, O_FDI)
+        self.A[:] = actions
+        self.ACTIVE[:] = True if active is None else active
+        if self._batch is None:
+            self._batch = self._make_batch()
+            self._substeps = self.config.n_substeps
         fn = _batch_parallel if self.n >= PARALLEL_MIN_BATCH else _batch_serial
-        batch = Batch(
+        fn(
+            self._batch,
+            self._auth,
+            self._substeps,
+            self.params.packed(),
+            self._table,
+            self.config.ideal_actuators,
+            self._cfg,
+            self._gust_params,
+        )
+
+    def _make_batch(self) -> Batch:
+        """The kernel's view of the arrays: built once, as the arrays are only written in place."""
+        return Batch(
             self.X,
             self.ACT,
             self.JAM,
-            actions,
+            self.A,
             self.UCEN,
             self.FAULT,
             self.WIND,
@@ -941,28 +1011,20 @@ class FaultTask:
             self.PREV,
             self.NOISE,
             self.BIAS,
+            self.KEY,
+            self.steps,
+            self.GUST,
+            self.TURB_LEVEL,
             self.Y,
             self.OBS,
             self.TERMS,
             self.R,
             self.CODE,
-            self._all if active is None else active,
+            self.ACTIVE,
         )
-        fn(
-            batch,
-            self._auth,
-            self.config.n_substeps,
-            self.params.packed(),
-            self._table,
-            self.config.ideal_actuators,
-            self._cfg,
-        )
-        if active is None:
-            self.T += self.config.dt
-            self.steps += 1
-        else:
-            self.T[active] += self.config.dt
-            self.steps[active] += 1
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k != "_batch"} | {"_batch": None}
 
     def _cruise_trim(self, h: float, mach: float) -> TrimResult | None:
         """The cruise trim at a drawn start, or None if there is none within the envelope with
@@ -983,7 +1045,6 @@ class FaultTask:
         ``INFO_KEYS`` and, where they apply, ``OPTIONAL_INFO_KEYS``; :meth:`info_one` is one
         row of this, so the single and the batched env report the same things."""
         Yv, n = self.Y, self.n
-        onsets = np.array([min((f.onset_s for f in fs), default=math.inf) for fs in self.failures])
         out: dict[str, Any] = {
             "t": self.T.copy(),
             "state": self.X.copy(),
@@ -997,14 +1058,14 @@ class FaultTask:
                 "airspeed_m_s": self.REF[:, 1].copy(),
                 "heading": self.REF[:, 2].copy(),
             },
-            "failure": _object_array(self.failure_specs),
-            "failure_active": self.T >= onsets,
+            "failure": self._spec_obj.copy(),
+            "failure_active": self.T >= self.ONSET,
             "recoverable": self.recoverable.copy(),
             "reward_terms": {k: self.TERMS[:, j].copy() for j, k in enumerate(REWARD_TERMS)},
         }
         masks = {f"_{k}": np.ones(n, dtype=bool) for k in INFO_KEYS}
         if not self.recoverable.all():
-            out["recoverable_reason"] = _object_array(self.recoverable_reason)
+            out["recoverable_reason"] = self._reason_obj.copy()
             masks["_recoverable_reason"] = ~self.recoverable
         if self.CODE.any():
             out["termination"] = np.array([TERMINATION_REASONS[c] for c in self.CODE], dtype=object)
@@ -1014,22 +1075,20 @@ class FaultTask:
     def info_one(self, i: int) -> dict[str, Any]:
         """The per-step info of aircraft i (SI units): row i of the same key list as
         :meth:`info_batch`, as plain Python values, without masks."""
-        y = self.Y[i]
+        y = self.Y[i].tolist()  # Python floats at once: cheaper than a numpy scalar per key
+        ref = self.REF[i].tolist()
+        t = self.T.item(i)
         info: dict[str, Any] = {
-            "t": float(self.T[i]),
+            "t": t,
             "state": self.X[i].copy(),
             "effectors": self.ACT[i].copy(),
-            "airspeed": float(y[Y.V]),
-            "alpha": float(y[Y.alpha]),
-            "beta": float(y[Y.beta]),
-            "nz": float(y[Y.nz]),
-            "reference": {
-                "altitude_m": float(self.REF[i, 0]),
-                "airspeed_m_s": float(self.REF[i, 1]),
-                "heading": float(self.REF[i, 2]),
-            },
+            "airspeed": y[Y.V],
+            "alpha": y[Y.alpha],
+            "beta": y[Y.beta],
+            "nz": y[Y.nz],
+            "reference": {"altitude_m": ref[0], "airspeed_m_s": ref[1], "heading": ref[2]},
             "failure": self.failure_specs[i],
-            "failure_active": bool(any(self.T[i] >= f.onset_s for f in self.failures[i])),
+            "failure_active": t >= self.ONSET.item(i),
             "recoverable": bool(self.recoverable[i]),
             "reward_terms": dict(zip(REWARD_TERMS, self.TERMS[i].tolist(), strict=True)),
         }

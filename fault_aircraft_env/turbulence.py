@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 from scipy.linalg import expm, solve_discrete_lyapunov
 
-__all__ = ["INTENSITY_SIGMA_M_S", "SCALE_LENGTH_M", "DrydenTurbulence"]
+__all__ = ["INTENSITY_SIGMA_M_S", "N_GUST_PARAMS", "N_GUST_STATE", "SCALE_LENGTH_M", "DrydenTurbulence", "gust_step"]
 
 INTENSITY_SIGMA_M_S = {"light": 1.5, "moderate": 3.0, "severe": 6.0}
 SCALE_LENGTH_M = 533.4
@@ -41,15 +41,21 @@ def _discrete(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.n
     return Ad, np.linalg.cholesky(Qd + 1e-18 * np.eye(n))
 
 
-class DrydenTurbulence:
-    """Gust velocities (u, v, w body axes, m/s) for N aircraft at a fixed step ``dt``.
+N_GUST_STATE = 5  # filter states per aircraft: u (1), v (2), w (2)
+N_GUST_PARAMS = 13  # ``DrydenTurbulence.packed``: Adu, Gu, Adv (4), Gv (4), Cu, Cv (2)
 
-    The filters are designed for the reference airspeed ``V`` (m/s); the state of each
-    aircraft's filters is kept here and advanced with noise drawn from that aircraft's
-    generator, so a batch reproduces N single aircraft exactly.
+
+class DrydenTurbulence:
+    """The Dryden filters of one intensity, for aircraft at a fixed step ``dt``.
+
+    The filters are designed for the reference airspeed ``V`` (m/s). Each aircraft's filter
+    state (``N_GUST_STATE`` numbers) lives with the aircraft: :meth:`stationary` draws a
+    start, and the compiled kernel advances it with :func:`gust_step`, driven by that
+    aircraft's counter-based normals (``fault_aircraft_env.rng``), so a batch reproduces N
+    single aircraft exactly.
     """
 
-    def __init__(self, intensity: str, n: int, dt: float, V: float, scale_length_m: float = SCALE_LENGTH_M):
+    def __init__(self, intensity: str, dt: float, V: float, scale_length_m: float = SCALE_LENGTH_M):
         if intensity not in INTENSITY_SIGMA_M_S:
             raise ValueError(f"turbulence {intensity!r} is unknown; allowed: {[None, *INTENSITY_SIGMA_M_S]}")
         self.sigma = INTENSITY_SIGMA_M_S[intensity]
@@ -71,42 +77,35 @@ class DrydenTurbulence:
         # stationary covariances, so a reset starts the filters in steady state
         self._Su = np.linalg.cholesky(solve_discrete_lyapunov(self._Adu, self._Gu @ self._Gu.T))
         self._Sv = np.linalg.cholesky(solve_discrete_lyapunov(self._Adv, self._Gv @ self._Gv.T))
-        self.state = np.zeros((n, 5))
 
-    def reset(self, i: int, rng: np.random.Generator) -> None:
-        """Start aircraft i's filters in their stationary distribution."""
-        n = rng.standard_normal(5)
-        s = self.state[i]
+    def stationary(self, rng: np.random.Generator) -> np.ndarray:
+        """A filter state drawn from the filters' stationary distribution."""
+        n = rng.standard_normal(N_GUST_STATE)
+        s = np.empty(N_GUST_STATE)
         s[0:1] = self._Su @ n[0:1]
         s[1:3] = self._Sv @ n[1:3]
         s[3:5] = self._Sv @ n[3:5]
+        return s
 
-    def step_one(self, i: int, rng: np.random.Generator) -> np.ndarray:
-        """Advance aircraft i's filters one step; its gust (u, v, w) in m/s."""
-        n = rng.standard_normal(5)
-        _filter_step(self.state[i], n, self._Adu, self._Gu, self._Adv, self._Gv)
-        return self.gust(i)
-
-    def gust(self, i: int) -> np.ndarray:
-        out = np.empty(3)
-        _filter_out(self.state[i], self._Cu, self._Cv, out)
-        return out
+    def packed(self) -> np.ndarray:
+        """The discrete filters as the ``N_GUST_PARAMS`` vector :func:`gust_step` reads."""
+        return np.concatenate(
+            [self._Adu.ravel(), self._Gu.ravel(), self._Adv.ravel(), self._Gv.ravel(), [self._Cu], self._Cv]
+        )
 
 
 # Explicit scalar loops, not numpy matmul: matmul's SIMD path depends on memory
 # alignment, so it can round differently for a pickled copy of the same arrays.
 @njit(cache=True)
-def _filter_step(s, n, Adu, Gu, Adv, Gv):
-    s[0] = Adu[0, 0] * s[0] + Gu[0, 0] * n[0]
+def gust_step(s, noise, tp, out):
+    """Advance one aircraft's filter state ``s`` one step with unit normals ``noise`` (5),
+    under the packed filters ``tp``; its gust (u, v, w) in body axes, m/s, into ``out``."""
+    s[0] = tp[0] * s[0] + tp[1] * noise[0]
     for j in (1, 3):
-        a = Adv[0, 0] * s[j] + Adv[0, 1] * s[j + 1] + Gv[0, 0] * n[j] + Gv[0, 1] * n[j + 1]
-        b = Adv[1, 0] * s[j] + Adv[1, 1] * s[j + 1] + Gv[1, 0] * n[j] + Gv[1, 1] * n[j + 1]
+        a = tp[2] * s[j] + tp[3] * s[j + 1] + tp[6] * noise[j] + tp[7] * noise[j + 1]
+        b = tp[4] * s[j] + tp[5] * s[j + 1] + tp[8] * noise[j] + tp[9] * noise[j + 1]
         s[j] = a
         s[j + 1] = b
-
-
-@njit(cache=True)
-def _filter_out(s, Cu, Cv, out):
-    out[0] = Cu * s[0]
-    out[1] = Cv[0] * s[1] + Cv[1] * s[2]
-    out[2] = Cv[0] * s[3] + Cv[1] * s[4]
+    out[0] = tp[10] * s[0]
+    out[1] = tp[11] * s[1] + tp[12] * s[2]
+    out[2] = tp[11] * s[3] + tp[12] * s[4]

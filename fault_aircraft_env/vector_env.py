@@ -131,7 +131,7 @@ class FaultAircraftVectorEnv(VectorEnv):
         waiting = self._done.copy()  # NEXT_STEP: reset now; DISABLED: finished, left alone
         active = ~waiting if waiting.any() else None
         if active is None or active.any():
-            task.step(a, self._rngs, active)
+            task.step(a, active)
         obs = task.OBS.copy()
         rewards = task.R.copy()
         terminated = task.CODE != 0
