@@ -30,7 +30,7 @@ __all__ = ["build_parser", "main"]
 CLASSICAL = "none,trim,lqr,sdre"
 # rough cost per aircraft-step, s, on this project's 2-core machines: the batched policies are
 # cheap; SDRE solves a Riccati equation per aircraft and step
-STEP_COST_S = {"sdre": 5e-4}
+STEP_COST_S = {"sdre": 3e-4}
 DEFAULT_STEP_COST_S = 2e-5
 AUTO_PARALLEL_S = 20.0
 

@@ -28,6 +28,7 @@ import shlex
 import signal
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -508,6 +509,7 @@ def train(
     # signal handlers belong to the main thread (a Ray task or a caller's thread keeps its own)
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
+    t_learn = time.perf_counter()
     try:
         model.learn(
             total_timesteps=steps,
@@ -524,7 +526,8 @@ def train(
     try:  # a second signal while saving must not leave a half-written run
         if main_thread:
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        _save_folder(run_dir, model, vecnorm, config | {"interrupted": interrupted})
+        wall = round(time.perf_counter() - t_learn, 1)  # the cost to train, validation included
+        _save_folder(run_dir, model, vecnorm, config | {"interrupted": interrupted, "train_wall_s": wall})
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, previous)

@@ -190,6 +190,12 @@ class ClassicalPolicy:
         self.params = params
         self.table = actuator_table(params)
         self.dt = config.dt
+        # a jammed surface counts as moved (and is identified again) when its observed position
+        # changes by more than 0.1 deg or five standard deviations of the position sensor's
+        # noise, whichever is larger: with the hard suite's noise, a 0.1 deg threshold fired on
+        # the noise alone, and LQR and SDRE redesigned at almost every step
+        half_travel = 0.5 * (self.table[:, 1] - self.table[:, 0])
+        self._reidentify = np.maximum(self.JAM_REIDENTIFY_RAD, 5.0 * config.sensor_noise * half_travel)
         self._ctx: list[EpisodeContext | None] = []
         self.diagnostics: list[dict[str, Any]] = []
         self._resize(0)
@@ -225,7 +231,7 @@ class ClassicalPolicy:
         # the jam's travel): identify the failure again where it now is
         surf = self._det.copy()
         surf[:, :2] = False
-        moved = surf & (np.abs(D.positions - self._jam_pos) > self.JAM_REIDENTIFY_RAD)
+        moved = surf & (np.abs(D.positions - self._jam_pos) > self._reidentify)
         for i in np.flatnonzero((D.detected & ~self._det).any(axis=1) | moved.any(axis=1)):
             ctx = self._ctx[i]
             self._det[i] |= D.detected[i]

@@ -88,15 +88,15 @@ def atomic_save(path: str | Path, save: Callable[[IO[bytes]], None]) -> None:
         save(fh)
 
 
-def atomic_write_files(texts: dict[str | Path, str]) -> None:
-    """Write several text files as a set: each is first written in full to a temporary file
+def atomic_write_files(texts: dict[str | Path, str | bytes]) -> None:
+    """Write several files (text, or bytes) as a set: each is first written in full to a temporary file
     beside its target, and only when all of them are on disk are they renamed into place.
     If writing any fails, no target is touched (results.json and episodes.csv must agree)."""
     staged: list[tuple[str, Path]] = []
     try:
         for path, text in texts.items():
             path = Path(path)
-            with _staged(path, "w") as (fh, tmp):
+            with _staged(path, "wb" if isinstance(text, bytes) else "w") as (fh, tmp):
                 fh.write(text)
             staged.append((tmp, path))
     except BaseException:

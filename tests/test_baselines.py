@@ -189,3 +189,25 @@ def test_sdre_flies_aileron_jams_without_asking_the_rudder_for_roll(angle_deg):
         assert abs(h["x"][-1, 11] - ref["altitude_m"]) < 5.0
         assert abs(math.degrees(h["x"][-1, 8] - ref["heading"])) < 1.0
         assert abs(math.degrees(h["x"][-1, 6])) < 5.0
+
+
+@pytest.mark.parametrize("name", ["lqr", "sdre"])
+def test_sensor_noise_does_not_make_the_controllers_reidentify_a_jam(name):
+    """A jammed surface is identified again only when it moves more than 0.1 deg or five
+    sigma of its position sensor's noise. With a fixed 0.1 deg threshold, the hard suite's
+    noise (0.02 of half the travel: about 0.3 deg on the elevator) redesigned at nearly
+    every step: SDRE's Schur solves made a hard-suite episode 20x slower."""
+    env = FaultAircraftEnv(sensor_noise=0.02)
+    pol = make_policy(name, env)
+    calls = []
+    original = pol.on_detection
+    pol.on_detection = lambda ctx, d, diag: (calls.append(ctx.t), original(ctx, d, diag))
+    obs, _ = env.reset(seed=2, options={"failure": {"type": "elevator_jam", "angle_deg": 3.0, "onset_s": 1.0}})
+    start = True
+    for _ in range(400):  # 20 s, 19 of them with the elevator jammed
+        a, _ = pol.predict(obs, episode_start=np.array([start]))
+        start = False
+        obs, _, te, _, info = env.step(a)
+        assert not te, info.get("termination")
+    # detection, then at most a re-identification or two while the surface still travels to the jam
+    assert 1 <= len(calls) <= 3, calls

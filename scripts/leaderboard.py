@@ -1,0 +1,192 @@
+"""The README's leaderboard, regenerated: ``python scripts/leaderboard.py --readme README.md``.
+
+Scores every entry on the thesis, default and hard suites with ``evaluate.py`` (the same
+code path, seeds and metrics), and writes ``OUT/leaderboard.json``, ``OUT/leaderboard.md``
+and ``OUT/leaderboard.png`` (default OUT: ``results/leaderboard``). With ``--readme`` the
+table also replaces the block between the ``<!-- leaderboard:start -->`` and
+``<!-- leaderboard:end -->`` markers of that file. Every file is written atomically.
+
+Entries: the classical policies, every agent in ``agents/pretrained`` (one trained run
+each: its score interval is over scenarios only), and each ``--group NAME=GLOB`` (one
+configuration trained with several seeds, scored with rliable's IQM and mean over runs and
+scenarios, with stratified-bootstrap 95 % intervals). The cost to train is read from each
+run's config.json (env steps and wall time, as ``train.py`` records them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from agents.evaluate_cli import main as evaluate  # noqa: E402
+from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # noqa: E402
+
+SUITES = ("thesis", "default", "hard")
+CLASSICAL = ("none", "trim", "lqr", "sdre")
+START, END = "<!-- leaderboard:start -->", "<!-- leaderboard:end -->"
+
+
+def _pretrained() -> dict[str, str]:
+    return {p.parent.name: str(p.relative_to(ROOT)) for p in sorted((ROOT / "agents/pretrained").glob("*/model.zip"))}
+
+
+def _cost(model_paths: list[str]) -> str:
+    steps, walls = [], []
+    for m in model_paths:
+        cfg_file = ROOT / Path(m).parent / "config.json"
+        if not cfg_file.is_file():
+            cfg_file = ROOT / Path(m).parent.parent / "config.json"  # best/model.zip
+        cfg = json.loads(cfg_file.read_text(encoding="utf-8")) if cfg_file.is_file() else {}
+        steps.append(cfg.get("timesteps_done"))
+        walls.append(cfg.get("train_wall_s"))
+    if not steps or None in steps:
+        return "-"
+    per_run = f"{sum(steps) / len(steps) / 1e6:.2g}M steps"
+    if None not in walls:
+        per_run += f", {sum(walls) / len(walls) / 60:.0f} min"
+    return per_run + (f" per run, {len(steps)} runs" if len(steps) > 1 else "")
+
+
+def _score_suite(suite: str, entries: dict[str, str], workers: str, reps: int) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "results.json"
+        argv = ["--suite", suite, "--policy", ",".join(entries.values()), "--json", str(out), "--no-progress"]
+        argv += ["--workers", workers, "--bootstrap-reps", str(reps)]
+        code = evaluate(argv)
+        if code != 0:
+            raise SystemExit(f"leaderboard: evaluate.py {' '.join(argv)} failed with exit code {code}")
+        return json.loads(out.read_text(encoding="utf-8"))
+
+
+def _cell(res: dict, spec: str, group: bool) -> dict:
+    if group:
+        c = res["configurations"][spec.split("=", 1)[0]]
+        members = c["members"]
+        k = sum(
+            res["policies"][m]["summary"]["survival_rate"] * res["policies"][m]["summary"]["episodes"] for m in members
+        )
+        n = sum(res["policies"][m]["summary"]["episodes"] for m in members)
+        return {"survival": k / n, "score": c["iqm"], "ci": c["iqm_ci95"], "stat": "IQM"}
+    s = res["policies"][spec]["summary"]
+    return {"survival": s["survival_rate"], "score": s["score"], "ci": s["score_ci95"], "stat": "mean"}
+
+
+def _fmt(c: dict) -> str:
+    lo, hi = c["ci"]
+    interval = "" if math.isnan(lo) else f" [{lo:.1f}, {hi:.1f}]"
+    return f"{100 * c['survival']:.0f} %, {c['score']:.1f}{interval}"
+
+
+def build(groups: dict[str, str], workers: str, reps: int) -> dict:
+    agents = _pretrained()
+    entries = {name: name for name in CLASSICAL} | agents | {name: f"{name}={g}" for name, g in groups.items()}
+    rows = {name: {"cost": "-" if name in CLASSICAL else "", "suites": {}} for name in entries}
+    for name, path in agents.items():
+        rows[name]["cost"] = _cost([path])
+    for name, g in groups.items():
+        rows[name]["cost"] = _cost(sorted(glob.glob(g)))
+    commands, versions = {}, {}
+    for suite in SUITES:
+        res = _score_suite(suite, entries, workers, reps)
+        commands[suite] = res["command"]
+        versions[suite] = res["suite_version"]
+        for name, spec in entries.items():
+            rows[name]["suites"][suite] = _cell(res, spec, name in groups)
+    return {"rows": rows, "groups": groups, "commands": commands, "suite_versions": versions}
+
+
+def table(board: dict) -> str:
+    head = "| policy | cost to train | " + " | ".join(f"{s} suite: survival, score [95 % CI]" for s in SUITES) + " |"
+    lines = [head, "|" + "---|" * (2 + len(SUITES))]
+    for name, row in board["rows"].items():
+        cells = [_fmt(row["suites"][s]) for s in SUITES]
+        label = (
+            f"`{name}`" if name in CLASSICAL else f"`{name}` ({'group, IQM' if name in board['groups'] else 'one run'})"
+        )
+        lines.append(f"| {label} | {row['cost']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(board: dict) -> bytes:
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    names = list(board["rows"])
+    fig, axes = plt.subplots(1, len(SUITES), figsize=(4.2 * len(SUITES), 0.45 * len(names) + 1.5), sharey=True)
+    y = np.arange(len(names))
+    for ax, suite in zip(axes, SUITES, strict=True):
+        cells = [board["rows"][n]["suites"][suite] for n in names]
+        score = np.array([c["score"] for c in cells])
+        lo = np.array([c["ci"][0] for c in cells])
+        hi = np.array([c["ci"][1] for c in cells])
+        err = np.nan_to_num(np.vstack([score - lo, hi - score]))
+        ax.barh(y, score, xerr=err, color=["0.6" if n in CLASSICAL else "tab:blue" for n in names], capsize=3)
+        for k, c in enumerate(cells):
+            ax.text(1, k, f"{100 * c['survival']:.0f} % survive", va="center", fontsize=7, color="white")
+        ax.set_xlim(0, 100)
+        ax.set_title(f"{suite} suite")
+        ax.set_xlabel("score (100 x mean step reward, crashes 0)")
+    axes[0].set_yticks(y, names)
+    axes[0].invert_yaxis()
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "results/leaderboard", help="folder for the three files")
+    ap.add_argument("--readme", type=Path, default=None, help="rewrite the leaderboard block of this README")
+    ap.add_argument("--group", action="append", default=[], metavar="NAME=GLOB", help="a multi-seed configuration")
+    ap.add_argument("--workers", default="auto", help="evaluate.py --workers (default: auto)")
+    ap.add_argument("--bootstrap-reps", type=int, default=2000, help="rliable bootstrap replicates for groups")
+    args = ap.parse_args(argv)
+    groups = {}
+    for g in args.group:
+        name, sep, pattern = g.partition("=")
+        if not sep or not name or not glob.glob(pattern):
+            ap.error(f"--group {g!r}: expected NAME=GLOB with a glob that matches model files")
+        groups[name] = pattern
+    readme_text = None
+    if args.readme is not None:
+        readme_text = args.readme.read_text(encoding="utf-8")
+        if readme_text.count(START) != 1 or readme_text.count(END) != 1:
+            ap.error(f"--readme {args.readme}: needs one {START} and one {END} line")
+    board = build(groups, args.workers, args.bootstrap_reps)
+    md = table(board)
+    png = figure(board)
+    files = {
+        args.out / "leaderboard.json": json.dumps(board, indent=2) + "\n",
+        args.out / "leaderboard.md": md,
+        args.out / "leaderboard.png": png,
+    }
+    atomic_write_files(files)
+    if readme_text is not None:
+        before, rest = readme_text.split(START)
+        _, after = rest.split(END)
+        atomic_write_text(args.readme, before + START + "\n" + md + END + after)
+    print(md)
+    print(
+        f"wrote {args.out}/leaderboard.json, leaderboard.md, leaderboard.png"
+        + (f" and {args.readme}" if args.readme else "")
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
