@@ -152,7 +152,10 @@ class FaultAircraftEnv(gym.Env):
     partial thrust keeps running and no longer windmills (only ``thrust_remaining > 0`` is
     affected; the default task and the default suite are unchanged, the hard suite is v2);
     every failure spec in ``info`` has the same keys; the batched env defaults to Gymnasium's
-    NEXT_STEP autoreset.
+    NEXT_STEP autoreset. Package 0.2: turbulence and sensor noise come from a per-episode
+    counter-based generator inside the kernel (Philox), no longer from the env's numpy
+    generator step by step, so a seed gives other gust and noise realizations than in 0.1
+    (the same statistics; without turbulence and noise nothing changed).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}

@@ -11,6 +11,7 @@ This module knows nothing about Gymnasium, baselines or SB3.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -777,7 +778,7 @@ class FaultTask:
         self.steps = np.zeros(n, dtype=np.int64)
         self.A = np.zeros((n, 6))  # the actions of the step being taken
         self.ACTIVE = np.ones(n, dtype=np.bool_)
-        self._batch: Batch | None = None  # built on first use (and again after unpickling)
+        self._kernel_call = None  # the bound kernel: built on first use (and again after unpickling)
         self.trims: list[TrimResult | None] = [None] * n
         self.failures: list[tuple] = [()] * n
         self.failure_specs: list[list[dict]] = [[] for _ in range(n)]
@@ -979,20 +980,28 @@ class FaultTask:
         keep their state and outputs untouched."""
         self.A[:] = actions
         self.ACTIVE[:] = True if active is None else active
-        if self._batch is None:
-            self._batch = self._make_batch()
-            self._substeps = self.config.n_substeps
+        if self._kernel_call is None:
+            self._kernel_call = self._bind_kernel()
+        self._kernel_call()
+
+    def _bind_kernel(self):
+        """The kernel with its arguments bound. Every argument is an array written in place or
+        a constant, so its types never change: the compiled overload for them is looked up
+        once (``Dispatcher.compile`` compiles or loads it) and called directly, which skips
+        numba's per-call type dispatch over 30 arguments (about half of a single env's step)."""
         fn = _batch_parallel if self.n >= PARALLEL_MIN_BATCH else _batch_serial
-        fn(
-            self._batch,
+        args = (
+            self._make_batch(),
             self._auth,
-            self._substeps,
+            self.config.n_substeps,
             self.params.packed(),
             self._table,
             self.config.ideal_actuators,
             self._cfg,
             self._gust_params,
         )
+        entry = fn.compile(tuple(fn.typeof_pyval(a) for a in args))
+        return functools.partial(entry, *args)
 
     def _make_batch(self) -> Batch:
         """The kernel's view of the arrays: built once, as the arrays are only written in place."""
@@ -1024,7 +1033,7 @@ class FaultTask:
         )
 
     def __getstate__(self) -> dict[str, Any]:
-        return {k: v for k, v in self.__dict__.items() if k != "_batch"} | {"_batch": None}
+        return {k: v for k, v in self.__dict__.items() if k != "_kernel_call"} | {"_kernel_call": None}
 
     def _cruise_trim(self, h: float, mach: float) -> TrimResult | None:
         """The cruise trim at a drawn start, or None if there is none within the envelope with

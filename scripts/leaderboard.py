@@ -4,7 +4,8 @@ Scores every entry on the thesis, default and hard suites with ``evaluate.py`` (
 code path, seeds and metrics), and writes ``OUT/leaderboard.json``, ``OUT/leaderboard.md``
 and ``OUT/leaderboard.png`` (default OUT: ``results/leaderboard``). With ``--readme`` the
 table also replaces the block between the ``<!-- leaderboard:start -->`` and
-``<!-- leaderboard:end -->`` markers of that file. Every file is written atomically.
+``<!-- leaderboard:end -->`` markers of that file, and the figure goes to its
+``docs/figures/leaderboard.png``. Every file is written atomically.
 
 Entries: the classical policies, every agent in ``agents/pretrained`` (one trained run
 each: its score interval is over scenarios only), and each ``--group NAME=GLOB`` (one
@@ -175,6 +176,8 @@ def main(argv: list[str] | None = None) -> int:
         args.out / "leaderboard.md": md,
         args.out / "leaderboard.png": png,
     }
+    if readme_text is not None:  # the README shows the figure from its docs/figures
+        files[args.readme.parent / "docs/figures/leaderboard.png"] = png
     atomic_write_files(files)
     if readme_text is not None:
         before, rest = readme_text.split(START)
