@@ -119,8 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--threads",
         type=_int_at_least(1),
-        default=1,
-        help="torch and BLAS threads (small networks gain nothing from more; see benchmarks/bench_train.py)",
+        default=None,
+        help="torch and BLAS threads (default: torch's own, one per core); set 1 when runs share the cores "
+        "(benchmarks/bench_train.py measures both)",
     )
     ap.add_argument("--resume", default=None, help="model.zip (or its folder) to continue, with its run's settings")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar (there is none off a terminal)")

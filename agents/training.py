@@ -285,10 +285,14 @@ def _resumed_settings(cfg: dict[str, Any], given: dict[str, Any], path: Path) ->
 
 
 @contextlib.contextmanager
-def pinned_threads(threads: int):
-    """torch's intra-op threads and the BLAS/OpenMP pools at ``threads`` while training.
-    ``python benchmarks/bench_train.py`` measures SAC with 64x64 networks no faster on two
-    threads than on one on a 2-core machine, and runs side by side (a sweep) only contend."""
+def pinned_threads(threads: int | None):
+    """torch's intra-op threads and the BLAS/OpenMP pools at ``threads`` while training (None:
+    leave them as they are). On an idle 2-core machine ``python benchmarks/bench_train.py``
+    measured SAC (64x64) at 126 gradient steps/s on one thread and 141 on two, TQC at 53 and
+    65; runs side by side (a sweep) should take one thread each, or they contend."""
+    if threads is None:
+        yield
+        return
     import torch
     from threadpoolctl import threadpool_limits
 

@@ -36,16 +36,21 @@ def single(steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def batched(n: int, steps: int, **kwargs) -> float:
+def batched(n: int, steps: int, repeats: int = 3, **kwargs) -> float:
+    """The best of ``repeats`` timed stretches of ``steps`` steps (a shared machine's noise
+    only ever slows a stretch down)."""
     envs = gym.make_vec("FaultAircraft-v0", num_envs=n, **kwargs)
     envs.reset(seed=0)
     a = np.zeros((n, 6), np.float32)
     for _ in range(20):
         envs.step(a)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        envs.step(a)
-    return n * steps / (time.perf_counter() - t0)
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            envs.step(a)
+        best = min(best, time.perf_counter() - t0)
+    return n * steps / best
 
 
 def jsbsim_a320(steps: int) -> tuple[float, float]:
@@ -84,8 +89,8 @@ def main(argv=None) -> dict:
     out = {
         "single": single(args.steps),
         "batch64": batched(64, 2000),
-        "batch1024": batched(1024, 300),
-        "batch1024_turb_noise": batched(1024, 300, **rough),
+        "batch1024": batched(1024, 600),
+        "batch1024_turb_noise": batched(1024, 600, **rough),
     }
     ref, ref_dt = jsbsim_a320(args.steps)
     for k, v in out.items():

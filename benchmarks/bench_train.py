@@ -3,9 +3,9 @@
 Builds SAC (and TQC) with the hyperparameters of ``agents/hyperparams/ALGO.yml``, as
 ``train.py`` does, and times ``learn`` for ``--steps`` env steps after a short warm-up
 (the replay buffer filled past ``learning_starts``, the first gradient steps taken), once
-per torch thread count. Prints env-steps/s and gradient steps/s. ``python train.py``
-trains with ``--threads`` torch threads (default 1, what this measures as fastest for
-64x64 networks on a 2-core machine). Quote medians of several runs: machines are shared.
+per torch thread count. Prints env-steps/s and gradient steps/s; ``python train.py
+--threads N`` sets the count (default: torch's own, one per core). Quote medians of
+several runs: machines are shared.
 """
 
 from __future__ import annotations

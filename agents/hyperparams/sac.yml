@@ -7,8 +7,9 @@
 #   one step beside rewards in [0, 1] the critic's targets spanned three orders of magnitude
 #   and learning collapsed (50 % validation survival at 250k steps, 0 % at 350k). The score
 #   (100 x mean step reward, crashes 0) does not depend on the penalty.
-# Cost: about 250 gradient steps/s with 64x64 networks here, so 1M env steps (500k gradient
-# steps) take about 40 min on an idle 2-core machine.
+# Cost: 126-141 gradient steps/s with 64x64 networks on an idle 2-core machine (one or two
+# torch threads; `python benchmarks/bench_train.py`), so 1M env steps (500k gradient steps)
+# take about 60-70 min, validation included; the documented run reached 829k in 63 min.
 FaultAircraft-v0:
   n_envs: 4
   n_timesteps: 1000000
