@@ -56,11 +56,13 @@ def _cost(model_paths: list[str]) -> str:
     return per_run + (f" per run, {len(steps)} runs" if len(steps) > 1 else "")
 
 
-def _score_suite(suite: str, entries: dict[str, str], workers: str, reps: int) -> dict:
+def _score_suite(suite: str, entries: dict[str, str], workers: str, reps: int, episodes: int | None) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "results.json"
         argv = ["--suite", suite, "--policy", ",".join(entries.values()), "--json", str(out), "--no-progress"]
         argv += ["--workers", workers, "--bootstrap-reps", str(reps)]
+        if episodes is not None:
+            argv += ["--episodes", str(episodes)]
         code = evaluate(argv)
         if code != 0:
             raise SystemExit(f"leaderboard: evaluate.py {' '.join(argv)} failed with exit code {code}")
@@ -86,7 +88,7 @@ def _fmt(c: dict) -> str:
     return f"{100 * c['survival']:.0f} %, {c['score']:.1f}{interval}"
 
 
-def build(groups: dict[str, str], workers: str, reps: int) -> dict:
+def build(groups: dict[str, str], workers: str, reps: int, suites=SUITES, episodes: int | None = None) -> dict:
     agents = _pretrained()
     entries = {name: name for name in CLASSICAL} | agents | {name: f"{name}={g}" for name, g in groups.items()}
     rows = {name: {"cost": "-" if name in CLASSICAL else "", "suites": {}} for name in entries}
@@ -95,20 +97,21 @@ def build(groups: dict[str, str], workers: str, reps: int) -> dict:
     for name, g in groups.items():
         rows[name]["cost"] = _cost(sorted(glob.glob(g)))
     commands, versions = {}, {}
-    for suite in SUITES:
-        res = _score_suite(suite, entries, workers, reps)
+    for suite in suites:
+        res = _score_suite(suite, entries, workers, reps, episodes)
         commands[suite] = res["command"]
         versions[suite] = res["suite_version"]
         for name, spec in entries.items():
             rows[name]["suites"][suite] = _cell(res, spec, name in groups)
-    return {"rows": rows, "groups": groups, "commands": commands, "suite_versions": versions}
+    return {"rows": rows, "groups": groups, "suites": list(suites), "commands": commands, "suite_versions": versions}
 
 
 def table(board: dict) -> str:
-    head = "| policy | cost to train | " + " | ".join(f"{s} suite: survival, score [95 % CI]" for s in SUITES) + " |"
-    lines = [head, "|" + "---|" * (2 + len(SUITES))]
+    suites = board["suites"]
+    head = "| policy | cost to train | " + " | ".join(f"{s} suite: survival, score [95 % CI]" for s in suites) + " |"
+    lines = [head, "|" + "---|" * (2 + len(suites))]
     for name, row in board["rows"].items():
-        cells = [_fmt(row["suites"][s]) for s in SUITES]
+        cells = [_fmt(row["suites"][s]) for s in suites]
         label = (
             f"`{name}`" if name in CLASSICAL else f"`{name}` ({'group, IQM' if name in board['groups'] else 'one run'})"
         )
@@ -125,10 +128,11 @@ def figure(board: dict) -> bytes:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    names = list(board["rows"])
-    fig, axes = plt.subplots(1, len(SUITES), figsize=(4.2 * len(SUITES), 0.45 * len(names) + 1.5), sharey=True)
+    names, suites = list(board["rows"]), board["suites"]
+    fig, axes = plt.subplots(1, len(suites), figsize=(4.2 * len(suites), 0.45 * len(names) + 1.5), sharey=True)
+    axes = np.atleast_1d(axes)
     y = np.arange(len(names))
-    for ax, suite in zip(axes, SUITES, strict=True):
+    for ax, suite in zip(axes, suites, strict=True):
         cells = [board["rows"][n]["suites"][suite] for n in names]
         score = np.array([c["score"] for c in cells])
         lo = np.array([c["ci"][0] for c in cells])
@@ -149,6 +153,13 @@ def figure(board: dict) -> bytes:
     return buf.getvalue()
 
 
+def replace_block(text: str, md: str) -> str:
+    """``text`` with the lines between its START and END markers replaced by ``md``."""
+    before, rest = text.split(START)
+    _, after = rest.split(END)
+    return before + START + "\n" + md + END + after
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "results/leaderboard", help="folder for the three files")
@@ -156,6 +167,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--group", action="append", default=[], metavar="NAME=GLOB", help="a multi-seed configuration")
     ap.add_argument("--workers", default="auto", help="evaluate.py --workers (default: auto)")
     ap.add_argument("--bootstrap-reps", type=int, default=2000, help="rliable bootstrap replicates for groups")
+    ap.add_argument("--suites", default=",".join(SUITES), help=f"comma-separated (default: {','.join(SUITES)})")
+    ap.add_argument(
+        "--episodes", type=int, default=None, help="only the first N scenarios of each suite (a quick look)"
+    )
     args = ap.parse_args(argv)
     groups = {}
     for g in args.group:
@@ -163,12 +178,22 @@ def main(argv: list[str] | None = None) -> int:
         if not sep or not name or not glob.glob(pattern):
             ap.error(f"--group {g!r}: expected NAME=GLOB with a glob that matches model files")
         groups[name] = pattern
+    suites = tuple(args.suites.split(","))
+    bad = [x for x in suites if x not in SUITES]
+    if bad:
+        ap.error(f"--suites {args.suites!r}: unknown {bad}; allowed {', '.join(SUITES)}")
+    if args.episodes is not None and args.episodes < 1:
+        ap.error(f"--episodes {args.episodes}: allowed is an integer >= 1")
+    if args.readme is not None and (args.episodes is not None or suites != SUITES):
+        ap.error("--readme takes the full leaderboard: every suite, every scenario (no --suites or --episodes)")
     readme_text = None
     if args.readme is not None:
+        if not args.readme.is_file():
+            ap.error(f"--readme {args.readme}: no such file")
         readme_text = args.readme.read_text(encoding="utf-8")
         if readme_text.count(START) != 1 or readme_text.count(END) != 1:
             ap.error(f"--readme {args.readme}: needs one {START} and one {END} line")
-    board = build(groups, args.workers, args.bootstrap_reps)
+    board = build(groups, args.workers, args.bootstrap_reps, suites, args.episodes)
     md = table(board)
     png = figure(board)
     files = {
@@ -180,9 +205,7 @@ def main(argv: list[str] | None = None) -> int:
         files[args.readme.parent / "docs/figures/leaderboard.png"] = png
     atomic_write_files(files)
     if readme_text is not None:
-        before, rest = readme_text.split(START)
-        _, after = rest.split(END)
-        atomic_write_text(args.readme, before + START + "\n" + md + END + after)
+        atomic_write_text(args.readme, replace_block(readme_text, md))
     print(md)
     print(
         f"wrote {args.out}/leaderboard.json, leaderboard.md, leaderboard.png"

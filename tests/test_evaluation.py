@@ -310,3 +310,36 @@ def test_batched_evaluation_equals_the_per_episode_path(suite_name, n, episode_s
         assert [r["scenario"] for r in batched[p]] == [sc["id"] for sc in suite["scenarios"]]
         for a, b in zip(batched[p], per_episode[p], strict=True):
             _same(a, b, f"{suite_name}:{p}:{a['scenario']}")
+
+
+def _leaderboard():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "leaderboard.py"
+    spec = importlib.util.spec_from_file_location("leaderboard", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_leaderboard_script_end_to_end(tmp_path):
+    """The script scores every entry with evaluate.py's numbers and writes its three files."""
+    lb = _leaderboard()
+    out = tmp_path / "lb"
+    assert lb.main(["--out", str(out), "--suites", "thesis", "--episodes", "2", "--workers", "1"]) == 0
+    board = json.loads((out / "leaderboard.json").read_text())
+    assert {"none", "trim", "lqr", "sdre", "ppo", "ppo_residual_lqr", "sac"} <= set(board["rows"])
+    lqr = board["rows"]["lqr"]["suites"]["thesis"]
+    assert lqr["survival"] == 1.0 and 90.0 < lqr["score"] <= 100.0  # LQR flies the thesis cases
+    assert board["rows"]["ppo"]["cost"].startswith("10M steps")  # from the run's config.json
+    assert (out / "leaderboard.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (out / "leaderboard.md").read_text()
+    assert md.splitlines()[0].startswith("| policy | cost to train | thesis suite")
+    text = f"intro\n{lb.START}\nold table\n{lb.END}\nrest\n"
+    assert lb.replace_block(text, md) == f"intro\n{lb.START}\n{md}{lb.END}\nrest\n"
+    # a partial leaderboard never replaces the README's
+    with pytest.raises(SystemExit):
+        lb.main(["--out", str(out), "--readme", str(tmp_path / "R.md"), "--episodes", "2"])
+    with pytest.raises(SystemExit):
+        lb.main(["--out", str(out), "--suites", "moon"])
