@@ -956,8 +956,9 @@ class FaultTask:
         self._reason_obj[i] = self.recoverable_reason[i]
         if self._noisy:
             self.NOISE[i, :O_FDI] = rng.normal(0.0, c.sensor_noise, O_FDI)
-        # the key of the episode's turbulence and noise, drawn by every reset (noisy or not)
-        self.KEY[i] = rng.integers(0, 2**64, size=2, dtype=np.uint64, endpoint=False)
+        if self._turb is not None or self._noisy:  # the key of the episode's turbulence and noise
+            # (drawn only then: a clean env's generator draws what it drew before the key existed)
+            self.KEY[i] = rng.integers(0, 2**64, size=2, dtype=np.uint64, endpoint=False)
         _observe(
             self.X[i],
             self.Y[i],
