@@ -139,8 +139,11 @@ def figure(board: dict) -> bytes:
         hi = np.array([c["ci"][1] for c in cells])
         err = np.nan_to_num(np.vstack([score - lo, hi - score]))
         ax.barh(y, score, xerr=err, color=["0.6" if n in CLASSICAL else "tab:blue" for n in names], capsize=3)
-        for k, c in enumerate(cells):
-            ax.text(1, k, f"{100 * c['survival']:.0f} % survive", va="center", fontsize=7, color="white")
+        for k, c in enumerate(cells):  # inside a long bar, else beside the interval's end
+            end = float(np.nanmax([c["score"], c["ci"][1]]))
+            inside = end > 75.0
+            x, colour = (1.0, "white") if inside else (min(end, 100.0) + 1.5, "black")
+            ax.text(x, k, f"{100 * c['survival']:.0f} % survive", va="center", fontsize=7, color=colour)
         ax.set_xlim(0, 100)
         ax.set_title(f"{suite} suite")
         ax.set_xlabel("score (100 x mean step reward, crashes 0)")
@@ -204,8 +207,11 @@ def main(argv: list[str] | None = None) -> int:
     if readme_text is not None:  # the README shows the figure from its docs/figures
         files[args.readme.parent / "docs/figures/leaderboard.png"] = png
     atomic_write_files(files)
-    if readme_text is not None:
-        atomic_write_text(args.readme, replace_block(readme_text, md))
+    if readme_text is not None:  # read again: the README may have been edited while the suites flew
+        current = args.readme.read_text(encoding="utf-8")
+        if current.count(START) != 1 or current.count(END) != 1:
+            raise SystemExit(f"leaderboard: {args.readme} lost its {START} / {END} lines while the suites flew")
+        atomic_write_text(args.readme, replace_block(current, md))
     print(md)
     print(
         f"wrote {args.out}/leaderboard.json, leaderboard.md, leaderboard.png"
