@@ -3,8 +3,10 @@
 :class:`FaultTask` holds N aircraft (one for ``FaultAircraftEnv``, N for the batched
 env). Each decision step runs one compiled kernel per aircraft: map the action to
 commands, move the actuators, integrate RK4 substeps, then build the observation,
-reward and termination. Resets (trim, scenario draw, recoverability) run in Python
-per aircraft with that aircraft's own generator, so a batch equals N single envs.
+reward and termination; turbulence and sensor noise are drawn inside it from each
+aircraft's counter-based generator (``fault_aircraft_env.rng``). Resets (trim, scenario
+draw, recoverability, the episode's generator key) run in Python per aircraft with that
+aircraft's own numpy generator, so a batch equals N single envs.
 This module knows nothing about Gymnasium, baselines or SB3.
 """
 
