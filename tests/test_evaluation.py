@@ -343,3 +343,25 @@ def test_leaderboard_script_end_to_end(tmp_path):
         lb.main(["--out", str(out), "--readme", str(tmp_path / "R.md"), "--episodes", "2"])
     with pytest.raises(SystemExit):
         lb.main(["--out", str(out), "--suites", "moon"])
+
+
+def test_leaderboard_writes_the_readme_block_and_figure_as_a_set(tmp_path, monkeypatch):
+    lb = _leaderboard()
+    cell = {"survival": 1.0, "score": 90.0, "ci": [89.0, 91.0], "stat": "mean"}
+    board = {
+        "rows": {"lqr": {"cost": "-", "suites": {s: cell for s in lb.SUITES}}},
+        "groups": {},
+        "suites": list(lb.SUITES),
+        "commands": {},
+        "suite_versions": {},
+    }
+    monkeypatch.setattr(lb, "build", lambda *a, **k: board)  # the suites' flying is tested above
+    readme = tmp_path / "README.md"
+    readme.write_text(f"intro\n{lb.START}\nold\n{lb.END}\nrest\n")
+    assert lb.main(["--out", str(tmp_path / "lb"), "--readme", str(readme)]) == 0
+    text = readme.read_text()
+    assert "old" not in text and "| `lqr` | - | 100 %, 90.0 [89.0, 91.0] |" in text and text.endswith("rest\n")
+    assert (tmp_path / "docs/figures/leaderboard.png").is_file()
+    readme.write_text("no markers\n")
+    with pytest.raises(SystemExit):
+        lb.main(["--out", str(tmp_path / "lb"), "--readme", str(readme)])
