@@ -194,9 +194,10 @@ def test_sdre_flies_aileron_jams_without_asking_the_rudder_for_roll(angle_deg):
 @pytest.mark.parametrize("name", ["lqr", "sdre"])
 def test_sensor_noise_does_not_make_the_controllers_reidentify_a_jam(name):
     """A jammed surface is identified again only when it moves more than 0.1 deg or five
-    sigma of its position sensor's noise. With a fixed 0.1 deg threshold, the hard suite's
-    noise (0.02 of half the travel: about 0.3 deg on the elevator) redesigned at nearly
-    every step: SDRE's Schur solves made a hard-suite episode 20x slower."""
+    sigma of its position sensor's noise. With a fixed 0.1 deg threshold, noise such as the
+    hard suite's (0.01 of half the travel: 0.25 deg on the elevator; 0.5 deg here) made the
+    controllers redesign at nearly every step: SDRE's Schur solves made a hard-suite
+    episode 20x slower."""
     env = FaultAircraftEnv(sensor_noise=0.02)
     pol = make_policy(name, env)
     calls = []
