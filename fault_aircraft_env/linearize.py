@@ -286,20 +286,21 @@ def _fd_jacobian(x, u, k1, k2, w1, w2, wind, p, rows, cols, wrt_u, rel_step, J):
             J[i, j] = (fp[rows[i]] - fm[rows[i]]) / (2.0 * h)
 
 
+def _model_args(params, thrust_available) -> tuple:
+    """The arguments after (x, u) that the compiled Jacobians pass on to ``eom``: thrust
+    availabilities, their steady windmilling fractions, still air, the packed parameters."""
+    k1, k2 = float(thrust_available[0]), float(thrust_available[1])
+    return k1, k2, steady_windmill(k1), steady_windmill(k2), np.zeros(3), params.packed()
+
+
 def _jacobian(params, x, u, thrust_available, rows, cols, wrt_u: bool, rel_step: float = 1e-6) -> np.ndarray:
     rows = np.asarray(rows, dtype=np.int64)
     cols = np.asarray(cols, dtype=np.int64)
     J = np.empty((rows.size, cols.size))
-    k1, k2 = float(thrust_available[0]), float(thrust_available[1])
     _fd_jacobian(
         np.ascontiguousarray(x, dtype=float),
         np.ascontiguousarray(u, dtype=float),
-        k1,
-        k2,
-        steady_windmill(k1),
-        steady_windmill(k2),
-        np.zeros(3),
-        params.packed(),
+        *_model_args(params, thrust_available),
         rows,
         cols,
         wrt_u,
@@ -344,17 +345,11 @@ def sdc_matrix(
     idx = np.asarray(states, dtype=np.int64)
     A = np.zeros((idx.size, idx.size))
     B = np.empty((idx.size, 6))
-    k1, k2 = float(thrust_available[0]), float(thrust_available[1])
     _sdc(
         np.ascontiguousarray(x_e, dtype=float),
         np.ascontiguousarray(x, dtype=float),
         np.ascontiguousarray(u, dtype=float),
-        k1,
-        k2,
-        steady_windmill(k1),
-        steady_windmill(k2),
-        np.zeros(3),
-        params.packed(),
+        *_model_args(params, thrust_available),
         idx,
         1e-6,
         A,
