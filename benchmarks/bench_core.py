@@ -3,7 +3,9 @@
 Prints RK4 steps/s for one aircraft called from Python (one ``advance`` call per step,
 actuators and failures included), env-steps/s of the task kernel that both envs run
 (``FaultTask.step``: actuators, two RK4 substeps, observation and reward per aircraft) for
-batches of 64 and 1024, and the wall time of a 6DOF trim. Targets: 200k RK4 steps/s, 20 ms.
+batches of 64 and 1024, the wall time of a 6DOF trim, and of an env reset (a drawn start
+and failure: the cruise trim, the post-failure trims that decide recoverability, the
+first observation). Targets: 200k RK4 steps/s, 20 ms a trim.
 """
 
 from __future__ import annotations
@@ -70,6 +72,9 @@ def main(argv=None) -> dict:
     trim_normal(params)
     out["trim_normal_ms"] = 1e3 * _best(lambda: trim_normal(params), 20)
     out["trim_engine_out_ms"] = 1e3 * _best(lambda: trim_engine_out(params), 20)
+    task, rng = FaultTask(TaskConfig(), 1), np.random.default_rng(0)
+    resets = 200
+    out["reset_ms"] = 1e3 * _best(lambda: [task.reset_many([(0, rng, None)]) for _ in range(resets)], 3) / resets
     for k, v in out.items():
         print(f"{k:32s} {v:,.1f}" if isinstance(v, float) else f"{k:32s} {v}")
     return out
