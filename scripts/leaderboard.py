@@ -221,4 +221,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except KeyboardInterrupt:  # every file is written at the end, atomically: none was touched
+        print("leaderboard.py: interrupted; nothing was written", file=sys.stderr)
+        raise SystemExit(130) from None
