@@ -22,9 +22,8 @@ import dataclasses
 import math
 from typing import Any
 
-import control
 import numpy as np
-from scipy.linalg import expm
+from scipy.linalg import LinAlgError, expm, solve_discrete_are
 
 from fault_aircraft_env.linearize import linearize
 from fault_aircraft_env.trim import TrimError, trim_for_failures
@@ -152,21 +151,23 @@ def design_lqr(params, trim, healthy, dt: float, lags: np.ndarray | None, allowe
     E = expm(M * dt)
     Ad, Bd = E[:N, :N], E[:N, N:]
     names = [("dT1", "dT2", "de", "da", "dr", "ih")[j] for j in healthy]
-    ctrb_rank = np.linalg.matrix_rank(control.ctrb(Ad, Bd), tol=1e-9 * np.abs(Bd).max())
+    # controllability matrix [B, AB, ..., A^(N-1) B]
+    blocks = [Bd]
+    for _ in range(N - 1):
+        blocks.append(Ad @ blocks[-1])
+    ctrb_rank = np.linalg.matrix_rank(np.hstack(blocks), tol=1e-9 * np.abs(Bd).max())
     if ctrb_rank < N - 1:  # heading and position integrate; one near-uncontrollable direction is tolerated
         raise PolicyError(f"LQR design uncontrollable with effectors {names}: controllability rank {ctrb_rank} < {N}")
-    K = E_cl = None
-    errors = []
-    # slycot first (fast); scipy's solver when slycot's Schur reordering loses accuracy,
-    # which the near-unit-circle heading-integrator eigenvalue can provoke
-    for method in (None, "scipy"):
-        try:
-            K, _S, E_cl = control.dlqr(Ad, Bd, np.diag(q), R, method=method)
-            break
-        except Exception as exc:  # python-control raises several types for a singular Riccati problem
-            errors.append(f"{method or 'default'}: {str(exc).strip()}")
-    if K is None:
-        raise PolicyError(f"LQR design failed with effectors {names}: " + "; ".join(errors))
+    # scipy's DARE solver, the one python-control's dlqr calls without slycot; called directly
+    # because importing python-control (scipy.signal, matplotlib.pyplot) took 1.2 s, a quarter of
+    # `evaluate.py --policy lqr`. tests/test_baselines.py checks the gains against control.dlqr.
+    Q = np.diag(q)
+    try:
+        S = solve_discrete_are(Ad, Bd, Q, R)
+        K = np.linalg.solve(R + Bd.T @ S @ Bd, Bd.T @ S @ Ad)
+    except (LinAlgError, ValueError) as exc:  # no stabilising solution, or a singular problem
+        raise PolicyError(f"LQR design failed with effectors {names}: {str(exc).strip()}") from None
+    E_cl = np.linalg.eigvals(Ad - Bd @ K)
     poles = np.log(np.asarray(E_cl, dtype=complex)) / dt
     return LQRDesign(
         K=np.asarray(K),

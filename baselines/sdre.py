@@ -37,7 +37,6 @@ import dataclasses
 import math
 from typing import Any
 
-import control
 import numpy as np
 import scipy.linalg
 
@@ -113,6 +112,8 @@ def riccati(A, B, Q, R, P0=None, rtol: float = 1e-8, max_iter: int = 8):
             P = P_new
             if done:
                 return P
+    import control  # only here: its import costs about 1 s (scipy.signal, matplotlib.pyplot)
+
     try:
         P, _poles, _K = control.care(A, B, Q, R)
     except Exception:  # no stabilising solution

@@ -51,17 +51,6 @@ def main(argv=None) -> dict:
             f"{cmd:34s} wall s  min {min(w):6.1f}  median {statistics.median(w):6.1f}  max {max(w):6.1f}"
             f"   target {target:.0f} s"
         )
-    # what start-up costs of it: importing python-control (the LQR design's dlqr), against numpy alone
-    imports = {}
-    for mod in ("numpy", "control"):
-        walls = []
-        for _ in range(max(1, args.runs)):
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-c", f"import {mod}"], check=True)
-            walls.append(time.perf_counter() - t0)
-        imports[mod] = statistics.median(walls)
-    out["import_control_s"] = imports["control"] - imports["numpy"]
-    print(f"{'import control, beyond numpy':34s} wall s  median {out['import_control_s']:6.2f}")
     return out
 
 

@@ -241,10 +241,13 @@ def _run_batch(task: tuple) -> list[dict[str, Any]]:
 
     from .vector_env import FaultAircraftVectorEnv
 
-    policy_spec, scenarios, env_kwargs, make_policy, keep_history = task
+    policy_spec, scenarios, env_kwargs, make_policy, keep_history, kernel_threads = task
     n = len(scenarios)
     threads = numba.get_num_threads()
-    numba.set_num_threads(1)  # the kernel's threads would only fight the policy's numpy for the cores
+    # one thread when workers run side by side: the kernel's threads would only fight the other
+    # workers for the cores. Alone in its process the policy and the kernel take turns, so the
+    # kernel may use them all.
+    numba.set_num_threads(min(kernel_threads, threads))
     try:
         t0 = time.perf_counter()
         venv = FaultAircraftVectorEnv(n, autoreset_mode="Disabled", **env_kwargs)
@@ -340,7 +343,8 @@ def _policy_notes(policy, i: int = 0) -> dict[str, Any]:
     return (dict(diag[i]) if diag else {}) | dict(getattr(policy, "notes", {}))
 
 
-BATCH_CHUNK = 50  # scenarios per batch: large enough to amortise a step, small enough to share out
+BATCH_CHUNK = 50  # scenarios per batch among workers: large enough to amortise a step, small enough to share out
+BATCH_CHUNK_ONE_WORKER = 200  # in one process nothing is shared out: bigger batches amortise the per-step Python
 
 
 def run_suite(
@@ -364,7 +368,8 @@ def run_suite(
     ``progress(policy, n)`` is called as n more episodes of ``policy`` finish.
 
     ``batched`` (default) flies scenarios that share their env settings together through the
-    natively batched env, up to ``BATCH_CHUNK`` at a time, and the policy acts on the whole
+    natively batched env, up to ``BATCH_CHUNK`` at a time (``BATCH_CHUNK_ONE_WORKER`` in one
+    process), and the policy acts on the whole
     batch; the rows equal those of the per-episode path (``batched=False``: one single env
     and one fresh policy per episode) exactly, which the tests check. Work is handed out
     policy after policy within each chunk of scenarios, so what is done at any time is a fair
@@ -381,16 +386,21 @@ def run_suite(
     scenarios = suite["scenarios"][: episodes if episodes is not None else None]
     kwargs = [_scenario_env_kwargs(suite, sc, env_overrides) for sc in scenarios]
     if batched:
+        import numba
+
         groups: dict[str, list[int]] = {}
         for j, kw in enumerate(kwargs):
             groups.setdefault(json.dumps(kw, sort_keys=True, default=str), []).append(j)
-        chunks = [idx[c : c + BATCH_CHUNK] for idx in groups.values() for c in range(0, len(idx), BATCH_CHUNK)]
+        one_process = backend == "process" and workers == 1
+        size = BATCH_CHUNK_ONE_WORKER if one_process else BATCH_CHUNK
+        chunks = [idx[c : c + size] for idx in groups.values() for c in range(0, len(idx), size)]
+        kernel_threads = numba.get_num_threads() if one_process else 1
     else:
         chunks = [[j] for j in range(len(scenarios))]
     units = [(spec, chunk) for chunk in chunks for spec in policy_specs]
     if batched:
         tasks = [
-            (spec, [scenarios[j] for j in c], kwargs[c[0]], make_policy, [j < history_for for j in c])
+            (spec, [scenarios[j] for j in c], kwargs[c[0]], make_policy, [j < history_for for j in c], kernel_threads)
             for spec, c in units
         ]
         fn = _run_batch
@@ -486,7 +496,7 @@ def _run_on_ray(fn, units, tasks, collect, address: str | None) -> None:
 
 
 def _t_ci(values: np.ndarray) -> tuple[float, float, float]:
-    from scipy import stats
+    from scipy.special import stdtrit  # the t quantile; scipy.stats' import alone took 0.6 s
 
     v = values[np.isfinite(values)]
     if v.size == 0:
@@ -494,7 +504,7 @@ def _t_ci(values: np.ndarray) -> tuple[float, float, float]:
     mean = float(v.mean())
     if v.size < 2:
         return mean, math.nan, math.nan
-    half = float(stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
+    half = float(stdtrit(v.size - 1, 0.975) * v.std(ddof=1) / math.sqrt(v.size))
     return mean, mean - half, mean + half
 
 

@@ -87,6 +87,32 @@ def test_lqr_closed_loop_poles_are_stable(params):
             assert np.sum(des.closed_loop_poles.real < -1e-3) >= len(des.closed_loop_poles) - 1
 
 
+def test_lqr_gains_equal_python_controls_dlqr(params, monkeypatch):
+    """design_lqr calls scipy's DARE itself (python-control's import is slow); its gains and
+    closed-loop poles must be python-control's dlqr's on the same discretised problem."""
+    import control
+
+    import baselines.lqr as lqr
+
+    seen = []
+
+    def recording(A, B, Q, R):
+        seen.append((A, B, Q, R))
+        return scipy_dare(A, B, Q, R)
+
+    scipy_dare = lqr.solve_discrete_are
+    monkeypatch.setattr(lqr, "solve_discrete_are", recording)
+    n = trim_normal(params)
+    lags = FaultAircraftEnv().task._table[:, 3]
+    engine_out = trim_for_failures(params, None, FAILURES["engine_out_left"], n.u, {})
+    for tr, healthy, lag in [(n, np.arange(6), lags), (engine_out, np.arange(1, 6), None)]:
+        des = design_lqr(params, tr, healthy, 0.05, lag)
+        K_ref, _S, E_ref = control.dlqr(*seen[-1], method="scipy")
+        np.testing.assert_allclose(des.K, K_ref, rtol=1e-9, atol=1e-12 * np.abs(K_ref).max())
+        poles_ref = np.log(np.asarray(E_ref, dtype=complex)) / 0.05
+        np.testing.assert_allclose(np.sort_complex(des.closed_loop_poles), np.sort_complex(poles_ref), atol=1e-8)
+
+
 def test_uncontrollable_design_names_the_effectors(params):
     # elevator and stabilizer only: nothing controls roll, yaw or speed
     with pytest.raises(PolicyError, match=r"uncontrollable with effectors \['de', 'ih'\]"):

@@ -300,12 +300,12 @@ def test_batched_evaluation_equals_the_per_episode_path(suite_name, n, episode_s
     policies = ["none", "trim", "lqr", "sdre"]
     kw = {"env_overrides": {"episode_s": episode_s}, "history_for": 2}
     per_episode = run_suite(policies, suite, make_policy, batched=False, **kw)
-    chunk = evaluation.BATCH_CHUNK
+    chunk = evaluation.BATCH_CHUNK_ONE_WORKER
     try:
-        evaluation.BATCH_CHUNK = 3  # several chunks per policy, interleaved with the others
+        evaluation.BATCH_CHUNK_ONE_WORKER = 3  # several chunks per policy, interleaved with the others
         batched = run_suite(policies, suite, make_policy, **kw)
     finally:
-        evaluation.BATCH_CHUNK = chunk
+        evaluation.BATCH_CHUNK_ONE_WORKER = chunk
     for p in policies:
         assert [r["scenario"] for r in batched[p]] == [sc["id"] for sc in suite["scenarios"]]
         for a, b in zip(batched[p], per_episode[p], strict=True):
