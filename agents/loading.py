@@ -29,7 +29,17 @@ __all__ = ["ALGOS", "SEMANTIC_ENV_KEYS", "AgentPolicy", "algo_class", "env_diffe
 
 ALGOS = ("sac", "ppo", "td3", "tqc", "a2c", "ddpg")
 # settings that change what an observation or action means: training and evaluation must agree
-SEMANTIC_ENV_KEYS = ("action_mode", "control_hz", "substep_s", "aircraft")
+# the error integrals in the observation are integrals of error / reward scale, so the first
+# three scales are part of what the observation means
+SEMANTIC_ENV_KEYS = (
+    "action_mode",
+    "control_hz",
+    "substep_s",
+    "aircraft",
+    "altitude_scale_m",
+    "airspeed_scale_m_s",
+    "heading_scale_deg",
+)
 
 
 def algo_class(name: str):

@@ -72,7 +72,7 @@ OBS_LABELS = (
     "h_dot",  # climb rate / 20 m/s
     "altitude",  # (h - 4000 m) / 1000 m
     "airspeed",  # (V - 160 m/s) / 40 m/s
-    "int_h_err",  # integral of h_err (scaled) dt / 10 s, held in +-OBS_CLIP
+    "int_h_err",  # integral of h_err / altitude_scale_m (the reward scale) dt / 10 s, held in +-OBS_CLIP
     "int_V_err",
     "int_psi_err",
     "pos_dT1",  # effector positions, -1..1 over travel

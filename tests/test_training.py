@@ -399,3 +399,20 @@ def _default_sigint() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def test_loading_refuses_an_agent_whose_error_integrals_meant_something_else(tmp_path):
+    """The observation's error integrals are integrals of error / reward scale: an agent
+    trained with other altitude, airspeed or heading scales would misread them. Reward
+    weights change nothing the agent sees, and are accepted."""
+    import types
+
+    from agents.loading import _check_env
+    from baselines import PolicyError
+    from fault_aircraft_env.env import FaultAircraftEnv
+
+    env = FaultAircraftEnv()
+    model = types.SimpleNamespace(observation_space=env.observation_space)
+    with pytest.raises(PolicyError, match=r"trained with heading_scale_deg = 20\.0, but the evaluation env has .* 10\.0"):
+        _check_env(tmp_path / "model.zip", {"env_kwargs": {"heading_scale_deg": 20.0}}, model, env)
+    _check_env(tmp_path / "model.zip", {"env_kwargs": {"w_heading": 0.3, "w_altitude": 0.2}}, model, env)
