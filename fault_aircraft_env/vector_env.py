@@ -39,7 +39,10 @@ class FaultAircraftVectorEnv(VectorEnv):
     Parameters
     ----------
     num_envs : number of aircraft.
-    max_episode_steps : time limit in decision steps (default: ``episode_s`` x ``control_hz``).
+    max_episode_steps : time limit in decision steps; the episode ends at the sooner of it and
+        ``episode_s`` x ``control_hz`` (the default), as a single env inside a TimeLimit does.
+        ``gym.make_vec`` passes the registered 1200 steps: for longer episodes use
+        ``fault_aircraft_env.make_vec`` or pass ``max_episode_steps``.
     **config : the ``FaultAircraftEnv`` constructor arguments.
 
     ``reset(options=...)`` takes the single env's options, applied to every sub-env, or
@@ -68,9 +71,12 @@ class FaultAircraftVectorEnv(VectorEnv):
         self.metadata = dict(self.metadata, autoreset_mode=self.autoreset_mode)
         self.config = TaskConfig.from_kwargs(config)
         self.num_envs = num_envs
-        self.max_episode_steps = self.config.episode_steps if max_episode_steps is None else int(max_episode_steps)
-        if self.max_episode_steps < 1:
+        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or int(max_episode_steps) < 1):
             raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be >= 1")
+        # the episode ends at episode_s, as the single env's own truncation does; a time limit
+        # (gym.make_vec passes the registered 1200 steps) can only end it sooner, as the
+        # TimeLimit wrapper around a single env does
+        self.max_episode_steps = min(self.config.episode_steps, int(max_episode_steps or self.config.episode_steps))
         self.task = FaultTask(self.config, num_envs)
         self.single_observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (N_OBS,), np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (6,), np.float32)

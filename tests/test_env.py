@@ -392,6 +392,16 @@ def test_episode_length_is_consistent_everywhere():
     assert wrapped.spec.max_episode_steps == 2200
     venv = fault_aircraft_env.make_vec(2, episode_s=3.0)
     assert venv.max_episode_steps == 60
+    # gym.make_vec passes the registered 1200 steps; episode_s still ends a shorter episode, as
+    # the single env's own truncation does (it once ran on to 1200)
+    venv = gym.make_vec("FaultAircraft-v0", num_envs=2, episode_s=2.0)
+    venv.reset(seed=0, options=NO_FAILURE)
+    flags = [venv.step(np.zeros((2, 6), np.float32))[3] for _ in range(40)]
+    assert [bool(f.all()) for f in flags].index(True) == 39
+    # and what training builds runs the whole episode_s (the hard task's 90 s were cut at 60 s)
+    from agents.vec_env import make_sb3_vec_env
+
+    assert make_sb3_vec_env(1, {"episode_s": 90.0}).venv.max_episode_steps == 1800
 
 
 def test_cleanrl_style_vector_wrapper_stack_runs_on_the_native_env():
