@@ -58,6 +58,7 @@ _OWN_KEYS = {
     "noise_type",
     "noise_std",
     "residual_log_std",
+    "potential_shaping",
 }
 _OFF_POLICY = {"sac", "td3", "tqc", "ddpg"}
 
@@ -167,6 +168,7 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     "noise_type": (lambda v: v in (None, "normal"), "null or 'normal'"),
     "noise_std": (lambda v: _num(v) and v >= 0, "a number >= 0"),
     "residual_log_std": (_num, "a number"),
+    "potential_shaping": (lambda v: _num(v) and math.isfinite(v) and v >= 0, "a number >= 0 (0: off)"),
     "env_kwargs": (lambda v: isinstance(v, dict), "a mapping of FaultAircraftEnv settings"),
 }
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
@@ -374,7 +376,7 @@ def train(
     env_kwargs = (fresh if resume_path is None else {}) | dict(settings["env_kwargs"] or {})
     residual = settings["residual"]
     residual_scale = 0.1 if settings["residual_scale"] is None else settings["residual_scale"]
-    TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
+    task_config = TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
     if residual not in (None, "lqr", "sdre"):
         raise TrainError(f"--residual {residual!r}: choose lqr or sdre")
     if residual and not (_num(residual_scale) and 0.0 < residual_scale <= 1.0):
@@ -388,6 +390,7 @@ def train(
     norm_kwargs = {} if isinstance(norm, bool) else _normalize_kwargs(norm)
     noise_type, noise_std = hp.pop("noise_type", None), float(hp.pop("noise_std", 0.1))
     residual_log_std = float(hp.pop("residual_log_std", -3.0))
+    shaping = float(hp.pop("potential_shaping", 0.0))
     policy = hp.pop("policy", "MlpPolicy")
     warnings: list[str] = []
     starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)
@@ -412,6 +415,10 @@ def train(
 
     set_random_seed(seed)
     venv = _make_env(n_envs, env_kwargs, seed, residual, residual_scale)
+    if shaping > 0.0:  # outside the VecMonitor: the logged returns stay the env's own
+        from .shaping import PotentialShapingVecEnv
+
+        venv = PotentialShapingVecEnv(venv, shaping, float(hp.get("gamma", 0.99)), task_config)
     vecnorm = None
     if normalize:
         stats_file = None if resume_path is None else resume_path.parent / NORM_FILE

@@ -183,6 +183,10 @@ def test_zero_init_gives_exactly_zero_deterministic_output():
         (["--algo", "ppo", "--seed", "1500000000"], "training seeds must be integers in [0, 1000000000)"),
         (["--algo", "ppo", "--env-kwargs", "{bad"], "--env-kwargs is not valid JSON"),
         (["--algo", "ppo", "--env-kwargs", '{"turbulence": "hurricane"}'], "turbulence = 'hurricane'"),
+        (
+            ["--algo", "sac", "--hyperparams", "potential_shaping=-1"],
+            "potential_shaping = -1 for SAC: allowed is a number >= 0 (0: off)",
+        ),
     ],
 )
 def test_bad_training_requests_fail_before_training(tmp_path, args, message, capsys):
@@ -416,3 +420,45 @@ def test_loading_refuses_an_agent_whose_error_integrals_meant_something_else(tmp
     with pytest.raises(PolicyError, match=r"trained with heading_scale_deg = 20\.0, but the evaluation env has .* 10\.0"):
         _check_env(tmp_path / "model.zip", {"env_kwargs": {"heading_scale_deg": 20.0}}, model, env)
     _check_env(tmp_path / "model.zip", {"env_kwargs": {"w_heading": 0.3, "w_altitude": 0.2}}, model, env)
+
+
+def test_potential_shaping_adds_a_telescoping_term_and_keeps_crashes_absorbing():
+    """Against a twin env flown with the same actions: each step's added reward is
+    gamma * Phi(s') - Phi(s), with Phi = -k (0.3 |h_err| + 0.2 |V_err| + 0.2 |psi_err|) in
+    observation units; so over an episode the discounted added rewards sum to
+    gamma^T Phi(s_T) - Phi(s_0) at a time limit, and to -Phi(s_0) after a crash (Phi = 0)."""
+    from agents.shaping import PotentialShapingVecEnv
+    from agents.vec_env import make_sb3_vec_env
+    from fault_aircraft_env.task import TaskConfig
+
+    kw = {"episode_s": 2.0, "max_altitude_loss_m": 3.0}
+    k, gamma = 2.0, 0.95
+
+    def phi(o):
+        return -k * (0.3 * abs(o[0]) + 0.2 * abs(o[1]) + 0.2 * abs(o[2]))
+
+    plain, shaped = make_sb3_vec_env(2, kw), make_sb3_vec_env(2, kw)
+    for v in (plain, shaped):
+        v.seed(4)
+    shaped = PotentialShapingVecEnv(shaped, k, gamma, TaskConfig.from_kwargs(kw))
+    obs0 = plain.reset()
+    np.testing.assert_array_equal(shaped.reset(), obs0)
+    start = [phi(obs0[0]), phi(obs0[1])]
+    action = np.zeros((2, 6), np.float32)
+    action[1, 2] = 1.0  # env 1: full elevator one way, so it leaves the altitude band and terminates
+    total, ended = np.zeros(2), [None, None]
+    for t in range(60):
+        o, r, d, info = plain.step(action)
+        o2, r2, d2, _ = shaped.step(action)
+        np.testing.assert_array_equal(o, o2)
+        for i in range(2):
+            if ended[i] is None:
+                total[i] += gamma**t * (r2[i] - r[i])
+                if d[i]:
+                    truncated = info[i].get("TimeLimit.truncated", False)
+                    last = phi(info[i]["terminal_observation"]) if truncated else 0.0
+                    ended[i] = (truncated, gamma ** (t + 1) * last - start[i])
+        if all(e is not None for e in ended):
+            break
+    assert ended[0][0] and not ended[1][0]  # env 0 reached its time limit, env 1 crashed
+    np.testing.assert_allclose(total, [ended[0][1], ended[1][1]], rtol=1e-5, atol=1e-5)

@@ -1,0 +1,72 @@
+"""Potential-based reward shaping for training (Ng, Harada & Russell 1999, "Policy
+invariance under reward transformations").
+
+The env's step reward saturates: each tracking term stops changing once its error passes
+its scale (50 m, 5 m/s, 10 deg). After a failure the errors often are past it, and then the
+reward says nothing about which way to fly; only the crash, seconds later, does. The
+shaping term
+
+    F = gamma * Phi(s') - Phi(s),   Phi(s) = -k * (w_h |h_err| + w_V |V_err| + w_psi |psi_err|)
+
+with the errors in observation units (100 m, 10 m/s, 0.5 rad) and the env's reward weights
+rewards every step that reduces an error, however large. Added with the discount the agent
+uses, and with potential 0 after a crash, it leaves the optimal policy unchanged: over an
+episode it sums to a discounted difference of two potentials.
+
+It changes only what the agent learns from. Scores, validation and the logged episode
+returns (the VecMonitor inside this wrapper) are the env's own rewards. The coefficient is
+the ``potential_shaping`` hyperparameter (0: off), recorded in the run's config.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnvWrapper
+
+from fault_aircraft_env.task import O_H_ERR, O_PSI_ERR, O_V_ERR, TaskConfig
+
+__all__ = ["PotentialShapingVecEnv"]
+
+
+class PotentialShapingVecEnv(VecEnvWrapper):
+    """Adds ``gamma * Phi(obs') - Phi(obs)`` to each reward (see the module docstring).
+
+    ``coef`` is k >= 0; ``gamma`` must be the agent's discount. A crash (a termination) is an
+    absorbing state of potential 0; at a time limit the last observation's potential
+    (``infos[i]["terminal_observation"]``) closes the episode, since SB3 bootstraps from it.
+    The next episode starts from its first observation's potential.
+    """
+
+    def __init__(self, venv, coef: float, gamma: float, config: TaskConfig):
+        if not (np.isfinite(coef) and coef >= 0.0):
+            raise ValueError(f"potential_shaping = {coef!r} must be a number >= 0")
+        if not (0.0 < gamma <= 1.0):
+            raise ValueError(f"gamma = {gamma!r} must be in (0, 1]")
+        super().__init__(venv)
+        self.coef, self.gamma = float(coef), float(gamma)
+        self._idx = np.array([O_H_ERR, O_V_ERR, O_PSI_ERR])
+        self._w = np.array([config.w_altitude, config.w_airspeed, config.w_heading])
+        self._phi = np.zeros(self.num_envs)
+
+    def potential(self, obs: np.ndarray) -> np.ndarray:
+        """Phi of a batch of observations (or of one), shape (n,) (or ())."""
+        e = np.abs(np.asarray(obs, dtype=np.float64)[..., self._idx])
+        return -self.coef * (e @ self._w)
+
+    def reset(self):
+        obs = self.venv.reset()
+        self._phi = self.potential(obs)
+        return obs
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        phi_next = self.potential(obs)
+        after_reset = phi_next.copy()
+        for i in np.flatnonzero(dones):
+            if infos[i].get("TimeLimit.truncated", False):  # the flight goes on: SB3 bootstraps from here
+                phi_next[i] = self.potential(infos[i]["terminal_observation"])
+            else:  # a crash is absorbing: potential 0 there keeps the optimal policy the same
+                phi_next[i] = 0.0
+        shaped = rewards + (self.gamma * phi_next - self._phi).astype(rewards.dtype)
+        self._phi = after_reset
+        return obs, shaped, dones, infos
