@@ -288,24 +288,30 @@ def _resumed_settings(cfg: dict[str, Any], given: dict[str, Any], path: Path) ->
 
 @contextlib.contextmanager
 def pinned_threads(threads: int | None):
-    """torch's intra-op threads and the BLAS/OpenMP pools at ``threads`` while training (None:
-    leave them as they are). On an idle 2-core machine ``python benchmarks/bench_train.py``
-    measured SAC (64x64) at 126 gradient steps/s on one thread and 141 on two, TQC at 53 and
-    65; runs side by side (a sweep) should take one thread each, or they contend."""
+    """torch's intra-op threads, the BLAS/OpenMP pools and the env kernel's numba threads at
+    ``threads`` while training (None: leave them as they are). On an idle 2-core machine
+    ``python benchmarks/bench_train.py`` measured SAC (64x64) at 126 gradient steps/s on one
+    thread and 141 on two, TQC at 53 and 65; runs side by side (a sweep) should take one
+    thread each, or they contend. numba's OpenMP threads spin while they wait, so a kernel
+    on more threads than the run's share takes CPU from the runs beside it."""
     if threads is None:
         yield
         return
+    import numba
     import torch
     from threadpoolctl import threadpool_limits
 
     _positive("--threads", threads)
     before = torch.get_num_threads()
+    kernel_before = numba.get_num_threads()
     torch.set_num_threads(threads)
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     try:
         with threadpool_limits(threads):
             yield
     finally:
         torch.set_num_threads(before)
+        numba.set_num_threads(kernel_before)
 
 
 def _positive(name: str, v: Any, minimum: int = 1) -> int:

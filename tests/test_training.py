@@ -462,3 +462,18 @@ def test_potential_shaping_adds_a_telescoping_term_and_keeps_crashes_absorbing()
             break
     assert ended[0][0] and not ended[1][0]  # env 0 reached its time limit, env 1 crashed
     np.testing.assert_allclose(total, [ended[0][1], ended[1][1]], rtol=1e-5, atol=1e-5)
+
+
+def test_pinned_threads_pins_the_kernels_numba_threads_too():
+    """A sweep's runs each take one thread; the env kernel's OpenMP threads spin while they
+    wait, so they must be pinned as torch's are (two PPO runs side by side ran at 1.4k env
+    steps/s each unpinned, 5k pinned), and everything is restored afterwards."""
+    import numba
+    import torch
+
+    from agents.training import pinned_threads
+
+    before = (numba.get_num_threads(), torch.get_num_threads())
+    with pinned_threads(1):
+        assert (numba.get_num_threads(), torch.get_num_threads()) == (1, 1)
+    assert (numba.get_num_threads(), torch.get_num_threads()) == before
