@@ -7,10 +7,12 @@ table also replaces the block between the ``<!-- leaderboard:start -->`` and
 ``<!-- leaderboard:end -->`` markers of that file, and the figure goes to its
 ``docs/figures/leaderboard.png``. Every file is written atomically.
 
-Entries: the classical policies, every agent in ``agents/pretrained`` (one trained run
-each: its score interval is over scenarios only), and each ``--group NAME=GLOB`` (one
-configuration trained with several seeds, scored with rliable's IQM and mean over runs and
-scenarios, with stratified-bootstrap 95 % intervals). The cost to train is read from each
+Entries: the classical policies; every configuration in ``agents/seeds/NAME/`` (one run per
+seed, scored as one group: rliable's IQM and mean over runs and scenarios, with
+stratified-bootstrap 95 % intervals), and each ``--group NAME=GLOB`` likewise; every agent in
+``agents/pretrained`` whose configuration has no seeds folder (one trained run: its interval
+is over scenarios only). Where seeds exist, ``agents/pretrained/NAME`` is the best of them,
+shipped for use; ranking it by itself would flatter it, so its row is the group's. The cost to train is read from each
 run's config.json (env steps and wall time, as ``train.py`` records them).
 """
 
@@ -37,6 +39,16 @@ START, END = "<!-- leaderboard:start -->", "<!-- leaderboard:end -->"
 
 def _pretrained() -> dict[str, str]:
     return {p.parent.name: str(p.relative_to(ROOT)) for p in sorted((ROOT / "agents/pretrained").glob("*/model.zip"))}
+
+
+def _seed_groups() -> dict[str, str]:
+    """``{NAME: glob}`` for each ``agents/seeds/NAME/`` that holds runs (``*/model.zip``)."""
+    out = {}
+    for d in sorted((ROOT / "agents/seeds").glob("*/")):
+        pattern = str((d / "*" / "model.zip").relative_to(ROOT))
+        if glob.glob(str(ROOT / pattern)):
+            out[d.name] = pattern
+    return out
 
 
 def _cost(model_paths: list[str]) -> str:
@@ -89,7 +101,8 @@ def _fmt(c: dict) -> str:
 
 
 def build(groups: dict[str, str], workers: str, reps: int, suites=SUITES, episodes: int | None = None) -> dict:
-    agents = _pretrained()
+    groups = _seed_groups() | groups
+    agents = {name: path for name, path in _pretrained().items() if name not in groups}
     entries = {name: name for name in CLASSICAL} | agents | {name: f"{name}={g}" for name, g in groups.items()}
     rows = {name: {"cost": "-" if name in CLASSICAL else "", "suites": {}} for name in entries}
     for name, path in agents.items():
