@@ -292,8 +292,9 @@ def pinned_threads(threads: int | None):
     ``threads`` while training (None: leave them as they are). On an idle 2-core machine
     ``python benchmarks/bench_train.py`` measured SAC (64x64) at 126 gradient steps/s on one
     thread and 141 on two, TQC at 53 and 65; runs side by side (a sweep) should take one
-    thread each, or they contend. numba's OpenMP threads spin while they wait, so a kernel
-    on more threads than the run's share takes CPU from the runs beside it."""
+    thread each, or they contend. numba must be pinned too: its OpenMP kernel shares libgomp
+    with torch, and each threaded launch sets the OpenMP thread count to numba's, so torch
+    ran on two threads again (SAC side by side with three other runs: 24 env steps/s)."""
     if threads is None:
         yield
         return

@@ -417,7 +417,8 @@ def test_loading_refuses_an_agent_whose_error_integrals_meant_something_else(tmp
 
     env = FaultAircraftEnv()
     model = types.SimpleNamespace(observation_space=env.observation_space)
-    with pytest.raises(PolicyError, match=r"trained with heading_scale_deg = 20\.0, but the evaluation env has .* 10\.0"):
+    refused = r"trained with heading_scale_deg = 20\.0, but the evaluation env has .* 10\.0"
+    with pytest.raises(PolicyError, match=refused):
         _check_env(tmp_path / "model.zip", {"env_kwargs": {"heading_scale_deg": 20.0}}, model, env)
     _check_env(tmp_path / "model.zip", {"env_kwargs": {"w_heading": 0.3, "w_altitude": 0.2}}, model, env)
 
@@ -451,6 +452,7 @@ def test_potential_shaping_adds_a_telescoping_term_and_keeps_crashes_absorbing()
         o, r, d, info = plain.step(action)
         o2, r2, d2, _ = shaped.step(action)
         np.testing.assert_array_equal(o, o2)
+        np.testing.assert_array_equal(d, d2)
         for i in range(2):
             if ended[i] is None:
                 total[i] += gamma**t * (r2[i] - r[i])
@@ -464,16 +466,26 @@ def test_potential_shaping_adds_a_telescoping_term_and_keeps_crashes_absorbing()
     np.testing.assert_allclose(total, [ended[0][1], ended[1][1]], rtol=1e-5, atol=1e-5)
 
 
-def test_pinned_threads_pins_the_kernels_numba_threads_too():
-    """A sweep's runs each take one thread; the env kernel's OpenMP threads spin while they
-    wait, so they must be pinned as torch's are (two PPO runs side by side ran at 1.4k env
-    steps/s each unpinned, 5k pinned), and everything is restored afterwards."""
+def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs():
+    """numba's OpenMP kernel and torch share libgomp, and each threaded kernel launch sets its
+    thread count to numba's: with torch alone pinned, torch's ops ran on two OpenMP threads
+    again (torch.get_num_threads() still said 1), and one-CPU runs side by side crawled (SAC
+    at 24 env steps/s against 268 alone). Pinned, every OpenMP pool stays at one thread,
+    and everything is restored afterwards."""
     import numba
     import torch
+    from threadpoolctl import threadpool_info
 
     from agents.training import pinned_threads
+    from fault_aircraft_env.simulate import PARALLEL_MIN_BATCH
+    from fault_aircraft_env.vector_env import FaultAircraftVectorEnv
 
     before = (numba.get_num_threads(), torch.get_num_threads())
+    venv = FaultAircraftVectorEnv(PARALLEL_MIN_BATCH)  # large enough for the threaded kernel
+    venv.reset(seed=0)
     with pinned_threads(1):
+        venv.step(np.zeros((PARALLEL_MIN_BATCH, 6), np.float32))
         assert (numba.get_num_threads(), torch.get_num_threads()) == (1, 1)
+        omp = [d["num_threads"] for d in threadpool_info() if d["user_api"] == "openmp"]
+        assert omp and all(n == 1 for n in omp), threadpool_info()
     assert (numba.get_num_threads(), torch.get_num_threads()) == before
