@@ -13,6 +13,9 @@ rewards every step that reduces an error, however large. Added with the discount
 uses, and with potential 0 after a crash, it leaves the optimal policy unchanged: over an
 episode it sums to a discounted difference of two potentials.
 
+The potential is that of what the agent observes, sensor noise included (the hard task's
+noise adds zero-mean jitter to F, and telescopes away like the rest).
+
 It changes only what the agent learns from. Scores, validation and the logged episode
 returns (the VecMonitor inside this wrapper) are the env's own rewards. The coefficient is
 the ``potential_shaping`` hyperparameter (0: off), recorded in the run's config.

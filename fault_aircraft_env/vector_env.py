@@ -41,8 +41,9 @@ class FaultAircraftVectorEnv(VectorEnv):
     num_envs : number of aircraft.
     max_episode_steps : time limit in decision steps; the episode ends at the sooner of it and
         ``episode_s`` x ``control_hz`` (the default), as a single env inside a TimeLimit does.
-        ``gym.make_vec`` passes the registered 1200 steps: for longer episodes use
-        ``fault_aircraft_env.make_vec`` or pass ``max_episode_steps``.
+        ``gym.make_vec`` passes the registered 1200 steps: for episodes longer than 60 s set
+        ``episode_s`` and use ``fault_aircraft_env.make_vec`` (or pass a ``max_episode_steps``
+        at least as long).
     **config : the ``FaultAircraftEnv`` constructor arguments.
 
     ``reset(options=...)`` takes the single env's options, applied to every sub-env, or
