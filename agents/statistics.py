@@ -19,6 +19,8 @@ The classical baselines are deterministic, so they are one "run" each.
 
 from __future__ import annotations
 
+import contextlib
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -35,6 +37,15 @@ def score_matrix(runs: Sequence[Sequence[Mapping[str, Any]]]) -> np.ndarray:
     return np.array([[float(r["score"]) for r in rows] for rows in runs])
 
 
+@contextlib.contextmanager
+def _quiet_arch():
+    """rliable hands arch a RandomState, which arch now answers with a FutureWarning per call;
+    the intervals are right (and reproducible), so users need not see it."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+        yield
+
+
 def configuration_statistics(
     scores: Mapping[str, np.ndarray], baseline: str | None = "lqr", reps: int = 2000, seed: int = 0
 ) -> dict[str, dict[str, Any]]:
@@ -47,9 +58,10 @@ def configuration_statistics(
         return np.array([metrics.aggregate_iqm(x), metrics.aggregate_mean(x)])
 
     rng = np.random.RandomState(seed)  # rliable's interface; the intervals are reproducible
-    point, interval = rly.get_interval_estimates(
-        dict(scores), aggregates, reps=reps, task_bootstrap=True, random_state=rng
-    )
+    with _quiet_arch():
+        point, interval = rly.get_interval_estimates(
+            dict(scores), aggregates, reps=reps, task_bootstrap=True, random_state=rng
+        )
     out: dict[str, dict[str, Any]] = {}
     for name, m in scores.items():
         out[name] = {
@@ -63,9 +75,10 @@ def configuration_statistics(
     if baseline is not None and baseline in scores:
         pairs = {f"{n},{baseline}": (scores[n], scores[baseline]) for n in scores if n != baseline}
         if pairs:
-            p_point, p_interval = rly.get_interval_estimates(
-                pairs, metrics.probability_of_improvement, reps=reps, random_state=np.random.RandomState(seed)
-            )
+            with _quiet_arch():
+                p_point, p_interval = rly.get_interval_estimates(
+                    pairs, metrics.probability_of_improvement, reps=reps, random_state=np.random.RandomState(seed)
+                )
             for key in pairs:
                 name = key.split(",")[0]
                 out[name][f"p_improvement_over_{baseline}"] = float(np.squeeze(p_point[key]))
@@ -86,7 +99,8 @@ def plot_performance_profiles(path, scores: Mapping[str, np.ndarray], reps: int 
     from fault_aircraft_env.atomic import atomic_save
 
     taus = np.linspace(0.0, 100.0, 101)
-    profiles, cis = rly.create_performance_profile(dict(scores), taus, reps=reps)
+    with _quiet_arch():
+        profiles, cis = rly.create_performance_profile(dict(scores), taus, reps=reps)
     fig, ax = plt.subplots(figsize=(7, 4.5))
     plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, xlabel="score threshold", ax=ax)
     ax.legend(list(scores), loc="lower left")
