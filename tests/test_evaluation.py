@@ -333,6 +333,10 @@ def test_leaderboard_script_end_to_end(tmp_path):
     lqr = board["rows"]["lqr"]["suites"]["thesis"]
     assert lqr["survival"] == 1.0 and 90.0 < lqr["score"] <= 100.0  # LQR flies the thesis cases
     assert board["rows"]["ppo"]["cost"].startswith("10M steps")  # from the run's config.json
+    # a configuration with an agents/seeds folder is one row over its seeds, never its best seed alone
+    assert board["groups"]["ppo_residual_lqr"] == "agents/seeds/ppo_residual_lqr/*/model.zip"
+    assert board["rows"]["ppo_residual_lqr"]["suites"]["thesis"]["stat"] == "IQM"
+    assert board["rows"]["ppo_residual_lqr"]["cost"].endswith("per run, 5 runs")
     assert (out / "leaderboard.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     md = (out / "leaderboard.md").read_text()
     assert md.splitlines()[0].startswith("| policy | cost to train | thesis suite")
