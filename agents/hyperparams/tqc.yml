@@ -1,5 +1,7 @@
 # TQC (sb3-contrib) on FaultAircraft-v0: SAC's settings (see sac.yml for why each is chosen)
-# with truncated quantile critics. Two critics of 25 quantiles, 2 dropped per critic.
+# with truncated quantile critics. Two critics of 25 quantiles, 2 dropped per critic. It keeps
+# SAC's former gamma 0.99 and crash penalty 100, with which its one measured run was trained;
+# sac.yml moved to 0.995 and 200.
 # Cost: 53-65 gradient steps/s on an idle 2-core machine (`python benchmarks/bench_train.py`),
 # so its 1M env steps take about 2.5 h: no TQC run has been documented yet.
 FaultAircraft-v0:
