@@ -51,7 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
         f"mean and probability of improvement over --baseline (default {CLASSICAL})",
     )
     ap.add_argument(
-        "--baseline", default="lqr", help="the policy groups are compared with (probability of improvement)"
+        "--baseline",
+        default="lqr",
+        help="the policy groups are compared with (probability of improvement; '' for none, which is much faster)",
     )
     ap.add_argument("--bootstrap-reps", type=int, default=2000, help="bootstrap replicates of the group intervals")
     ap.add_argument("--algo", default=None, help="algorithm of a model .zip when its run folder has no config.json")

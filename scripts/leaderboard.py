@@ -72,7 +72,9 @@ def _score_suite(suite: str, entries: dict[str, str], workers: str, reps: int, e
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "results.json"
         argv = ["--suite", suite, "--policy", ",".join(entries.values()), "--json", str(out), "--no-progress"]
-        argv += ["--workers", workers, "--bootstrap-reps", str(reps)]
+        # no probability of improvement: the table does not show it, and its bootstrap (a
+        # Mann-Whitney test per scenario, replicate and pair) took most of the leaderboard's time
+        argv += ["--workers", workers, "--bootstrap-reps", str(reps), "--baseline", ""]
         if episodes is not None:
             argv += ["--episodes", str(episodes)]
         code = evaluate(argv)
@@ -89,7 +91,16 @@ def _cell(res: dict, spec: str, group: bool) -> dict:
             res["policies"][m]["summary"]["survival_rate"] * res["policies"][m]["summary"]["episodes"] for m in members
         )
         n = sum(res["policies"][m]["summary"]["episodes"] for m in members)
-        return {"survival": k / n, "score": c["iqm"], "ci": c["iqm_ci95"], "stat": "IQM"}
+        # the mean leads, as in the single runs' cells, so that the column compares like with
+        # like (an IQM drops each configuration's worst quarter); the IQM follows
+        return {
+            "survival": k / n,
+            "score": c["mean"],
+            "ci": c["mean_ci95"],
+            "stat": "mean",
+            "iqm": c["iqm"],
+            "iqm_ci": c["iqm_ci95"],
+        }
     s = res["policies"][spec]["summary"]
     return {"survival": s["survival_rate"], "score": s["score"], "ci": s["score_ci95"], "stat": "mean"}
 
@@ -97,7 +108,10 @@ def _cell(res: dict, spec: str, group: bool) -> dict:
 def _fmt(c: dict) -> str:
     lo, hi = c["ci"]
     interval = "" if math.isnan(lo) else f" [{lo:.1f}, {hi:.1f}]"
-    return f"{100 * c['survival']:.0f} %, {c['score']:.1f}{interval}"
+    text = f"{100 * c['survival']:.0f} %, {c['score']:.1f}{interval}"
+    if "iqm" in c:
+        text += f"; IQM {c['iqm']:.1f} [{c['iqm_ci'][0]:.1f}, {c['iqm_ci'][1]:.1f}]"
+    return text
 
 
 def build(groups: dict[str, str], workers: str, reps: int, suites=SUITES, episodes: int | None = None) -> dict:
@@ -125,9 +139,8 @@ def table(board: dict) -> str:
     lines = [head, "|" + "---|" * (2 + len(suites))]
     for name, row in board["rows"].items():
         cells = [_fmt(row["suites"][s]) for s in suites]
-        label = (
-            f"`{name}`" if name in CLASSICAL else f"`{name}` ({'group, IQM' if name in board['groups'] else 'one run'})"
-        )
+        kind = "seeds, mean and IQM" if name in board["groups"] else "one run"
+        label = f"`{name}`" if name in CLASSICAL else f"`{name}` ({kind})"
         lines.append(f"| {label} | {row['cost']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

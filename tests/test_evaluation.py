@@ -335,7 +335,8 @@ def test_leaderboard_script_end_to_end(tmp_path):
     assert board["rows"]["ppo"]["cost"].startswith("10M steps")  # from the run's config.json
     # a configuration with an agents/seeds folder is one row over its seeds, never its best seed alone
     assert board["groups"]["ppo_residual_lqr"] == "agents/seeds/ppo_residual_lqr/*/model.zip"
-    assert board["rows"]["ppo_residual_lqr"]["suites"]["thesis"]["stat"] == "IQM"
+    cell = board["rows"]["ppo_residual_lqr"]["suites"]["thesis"]
+    assert cell["stat"] == "mean" and "iqm" in cell  # the mean, comparable with the other rows, then the IQM
     assert board["rows"]["ppo_residual_lqr"]["cost"].endswith("per run, 5 runs")
     assert (out / "leaderboard.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     md = (out / "leaderboard.md").read_text()

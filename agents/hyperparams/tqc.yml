@@ -3,7 +3,7 @@
 # SAC's former gamma 0.99 and crash penalty 100, with which its one measured run was trained;
 # sac.yml moved to 0.995 and 200.
 # Cost: 53-65 gradient steps/s on an idle 2-core machine (`python benchmarks/bench_train.py`),
-# so its 1M env steps take about 2.5 h: no TQC run has been documented yet.
+# so its 1M env steps take about 2.5 h. One run of 300k steps is documented (README, Learned agents).
 FaultAircraft-v0:
   n_envs: 4
   n_timesteps: 1000000
