@@ -11,13 +11,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv
 
-import fault_aircraft_env  # noqa: F401  (registers the env)
-from fault_aircraft_env.task import TaskConfig
+import fault_aircraft_env  # registers the env
 from fault_aircraft_env.vector_env import FaultAircraftVectorEnv
 
 __all__ = ["FaultAircraftSB3VecEnv", "make_sb3_vec_env"]
@@ -98,10 +96,9 @@ class FaultAircraftSB3VecEnv(VecEnv):
 def make_sb3_vec_env(
     n_envs: int, env_kwargs: dict[str, Any] | None = None, max_episode_steps: int | None = None
 ) -> FaultAircraftSB3VecEnv:
-    """``gym.make_vec("FaultAircraft-v0", n_envs, ...)`` wrapped for SB3, its episodes as long
+    """``fault_aircraft_env.make_vec(n_envs, ...)`` wrapped for SB3: its episodes are as long
     as ``episode_s`` says (``gym.make_vec`` alone would cut them at the registered 1200 steps)."""
     kw = dict(env_kwargs or {}) | {"autoreset_mode": AutoresetMode.SAME_STEP}
-    kw["max_episode_steps"] = TaskConfig.from_kwargs(env_kwargs or {}).episode_steps
     if max_episode_steps is not None:
         kw["max_episode_steps"] = max_episode_steps
-    return FaultAircraftSB3VecEnv(gym.make_vec("FaultAircraft-v0", num_envs=n_envs, **kw))
+    return FaultAircraftSB3VecEnv(fault_aircraft_env.make_vec(n_envs, **kw))

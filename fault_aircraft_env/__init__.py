@@ -35,23 +35,31 @@ if ENV_ID not in registry:
 __all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__", "make", "make_vec"]
 
 
+def _time_limit(kwargs: dict) -> int:
+    """``max_episode_steps`` if given (taken out of ``kwargs``), else the episode's length from
+    the env settings in ``kwargs`` (checked, naming a bad one; the render and autoreset modes
+    are not settings)."""
+    from .task import TaskConfig
+
+    given = kwargs.pop("max_episode_steps", None)
+    settings = {k: v for k, v in kwargs.items() if k not in ("render_mode", "autoreset_mode")}
+    steps = TaskConfig.from_kwargs(settings).episode_steps
+    return steps if given is None else given
+
+
 def make(**kwargs):
     """``gymnasium.make("FaultAircraft-v0", **kwargs)`` with the time limit matching
     ``episode_s`` and ``control_hz`` (the registered limit fits only the defaults)."""
     import gymnasium as gym
 
-    from .task import TaskConfig
-
-    render_mode = kwargs.pop("render_mode", None)
-    steps = TaskConfig.from_kwargs(kwargs).episode_steps
-    return gym.make(ENV_ID, max_episode_steps=steps, render_mode=render_mode, **kwargs)
+    steps = _time_limit(kwargs)
+    return gym.make(ENV_ID, max_episode_steps=steps, **kwargs)
 
 
 def make_vec(num_envs: int, **kwargs):
-    """``gymnasium.make_vec("FaultAircraft-v0", num_envs, **kwargs)`` with the matching time limit."""
+    """``gymnasium.make_vec("FaultAircraft-v0", num_envs, **kwargs)`` with the matching time
+    limit; ``autoreset_mode`` and ``max_episode_steps`` go to the vector env as they are."""
     import gymnasium as gym
 
-    from .task import TaskConfig
-
-    steps = TaskConfig.from_kwargs(kwargs).episode_steps
+    steps = _time_limit(kwargs)
     return gym.make_vec(ENV_ID, num_envs=num_envs, max_episode_steps=steps, **kwargs)

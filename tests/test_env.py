@@ -392,6 +392,10 @@ def test_episode_length_is_consistent_everywhere():
     assert wrapped.spec.max_episode_steps == 2200
     venv = fault_aircraft_env.make_vec(2, episode_s=3.0)
     assert venv.max_episode_steps == 60
+    # the helper passes the vector env's own keywords on (it once took them for env settings)
+    venv = fault_aircraft_env.make_vec(2, episode_s=3.0, autoreset_mode="SameStep")
+    assert venv.max_episode_steps == 60 and venv.autoreset_mode == gym.vector.AutoresetMode.SAME_STEP
+    assert fault_aircraft_env.make_vec(2, max_episode_steps=30).max_episode_steps == 30
     # gym.make_vec passes the registered 1200 steps; episode_s still ends a shorter episode, as
     # the single env's own truncation does (it once ran on to 1200)
     venv = gym.make_vec("FaultAircraft-v0", num_envs=2, episode_s=2.0)
