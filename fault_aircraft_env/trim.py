@@ -13,6 +13,7 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
+from numba import njit
 
 from .atmosphere import isa_kernel
 from .dynamics import N_OUT, eom, steady_windmill
@@ -123,6 +124,11 @@ class TrimResult:
         return out
 
 
+_VAR = {name: i for i, name in enumerate(TRIM_VARIABLES)}
+_DT, _DT1, _DT2 = _VAR["dT"], _VAR["dT1"], _VAR["dT2"]
+
+
+@njit(cache=True)
 def _theta(alpha: float, beta: float, phi: float, gamma: float) -> float:
     """Pitch angle for flight path angle gamma with zero body rates (Stevens & Lewis, 3.6)."""
     a = math.cos(alpha) * math.cos(beta)
@@ -133,28 +139,58 @@ def _theta(alpha: float, beta: float, phi: float, gamma: float) -> float:
     return math.atan((a * b + sg * math.sqrt(max(a * a - sg * sg + b * b, 0.0))) / (a * a - sg * sg))
 
 
-def _assemble(vals: Mapping[str, float], cond: FlightCondition, V: float) -> tuple[np.ndarray, np.ndarray]:
-    alpha, beta, phi = vals["alpha"], vals["beta"], vals["phi"]
-    x = np.zeros(12)
+@njit(cache=True)
+def _expand_into(z, base, free_idx, tie, v):
+    """The trim variables (``TRIM_VARIABLES`` order) with the free ones set to z; ``tie``
+    gives both throttles the shared dT."""
+    v[:] = base
+    for j in range(free_idx.size):
+        v[free_idx[j]] = z[j]
+    if tie:
+        v[_DT1] = v[_DT]
+        v[_DT2] = v[_DT]
+
+
+@njit(cache=True)
+def _assemble_into(v, V, gamma, psi, h, x, u):
+    """State and effector positions of the trim variables v at airspeed V, path angle gamma,
+    heading psi and altitude h."""
+    alpha, beta, phi = v[0], v[1], v[2]
+    x[:] = 0.0
     x[0] = V * math.cos(alpha) * math.cos(beta)
     x[1] = V * math.sin(beta)
     x[2] = V * math.sin(alpha) * math.cos(beta)
     x[6] = phi
-    x[7] = _theta(alpha, beta, phi, cond.gamma)
-    x[8] = cond.psi
-    x[11] = cond.altitude_m
-    u = np.array([vals["dT1"], vals["dT2"], vals["de"], vals["da"], vals["dr"], vals["ih"]])
-    return x, u
+    x[7] = _theta(alpha, beta, phi, gamma)
+    x[8] = psi
+    x[11] = h
+    for c in range(6):  # dT1, dT2, de, da, dr, ih: the order of Ctrl
+        u[c] = v[_DT1 + c]
+
+
+def _layout(free: Sequence[str], fixed: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The compiled solver's view of a trim problem: the base vector (defaults, then the fixed
+    values), the indices of the free variables, and whether one dT drives both throttles."""
+    base = np.array([_DEFAULTS[n] for n in TRIM_VARIABLES])
+    for name, value in fixed.items():
+        base[_VAR[name]] = value
+    free_idx = np.array([_VAR[n] for n in free], dtype=np.int64)
+    tie = "dT" in free or ("dT" in fixed and "dT1" not in fixed and "dT2" not in fixed)
+    return base, free_idx, tie
 
 
 def _expand(free: Sequence[str], z: np.ndarray, fixed: Mapping[str, float]) -> dict[str, float]:
-    vals = dict(_DEFAULTS)
-    vals.update(fixed)
-    for name, v in zip(free, z, strict=True):
-        vals[name] = float(v)
-    if "dT" in free or ("dT" in fixed and "dT1" not in fixed and "dT2" not in fixed):
-        vals["dT1"] = vals["dT2"] = vals["dT"]
-    return vals
+    base, free_idx, tie = _layout(free, fixed)
+    v = np.empty(len(TRIM_VARIABLES))
+    _expand_into(np.asarray(z, dtype=float), base, free_idx, tie, v)
+    return {name: float(v[i]) for i, name in enumerate(TRIM_VARIABLES)}
+
+
+def _assemble(vals: Mapping[str, float], cond: FlightCondition, V: float) -> tuple[np.ndarray, np.ndarray]:
+    v = np.array([vals[n] for n in TRIM_VARIABLES], dtype=float)
+    x, u = np.empty(12), np.empty(6)
+    _assemble_into(v, V, cond.gamma, cond.psi, cond.altitude_m, x, u)
+    return x, u
 
 
 def _check_names(free: Sequence[str], fixed: Mapping[str, float]) -> None:
@@ -204,66 +240,115 @@ _EQ_3DOF = (0, 2, 4)  # u_dot, w_dot, q_dot
 
 
 def _residual_fn(params, cond, free, fixed, k, eqs):
-    """z -> the chosen accelerations, calling the compiled model directly (hot in trims)."""
+    """z -> the chosen accelerations (the Gauss-Seidel trim's model calls)."""
     V = cond.airspeed
-    eq = np.asarray(eqs)
+    eq = np.asarray(eqs, dtype=np.int64)
     p = params.packed()
+    base, free_idx, tie = _layout(free, fixed)
     k1, k2 = float(k[0]), float(k[1])
     w1, w2 = steady_windmill(k1), steady_windmill(k2)
-    wind = np.zeros(3)
-    xdot = np.empty(12)
-    y = np.empty(N_OUT)
+    work = _work()
 
     def residual(z):
-        x, u = _assemble(_expand(free, z, fixed), cond, V)
-        eom(x, u, k1, k2, w1, w2, wind, p, xdot, y)
-        return xdot[eq]
+        out = np.empty(eq.size)
+        _residual(np.asarray(z, dtype=float), base, free_idx, tie, V, cond.gamma, cond.psi, cond.altitude_m,
+                  k1, k2, w1, w2, p, eq, *work, out)  # fmt: skip
+        return out
 
     return residual
 
 
-def _newton(params, cond, free, fixed, k, z0, eqs, tol, max_iter):
-    residual = _residual_fn(params, cond, free, fixed, k, eqs)
-    eq = np.asarray(eqs)
+@njit(cache=True)
+def _work():
+    """Scratch arrays of a residual evaluation: trim variables, x, u, wind, xdot, outputs."""
+    return np.empty(len(TRIM_VARIABLES)), np.empty(12), np.empty(6), np.zeros(3), np.empty(12), np.empty(N_OUT)
 
-    z = np.array(z0, dtype=float)
-    r = residual(z)
-    n = len(free)
+
+@njit(cache=True)
+def _residual(z, base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, eq, v, x, u, wind, xdot, y, out):
+    """The accelerations ``eq`` of the one model (``dynamics.eom``) at the free variables z."""
+    _expand_into(z, base, free_idx, tie, v)
+    _assemble_into(v, V, gamma, psi, h, x, u)
+    eom(x, u, k1, k2, w1, w2, wind, p, xdot, y)
+    for i in range(eq.size):
+        out[i] = xdot[eq[i]]
+
+
+# outcomes of the compiled Newton solve (_newton_kernel), turned into TrimErrors by _newton
+_CONVERGED, _SINGULAR, _DIVERGED, _NOT_CONVERGED = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def _newton_kernel(base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, z0, eq, tol, max_iter):
+    """Damped Newton-Raphson with a central-difference Jacobian. Returns (z, largest residual,
+    iterations, outcome, index of the least effective variable (singular), residual norm that
+    no step reduced (diverged))."""
+    n, m = free_idx.size, eq.size
+    v, x, u, wind, xdot, y = _work()
+    z = z0.copy()
+    r, rp, rm, rn = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    J = np.empty((m, n))
+    _residual(z, base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, eq, v, x, u, wind, xdot, y, r)
     for it in range(1, max_iter + 1):
-        J = np.empty((len(eq), n))
         for j in range(n):
             hstep = 1e-6 * max(1.0, abs(z[j]))
             zp = z.copy()
             zm = z.copy()
             zp[j] += hstep
             zm[j] -= hstep
-            J[:, j] = (residual(zp) - residual(zm)) / (2 * hstep)
+            _residual(zp, base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, eq, v, x, u, wind, xdot, y, rp)
+            _residual(zm, base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, eq, v, x, u, wind, xdot, y, rm)
+            for i in range(m):
+                J[i, j] = (rp[i] - rm[i]) / (2 * hstep)
+        norm0 = np.linalg.norm(r)
+        if not (np.all(np.isfinite(J)) and np.all(np.isfinite(r))):
+            return z, np.max(np.abs(r)), it, _DIVERGED, -1, norm0
         if np.linalg.cond(J) > 1e12:
-            weak = free[int(np.argmin(np.abs(J).sum(axis=0)))]
-            raise TrimError(
-                f"the free variables {list(free)} cannot balance the forces and moments: the trim "
-                f"Jacobian is singular (least effective variable: {weak!r})"
-            )
+            return z, np.max(np.abs(r)), it, _SINGULAR, int(np.argmin(np.abs(J).sum(axis=0))), norm0
         dz = np.linalg.solve(J, -r)
         # damped step: halve until the residual norm decreases
-        norm0 = np.linalg.norm(r)
         lam = 1.0
+        reduced = False
         for _ in range(30):
             zn = z + lam * dz
-            rn = residual(zn)
+            _residual(zn, base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, eq, v, x, u, wind, xdot, y, rn)
             if np.all(np.isfinite(rn)) and np.linalg.norm(rn) < norm0:
+                reduced = True
                 break
             lam *= 0.5
-        else:
-            raise TrimError(
-                f"trim diverged at iteration {it}: no step along the Newton direction reduces the "
-                f"residual {norm0:.3g} (free variables {list(free)})"
-            )
-        z, r = zn, rn
+        if not reduced:
+            return z, np.max(np.abs(r)), it, _DIVERGED, -1, norm0
+        z = zn
+        r[:] = rn
         if np.max(np.abs(r)) < tol:
-            return z, float(np.max(np.abs(r))), it
+            return z, np.max(np.abs(r)), it, _CONVERGED, -1, 0.0
+    return z, np.max(np.abs(r)), max_iter, _NOT_CONVERGED, -1, 0.0
+
+
+def _newton(params, cond, free, fixed, k, z0, eqs, tol, max_iter):
+    """The compiled Newton solve (about 20x faster than in Python: a reset trims twice), with
+    its outcome turned into a TrimError that says why."""
+    base, free_idx, tie = _layout(free, fixed)
+    k1, k2 = float(k[0]), float(k[1])
+    z, res, it, outcome, weak, norm0 = _newton_kernel(
+        base, free_idx, tie, cond.airspeed, float(cond.gamma), float(cond.psi), float(cond.altitude_m),
+        k1, k2, steady_windmill(k1), steady_windmill(k2), params.packed(), np.array(z0, dtype=float),
+        np.asarray(eqs, dtype=np.int64), float(tol), int(max_iter),
+    )  # fmt: skip
+    if outcome == _CONVERGED:
+        return z, float(res), int(it)
+    if outcome == _SINGULAR:
+        raise TrimError(
+            f"the free variables {list(free)} cannot balance the forces and moments: the trim "
+            f"Jacobian is singular (least effective variable: {free[weak]!r})"
+        )
+    if outcome == _DIVERGED:
+        raise TrimError(
+            f"trim diverged at iteration {it}: no step along the Newton direction reduces the "
+            f"residual {norm0:.3g} (free variables {list(free)})"
+        )
     raise TrimError(
-        f"trim did not converge in {max_iter} iterations: residual {np.max(np.abs(r)):.3g} "
+        f"trim did not converge in {max_iter} iterations: residual {res:.3g} "
         f"(free variables {list(free)}, last values {dict(zip(free, z.round(6), strict=True))})"
     )
 
