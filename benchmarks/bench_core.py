@@ -70,11 +70,11 @@ def main(argv=None) -> dict:
 
         out[f"task_kernel_{n}_env_steps_per_s"] = reps * n / _best(batch, 3)
     trim_normal(params)
-    out["trim_normal_ms"] = 1e3 * _best(lambda: trim_normal(params), 20)
-    out["trim_engine_out_ms"] = 1e3 * _best(lambda: trim_engine_out(params), 20)
+    out["trim_normal_us"] = 1e6 * _best(lambda: trim_normal(params), 20)
+    out["trim_engine_out_us"] = 1e6 * _best(lambda: trim_engine_out(params), 20)
     task, rng = FaultTask(TaskConfig(), 1), np.random.default_rng(0)
     resets = 200
-    out["reset_ms"] = 1e3 * _best(lambda: [task.reset_many([(0, rng, None)]) for _ in range(resets)], 3) / resets
+    out["reset_us"] = 1e6 * _best(lambda: [task.reset_many([(0, rng, None)]) for _ in range(resets)], 3) / resets
     for k, v in out.items():
         print(f"{k:32s} {v:,.1f}" if isinstance(v, float) else f"{k:32s} {v}")
     return out
