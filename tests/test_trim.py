@@ -151,6 +151,20 @@ def test_infeasible_trim_names_the_limit(params):
         trim(params, free=("alpha", "ih", "dT1", "dT2", "da", "flaps"))
 
 
+def test_solver_outcomes_become_errors_that_say_why(params):
+    """Each way the compiled Newton solve can end without a trim is a TrimError naming it."""
+    free = ("alpha", "ih", "dT1", "dT2", "da", "dr")
+    # a shut-down engine's throttle moves nothing: its Jacobian column is zero
+    with pytest.raises(TrimError, match="Jacobian is singular \\(least effective variable: 'dT1'\\)"):
+        trim(params, free=free, fixed={"de": math.radians(4.0)}, thrust_available=(0.0, 1.0))
+    # a non-finite start: no step can reduce a NaN residual
+    with pytest.raises(TrimError, match="trim diverged at iteration 1"):
+        trim(params, free=free, fixed={"de": math.radians(4.0)}, initial={"alpha": math.nan})
+    # one iteration is not enough from the default start
+    with pytest.raises(TrimError, match="did not converge in 1 iterations"):
+        trim(params, free=free, fixed={"de": math.radians(4.0)}, max_iter=1)
+
+
 def test_post_failure_setup_rules(params, normal_trim):
     free, fixed, k = post_failure_setup(
         [__import__("fault_aircraft_env.failures", fromlist=["x"]).EngineFailure(engine=1)], normal_trim.u
