@@ -6,6 +6,12 @@ actuators and failures included), env-steps/s of the task kernel that both envs 
 batches of 64 and 1024, the wall time of a 6DOF trim, and of an env reset (a drawn start
 and failure: the cruise trim, the post-failure trims that decide recoverability, the
 first observation). Targets: 200k RK4 steps/s, 20 ms a trim.
+
+It also times one evaluation of the equations of motion (``dynamics.eom``) in a compiled
+loop, and prints the env-steps/s those evaluations alone would allow on every core: a
+decision takes 4 per RK4 substep plus one for the outputs, so with the default two
+substeps ``cores / (9 x eom time)``. No env can step faster than that ceiling, whatever
+else it does.
 """
 
 from __future__ import annotations
@@ -15,8 +21,9 @@ import platform
 import time
 
 import numpy as np
+from numba import njit
 
-from fault_aircraft_env.dynamics import N_OUT
+from fault_aircraft_env.dynamics import N_OUT, eom
 from fault_aircraft_env.failures import compile_failures, parse_failures
 from fault_aircraft_env.params import default_params
 from fault_aircraft_env.simulate import WORK_SHAPE, actuator_table, advance
@@ -31,6 +38,18 @@ def _best(fn, repeat=5):
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+@njit
+def _eom_loop(x, u, p, n):
+    xdot, y, wind = np.empty(12), np.empty(N_OUT), np.zeros(3)
+    x = x.copy()
+    acc = 0.0
+    for _ in range(n):
+        x[0] += 1e-9  # a new state each time, so nothing is hoisted out of the loop
+        eom(x, u, 1.0, 1.0, 0.0, 0.0, wind, p, xdot, y)
+        acc += xdot[0]
+    return acc
 
 
 def main(argv=None) -> dict:
@@ -70,6 +89,12 @@ def main(argv=None) -> dict:
 
         out[f"task_kernel_{n}_env_steps_per_s"] = reps * n / _best(batch, 3)
     trim_normal(params)
+    _eom_loop(tr.x, tr.u, p, 10)
+    n_eom = 1_000_000
+    out["eom_ns"] = 1e9 * _best(lambda: _eom_loop(tr.x, tr.u, p, n_eom), 3) / n_eom
+    n_sub = TaskConfig().n_substeps
+    cores = __import__("os").cpu_count() or 1
+    out["eom_ceiling_env_steps_per_s"] = cores * 1e9 / ((4 * n_sub + 1) * out["eom_ns"])
     out["trim_normal_us"] = 1e6 * _best(lambda: trim_normal(params), 20)
     out["trim_engine_out_us"] = 1e6 * _best(lambda: trim_engine_out(params), 20)
     task, rng = FaultTask(TaskConfig(), 1), np.random.default_rng(0)
