@@ -19,10 +19,11 @@ __all__ = ["ValidationCallback"]
 
 class ValidationCallback(BaseCallback):
     """Every ``eval_freq`` env steps, fly the current (deterministic) agent through the
-    first ``n_scenarios`` of the ``validation`` suite (seeds disjoint from every
-    evaluation suite) and log ``eval/score`` and ``eval/survival`` with ``eval/lqr_score``
-    beside them, so the learning curve shows where the agent stands against the
-    classical reference. The best model is saved with ``save_best(folder)``;
+    first ``n_scenarios`` of a validation suite (``suite``: ``validation``, or
+    ``validation_hard`` for the hard task; seeds disjoint from every evaluation suite),
+    with ``env_kwargs`` over each scenario's own settings, and log ``eval/score`` and
+    ``eval/survival`` with ``eval/lqr_score`` beside them, so the learning curve shows where
+    the agent stands against the classical reference. The best model is saved with ``save_best(folder)``;
     ``eval.csv`` holds the curve."""
 
     def __init__(
@@ -35,11 +36,12 @@ class ValidationCallback(BaseCallback):
         env_kwargs: dict[str, Any],
         reference: str = "lqr",
         verbose: int = 0,
+        suite: str = "validation",
     ):
         super().__init__(verbose)
         self.run_dir = Path(run_dir)
         self.eval_freq = int(eval_freq)
-        self.suite = load_suite("validation")
+        self.suite = load_suite(suite)
         self.suite["scenarios"] = self.suite["scenarios"][:n_scenarios]
         self.make_agent = make_agent
         self.save_best = save_best

@@ -38,14 +38,22 @@ import yaml
 from baselines import PolicyError
 from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
-from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, load_suite
+from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, load_suite
 from fault_aircraft_env.task import TaskConfig
 
 from .loading import ALGOS, AgentPolicy, algo_class
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
 
-__all__ = ["Interrupted", "TrainError", "check_hyperparams", "load_hyperparams", "parse_overrides", "train"]
+__all__ = [
+    "Interrupted",
+    "TrainError",
+    "check_hyperparams",
+    "load_hyperparams",
+    "parse_overrides",
+    "train",
+    "validation_setup",
+]
 
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 # keys the YAML files may hold that are ours, not the algorithm's
@@ -321,6 +329,17 @@ def _positive(name: str, v: Any, minimum: int = 1) -> int:
     return v
 
 
+def validation_setup(task: str | None, env_kwargs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """The suite that scores training on ``task`` and the env settings flown over its scenarios.
+
+    Validation flies scenarios drawn as the task's (with their own turbulence, failures and
+    starts), so only what the YAML or the command line set on top of the task overrides them."""
+    task = task or "default"
+    task_json = json.loads(json.dumps(TASKS[task]))  # as a run's config.json keeps it
+    extra = {k: v for k, v in env_kwargs.items() if k not in task_json or v != task_json[k]}
+    return VALIDATION_SUITES[task], extra
+
+
 def train(
     algo: str,
     total_timesteps: int | None = None,
@@ -359,7 +378,7 @@ def train(
     _positive("--eval-freq", eval_freq)
     _positive("--eval-scenarios", eval_scenarios)
     _positive("--checkpoint-freq", checkpoint_freq, minimum=0)
-    n_validation = len(load_suite("validation")["scenarios"])
+    n_validation = min(len(load_suite(name)["scenarios"]) for name in VALIDATION_SUITES.values())
     if eval_scenarios > n_validation:
         raise TrainError(f"--eval-scenarios {eval_scenarios}: the validation suite has {n_validation} scenarios")
     log_dir = Path(log_dir)
@@ -384,6 +403,7 @@ def train(
     residual = settings["residual"]
     residual_scale = 0.1 if settings["residual_scale"] is None else settings["residual_scale"]
     task_config = TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
+    validation_suite, validation_env_kwargs = validation_setup(task, env_kwargs)
     if residual not in (None, "lqr", "sdre"):
         raise TrainError(f"--residual {residual!r}: choose lqr or sdre")
     if residual and not (_num(residual_scale) and 0.0 < residual_scale <= 1.0):
@@ -481,6 +501,7 @@ def train(
         "residual": residual,
         "residual_scale": residual_scale if residual else None,
         "task": task,
+        "validation_suite": validation_suite,
         "command": command,
         "package_version": __version__,
         "sb3_version": stable_baselines3.__version__,
@@ -504,8 +525,9 @@ def train(
             eval_scenarios,
             lambda: _LiveAgent(model, vecnorm, residual, residual_scale),
             lambda folder: _save_folder(folder, model, vecnorm, config),
-            env_kwargs,
+            validation_env_kwargs,
             verbose=verbose,
+            suite=validation_suite,
         )
     ]
     if checkpoint_freq:

@@ -9,7 +9,8 @@ Seed ranges keep training and evaluation apart:
 
 - training uses seeds below ``EVAL_SEED_MIN`` (``train.py`` refuses others);
 - evaluation suites (``thesis``, ``default``, ``hard``) use [1e9, 2e9);
-- the validation suite that training's evaluation callback scores uses [2e9, 3e9).
+- the validation suites that training's evaluation callback scores (``validation`` for the
+  default task, ``validation_hard`` for ``--task hard``) use [2e9, 3e9).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ __all__ = [
     "SUITE_NAMES",
     "TASKS",
     "VALIDATION_SEED_MIN",
+    "VALIDATION_SUITES",
     "SuiteError",
     "build_suite",
     "load_suite",
@@ -48,7 +50,7 @@ VALIDATION_SEED_MIN = 2_000_000_000
 SEED_MAX = 3_000_000_000
 SEED_LIMIT = 2**32  # numpy seeds a scenario's generator with a non-negative 32-bit integer
 _ID_OK = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")  # ids name output files: no path separators
-SUITE_NAMES = ("thesis", "default", "hard", "validation")
+SUITE_NAMES = ("thesis", "default", "hard", "validation", "validation_hard")
 THESIS_INIT = {"altitude_m": 4000.0, "mach": 0.5, "heading_deg": 0.0}
 
 
@@ -211,7 +213,25 @@ TASKS: dict[str, dict[str, Any]] = {
 }
 
 
+#: the suite that scores training on each task (``ValidationCallback``): drawn as the task's
+#: evaluation suite is, from the validation seeds
+VALIDATION_SUITES: dict[str, str] = {"default": "validation", "hard": "validation_hard"}
+
+
 def _hard() -> dict[str, Any]:
+    return _drawn_hard(
+        "hard",
+        2,  # v2: partial engine losses trimmed at the throttle limit (17 labels now recoverable), no windmilling
+        100,
+        20261213,
+        EVAL_SEED_MIN + 5000,
+        "100 scenarios with Dryden turbulence (light to severe), sensor noise and bias, larger jams of all four "
+        "surfaces, partial thrust losses, 30 % combined engine-plus-surface failures, 1500-8000 m, "
+        "Mach 0.35-0.65; 90 s episodes.",
+    )
+
+
+def _drawn_hard(name: str, version: int, n: int, master_seed: int, seed0: int, description: str) -> dict[str, Any]:
     f = HARD_FAILURES
     sampler = FailureSampler(
         types=f["failure_types"],
@@ -232,14 +252,12 @@ def _hard() -> dict[str, Any]:
         for k, v in HARD_START.items()
     }
     return _drawn(
-        "hard",
-        2,  # v2: partial engine losses trimmed at the throttle limit (17 labels now recoverable), no windmilling
-        100,
-        20261213,
-        EVAL_SEED_MIN + 5000,
-        "100 scenarios with Dryden turbulence (light to severe), sensor noise and bias, larger jams of all four "
-        "surfaces, partial thrust losses, 30 % combined engine-plus-surface failures, 1500-8000 m, "
-        "Mach 0.35-0.65; 90 s episodes.",
+        name,
+        version,
+        n,
+        master_seed,
+        seed0,
+        description,
         {"episode_s": HARD_EPISODE_S},
         sampler,
         start,
@@ -262,7 +280,24 @@ def _validation() -> dict[str, Any]:
     )
 
 
-_BUILDERS = {"thesis": _thesis, "default": _default, "hard": _hard, "validation": _validation}
+def _validation_hard() -> dict[str, Any]:
+    return _drawn_hard(
+        "validation_hard",
+        1,
+        30,
+        779,
+        VALIDATION_SEED_MIN + 5000,
+        "30 scenarios drawn as 'hard' is, with seeds of their own, scored during --task hard training.",
+    )
+
+
+_BUILDERS = {
+    "thesis": _thesis,
+    "default": _default,
+    "hard": _hard,
+    "validation": _validation,
+    "validation_hard": _validation_hard,
+}
 
 
 def build_suite(name: str) -> dict[str, Any]:

@@ -2,7 +2,9 @@
 
 Plots the validation-suite score against environment steps from each run's
 ``eval.csv``, with the LQR and SDRE scores on the same validation scenarios as
-horizontal lines (computed here, with the evaluator).
+horizontal lines (computed here, with the evaluator). The runs must share a validation
+set-up: the suite of their task (``validation`` or ``validation_hard``) and the settings
+over it.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -18,6 +21,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from agents.policies import make_policy
+from agents.training import validation_setup
 from fault_aircraft_env.atomic import atomic_save
 from fault_aircraft_env.evaluation import run_suite, score_policy
 from fault_aircraft_env.suites import load_suite
@@ -31,9 +35,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     fig, ax = plt.subplots(figsize=(8, 4.5))
     n_sc = args.scenarios
+    configs = []
     for run in args.runs:
         rows = list(csv.DictReader((run / "eval.csv").open()))
         cfg = json.loads((run / "config.json").read_text())
+        configs.append(cfg)
         label = f"{cfg['algo'].upper()}" + (f" residual on {cfg['residual']}" if cfg.get("residual") else "")
         hp = cfg.get("hyperparams", {})
         if cfg.get("residual"):
@@ -41,10 +47,16 @@ def main(argv=None) -> int:
         label += f" (seed {cfg['seed']})"
         ax.plot([int(r["timesteps"]) for r in rows], [float(r["score"]) for r in rows], "o-", ms=3, label=label)
         n_sc = n_sc or _eval_scenarios(run)
-    suite = load_suite("validation")
+    setups = {json.dumps(validation_setup(c.get("task"), c["env_kwargs"]), sort_keys=True) for c in configs}
+    if len(setups) > 1:
+        print("learning_curve.py: the runs were validated on different suites or settings", file=sys.stderr)
+        return 2
+    suite_name, env_kwargs = validation_setup(configs[0].get("task"), configs[0]["env_kwargs"])
+    suite = load_suite(suite_name)
     suite["scenarios"] = suite["scenarios"][:n_sc]
     for name, style in (("lqr", "k--"), ("sdre", "r:")):
-        score = score_policy(run_suite([name], suite, make_policy)[name])["summary"]["score"]
+        res = run_suite([name], suite, make_policy, env_overrides=env_kwargs)
+        score = score_policy(res[name])["summary"]["score"]
         ax.axhline(score, ls=style[1:], color=style[0], label=f"{name.upper()} ({score:.1f})")
         print(f"{name}: {score:.2f} on {n_sc} validation scenarios")
     ax.set_xlabel("environment steps")

@@ -11,7 +11,15 @@ import pytest
 import evaluate
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
 from fault_aircraft_env.evaluation import episode_metrics
-from fault_aircraft_env.suites import EVAL_SEED_MIN, SEED_MAX, SUITE_NAMES, VALIDATION_SEED_MIN, build_suite, load_suite
+from fault_aircraft_env.suites import (
+    EVAL_SEED_MIN,
+    SEED_MAX,
+    SUITE_NAMES,
+    VALIDATION_SEED_MIN,
+    VALIDATION_SUITES,
+    build_suite,
+    load_suite,
+)
 
 SCALES = (50.0, 5.0, math.radians(10), math.radians(10), math.radians(2))
 
@@ -62,8 +70,9 @@ def test_shipped_suites_are_what_the_generator_makes_and_seeds_are_disjoint():
         shipped = load_suite(name)
         assert json.loads(json.dumps(build_suite(name))) == shipped
         seeds[name] = {sc["seed"] for sc in shipped["scenarios"]}
-        lo = VALIDATION_SEED_MIN if name == "validation" else EVAL_SEED_MIN
-        hi = SEED_MAX if name == "validation" else VALIDATION_SEED_MIN
+        validation = name in VALIDATION_SUITES.values()
+        lo = VALIDATION_SEED_MIN if validation else EVAL_SEED_MIN
+        hi = SEED_MAX if validation else VALIDATION_SEED_MIN
         assert all(lo <= s < hi for s in seeds[name])
     names = list(seeds)
     for i, a in enumerate(names):

@@ -383,6 +383,18 @@ def test_the_hard_task_draws_as_the_hard_suite_and_is_recorded(tmp_path):
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["task"] == "hard" and cfg["env_kwargs"] == json.loads(json.dumps(TASKS["hard"]))
     assert cfg["command"].startswith("python train.py --algo ppo --total-timesteps 256")
+    # validation flew the hard validation scenarios with their own settings: eval.csv's LQR
+    # score is LQR's on the first of them, flown here with nothing overridden
+    from agents.policies import make_policy
+    from fault_aircraft_env.evaluation import run_suite, score_policy
+    from fault_aircraft_env.suites import load_suite
+
+    assert cfg["validation_suite"] == "validation_hard"
+    suite = load_suite("validation_hard")
+    suite["scenarios"] = suite["scenarios"][:1]
+    lqr = score_policy(run_suite(["lqr"], suite, make_policy)["lqr"])["summary"]["score"]
+    rows = (run / "eval.csv").read_text().splitlines()
+    assert abs(float(rows[1].split(",")[3]) - lqr) < 1e-9
     # what it draws: every turbulence level, combined and partial failures, the wide envelope
     venv = FaultAircraftVectorEnv(200, **TASKS["hard"])
     venv.reset(seed=0)
