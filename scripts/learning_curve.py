@@ -2,9 +2,9 @@
 
 Plots the validation-suite score against environment steps from each run's
 ``eval.csv``, with the LQR and SDRE scores on the same validation scenarios as
-horizontal lines (computed here, with the evaluator). The runs must share a validation
-set-up: the suite of their task (``validation`` or ``validation_hard``) and the settings
-over it.
+horizontal lines (computed here, with the evaluator, under the settings all the runs
+validated with). The runs must share a validation suite, the one of their task
+(``validation`` or ``validation_hard``).
 """
 
 from __future__ import annotations
@@ -47,11 +47,13 @@ def main(argv=None) -> int:
         label += f" (seed {cfg['seed']})"
         ax.plot([int(r["timesteps"]) for r in rows], [float(r["score"]) for r in rows], "o-", ms=3, label=label)
         n_sc = n_sc or _eval_scenarios(run)
-    setups = {json.dumps(validation_setup(c.get("task"), c["env_kwargs"]), sort_keys=True) for c in configs}
-    if len(setups) > 1:
-        print("learning_curve.py: the runs were validated on different suites or settings", file=sys.stderr)
+    setups = [validation_setup(c.get("task"), c["env_kwargs"]) for c in configs]
+    if len({name for name, _ in setups}) > 1:
+        print("learning_curve.py: the runs were validated on different suites (tasks)", file=sys.stderr)
         return 2
-    suite_name, env_kwargs = validation_setup(configs[0].get("task"), configs[0]["env_kwargs"])
+    suite_name = setups[0][0]
+    # the settings every run validated with (a crash penalty, which no score depends on, may differ)
+    env_kwargs = {k: v for k, v in setups[0][1].items() if all(k in e and e[k] == v for _, e in setups)}
     suite = load_suite(suite_name)
     suite["scenarios"] = suite["scenarios"][:n_sc]
     for name, style in (("lqr", "k--"), ("sdre", "r:")):
