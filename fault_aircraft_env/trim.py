@@ -326,7 +326,7 @@ def _newton_kernel(base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, z0,
 
 
 def _newton(params, cond, free, fixed, k, z0, eqs, tol, max_iter):
-    """The compiled Newton solve (about 20x faster than in Python: a reset trims twice), with
+    """The compiled Newton solve (a trim 0.3 -> 0.05 ms, bench_core.py; a reset trims twice), with
     its outcome turned into a TrimError that says why."""
     base, free_idx, tie = _layout(free, fixed)
     k1, k2 = float(k[0]), float(k[1])
