@@ -247,11 +247,12 @@ def _residual_fn(params, cond, free, fixed, k, eqs):
     base, free_idx, tie = _layout(free, fixed)
     k1, k2 = float(k[0]), float(k[1])
     w1, w2 = steady_windmill(k1), steady_windmill(k2)
+    gamma, psi, h = float(cond.gamma), float(cond.psi), float(cond.altitude_m)  # one compiled signature
     work = _work()
 
     def residual(z):
         out = np.empty(eq.size)
-        _residual(np.asarray(z, dtype=float), base, free_idx, tie, V, cond.gamma, cond.psi, cond.altitude_m,
+        _residual(np.asarray(z, dtype=float), base, free_idx, tie, V, gamma, psi, h,
                   k1, k2, w1, w2, p, eq, *work, out)  # fmt: skip
         return out
 
