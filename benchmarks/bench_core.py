@@ -17,6 +17,7 @@ else it does.
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import time
 
@@ -72,7 +73,7 @@ def main(argv=None) -> dict:
             advance(xx, aa, jj, cmd, fault, wind, i * 0.02, 0.02, 1, p, table, True, y, work)
 
     out = {
-        "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores",
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "single_steps_per_s": args.steps / _best(single, 3),
     }
     for n in (64, 1024):  # the task kernel the envs run: actuators, 2 RK4 substeps, observation, reward
@@ -93,7 +94,7 @@ def main(argv=None) -> dict:
     n_eom = 1_000_000
     out["eom_ns"] = 1e9 * _best(lambda: _eom_loop(tr.x, tr.u, p, n_eom), 3) / n_eom
     n_sub = TaskConfig().n_substeps
-    cores = __import__("os").cpu_count() or 1
+    cores = os.cpu_count() or 1
     out["eom_ceiling_env_steps_per_s"] = cores * 1e9 / ((4 * n_sub + 1) * out["eom_ns"])
     out["trim_normal_us"] = 1e6 * _best(lambda: trim_normal(params), 20)
     out["trim_engine_out_us"] = 1e6 * _best(lambda: trim_engine_out(params), 20)

@@ -239,21 +239,26 @@ _EQ_6DOF = (0, 1, 2, 3, 4, 5)  # u_dot, v_dot, w_dot, p_dot, q_dot, r_dot
 _EQ_3DOF = (0, 2, 4)  # u_dot, w_dot, q_dot
 
 
-def _residual_fn(params, cond, free, fixed, k, eqs):
-    """z -> the chosen accelerations (the Gauss-Seidel trim's model calls)."""
-    V = cond.airspeed
-    eq = np.asarray(eqs, dtype=np.int64)
-    p = params.packed()
+def _problem(params, cond, free, fixed, k) -> tuple:
+    """The compiled solver's arguments for a trim problem, as one tuple: the layout
+    (:func:`_layout`), the flight condition (V, gamma, psi, h, as floats so that one compiled
+    signature serves every call), the engines' thrust availability and windmilling, and the
+    packed aircraft data."""
     base, free_idx, tie = _layout(free, fixed)
     k1, k2 = float(k[0]), float(k[1])
-    w1, w2 = steady_windmill(k1), steady_windmill(k2)
-    gamma, psi, h = float(cond.gamma), float(cond.psi), float(cond.altitude_m)  # one compiled signature
+    cond_args = (float(cond.airspeed), float(cond.gamma), float(cond.psi), float(cond.altitude_m))
+    return (base, free_idx, tie, *cond_args, k1, k2, steady_windmill(k1), steady_windmill(k2), params.packed())
+
+
+def _residual_fn(params, cond, free, fixed, k, eqs):
+    """z -> the chosen accelerations (the Gauss-Seidel trim's model calls)."""
+    prob = _problem(params, cond, free, fixed, k)
+    eq = np.asarray(eqs, dtype=np.int64)
     work = _work()
 
     def residual(z):
         out = np.empty(eq.size)
-        _residual(np.asarray(z, dtype=float), base, free_idx, tie, V, gamma, psi, h,
-                  k1, k2, w1, w2, p, eq, *work, out)  # fmt: skip
+        _residual(np.asarray(z, dtype=float), prob, eq, work, out)
         return out
 
     return residual
@@ -266,8 +271,10 @@ def _work():
 
 
 @njit(cache=True)
-def _residual(z, base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, eq, v, x, u, wind, xdot, y, out):
+def _residual(z, prob, eq, work, out):
     """The accelerations ``eq`` of the one model (``dynamics.eom``) at the free variables z."""
+    base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p = prob
+    v, x, u, wind, xdot, y = work
     _expand_into(z, base, free_idx, tie, v)
     _assemble_into(v, V, gamma, psi, h, x, u)
     eom(x, u, k1, k2, w1, w2, wind, p, xdot, y)
@@ -280,16 +287,16 @@ _CONVERGED, _SINGULAR, _DIVERGED, _NOT_CONVERGED = 0, 1, 2, 3
 
 
 @njit(cache=True)
-def _newton_kernel(base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, z0, eq, tol, max_iter):
+def _newton_kernel(prob, z0, eq, tol, max_iter):
     """Damped Newton-Raphson with a central-difference Jacobian. Returns (z, largest residual,
     iterations, outcome, index of the least effective variable (singular), residual norm that
     no step reduced (diverged))."""
-    n, m = free_idx.size, eq.size
-    v, x, u, wind, xdot, y = _work()
+    n, m = prob[1].size, eq.size
+    work = _work()
     z = z0.copy()
     r, rp, rm, rn = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
     J = np.empty((m, n))
-    _residual(z, base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, eq, v, x, u, wind, xdot, y, r)
+    _residual(z, prob, eq, work, r)
     for it in range(1, max_iter + 1):
         for j in range(n):
             hstep = 1e-6 * max(1.0, abs(z[j]))
@@ -297,8 +304,8 @@ def _newton_kernel(base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, z0,
             zm = z.copy()
             zp[j] += hstep
             zm[j] -= hstep
-            _residual(zp, base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, eq, v, x, u, wind, xdot, y, rp)
-            _residual(zm, base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, eq, v, x, u, wind, xdot, y, rm)
+            _residual(zp, prob, eq, work, rp)
+            _residual(zm, prob, eq, work, rm)
             for i in range(m):
                 J[i, j] = (rp[i] - rm[i]) / (2 * hstep)
         norm0 = np.linalg.norm(r)
@@ -312,7 +319,7 @@ def _newton_kernel(base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, z0,
         reduced = False
         for _ in range(30):
             zn = z + lam * dz
-            _residual(zn, base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, eq, v, x, u, wind, xdot, y, rn)
+            _residual(zn, prob, eq, work, rn)
             if np.all(np.isfinite(rn)) and np.linalg.norm(rn) < norm0:
                 reduced = True
                 break
@@ -329,13 +336,10 @@ def _newton_kernel(base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p, z0,
 def _newton(params, cond, free, fixed, k, z0, eqs, tol, max_iter):
     """The compiled Newton solve (a trim 0.3 -> 0.05 ms, bench_core.py; a reset trims twice), with
     its outcome turned into a TrimError that says why."""
-    base, free_idx, tie = _layout(free, fixed)
-    k1, k2 = float(k[0]), float(k[1])
+    prob = _problem(params, cond, free, fixed, k)
     z, res, it, outcome, weak, norm0 = _newton_kernel(
-        base, free_idx, tie, cond.airspeed, float(cond.gamma), float(cond.psi), float(cond.altitude_m),
-        k1, k2, steady_windmill(k1), steady_windmill(k2), params.packed(), np.array(z0, dtype=float),
-        np.asarray(eqs, dtype=np.int64), float(tol), int(max_iter),
-    )  # fmt: skip
+        prob, np.array(z0, dtype=float), np.asarray(eqs, dtype=np.int64), float(tol), int(max_iter)
+    )
     if outcome == _CONVERGED:
         return z, float(res), int(it)
     if outcome == _SINGULAR:

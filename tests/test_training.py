@@ -1,5 +1,6 @@
 """train.py end to end with tiny budgets, residual RL's zero start, and bad input."""
 
+import csv
 import json
 
 import numpy as np
@@ -393,8 +394,8 @@ def test_the_hard_task_draws_as_the_hard_suite_and_is_recorded(tmp_path):
     suite = load_suite("validation_hard")
     suite["scenarios"] = suite["scenarios"][:1]
     lqr = score_policy(run_suite(["lqr"], suite, make_policy)["lqr"])["summary"]["score"]
-    rows = (run / "eval.csv").read_text().splitlines()
-    assert abs(float(rows[1].split(",")[3]) - lqr) < 1e-9
+    first = next(csv.DictReader((run / "eval.csv").read_text().splitlines()))
+    assert abs(float(first["lqr_score"]) - lqr) < 1e-9
     # what it draws: every turbulence level, combined and partial failures, the wide envelope
     venv = FaultAircraftVectorEnv(200, **TASKS["hard"])
     venv.reset(seed=0)
