@@ -2,15 +2,15 @@
 
 Prints RK4 steps/s for one aircraft called from Python (one ``advance`` call per step,
 actuators and failures included), env-steps/s of the task kernel that both envs run
-(``FaultTask.step``: actuators, two RK4 substeps, observation and reward per aircraft) for
+(``FaultTask.step``: actuators, the RK4 substeps, observation and reward per aircraft) for
 batches of 64 and 1024, the wall time of a 6DOF trim, and of an env reset (a drawn start
 and failure: the cruise trim, the post-failure trims that decide recoverability, the
 first observation). Targets: 200k RK4 steps/s, 20 ms a trim.
 
 It also times one evaluation of the equations of motion (``dynamics.eom``) in a compiled
 loop, and prints the env-steps/s those evaluations alone would allow on every core: a
-decision takes 4 per RK4 substep plus one for the outputs, so with the default two
-substeps ``cores / (9 x eom time)``. No env can step faster than that ceiling, whatever
+decision takes 4 per RK4 substep plus one for the outputs, so with the default one
+substep ``cores / (5 x eom time)``. No env can step faster than that ceiling, whatever
 else it does.
 """
 

@@ -36,21 +36,24 @@ def single(steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def batched(n: int, steps: int, repeats: int = 3, **kwargs) -> float:
-    """The best of ``repeats`` timed stretches of ``steps`` steps (a shared machine's noise
-    only ever slows a stretch down)."""
+def batched(n: int, steps: int, repeats: int = 3, **kwargs) -> tuple[float, float]:
+    """Env-steps/s, the best of ``repeats`` timed stretches of ``steps`` steps (a shared
+    machine's noise only ever slows a stretch down), and the episodes that ended per step
+    over all stretches (each is an autoreset at the next step)."""
     envs = gym.make_vec("FaultAircraft-v0", num_envs=n, **kwargs)
     envs.reset(seed=0)
     a = np.zeros((n, 6), np.float32)
     for _ in range(20):
         envs.step(a)
     best = float("inf")
+    ended = 0
     for _ in range(repeats):
         t0 = time.perf_counter()
         for _ in range(steps):
-            envs.step(a)
+            _, _, te, tr, _ = envs.step(a)
+            ended += int(np.count_nonzero(te | tr))
         best = min(best, time.perf_counter() - t0)
-    return n * steps / best
+    return n * steps / best, ended / (repeats * steps)
 
 
 def jsbsim_a320(steps: int) -> tuple[float, float]:
@@ -86,15 +89,17 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
     dt = gym.make("FaultAircraft-v0").unwrapped.dt
     rough = {"turbulence": "moderate", "sensor_noise": 0.01}
-    out = {
-        "single": single(args.steps),
+    runs = {
+        "single": (single(args.steps), None),
         "batch64": batched(64, 2000),
         "batch1024": batched(1024, 600),
         "batch1024_turb_noise": batched(1024, 600, **rough),
     }
+    out = {k: v for k, (v, _) in runs.items()}
     ref, ref_dt = jsbsim_a320(args.steps)
-    for k, v in out.items():
-        print(f"{k:22s} {v:12,.0f} env-steps/s   real-time factor {v * dt:10,.0f}x   {v / ref:5.2f}x JSBSim")
+    for k, (v, ended) in runs.items():
+        resets = "" if ended is None else f"   autoresets/step {ended:5.2f}"
+        print(f"{k:22s} {v:12,.0f} env-steps/s   real-time factor {v * dt:10,.0f}x   {v / ref:5.2f}x JSBSim{resets}")
     print(f"{'jsbsim_a320':22s} {ref:12,.0f} steps/s       real-time factor {ref * ref_dt:10,.0f}x")
     print(f"turbulence + noise cost {out['batch1024'] / out['batch1024_turb_noise']:.2f}x clean (1024 envs)")
     return out | {"jsbsim_a320": ref}

@@ -1,7 +1,7 @@
 """How many RK4 substeps a decision needs: ``python benchmarks/bench_substeps.py``.
 
 Flies LQR through the first ``--scenarios`` default-suite scenarios with RK4 substeps of
-0.05 s (one per decision), 0.025 s (two, the default) and 0.0125 s (four), against a
+0.05 s (one per decision, the default), 0.025 s (two) and 0.0125 s (four), against a
 reference with 0.003125 s (sixteen), and prints the largest deviation from the reference
 over every step of every episode (altitude, airspeed, alpha, bank, elevator) and the
 change of the suite's mean score, beside the batched env's speed at 1024 envs with each

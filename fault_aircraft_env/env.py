@@ -57,8 +57,10 @@ class FaultAircraftEnv(gym.Env):
     level and with small sideslip, to the end of the episode, with whatever effectors
     still work.
 
-    **Timing.** Decisions at ``control_hz`` = 20 Hz; each is ``n_substeps`` = 2 RK4
-    steps of 0.025 s (the thesis used 0.02 s; crash times move by < 0.1 s). Episodes
+    **Timing.** Decisions at ``control_hz`` = 20 Hz; each is ``n_substeps`` = 1 RK4
+    step of 0.05 s that sees the effectors where their lags put them at its stage times
+    and is split where a failure starts (the thesis used 0.02 s steps; its crash times
+    are reproduced within the 0.15 s the tests allow). Episodes
     last ``episode_s`` = 60 s = 1200 steps (the registered ``max_episode_steps``), at
     least 45 s after the failure. Uncontrolled, the aircraft banks beyond 60 deg 3-42 s
     after an engine loss or rudder jam (median 12 s over the default suite), well

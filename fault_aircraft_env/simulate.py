@@ -32,6 +32,7 @@ __all__ = [
 ]
 
 STATUS_OK = 0
+EVENT_EPS_S = 1e-9  # an event this close to a step boundary happens at the boundary (clocks are sums of dt)
 STATUS_NONFINITE = 1
 
 
@@ -51,36 +52,41 @@ def actuator_table(params: AircraftParams) -> np.ndarray:
 
 
 @njit(cache=True)
-def actuate(act, cmd, fault, jam_pos, t, dt, table, ideal):
-    """Move the effector positions ``act`` toward ``cmd`` over one step of ``dt``.
-
-    Commands are clipped to travel. Ideal actuators reach the command at once (the
-    thesis runs); otherwise a first-order lag (exact discretisation) with a rate limit.
-    A jammed surface ignores its command: at onset it latches its jam angle (or, for a
-    NaN angle, where it is) and is driven there and held.
-    """
+def actuator_targets(act, cmd, fault, jam_pos, t, table, target):
+    """Where each effector is driven from time ``t``: its command clipped to travel, or, for a
+    jammed surface, its jam angle. At onset a jam latches its angle (or, for a NaN angle,
+    where the surface is) into ``jam_pos``."""
     for c in range(6):
-        target = min(max(cmd[c], table[c, 0]), table[c, 1])
-        if c >= 2 and t >= jam_onset(fault, c):
+        tg = min(max(cmd[c], table[c, 0]), table[c, 1])
+        if c >= 2 and t >= jam_onset(fault, c) - EVENT_EPS_S:
             s = c - 2
             if math.isnan(jam_pos[s]):
                 ang = jam_angle(fault, c)
                 jam_pos[s] = act[c] if math.isnan(ang) else ang
-            target = jam_pos[s]
-        if ideal:
-            act[c] = target
-        else:
-            step = (target - act[c]) * (1.0 - math.exp(-dt / table[c, 3]))
-            lim = table[c, 2] * dt
-            act[c] += min(max(step, -lim), lim)
+            tg = jam_pos[s]
+        target[c] = tg
 
 
 @njit(cache=True)
-def rk4_step(x, act, fault, wind, t, dt, p, y, work):
-    """One classical RK4 step of ``x`` in place (thesis 3.2); engine thrust availability is
-    and windmilling are
-    evaluated at each stage time, the effectors are held. ``y`` gets the outputs at the
-    start; ``work`` is (6, 12) scratch (stage slopes, stage state, later stages' outputs)."""
+def actuator_positions(act, target, s, table, ideal, out):
+    """Effector positions ``s`` seconds after ``act``, driven toward ``target``: at once for
+    ideal actuators (the thesis runs), else a first-order lag (exact discretisation) with
+    a rate limit."""
+    for c in range(6):
+        if ideal:
+            out[c] = target[c]
+        else:
+            step = (target[c] - act[c]) * (1.0 - math.exp(-s / table[c, 3]))
+            lim = table[c, 2] * s
+            out[c] = act[c] + min(max(step, -lim), lim)
+
+
+@njit(cache=True)
+def rk4_step(x, a0, ah, a1, fault, wind, t, dt, p, y, work):
+    """One classical RK4 step of ``x`` in place (thesis 3.2), with the effectors where they are
+    at each stage time (``a0`` at t, ``ah`` at t + dt/2, ``a1`` at t + dt) and the engines'
+    thrust availability and windmilling likewise. ``y`` gets the outputs at the start;
+    ``work`` is (6, 12) scratch (stage slopes, stage state, later stages' outputs)."""
     k1 = work[0]
     k2 = work[1]
     k3 = work[2]
@@ -88,23 +94,42 @@ def rk4_step(x, act, fault, wind, t, dt, p, y, work):
     xt = work[4]
     ys = work[5]
     ea, eb, wa, wb = engine_state(fault, t)
-    eom(x, act, ea, eb, wa, wb, wind, p, k1, y)
+    eom(x, a0, ea, eb, wa, wb, wind, p, k1, y)
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k1[i]
     ea, eb, wa, wb = engine_state(fault, t + 0.5 * dt)
-    eom(xt, act, ea, eb, wa, wb, wind, p, k2, ys)
+    eom(xt, ah, ea, eb, wa, wb, wind, p, k2, ys)
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k2[i]
-    eom(xt, act, ea, eb, wa, wb, wind, p, k3, ys)
+    eom(xt, ah, ea, eb, wa, wb, wind, p, k3, ys)
     for i in range(12):
         xt[i] = x[i] + dt * k3[i]
     ea, eb, wa, wb = engine_state(fault, t + dt)
-    eom(xt, act, ea, eb, wa, wb, wind, p, k4, ys)
+    eom(xt, a1, ea, eb, wa, wb, wind, p, k4, ys)
     for i in range(12):
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-WORK_SHAPE = (6, 12)  # scratch for advance(); N_OUT fits a row
+@njit(cache=True)
+def next_event(fault, jam_pos, t, t_end):
+    """The first time in (t, t_end) where the inputs to the model jump or kink (a jam that
+    has not latched yet, an engine's loss starting or ending its ramp), else t_end: RK4 is
+    fourth order only across smooth inputs, so a step is split there."""
+    te = t_end
+    lo = t + EVENT_EPS_S
+    for c in range(2, 6):
+        on = jam_onset(fault, c)
+        if math.isnan(jam_pos[c - 2]) and lo < on < te - EVENT_EPS_S:
+            te = on
+    for e in range(2):
+        on = fault[3 * e]
+        for tk in (on, on + max(fault[3 * e + 1], 0.0)):
+            if lo < tk < te - EVENT_EPS_S:
+                te = tk
+    return te
+
+
+WORK_SHAPE = (9, 12)  # scratch for advance(): RK4 (6 rows), then targets, mid and end positions
 assert N_OUT <= WORK_SHAPE[1]
 
 
@@ -112,20 +137,36 @@ assert N_OUT <= WORK_SHAPE[1]
 def advance(x, act, jam_pos, cmd, fault, wind, t0, dt, n_sub, p, table, ideal, y, work):
     """Advance one aircraft by ``n_sub`` substeps of ``dt`` from time ``t0``.
 
-    Returns STATUS_OK, or STATUS_NONFINITE if the state stopped being finite (the
-    caller ends the episode; nothing is raised from compiled code). ``y`` holds the
-    outputs at the final state; ``work`` is scratch of ``WORK_SHAPE``.
+    A substep that holds an event (``next_event``) is split there, so a jam latches the
+    surface where it is at its onset time. Returns STATUS_OK, or STATUS_NONFINITE if the
+    state stopped being finite (the caller ends the episode; nothing is raised from
+    compiled code). ``y`` holds the outputs at the final state; ``work`` is scratch of
+    ``WORK_SHAPE``.
     """
+    target = work[6, :6]
+    ah = work[7, :6]
+    a1 = work[8, :6]
     t = t0
     for _ in range(n_sub):
-        actuate(act, cmd, fault, jam_pos, t, dt, table, ideal)
-        rk4_step(x, act, fault, wind, t, dt, p, y, work)
-        t += dt
-        for i in range(12):
-            if not math.isfinite(x[i]):
+        t_end = t + dt
+        while t < t_end:
+            te = next_event(fault, jam_pos, t, t_end)
+            h = te - t
+            actuator_targets(act, cmd, fault, jam_pos, t, table, target)
+            if ideal:
+                for c in range(6):
+                    act[c] = target[c]
+            actuator_positions(act, target, 0.5 * h, table, ideal, ah)
+            actuator_positions(act, target, h, table, ideal, a1)
+            rk4_step(x, act, ah, a1, fault, wind, t, h, p, y, work)
+            for c in range(6):
+                act[c] = a1[c]
+            t = te
+            for i in range(12):
+                if not math.isfinite(x[i]):
+                    return STATUS_NONFINITE
+            if x[0] <= 0.0:  # flying backwards: the model (and alpha) is meaningless
                 return STATUS_NONFINITE
-        if x[0] <= 0.0:  # flying backwards: the model (and alpha) is meaningless
-            return STATUS_NONFINITE
     ea, eb, wa, wb = engine_state(fault, t)
     eom(x, act, ea, eb, wa, wb, wind, p, work[0], y)
     for i in range(N_OUT):

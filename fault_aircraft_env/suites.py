@@ -79,7 +79,7 @@ def _thesis() -> dict[str, Any]:
     ]
     return {
         "name": "thesis",
-        "version": 1,
+        "version": 2,  # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
         "description": "The thesis' cases at 4000 m, Mach 0.5, failure at 10 s, 100 s flown after it. As in the "
         "thesis: ideal actuators, the failure known at once, no envelope limits (the uncontrolled "
         "aircraft flies into the ground).",
@@ -167,7 +167,7 @@ def _default() -> dict[str, Any]:
     c = TaskConfig()
     return _drawn(
         "default",
-        1,
+        2,  # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
         200,
         20261212,
         EVAL_SEED_MIN + 1000,
@@ -221,7 +221,9 @@ VALIDATION_SUITES: dict[str, str] = {"default": "validation", "hard": "validatio
 def _hard() -> dict[str, Any]:
     return _drawn_hard(
         "hard",
-        2,  # v2: partial engine losses trimmed at the throttle limit (17 labels now recoverable), no windmilling
+        # v3: one RK4 step per decision, effectors at its stage times (0.3.0);
+        # v2: partial engine losses trimmed at the throttle limit, no windmilling
+        3,
         100,
         20261213,
         EVAL_SEED_MIN + 5000,
@@ -269,7 +271,7 @@ def _validation() -> dict[str, Any]:
     c = TaskConfig()
     return _drawn(
         "validation",
-        1,
+        2,  # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
         30,
         777,
         VALIDATION_SEED_MIN,
@@ -283,7 +285,7 @@ def _validation() -> dict[str, Any]:
 def _validation_hard() -> dict[str, Any]:
     return _drawn_hard(
         "validation_hard",
-        1,
+        2,  # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
         30,
         779,
         VALIDATION_SEED_MIN + 5000,

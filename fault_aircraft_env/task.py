@@ -427,8 +427,11 @@ class TaskConfig:
         None is the thesis transport. Changes what observations and actions mean.
     control_hz : float, default 20.0
         Decisions per second, Hz, in [1, 200].
-    substep_s : float, default 0.025
-        RK4 step, s, in (0, 0.05]; must divide 1 / control_hz (two substeps per decision).
+    substep_s : float, default 0.05
+        RK4 step, s, in (0, 0.05]; must divide 1 / control_hz (one step per decision at 20 Hz).
+        Each step sees the effectors where they are at its stage times and is split where a
+        failure starts (``simulate.advance``), so 0.05 s is more accurate than 0.025 s was
+        with effectors held over the step (``benchmarks/bench_substeps.py``).
     episode_s : float, default 60.0
         Episode length, s; the env truncates after ``episode_steps`` = episode_s x control_hz.
     ideal_actuators : bool, default False
@@ -497,7 +500,7 @@ class TaskConfig:
 
     aircraft: str | None = None
     control_hz: float = timing.CONTROL_HZ
-    substep_s: float = 0.025
+    substep_s: float = 0.05
     episode_s: float = timing.EPISODE_S
     ideal_actuators: bool = False
     action_mode: str = "trim_offset"

@@ -193,7 +193,7 @@ def test_underspeed_and_nonfinite_terminations():
     ],
 )
 def test_thesis_scenarios_through_reset_options(failure, expected_s):
-    # docs/aircraft.md reference run at dt = 0.02 s; the env's 0.025 s substeps stay within 0.15 s
+    # docs/aircraft.md reference run at dt = 0.02 s; the env's 0.05 s steps stay within 0.15 s
     reason, t = _until_termination(
         [0] * 6,
         {"failure": failure, "initial": THESIS_INIT},

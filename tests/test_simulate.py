@@ -27,6 +27,36 @@ def test_rk4_is_fourth_order(params, normal_trim):
     assert 13.0 < e[0] / e[1] < 19.0  # 16 for a fourth-order method
 
 
+def test_rk4_is_fourth_order_with_lagging_actuators(params, normal_trim):
+    """The effectors are taken where their lag puts them at each RK4 stage time, so a step of
+    the elevator command keeps RK4's order (with the effectors held over each step, the
+    error fell only in proportion to the step). 1 deg stays below the rate limit."""
+    cmd = normal_trim.u.copy()
+    cmd[2] += math.radians(1.0)
+    kw = dict(control=cmd, ideal_actuators=False)
+    ref = simulate(params, normal_trim.x, normal_trim.u, 4.0, dt=0.0025, **kw).x[-1]
+    runs = [simulate(params, normal_trim.x, normal_trim.u, 4.0, dt=dt, **kw).x[-1] for dt in (0.04, 0.02)]
+    e = [np.linalg.norm((x - ref)[:9]) for x in runs]
+    assert 13.0 < e[0] / e[1] < 19.0  # 16 for a fourth-order method
+
+
+def test_jam_inside_a_step_latches_where_the_surface_is_at_onset(params, normal_trim):
+    """A step that holds a jam's onset is split there: a freezing surface stops at the
+    position its lag reaches at the onset time (closed form), not at a step boundary."""
+    table = actuator_table(params)
+    onset = 0.113  # inside the step [0.1, 0.15)
+    fault = compile_failures(parse_failures({"type": "elevator_jam", "angle_deg": None, "onset_s": onset}), params)
+    x, act, jam, y = normal_trim.x.copy(), normal_trim.u.copy(), np.full(4, np.nan), np.empty(N_OUT)
+    cmd = normal_trim.u.copy()
+    cmd[2] += math.radians(1.0)
+    for i in range(6):
+        advance(x, act, jam, cmd, fault, np.zeros(3), i * 0.05, 0.05, 1, params.packed(), table, False, y, W)
+    tau = params.surface_tau
+    expected = cmd[2] + (normal_trim.u[2] - cmd[2]) * math.exp(-onset / tau)
+    assert jam[0] == pytest.approx(expected, abs=1e-12)
+    assert act[2] == jam[0]
+
+
 def test_jammed_surface_ignores_commands(params, normal_trim):
     table = actuator_table(params)
     fault = compile_failures(parse_failures({"type": "rudder_jam", "angle_deg": 2.0, "onset_s": 1.0}), params)
