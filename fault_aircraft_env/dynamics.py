@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from .atmosphere import G0, RHO_SL, isa_kernel
+from .jit import njit_noalloc
 from .params import P_THRUST_EX, P_THRUST_EY, P_THRUST_EZ, AircraftParams
 from .params import ParamIndex as P
 from .state import N_OUT
@@ -50,7 +51,7 @@ def body_to_ned_dcm(cphi, sphi, cth, sth, cpsi, spsi):
     )
 
 
-@njit(cache=True)
+@njit_noalloc
 def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y):
     """Write the 12 state derivatives into ``xdot`` and the outputs into ``y``.
 

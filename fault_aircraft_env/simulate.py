@@ -14,10 +14,10 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from numba import njit
 
 from .dynamics import N_OUT, derivatives, eom
 from .failures import compile_failures, engine_state, jam_angle, jam_onset, parse_failures
+from .jit import njit_noalloc
 from .params import AircraftParams
 from .state import Y
 
@@ -51,7 +51,7 @@ def actuator_table(params: AircraftParams) -> np.ndarray:
     )
 
 
-@njit(cache=True)
+@njit_noalloc
 def actuator_targets(act, cmd, fault, jam_pos, t, table, target):
     """Where each effector is driven from time ``t``: its command clipped to travel, or, for a
     jammed surface, its jam angle. At onset a jam latches its angle (or, for a NaN angle,
@@ -67,7 +67,7 @@ def actuator_targets(act, cmd, fault, jam_pos, t, table, target):
         target[c] = tg
 
 
-@njit(cache=True)
+@njit_noalloc
 def actuator_positions(act, target, s, table, ideal, out):
     """Effector positions ``s`` seconds after ``act``, driven toward ``target``: at once for
     ideal actuators (the thesis runs), else a first-order lag (exact discretisation) with
@@ -81,7 +81,7 @@ def actuator_positions(act, target, s, table, ideal, out):
             out[c] = act[c] + min(max(step, -lim), lim)
 
 
-@njit(cache=True)
+@njit_noalloc
 def rk4_step(x, a0, ah, a1, fault, wind, t, dt, p, y, work):
     """One classical RK4 step of ``x`` in place (thesis 3.2), with the effectors where they are
     at each stage time (``a0`` at t, ``ah`` at t + dt/2, ``a1`` at t + dt) and the engines'
@@ -110,7 +110,7 @@ def rk4_step(x, a0, ah, a1, fault, wind, t, dt, p, y, work):
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(cache=True)
+@njit_noalloc
 def next_event(fault, jam_pos, t, t_end):
     """The first time in (t, t_end) where the inputs to the model jump or kink (a jam that
     has not latched yet, an engine's loss starting or ending its ramp), else t_end: RK4 is
@@ -133,7 +133,7 @@ WORK_SHAPE = (9, 12)  # scratch for advance(): RK4 (6 rows), then targets, mid a
 assert N_OUT <= WORK_SHAPE[1]
 
 
-@njit(cache=True)
+@njit_noalloc
 def advance(x, act, jam_pos, cmd, fault, wind, t0, dt, n_sub, p, table, ideal, y, work):
     """Advance one aircraft by ``n_sub`` substeps of ``dt`` from time ``t0``.
 

@@ -32,6 +32,7 @@ from .failures import (
     jam_travel,
     parse_failures,
 )
+from .jit import njit_noalloc
 from .params import AircraftParams, default_params, load_params
 from .rng import standard_normals
 from .simulate import PARALLEL_MIN_BATCH, STATUS_OK, WORK_SHAPE, actuator_table, advance
@@ -142,7 +143,7 @@ _C_WIND = 26  # 3: mean wind, NED
 _N_CFG = 29
 
 
-@njit(cache=True)
+@njit_noalloc
 def _observe(x, y, act, t, ref, integ, detect, table, noise, bias, obs, raw):
     V = y[Y.V]
     sth, cth = math.sin(x[X.theta]), math.cos(x[X.theta])
@@ -176,7 +177,7 @@ def _observe(x, y, act, t, ref, integ, detect, table, noise, bias, obs, raw):
         obs[i] = min(max(v, -OBS_CLIP), OBS_CLIP)
 
 
-@njit(cache=True)
+@njit_noalloc
 def _task_step(
     x,
     act,
@@ -313,6 +314,44 @@ class Batch(NamedTuple):
     ACTIVE: np.ndarray  # (n,) bool: only these aircraft are stepped
 
 
+@njit_noalloc
+def _step_one(b, i, k, auth, n_sub, p, table, ideal, cfg, gust_params, work, tmp):
+    """``_task_step`` for aircraft ``i`` of the batch with scratch row ``k``. Its 29 views of
+    row ``i`` are made here, without reference counting (``jit.njit_noalloc``), rather than in
+    the threaded loop, where each would be an atomic update of a count both threads share."""
+    return _task_step(
+        b.X[i],
+        b.ACT[i],
+        b.JAM[i],
+        b.A[i],
+        b.UCEN[i],
+        auth,
+        b.FAULT[i],
+        b.WIND[i],
+        b.T[i],
+        n_sub,
+        p,
+        table,
+        ideal,
+        b.REF[i],
+        b.INTEG[i],
+        b.DETECT[i],
+        b.PREV[i],
+        b.NOISE[i],
+        b.BIAS[i],
+        b.KEY[i],
+        b.STEP[i],
+        b.GUST[i],
+        gust_params[b.GUST_LEVEL[i]],
+        cfg,
+        b.Y[i],
+        b.OBS[i],
+        b.TERMS[i],
+        work[k],
+        tmp[k],
+    )
+
+
 def _batch_kernel(parallel: bool):
     """The batched task kernel, compiled serial or threaded. ``parallel`` is read in the body,
     so it is a closure variable: numba's cache key includes closure variables, and the two
@@ -329,37 +368,7 @@ def _batch_kernel(parallel: bool):
             if not b.ACTIVE[i]:
                 continue
             k = i if threaded else 0
-            R[i], CODE[i] = _task_step(
-                b.X[i],
-                b.ACT[i],
-                b.JAM[i],
-                b.A[i],
-                b.UCEN[i],
-                auth,
-                b.FAULT[i],
-                b.WIND[i],
-                b.T[i],
-                n_sub,
-                p,
-                table,
-                ideal,
-                b.REF[i],
-                b.INTEG[i],
-                b.DETECT[i],
-                b.PREV[i],
-                b.NOISE[i],
-                b.BIAS[i],
-                b.KEY[i],
-                b.STEP[i],
-                b.GUST[i],
-                gust_params[b.GUST_LEVEL[i]],
-                cfg,
-                b.Y[i],
-                b.OBS[i],
-                b.TERMS[i],
-                work[k],
-                tmp[k],
-            )
+            R[i], CODE[i] = _step_one(b, i, k, auth, n_sub, p, table, ideal, cfg, gust_params, work, tmp)
         # the clocks, in a loop of their own: stores to more arrays in the threaded loop above
         # came out lost (numba 0.68 parfor; test_threaded_kernel_equals_single_envs catches it)
         T, STEP, dt = b.T, b.STEP, cfg[_C_DT]
