@@ -171,26 +171,18 @@ def _assemble_into(v, V, gamma, psi, h, x, u):
 def _layout(free: Sequence[str], fixed: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray, bool]:
     """The compiled solver's view of a trim problem: the base vector (defaults, then the fixed
     values), the indices of the free variables, and whether one dT drives both throttles."""
-    base = np.array([_DEFAULTS[n] for n in TRIM_VARIABLES])
+    base = _DEFAULT_VECTOR.copy()
     for name, value in fixed.items():
         base[_VAR[name]] = value
-    free_idx = np.array([_VAR[n] for n in free], dtype=np.int64)
+    free_idx = _FREE_INDEX.get(free)
+    if free_idx is None:
+        free_idx = _FREE_INDEX.setdefault(tuple(free), np.array([_VAR[n] for n in free], dtype=np.int64))
     tie = "dT" in free or ("dT" in fixed and "dT1" not in fixed and "dT2" not in fixed)
     return base, free_idx, tie
 
 
-def _expand(free: Sequence[str], z: np.ndarray, fixed: Mapping[str, float]) -> dict[str, float]:
-    base, free_idx, tie = _layout(free, fixed)
-    v = np.empty(len(TRIM_VARIABLES))
-    _expand_into(np.asarray(z, dtype=float), base, free_idx, tie, v)
-    return {name: float(v[i]) for i, name in enumerate(TRIM_VARIABLES)}
-
-
-def _assemble(vals: Mapping[str, float], cond: FlightCondition, V: float) -> tuple[np.ndarray, np.ndarray]:
-    v = np.array([vals[n] for n in TRIM_VARIABLES], dtype=float)
-    x, u = np.empty(12), np.empty(6)
-    _assemble_into(v, V, cond.gamma, cond.psi, cond.altitude_m, x, u)
-    return x, u
+_DEFAULT_VECTOR = np.array([_DEFAULTS[n] for n in TRIM_VARIABLES])
+_FREE_INDEX: dict[tuple[str, ...], np.ndarray] = {}  # free variables -> their indices (read only)
 
 
 def _check_names(free: Sequence[str], fixed: Mapping[str, float]) -> None:
@@ -359,10 +351,14 @@ def _newton(params, cond, free, fixed, k, z0, eqs, tol, max_iter):
 
 
 def _finish(params, cond, free, fixed, k, z, res, it, check_limits) -> TrimResult:
-    vals = _expand(free, z, fixed)
+    base, free_idx, tie = _layout(free, fixed)
+    v = np.empty(len(TRIM_VARIABLES))
+    _expand_into(np.asarray(z, dtype=float), base, free_idx, tie, v)
+    vals = dict(zip(TRIM_VARIABLES, v.tolist(), strict=True))
     if check_limits:
         _check_limits(params, vals, free)
-    x, u = _assemble(vals, cond, cond.airspeed)
+    x, u = np.empty(12), np.empty(6)
+    _assemble_into(v, cond.airspeed, cond.gamma, cond.psi, cond.altitude_m, x, u)
     return TrimResult(
         x=x,
         u=u,
