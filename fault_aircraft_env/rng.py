@@ -18,6 +18,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .jit import njit_noalloc
+
 __all__ = ["philox4x64", "standard_normals"]
 
 _M0 = np.uint64(0xD2E7470EE14C6C93)
@@ -62,7 +64,7 @@ def _signed(w):
     return (w >> _S32) * _TWO_M31 - 1.0, (w & _LO32) * _TWO_M31 - 1.0
 
 
-@njit(cache=True)
+@njit_noalloc
 def standard_normals(key, step, out, n):
     """``out[:n]`` = n standard normal draws from the counters (``step``, 0, 0, 0),
     (``step``, 1, 0, 0), ... under ``key`` (two uint64), by Marsaglia's polar method (Marsaglia

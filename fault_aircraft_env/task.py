@@ -118,6 +118,7 @@ TERMINATION_REASONS = (
     "altitude_loss",
 )
 _T_NONFINITE, _T_GROUND, _T_STALL, _T_OVER, _T_UNDER, _T_LOAD, _T_ATT, _T_ALT = range(1, 9)
+_TERMINATION_OBJ = np.array(TERMINATION_REASONS, dtype=object)  # indexed by code: the batch info's reasons
 
 # action half-range about the trim ("trim_offset" mode): throttle ratio, then rad
 ACTION_AUTHORITY = np.array([1.0, 1.0, math.radians(25.0), math.radians(25.0), math.radians(30.0), math.radians(9.0)])
@@ -852,8 +853,8 @@ class FaultTask:
         none: if one reset fails, every aircraft of ``items`` and the state of every generator
         (those of ``items`` and ``restore_rngs``) are put back as they were, then the error
         is raised. So a bad reset leaves the env exactly as it was."""
-        idx = [i for i, _, _ in items]
-        arrays = {k: getattr(self, k)[idx].copy() for k in self._ARRAYS}
+        idx = np.array([i for i, _, _ in items], dtype=np.intp)
+        arrays = {k: getattr(self, k)[idx] for k in self._ARRAYS}  # fancy indexing copies
         lists = {k: [getattr(self, k)[i] for i in idx] for k in self._LISTS}
         gens = {id(g): g for g in [*(r for _, r, _ in items), *restore_rngs]}
         states = {k: g.bit_generator.state for k, g in gens.items()}
@@ -1092,7 +1093,7 @@ class FaultTask:
             out["recoverable_reason"] = self._reason_obj.copy()
             masks["_recoverable_reason"] = ~self.recoverable
         if self.CODE.any():
-            out["termination"] = np.array([TERMINATION_REASONS[c] for c in self.CODE], dtype=object)
+            out["termination"] = _TERMINATION_OBJ[self.CODE]
             masks["_termination"] = self.CODE != 0
         return out | masks
 
@@ -1156,7 +1157,7 @@ def _number(d: Mapping[str, Any], key: str, default: float, lo: float, hi: float
     return float(v)
 
 
-@njit(cache=True)
+@njit_noalloc
 def _body_to_ned(x, v, out):
     """out = C_bn v: a body-axis vector in north-east-down axes (scalar, deterministic)."""
     c11, c12, c13, c21, c22, c23, c31, c32, c33 = body_to_ned_dcm(

@@ -17,8 +17,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from scipy.linalg import expm, solve_discrete_lyapunov
+
+from .jit import njit_noalloc
 
 __all__ = ["INTENSITY_SIGMA_M_S", "N_GUST_PARAMS", "N_GUST_STATE", "SCALE_LENGTH_M", "DrydenTurbulence", "gust_step"]
 
@@ -96,7 +97,7 @@ class DrydenTurbulence:
 
 # Explicit scalar loops, not numpy matmul: matmul's SIMD path depends on memory
 # alignment, so it can round differently for a pickled copy of the same arrays.
-@njit(cache=True)
+@njit_noalloc
 def gust_step(s, noise, tp, out):
     """Advance one aircraft's filter state ``s`` one step with unit normals ``noise`` (5),
     under the packed filters ``tp``; its gust (u, v, w) in body axes, m/s, into ``out``."""
