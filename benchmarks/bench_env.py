@@ -4,11 +4,14 @@ Steps/s and real-time factor (simulated s per wall s) for one env through
 ``gymnasium.make`` and for the batched env at 64 and 1024 envs, at default settings and
 with moderate turbulence plus sensor noise, with zero actions (a = 0 holds the trim) so
 episodes run their full length and autoresets are included at their natural rate.
+Every figure is the best of three timed stretches (a shared machine's noise only ever
+slows a stretch down), and the clean and rough 1024-env stretches alternate.
 
 The reference, measured in the same run: JSBSim's A320 stepped with ``fdm.run()`` and,
 per step, 4 property writes and 15 reads (what an env step needs), at JSBSim's default
-120 Hz. Targets (on 2 cores): one env 60k steps/s; 1024 envs 1.2M steps/s (10x JSBSim);
-turbulence and noise at most 1.3x slower than clean.
+120 Hz, the best of four stretches run between the env measurements. Targets (on 2
+cores): one env 60k steps/s; 1024 envs 1.2M steps/s (10x JSBSim); turbulence and noise
+at most 1.3x slower than clean.
 """
 
 from __future__ import annotations
@@ -22,42 +25,51 @@ import numpy as np
 import fault_aircraft_env  # noqa: F401
 
 
-def single(steps: int) -> float:
+def single(steps: int, repeats: int = 3) -> float:
+    """Steps/s of one env through ``gym.make``, the best of ``repeats`` stretches."""
     env = gym.make("FaultAircraft-v0")
     env.reset(seed=0)
     a = np.zeros(6, np.float32)
     for _ in range(200):
         env.step(a)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        _, _, te, tr, _ = env.step(a)
-        if te or tr:
-            env.reset()
-    return steps / (time.perf_counter() - t0)
-
-
-def batched(n: int, steps: int, repeats: int = 3, **kwargs) -> tuple[float, float]:
-    """Env-steps/s, the best of ``repeats`` timed stretches of ``steps`` steps (a shared
-    machine's noise only ever slows a stretch down), and the episodes that ended per step
-    over all stretches (each is an autoreset at the next step)."""
-    envs = gym.make_vec("FaultAircraft-v0", num_envs=n, **kwargs)
-    envs.reset(seed=0)
-    a = np.zeros((n, 6), np.float32)
-    for _ in range(20):
-        envs.step(a)
     best = float("inf")
-    ended = 0
     for _ in range(repeats):
         t0 = time.perf_counter()
         for _ in range(steps):
-            _, _, te, tr, _ = envs.step(a)
-            ended += int(np.count_nonzero(te | tr))
+            _, _, te, tr, _ = env.step(a)
+            if te or tr:
+                env.reset()
         best = min(best, time.perf_counter() - t0)
-    return n * steps / best, ended / (repeats * steps)
+    return steps / best
 
 
-def jsbsim_a320(steps: int) -> tuple[float, float]:
-    """JSBSim's A320: steps/s of fdm.run() with 4 property writes and 15 reads, and its dt."""
+def batched(n: int, steps: int, settings: dict[str, dict], repeats: int = 3) -> dict[str, tuple[float, float]]:
+    """For each of ``settings`` (name -> env kwargs): env-steps/s, the best of ``repeats``
+    timed stretches of ``steps`` steps, and the episodes that ended per step over all
+    stretches (each is an autoreset at the next step). The settings' stretches alternate, so
+    a ratio between them compares the same minutes of a shared machine, whose noise only
+    ever slows a stretch down."""
+    envs = {k: gym.make_vec("FaultAircraft-v0", num_envs=n, **kw) for k, kw in settings.items()}
+    a = np.zeros((n, 6), np.float32)
+    for e in envs.values():
+        e.reset(seed=0)
+        for _ in range(20):
+            e.step(a)
+    best = dict.fromkeys(envs, float("inf"))
+    ended = dict.fromkeys(envs, 0)
+    for _ in range(repeats):
+        for k, e in envs.items():
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                _, _, te, tr, _ = e.step(a)
+                ended[k] += int(np.count_nonzero(te | tr))
+            best[k] = min(best[k], time.perf_counter() - t0)
+    return {k: (n * steps / best[k], ended[k] / (repeats * steps)) for k in envs}
+
+
+def jsbsim_a320():
+    """JSBSim's A320 stepped with fdm.run() and, per step, 4 property writes and 15 reads:
+    a function that runs a stretch of ``steps`` steps and returns its steps/s, and the dt."""
     import jsbsim
 
     fdm = jsbsim.FGFDMExec(None)
@@ -73,34 +85,41 @@ def jsbsim_a320(steps: int) -> tuple[float, float]:
         "velocities/h-dot-fps accelerations/n-pilot-z-norm fcs/elevator-pos-rad fcs/aileron-pos-rad "
         "fcs/rudder-pos-rad"
     ).split()
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        for w in writes:
-            fdm.set_property_value(w, 0.0)
-        fdm.run()
-        for r in reads:
-            fdm.get_property_value(r)
-    return steps / (time.perf_counter() - t0), fdm.get_delta_t()
+
+    def stretch(steps: int) -> float:
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            for w in writes:
+                fdm.set_property_value(w, 0.0)
+            fdm.run()
+            for r in reads:
+                fdm.get_property_value(r)
+        return steps / (time.perf_counter() - t0)
+
+    return stretch, fdm.get_delta_t()
 
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=20_000, help="single-env steps")
+    ap.add_argument("--steps", type=int, default=20_000, help="single-env steps per stretch (JSBSim: the same)")
     args = ap.parse_args(argv)
     dt = gym.make("FaultAircraft-v0").unwrapped.dt
     rough = {"turbulence": "moderate", "sensor_noise": 0.01}
-    runs = {
-        "single": (single(args.steps), None),
-        "batch64": batched(64, 2000),
-        "batch1024": batched(1024, 600),
-        "batch1024_turb_noise": batched(1024, 600, **rough),
-    }
+    jsb, ref_dt = jsbsim_a320()
+    refs = [jsb(args.steps)]  # JSBSim between the env measurements: its best covers the same minutes
+    runs: dict[str, tuple[float, float | None]] = {"single": (single(args.steps), None)}
+    refs.append(jsb(args.steps))
+    runs |= batched(64, 2000, {"batch64": {}})
+    refs.append(jsb(args.steps))
+    runs |= batched(1024, 600, {"batch1024": {}, "batch1024_turb_noise": rough})
+    refs.append(jsb(args.steps))
+    ref = max(refs)
     out = {k: v for k, (v, _) in runs.items()}
-    ref, ref_dt = jsbsim_a320(args.steps)
     for k, (v, ended) in runs.items():
         resets = "" if ended is None else f"   autoresets/step {ended:5.2f}"
         print(f"{k:22s} {v:12,.0f} env-steps/s   real-time factor {v * dt:10,.0f}x   {v / ref:5.2f}x JSBSim{resets}")
-    print(f"{'jsbsim_a320':22s} {ref:12,.0f} steps/s       real-time factor {ref * ref_dt:10,.0f}x")
+    rtf = ref * ref_dt
+    print(f"{'jsbsim_a320':22s} {ref:12,.0f} steps/s       real-time factor {rtf:10,.0f}x   (best of {len(refs)})")
     print(f"turbulence + noise cost {out['batch1024'] / out['batch1024_turb_noise']:.2f}x clean (1024 envs)")
     return out | {"jsbsim_a320": ref}
 
