@@ -52,7 +52,7 @@ def body_to_ned_dcm(cphi, sphi, cth, sth, cpsi, spsi):
 
 
 @njit_noalloc
-def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y):
+def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y, outputs=True):
     """Write the 12 state derivatives into ``xdot`` and the outputs into ``y``.
 
     Parameters
@@ -79,6 +79,8 @@ def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y):
     xdot : (12,) float64, out
     y : (N_OUT,) float64, out
         Outputs indexed by ``state.Y``: alpha, beta, V, qbar, Mach, load factors, ...
+    outputs : bool, default True
+        False leaves ``y`` untouched (RK4's later stages need only the derivatives).
 
     Notes
     -----
@@ -230,6 +232,8 @@ def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y):
     xdot[10] = c21 * uu + c22 * vv + c23 * ww
     xdot[11] = -(c31 * uu + c32 * vv + c33 * ww)
 
+    if not outputs:
+        return
     W = m * G0
     y[YI.alpha] = alpha
     y[YI.beta] = beta

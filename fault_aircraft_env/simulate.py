@@ -72,11 +72,16 @@ def actuator_positions(act, target, s, table, ideal, out):
     """Effector positions ``s`` seconds after ``act``, driven toward ``target``: at once for
     ideal actuators (the thesis runs), else a first-order lag (exact discretisation) with
     a rate limit."""
+    tau = math.nan
+    gain = 0.0
     for c in range(6):
         if ideal:
             out[c] = target[c]
         else:
-            step = (target[c] - act[c]) * (1.0 - math.exp(-s / table[c, 3]))
+            if table[c, 3] != tau:  # channels share lags (both engines; the three surfaces)
+                tau = table[c, 3]
+                gain = 1.0 - math.exp(-s / tau)
+            step = (target[c] - act[c]) * gain
             lim = table[c, 2] * s
             out[c] = act[c] + min(max(step, -lim), lim)
 
@@ -86,7 +91,8 @@ def rk4_step(x, a0, ah, a1, fault, wind, t, dt, p, y, work):
     """One classical RK4 step of ``x`` in place (thesis 3.2), with the effectors where they are
     at each stage time (``a0`` at t, ``ah`` at t + dt/2, ``a1`` at t + dt) and the engines'
     thrust availability and windmilling likewise. ``y`` gets the outputs at the start;
-    ``work`` is (6, 12) scratch (stage slopes, stage state, later stages' outputs)."""
+    ``work`` is (6, 12) scratch (stage slopes, stage state, a row for the later stages'
+    outputs, which they leave alone: they need only the derivatives)."""
     k1 = work[0]
     k2 = work[1]
     k3 = work[2]
@@ -98,14 +104,14 @@ def rk4_step(x, a0, ah, a1, fault, wind, t, dt, p, y, work):
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k1[i]
     ea, eb, wa, wb = engine_state(fault, t + 0.5 * dt)
-    eom(xt, ah, ea, eb, wa, wb, wind, p, k2, ys)
+    eom(xt, ah, ea, eb, wa, wb, wind, p, k2, ys, False)
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k2[i]
-    eom(xt, ah, ea, eb, wa, wb, wind, p, k3, ys)
+    eom(xt, ah, ea, eb, wa, wb, wind, p, k3, ys, False)
     for i in range(12):
         xt[i] = x[i] + dt * k3[i]
     ea, eb, wa, wb = engine_state(fault, t + dt)
-    eom(xt, a1, ea, eb, wa, wb, wind, p, k4, ys)
+    eom(xt, a1, ea, eb, wa, wb, wind, p, k4, ys, False)
     for i in range(12):
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
