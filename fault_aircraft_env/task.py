@@ -1069,26 +1069,25 @@ class FaultTask:
         Gymnasium's ``_key`` masks (True where the key applies to that aircraft). The keys are
         ``INFO_KEYS`` and, where they apply, ``OPTIONAL_INFO_KEYS``; :meth:`info_one` is one
         row of this, so the single and the batched env report the same things."""
-        Yv, n = self.Y, self.n
+        n = self.n
+        air = self.Y[:, _INFO_OUTPUTS].T.copy()  # one copy each, rows handed out (contiguous)
+        ref = self.REF.T.copy()
+        terms = self.TERMS.T.copy()
         out: dict[str, Any] = {
             "t": self.T.copy(),
             "state": self.X.copy(),
             "effectors": self.ACT.copy(),
-            "airspeed": Yv[:, Y.V].copy(),
-            "alpha": Yv[:, Y.alpha].copy(),
-            "beta": Yv[:, Y.beta].copy(),
-            "nz": Yv[:, Y.nz].copy(),
-            "reference": {
-                "altitude_m": self.REF[:, 0].copy(),
-                "airspeed_m_s": self.REF[:, 1].copy(),
-                "heading": self.REF[:, 2].copy(),
-            },
+            "airspeed": air[0],
+            "alpha": air[1],
+            "beta": air[2],
+            "nz": air[3],
+            "reference": {"altitude_m": ref[0], "airspeed_m_s": ref[1], "heading": ref[2]},
             "failure": self._spec_obj.copy(),
             "failure_active": self.T >= self.ONSET,
             "recoverable": self.recoverable.copy(),
-            "reward_terms": {k: self.TERMS[:, j].copy() for j, k in enumerate(REWARD_TERMS)},
+            "reward_terms": dict(zip(REWARD_TERMS, terms, strict=True)),
         }
-        masks = {f"_{k}": np.ones(n, dtype=bool) for k in INFO_KEYS}
+        masks = dict(zip(_INFO_MASKS, np.ones((len(INFO_KEYS), n), dtype=bool), strict=True))
         if not self.recoverable.all():
             out["recoverable_reason"] = self._reason_obj.copy()
             masks["_recoverable_reason"] = ~self.recoverable
@@ -1139,6 +1138,8 @@ INFO_KEYS = (
     "reward_terms",
 )
 OPTIONAL_INFO_KEYS = ("recoverable_reason", "termination")  # present only where they apply
+_INFO_MASKS = tuple(f"_{k}" for k in INFO_KEYS)
+_INFO_OUTPUTS = [Y.V, Y.alpha, Y.beta, Y.nz]  # airspeed, alpha, beta, nz
 
 
 def _object_array(items: Sequence[Any]) -> np.ndarray:
