@@ -9,9 +9,10 @@ slows a stretch down), and the clean and rough 1024-env stretches alternate.
 
 The reference, measured in the same run: JSBSim's A320 stepped with ``fdm.run()`` and,
 per step, 4 property writes and 15 reads (what an env step needs), at JSBSim's default
-120 Hz, the best of four stretches run between the env measurements. Targets (on 2
-cores): one env 60k steps/s; 1024 envs 1.2M steps/s (10x JSBSim); turbulence and noise
-at most 1.3x slower than clean.
+120 Hz, the best of four stretches run between the env measurements. Last, where a step
+of 1024 envs goes: the kernel, the autoresets, the infos and the rest (one stretch, timed
+around those calls). Targets (on 2 cores): one env 60k steps/s; 1024 envs 1.2M steps/s
+(10x JSBSim); turbulence and noise at most 1.3x slower than clean.
 """
 
 from __future__ import annotations
@@ -65,6 +66,44 @@ def batched(n: int, steps: int, settings: dict[str, dict], repeats: int = 3) -> 
                 ended[k] += int(np.count_nonzero(te | tr))
             best[k] = min(best[k], time.perf_counter() - t0)
     return {k: (n * steps / best[k], ended[k] / (repeats * steps)) for k in envs}
+
+
+def step_parts(n: int, steps: int) -> dict[str, float]:
+    """Where a step of ``n`` batched envs goes: ms per step in the kernel (``FaultTask.step``),
+    the autoresets (``reset_many``), the infos (``info_batch``) and the rest, over one stretch,
+    by timers around those three methods."""
+    from fault_aircraft_env.task import FaultTask
+
+    spent = dict.fromkeys(("step", "reset_many", "info_batch"), 0.0)
+    originals = {name: getattr(FaultTask, name) for name in spent}
+
+    def timed(name, fn):
+        def wrapper(self, *args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(self, *args, **kwargs)
+            finally:
+                spent[name] += time.perf_counter() - t0
+
+        return wrapper
+
+    envs = gym.make_vec("FaultAircraft-v0", num_envs=n)
+    envs.reset(seed=0)
+    a = np.zeros((n, 6), np.float32)
+    for _ in range(20):
+        envs.step(a)
+    try:
+        for name, fn in originals.items():
+            setattr(FaultTask, name, timed(name, fn))
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            envs.step(a)
+        total = time.perf_counter() - t0
+    finally:
+        for name, fn in originals.items():
+            setattr(FaultTask, name, fn)
+    out = {k: 1e3 * v / steps for k, v in spent.items()}
+    return out | {"rest": 1e3 * total / steps - sum(out.values())}
 
 
 def jsbsim_a320():
@@ -121,6 +160,8 @@ def main(argv=None) -> dict:
     rtf = ref * ref_dt
     print(f"{'jsbsim_a320':22s} {ref:12,.0f} steps/s       real-time factor {rtf:10,.0f}x   (best of {len(refs)})")
     print(f"turbulence + noise cost {out['batch1024'] / out['batch1024_turb_noise']:.2f}x clean (1024 envs)")
+    parts = step_parts(1024, 600)
+    print("a step of 1024 envs, ms: " + ", ".join(f"{k} {v:.3f}" for k, v in parts.items()))
     return out | {"jsbsim_a320": ref}
 
 
