@@ -6,8 +6,9 @@ nothing and only read and write arrays their caller owns: the equations of motio
 RK4 step, the actuators and one aircraft's task step. With reference counting every
 array view such a function makes (``work[0]``, ``b.X[i]``) costs an atomic increment and
 decrement of its parent's count, and in the threaded kernel both threads' atomics hit the
-same counters: under ``perf`` those were the hottest instructions of the kernel, and
-without them the 1024-aircraft kernel ran 2.3x as fast. Such a function cannot allocate
+same counters: under ``perf`` those were the hottest instructions of the kernel.
+Without them one aircraft's step ran 1.56x as fast and the 1024-aircraft kernel 1.1-1.16x
+(``benchmarks/bench_core.py`` at the commits before and after). Such a function cannot allocate
 (numba refuses to compile an allocation without the runtime), so the rule enforces
 itself. The arithmetic is unchanged, so results are the same bit for bit.
 """

@@ -32,8 +32,8 @@ __all__ = [
 ]
 
 STATUS_OK = 0
-EVENT_EPS_S = 1e-9  # an event this close to a step boundary happens at the boundary (clocks are sums of dt)
 STATUS_NONFINITE = 1
+EVENT_EPS_S = 1e-9  # an event this close to a step boundary happens at the boundary (clocks are sums of dt)
 
 
 def actuator_table(params: AircraftParams) -> np.ndarray:

@@ -174,9 +174,10 @@ def _layout(free: Sequence[str], fixed: Mapping[str, float]) -> tuple[np.ndarray
     base = _DEFAULT_VECTOR.copy()
     for name, value in fixed.items():
         base[_VAR[name]] = value
-    free_idx = _FREE_INDEX.get(free)
+    key = tuple(free)
+    free_idx = _FREE_INDEX.get(key)
     if free_idx is None:
-        free_idx = _FREE_INDEX.setdefault(tuple(free), np.array([_VAR[n] for n in free], dtype=np.int64))
+        free_idx = _FREE_INDEX.setdefault(key, np.array([_VAR[n] for n in key], dtype=np.int64))
     tie = "dT" in free or ("dT" in fixed and "dT1" not in fixed and "dT2" not in fixed)
     return base, free_idx, tie
 
