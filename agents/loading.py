@@ -97,6 +97,8 @@ def env_differences(trained: dict[str, Any], config) -> dict[str, dict[str, Any]
     out = {}
     for f in dataclasses.fields(TaskConfig):
         a, b = getattr(train_cfg, f.name), getattr(config, f.name)
+        if f.name == "substep_s":  # None and the step it stands for are the same setting
+            a, b = train_cfg.rk4_step_s, config.rk4_step_s
         if _jsonable(a) != _jsonable(b):
             out[f.name] = {"trained": _jsonable(a), "evaluated": _jsonable(b)}
     return out

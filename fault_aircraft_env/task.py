@@ -437,11 +437,12 @@ class TaskConfig:
         None is the thesis transport. Changes what observations and actions mean.
     control_hz : float, default 20.0
         Decisions per second, Hz, in [1, 200].
-    substep_s : float, default 0.05
-        RK4 step, s, in (0, 0.05]; must divide 1 / control_hz (one step per decision at 20 Hz).
-        Each step sees the effectors where they are at its stage times and is split where a
-        failure starts (``simulate.advance``), so 0.05 s is more accurate than 0.025 s was
-        with effectors held over the step (``benchmarks/bench_substeps.py``).
+    substep_s : float or None, default None
+        RK4 step, s, in (0, 0.05]; must divide 1 / control_hz. None: the longest step of at
+        most 0.05 s that does (``rk4_step_s``; one step per decision at 20 Hz). Each step
+        sees the effectors where they are at its stage times and is split where a failure
+        starts (``simulate.advance``), so 0.05 s is more accurate than 0.025 s was with
+        effectors held over the step (``benchmarks/bench_substeps.py``).
     episode_s : float, default 60.0
         Episode length, s; the env truncates after ``episode_steps`` = episode_s x control_hz.
     ideal_actuators : bool, default False
@@ -510,7 +511,7 @@ class TaskConfig:
 
     aircraft: str | None = None
     control_hz: float = timing.CONTROL_HZ
-    substep_s: float = 0.05
+    substep_s: float | None = None
     episode_s: float = timing.EPISODE_S
     ideal_actuators: bool = False
     action_mode: str = "trim_offset"
@@ -574,9 +575,11 @@ class TaskConfig:
             raise ValueError(f"aircraft = {self.aircraft!r} must be a path or None")
         if not (math.isfinite(self.control_hz) and 1.0 <= self.control_hz <= 200.0):
             raise ValueError(f"control_hz = {self.control_hz!r} must be in [1, 200] Hz")
-        if not (math.isfinite(self.substep_s) and 0 < self.substep_s <= 0.05):
+        if self.substep_s is None:
+            pass  # the longest step up to MAX_SUBSTEP_S that divides the control step
+        elif not (math.isfinite(self.substep_s) and 0 < self.substep_s <= MAX_SUBSTEP_S):
             raise ValueError(f"substep_s = {self.substep_s!r} must be in (0, 0.05] s and divide 1/control_hz")
-        if abs(self.n_substeps * self.substep_s - 1.0 / self.control_hz) > 1e-9:
+        elif abs(self.n_substeps * self.substep_s - 1.0 / self.control_hz) > 1e-9:
             raise ValueError(
                 f"substep_s = {self.substep_s!r} must divide the control step 1/{self.control_hz} s "
                 "and be at most 0.05 s"
@@ -660,7 +663,14 @@ class TaskConfig:
 
     @property
     def n_substeps(self) -> int:
+        if self.substep_s is None:
+            return max(1, math.ceil(1.0 / (self.control_hz * MAX_SUBSTEP_S) - 1e-9))
         return max(1, round(1.0 / (self.control_hz * self.substep_s)))
+
+    @property
+    def rk4_step_s(self) -> float:
+        """The RK4 step the env integrates with, s (``substep_s``, or the one None gives)."""
+        return 1.0 / (self.control_hz * self.n_substeps)
 
     @property
     def dt(self) -> float:
@@ -717,14 +727,14 @@ _SCALE_FIELDS = (  # positive: the error at which a reward term saturates
 )
 _NUMBER_FIELDS = (
     "control_hz",
-    "substep_s",
     "episode_s",
     "engine_ramp_s",
     "detection_delay_s",
     *_NONNEGATIVE_FIELDS,
     *_SCALE_FIELDS,
 )
-_OPTIONAL_NUMBER_FIELDS = ("crash_penalty", "max_altitude_loss_m")
+_OPTIONAL_NUMBER_FIELDS = ("substep_s", "crash_penalty", "max_altitude_loss_m")
+MAX_SUBSTEP_S = 0.05
 
 _INITIAL_KEYS = {"altitude_m", "mach", "heading_deg"}
 MAX_START_ALPHA_DEG = 10.0  # drawn starts keep this margin to the stall (as the suites' do)

@@ -314,6 +314,18 @@ def test_bad_constructor_arguments(kw, message):
     assert message in str(exc.value)
 
 
+@pytest.mark.parametrize(("hz", "substeps"), [(20.0, 1), (40.0, 1), (30.0, 1), (10.0, 2), (1.0, 20)])
+def test_the_default_rk4_step_is_the_longest_up_to_50_ms_that_divides_the_decision(hz, substeps):
+    """substep_s=None (the default): a decision rate of 40 Hz is one 0.025 s step, 10 Hz two
+    0.05 s steps; an explicit step the decision does not divide is refused."""
+    cfg = FaultAircraftEnv(control_hz=hz).config
+    assert cfg.n_substeps == substeps
+    assert cfg.rk4_step_s * substeps == pytest.approx(1.0 / hz, rel=1e-12)
+    assert cfg.rk4_step_s <= 0.05 + 1e-12
+    with pytest.raises(ValueError, match="must divide the control step"):
+        FaultAircraftEnv(control_hz=hz, substep_s=0.7 / hz / substeps)
+
+
 def test_bad_settings_fail_at_make_for_both_envs():
     with pytest.raises(ValueError, match="engine_ramp_s"):
         gym.make("FaultAircraft-v0", engine_ramp_s=-5.0)
