@@ -377,12 +377,23 @@ class FailureSampler:
         for surf, (lo, hi) in self.jam_range_deg.items():
             if surf not in SURFACES or not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
                 raise FailureError(f"jam_range_deg[{surf!r}] = {(lo, hi)!r}: surfaces are {list(SURFACES)}, lo <= hi")
+        if self.probabilities is not None:  # Generator.choice's cumulative distribution, computed once
+            cdf = np.asarray(self.probabilities, dtype=float).cumsum()
+            cdf /= cdf[-1]
+            object.__setattr__(self, "_cdf", cdf)
+
+    def _draw_type(self, rng: np.random.Generator) -> str:
+        """``types[rng.choice(len(types), p=probabilities)]``, drawing the same numbers without
+        choice's per-call checks (a third of a reset's sampling; equality tested)."""
+        if self.probabilities is None:
+            return self.types[int(rng.integers(0, len(self.types)))]
+        return self.types[int(self._cdf.searchsorted(rng.random(), side="right"))]
 
     def sample(self, rng: np.random.Generator) -> dict[str, Any] | list[dict[str, Any]]:
         """One failure spec drawn from ``rng``: a dict, or with ``combined_probability`` a
         list of two (the draw for the second happens only when that probability is above 0,
         so other samplers keep their sequences)."""
-        kind = self.types[int(rng.choice(len(self.types), p=self.probabilities))]
+        kind = self._draw_type(rng)
         onset = float(rng.uniform(*self.onset_range_s))
         if kind == "none":
             return {"type": "none"}

@@ -59,6 +59,20 @@ def test_bad_specs_say_what_is_allowed(params, spec, message):
     assert message in str(exc.value)
 
 
+@pytest.mark.parametrize("probabilities", [None, (0.3, 0.25, 0.25, 0.1, 0.1)])
+def test_sampler_draws_the_type_as_generator_choice_does(probabilities):
+    """The sampler's type draw skips Generator.choice's per-call checks; it must draw the
+    same types and leave the generator where choice leaves it."""
+    types = ("engine_out", "rudder_jam", "elevator_jam", "aileron_jam", "stabilizer_jam")
+    s = FailureSampler(types=types, probabilities=probabilities)
+    for seed in range(300):
+        a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+        got = [s._draw_type(a) for _ in range(4)]
+        want = [types[int(b.choice(len(types), p=probabilities))] for _ in range(4)]
+        assert got == want
+        assert a.random() == b.random()
+
+
 def test_sampler_is_seeded_and_covers_types(params):
     s = FailureSampler()
     a = [s.sample(np.random.default_rng(7)) for _ in range(3)]
