@@ -76,7 +76,7 @@ def main(argv=None) -> dict:
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "single_steps_per_s": args.steps / _best(single, 3),
     }
-    for n in (64, 1024):  # the task kernel the envs run: actuators, 2 RK4 substeps, observation, reward
+    for n in (64, 1024):  # the task kernel the envs run: actuators, the RK4 substeps, observation, reward
         task = FaultTask(TaskConfig(), n)
         rngs = [np.random.default_rng(i) for i in range(n)]
         task.reset_many([(i, rngs[i], {"failure": {"type": "none"}}) for i in range(n)])
