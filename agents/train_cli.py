@@ -113,7 +113,12 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=HelpFormatter,
     )
     ap.add_argument("--algo", required=True, choices=ALGOS, help="the SB3 (or sb3-contrib) algorithm")
-    ap.add_argument("--seed", type=int, default=0, help="training seed, in [0, 1e9) (evaluation seeds are above)")
+    ap.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="training seed, in [0, 1e9) (evaluation seeds are above); default 0, or with --resume the run's own",
+    )
     add_run_arguments(ap)
     ap.add_argument("--device", default="cpu", help="torch device (cpu, cuda, auto)")
     ap.add_argument(

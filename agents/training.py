@@ -249,6 +249,15 @@ class _LiveAgent:
         return AgentPolicy(self.model, stats, base, self.scale)
 
 
+def _check_seed(seed: Any) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < EVAL_SEED_MIN:
+        raise TrainError(
+            f"--seed {seed!r}: training seeds must be integers in [0, {EVAL_SEED_MIN}); "
+            "higher seeds belong to the evaluation suites"
+        )
+    return seed
+
+
 # run settings that --resume restores from the run's config.json; a contradicting value is refused
 _RESUMED = ("env_kwargs", "residual", "residual_scale", "normalize", "task")
 
@@ -343,7 +352,7 @@ def validation_setup(task: str | None, env_kwargs: dict[str, Any]) -> tuple[str,
 def train(
     algo: str,
     total_timesteps: int | None = None,
-    seed: int = 0,
+    seed: int | None = None,
     n_envs: int | None = None,
     env_kwargs: dict[str, Any] | None = None,
     hyperparams: dict[str, Any] | None = None,
@@ -362,15 +371,13 @@ def train(
 ) -> Path:
     """Train and return the run folder (see the module docstring).
 
-    ``env_kwargs``, ``residual`` and ``residual_scale`` left as None take the defaults, or
-    the resumed run's own settings with ``resume``. Every input is checked, and the model
-    built, before the run folder is made: a bad request leaves nothing behind.
+    ``seed``, ``env_kwargs``, ``residual`` and ``residual_scale`` left as None take the
+    defaults (seed 0), or the resumed run's own settings with ``resume``. Every input is
+    checked, and the model built, before the run folder is made: a bad request leaves
+    nothing behind.
     """
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < EVAL_SEED_MIN:
-        raise TrainError(
-            f"--seed {seed!r}: training seeds must be integers in [0, {EVAL_SEED_MIN}); "
-            "higher seeds belong to the evaluation suites"
-        )
+    if seed is not None:
+        _check_seed(seed)
     if total_timesteps is not None:
         _positive("--total-timesteps", total_timesteps)
     if n_envs is not None:
@@ -387,6 +394,8 @@ def train(
     hyperparams = copy.deepcopy(hyperparams)
     hp = copy.deepcopy(load_hyperparams(algo, hyperparams))  # SB3 mutates policy_kwargs in place
     resume_path, resume_cfg = _check_resume(resume, algo)
+    if seed is None:  # a resumed run keeps its seed unless --seed says otherwise
+        seed = _check_seed(resume_cfg.get("seed", 0))
     if task is not None and task not in TASKS:
         raise TrainError(f"--task {task!r}: allowed {', '.join(TASKS)}")
     settings = {"env_kwargs": env_kwargs, "residual": residual, "residual_scale": residual_scale, "task": task}

@@ -243,12 +243,16 @@ def _exit_code(args) -> int:
 
 
 @pytest.mark.slow
-def test_resume_continues_the_step_count(tmp_path):
-    first = _train(tmp_path / "a", "ppo")
+def test_resume_continues_the_step_count_with_the_runs_seed(tmp_path):
+    first = _train(tmp_path / "a", "ppo", extra=["--seed", "7"])
     assert train.main(_train_args("ppo", 256, 4, tmp_path / "b", ["--resume", str(first)])) == 0
     (second,) = list((tmp_path / "b").iterdir())
     cfg = json.loads((second / "config.json").read_text())
     assert cfg["timesteps_done"] >= 512 and cfg["resumed_from"] == str(first / "model.zip")
+    assert cfg["seed"] == 7 and second.name.endswith("_s7")  # not --seed's default 0
+    assert train.main(_train_args("ppo", 256, 4, tmp_path / "c", ["--resume", str(first), "--seed", "3"])) == 0
+    (third,) = list((tmp_path / "c").iterdir())
+    assert json.loads((third / "config.json").read_text())["seed"] == 3  # a given --seed still wins
 
 
 @pytest.mark.slow
