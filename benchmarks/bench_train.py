@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from agents.training import _make_env, algo_class, load_hyperparams
+from agents.training import _make_env, _schedule, algo_class, load_hyperparams
 
 
 def measure(algo: str, threads: int, steps: int, residual: str | None) -> tuple[float, float]:
@@ -26,6 +26,7 @@ def measure(algo: str, threads: int, steps: int, residual: str | None) -> tuple[
     for key in ("n_timesteps", "normalize", "policy"):
         hp.pop(key, None)
     hp["learning_starts"] = 1000
+    hp = {k: _schedule(v) for k, v in hp.items()}  # rl-zoo's lin_X, as train.py reads it
     venv = _make_env(n_envs, env_kwargs, 0, residual, 0.1)
     model = algo_class(algo)("MlpPolicy", venv, seed=0, device="cpu", **hp)
     model.learn(2000)  # warm-up: past learning_starts, kernels compiled, buffers touched
