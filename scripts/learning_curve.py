@@ -1,8 +1,8 @@
 """Learning curve of a training run: ``python scripts/learning_curve.py RUN_DIR [RUN_DIR ...] --out FILE``.
 
-Plots the validation-suite score against environment steps from each run's
-``eval.csv``, with the LQR and SDRE scores on the same validation scenarios as
-horizontal lines (computed here, with the evaluator, under the settings all the runs
+Plots the validation-suite score (or, with ``--metric survival``, the survival rate)
+against environment steps from each run's ``eval.csv``, with the LQR and SDRE figures on
+the same validation scenarios as horizontal lines (computed here, with the evaluator, under the settings all the runs
 validated with). The runs must share a validation suite, the one of their task
 (``validation`` or ``validation_hard``).
 """
@@ -32,10 +32,11 @@ def main(argv=None) -> int:
     ap.add_argument("runs", nargs="+", type=Path)
     ap.add_argument("--out", type=Path, default=Path("results/learning_curve.png"))
     ap.add_argument("--scenarios", type=int, default=None, help="validation scenarios (default: as the runs used)")
+    ap.add_argument("--metric", choices=("score", "survival"), default="score", help="what to plot (default: score)")
     args = ap.parse_args(argv)
     fig, ax = plt.subplots(figsize=(8, 4.5))
     n_sc = args.scenarios
-    configs = []
+    configs, labels = [], []
     for run in args.runs:
         rows = list(csv.DictReader((run / "eval.csv").open()))
         cfg = json.loads((run / "config.json").read_text())
@@ -45,7 +46,12 @@ def main(argv=None) -> int:
         if cfg.get("residual"):
             label += f", exploration log-std {hp.get('residual_log_std', -3.0)}"
         label += f" (seed {cfg['seed']})"
-        ax.plot([int(r["timesteps"]) for r in rows], [float(r["score"]) for r in rows], "o-", ms=3, label=label)
+        if label in labels or any(run.parent.name != r.parent.name for r in args.runs):  # say which folder
+            label += f", {run.parent.name}"
+        labels.append(label)
+        scale = 100.0 if args.metric == "survival" else 1.0
+        ys = [scale * float(r[args.metric]) for r in rows]
+        ax.plot([int(r["timesteps"]) for r in rows], ys, "o-", ms=3, label=label)
         n_sc = n_sc or _eval_scenarios(run)
     setups = [validation_setup(c.get("task"), c["env_kwargs"]) for c in configs]
     if len({name for name, _ in setups}) > 1:
@@ -58,14 +64,15 @@ def main(argv=None) -> int:
     suite["scenarios"] = suite["scenarios"][:n_sc]
     for name, style in (("lqr", "k--"), ("sdre", "r:")):
         res = run_suite([name], suite, make_policy, env_overrides=env_kwargs)
-        score = score_policy(res[name])["summary"]["score"]
-        ax.axhline(score, ls=style[1:], color=style[0], label=f"{name.upper()} ({score:.1f})")
-        print(f"{name}: {score:.2f} on {n_sc} validation scenarios")
+        summary = score_policy(res[name])["summary"]
+        value = summary["score"] if args.metric == "score" else 100.0 * summary["survival_rate"]
+        ax.axhline(value, ls=style[1:], color=style[0], label=f"{name.upper()} ({value:.1f})")
+        print(f"{name}: {args.metric} {value:.2f} on {n_sc} validation scenarios")
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("validation score (0-100, crashes 0)")
+    ax.set_ylabel("validation score (0-100, crashes 0)" if args.metric == "score" else "validation survival (%)")
     ax.set_ylim(0, 100)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower right")
+    ax.legend(loc="lower right", fontsize="small", framealpha=0.9)
     fig.tight_layout()
     atomic_save(args.out, lambda fh: fig.savefig(fh, format="png", dpi=110))
     print(f"wrote {args.out}")
