@@ -2,9 +2,9 @@
 
 Plots the validation-suite score (or, with ``--metric survival``, the survival rate)
 against environment steps from each run's ``eval.csv``, with the LQR and SDRE figures on
-the same validation scenarios as horizontal lines (computed here, with the evaluator, under the settings all the runs
-validated with). The runs must share a validation suite, the one of their task
-(``validation`` or ``validation_hard``).
+the same validation scenarios as horizontal lines (computed here, with the evaluator,
+under the settings all the runs validated with). The runs must share a validation suite,
+the one of their task (``validation`` or ``validation_hard``).
 """
 
 from __future__ import annotations
