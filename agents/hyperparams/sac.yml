@@ -1,6 +1,14 @@
 # SAC on FaultAircraft-v0 (rl-baselines3-zoo layout). Tuned for a 2-core CPU:
-# - 4 batched envs and 2 gradient steps per step: one gradient step per 2 transitions, so the
-#   env (cheap) runs twice as many steps as the networks (costly) learn from;
+# - 8 batched envs and 2 gradient steps per step: one gradient step per 4 transitions, so the
+#   env (cheap) runs four times as many steps as the networks (costly) learn from;
+# - the learning rate decays linearly from 5e-4 to 0 (rl-zoo's lin_X). At a constant 3e-4
+#   (4 envs, 1M steps, package 0.2.0) validation survival swung between 45 % and 100 % from
+#   one 50k-step score to the next until the end, and the final model was a draw: 98 % and
+#   72 % default-suite survival for seeds 0 and 3 (agents/seeds/sac_4envs_lr3e-4). With the
+#   decay they narrow to 83-100 % over the last 200k steps; five seeds (agents/seeds/sac) end at
+#   90-100 % validation survival and survive 85.5, 88.5, 97, 99 and 100 % of the default suite
+#   (94 % over the five; score 28.5 [27.6, 29.5], against 32.6 [30.8, 34.5] for the two
+#   former seeds: fewer gradient steps, so less accurate tracking);
 # - gSDE exploration starting small (log_std -3): a = 0 already holds the trim, and SAC's
 #   default noise flew the aircraft into the ground before it learned anything;
 # - crash_penalty 200 (= 1 / (1 - gamma)) instead of the env's 1200: with a 1200 penalty in
@@ -8,20 +16,20 @@
 #   and learning collapsed (50 % validation survival at 250k steps, 0 % at 350k). The score
 #   (100 x mean step reward, crashes 0) does not depend on the penalty.
 # - gamma 0.995 (a 10 s horizon, as PPO's): with 0.99 (5 s) the crashes that remained came
-#   late, 30-59 s into the episode, from slow drifts whose end lies beyond the horizon. On
-#   the default suite, 1M steps: 98 % survival and a score of 42.1 (heading error 5.5 deg)
-#   against 90 % and 29.2 (17.2 deg) for gamma 0.99 and penalty 100 at 829k steps.
-# Cost: 126-141 gradient steps/s with 64x64 networks on an idle 2-core machine (one or two
-# torch threads; `python benchmarks/bench_train.py`), so 1M env steps (500k gradient steps)
-# take about 60-70 min, validation included; the documented run took 70 min with --threads 1,
-# its first 30 min beside three other runs.
+#   late, 30-59 s into the episode, from slow drifts whose end lies beyond the horizon (one
+#   run each, 0.2.0: 98 % survival and a score of 42.1 at 1M steps against 90 % and 29.2 for
+#   gamma 0.99 and penalty 100 at 829k steps).
+# Cost: 1.2M env steps = 300k gradient steps. `python benchmarks/bench_train.py --algo sac`
+# measures 736-748 env-steps/s (184-187 gradient steps/s, 64x64 networks, one torch thread,
+# idle 2-core machine), so a run takes about 30 min with its validation scores; the five
+# seeds took 79-80 min each running five at a time on the two cores.
 FaultAircraft-v0:
-  n_envs: 4
-  n_timesteps: 1000000
+  n_envs: 8
+  n_timesteps: 1200000
   policy: MlpPolicy
   normalize: "{'norm_obs': True, 'norm_reward': False}"  # rl-zoo's form: VecNormalize arguments
   env_kwargs: {crash_penalty: 200.0}
-  learning_rate: 3.0e-4
+  learning_rate: lin_5.0e-4
   buffer_size: 1000000
   learning_starts: 2000
   batch_size: 256

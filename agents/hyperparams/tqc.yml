@@ -1,7 +1,8 @@
 # TQC (sb3-contrib) on FaultAircraft-v0: SAC's settings (see sac.yml for why each is chosen)
 # with truncated quantile critics. Two critics of 25 quantiles, 2 dropped per critic. It keeps
-# SAC's former gamma 0.99 and crash penalty 100, with which its one measured run was trained;
-# sac.yml moved to 0.995 and 200.
+# SAC's former gamma 0.99 and crash penalty 100, 4 envs and constant learning rate, with which
+# its one measured run was trained; sac.yml moved to 0.995 and 200, then to 8 envs and a
+# learning rate decaying to 0 (not tried with TQC).
 # Cost: 53-65 gradient steps/s on an idle 2-core machine (`python benchmarks/bench_train.py`),
 # so its 1M env steps take about 2.5 h. One run of 300k steps is documented (README, Learned agents).
 FaultAircraft-v0:
