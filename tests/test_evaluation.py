@@ -379,3 +379,28 @@ def test_leaderboard_writes_the_readme_block_and_figure_as_a_set(tmp_path, monke
     readme.write_text("no markers\n")
     with pytest.raises(SystemExit):
         lb.main(["--out", str(tmp_path / "lb"), "--readme", str(readme)])
+
+
+def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path):
+    import csv
+    import importlib.util
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("learning_curve", root / "scripts" / "learning_curve.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    runs = [root / "agents/seeds/sac/s0", root / "agents/seeds/sac_4envs_lr3e-4/s0"]
+    out = tmp_path / "curve.png"
+    argv = [*map(str, runs), "--metric", "survival", "--scenarios", "1", "--out", str(out)]
+    assert module.main(argv) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    ax = plt.gcf().axes[0]
+    curves = [line for line in ax.get_lines() if len(line.get_xdata()) > 2]
+    for run, line in zip(runs, curves, strict=True):
+        rows = list(csv.DictReader((run / "eval.csv").open()))
+        assert list(line.get_ydata()) == pytest.approx([100.0 * float(r["survival"]) for r in rows])
+        assert line.get_label().endswith(run.parent.name)  # two seeds 0 from two configurations
+    plt.close("all")
