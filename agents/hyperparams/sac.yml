@@ -20,9 +20,10 @@
 #   run each, 0.2.0: 98 % survival and a score of 42.1 at 1M steps against 90 % and 29.2 for
 #   gamma 0.99 and penalty 100 at 829k steps).
 # Cost: 1.2M env steps = 300k gradient steps. `python benchmarks/bench_train.py --algo sac`
-# measures 736-748 env-steps/s (184-187 gradient steps/s, 64x64 networks, one torch thread,
-# idle 2-core machine), so a run takes about 30 min with its validation scores; the five
-# seeds took 79-80 min each running five at a time on the two cores.
+# measures 736-792 env-steps/s (184-198 gradient steps/s, 64x64 networks, one torch thread,
+# idle 2-core machine, 5 runs), so a run takes about 30 min with its validation scores (seed
+# 5 took 27.5 min, partly beside other work); the five seeds took 79-80 min each running five
+# at a time on the two cores.
 FaultAircraft-v0:
   n_envs: 8
   n_timesteps: 1200000
