@@ -36,7 +36,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     fig, ax = plt.subplots(figsize=(8, 4.5))
     n_sc = args.scenarios
-    configs, labels = [], []
+    configs = []
     for run in args.runs:
         rows = list(csv.DictReader((run / "eval.csv").open()))
         cfg = json.loads((run / "config.json").read_text())
@@ -46,9 +46,8 @@ def main(argv=None) -> int:
         if cfg.get("residual"):
             label += f", exploration log-std {hp.get('residual_log_std', -3.0)}"
         label += f" (seed {cfg['seed']})"
-        if label in labels or any(run.parent.name != r.parent.name for r in args.runs):  # say which folder
+        if any(run.parent.name != r.parent.name for r in args.runs):  # runs of several folders: say which
             label += f", {run.parent.name}"
-        labels.append(label)
         scale = 100.0 if args.metric == "survival" else 1.0
         ys = [scale * float(r[args.metric]) for r in rows]
         ax.plot([int(r["timesteps"]) for r in rows], ys, "o-", ms=3, label=label)
