@@ -8,7 +8,8 @@
 #   decay they narrow to 83-100 % over the last 200k steps; five seeds (agents/seeds/sac) end at
 #   90-100 % validation survival and survive 85.5, 88.5, 97, 99 and 100 % of the default suite
 #   (94 % over the five; score 28.5 [27.6, 29.5], against 32.6 [30.8, 34.5] for the two
-#   former seeds: fewer gradient steps, so less accurate tracking);
+#   former seeds: fewer gradient steps, so less accurate tracking). A sixth seed ended at 70 %
+#   validation survival (10 scenarios) and survives 82 %: still short of 100 % every time;
 # - gSDE exploration starting small (log_std -3): a = 0 already holds the trim, and SAC's
 #   default noise flew the aircraft into the ground before it learned anything;
 # - crash_penalty 200 (= 1 / (1 - gamma)) instead of the env's 1200: with a 1200 penalty in

@@ -4,7 +4,8 @@
 # its one measured run was trained; sac.yml moved to 0.995 and 200, then to 8 envs and a
 # learning rate decaying to 0 (not tried with TQC).
 # Cost: 56-61 gradient steps/s with one torch thread, 94-96 with two, on an idle 2-core machine
-# (`python benchmarks/bench_train.py`), so its 1M env steps (500k gradient steps) take 1.5-2.5 h. One run of 300k steps is documented (README, Learned agents).
+# (`python benchmarks/bench_train.py`), so its 1M env steps (500k gradient steps) take 1.5-2.5 h.
+# One run of 300k steps is documented (README, Learned agents).
 FaultAircraft-v0:
   n_envs: 4
   n_timesteps: 1000000
