@@ -26,14 +26,22 @@ from fault_aircraft_env.atomic import atomic_save
 from fault_aircraft_env.evaluation import run_suite, score_policy
 from fault_aircraft_env.suites import load_suite
 
+# --metric: the eval.csv column, the summary key of the baselines' lines, the scale, the axis label
+METRICS = {
+    "score": ("score", 1.0, "validation score (0-100, crashes 0)"),
+    "survival": ("survival_rate", 100.0, "validation survival (%)"),
+}
+
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+", type=Path)
     ap.add_argument("--out", type=Path, default=Path("results/learning_curve.png"))
     ap.add_argument("--scenarios", type=int, default=None, help="validation scenarios (default: as the runs used)")
-    ap.add_argument("--metric", choices=("score", "survival"), default="score", help="what to plot (default: score)")
+    ap.add_argument("--metric", choices=tuple(METRICS), default="score", help="what to plot (default: score)")
     args = ap.parse_args(argv)
+    summary_key, scale, ylabel = METRICS[args.metric]
+    name_folders = len({run.parent.name for run in args.runs}) > 1  # runs of several folders: say which
     fig, ax = plt.subplots(figsize=(8, 4.5))
     n_sc = args.scenarios
     configs = []
@@ -46,9 +54,8 @@ def main(argv=None) -> int:
         if cfg.get("residual"):
             label += f", exploration log-std {hp.get('residual_log_std', -3.0)}"
         label += f" (seed {cfg['seed']})"
-        if any(run.parent.name != r.parent.name for r in args.runs):  # runs of several folders: say which
+        if name_folders:
             label += f", {run.parent.name}"
-        scale = 100.0 if args.metric == "survival" else 1.0
         ys = [scale * float(r[args.metric]) for r in rows]
         ax.plot([int(r["timesteps"]) for r in rows], ys, "o-", ms=3, label=label)
         n_sc = n_sc or _eval_scenarios(run)
@@ -63,12 +70,11 @@ def main(argv=None) -> int:
     suite["scenarios"] = suite["scenarios"][:n_sc]
     for name, style in (("lqr", "k--"), ("sdre", "r:")):
         res = run_suite([name], suite, make_policy, env_overrides=env_kwargs)
-        summary = score_policy(res[name])["summary"]
-        value = summary["score"] if args.metric == "score" else 100.0 * summary["survival_rate"]
+        value = scale * score_policy(res[name])["summary"][summary_key]
         ax.axhline(value, ls=style[1:], color=style[0], label=f"{name.upper()} ({value:.1f})")
         print(f"{name}: {args.metric} {value:.2f} on {n_sc} validation scenarios")
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("validation score (0-100, crashes 0)" if args.metric == "score" else "validation survival (%)")
+    ax.set_ylabel(ylabel)
     ax.set_ylim(0, 100)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="lower right", fontsize="small", framealpha=0.9)
