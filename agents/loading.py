@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,16 @@ import numpy as np
 
 from baselines import PolicyError, make_policy
 
-__all__ = ["ALGOS", "SEMANTIC_ENV_KEYS", "AgentPolicy", "algo_class", "env_differences", "load_agent", "run_config"]
+__all__ = [
+    "ALGOS",
+    "SEMANTIC_ENV_KEYS",
+    "AgentPolicy",
+    "algo_class",
+    "env_differences",
+    "load_agent",
+    "load_model",
+    "run_config",
+]
 
 ALGOS = ("sac", "ppo", "td3", "tqc", "a2c", "ddpg")
 # settings that change what an observation or action means: training and evaluation must agree
@@ -54,6 +64,14 @@ def algo_class(name: str):
     import stable_baselines3 as sb3
 
     return getattr(sb3, name.upper())
+
+
+def load_model(cls, path: str | Path, **kwargs):
+    """``cls.load(path, **kwargs)``, without SB3's warning that a saved n-step run's ``n_steps``
+    "is ignored": the archive restores the n-step buffer and its settings itself (tested)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored because a custom `replay_buffer_class`")
+        return cls.load(path, **kwargs)
 
 
 def run_config(path: Path) -> dict[str, Any] | None:
@@ -168,7 +186,7 @@ def _load_model(cls, name: str, path: Path):
         import torch
 
         torch.set_num_threads(1)  # per-step inference of a small MLP; parallel workers must not oversubscribe
-        _MODELS[key] = cls.load(path, device="cpu")
+        _MODELS[key] = load_model(cls, path, device="cpu")
     return _MODELS[key]
 
 
@@ -192,7 +210,7 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
         raise PolicyError(f"cannot tell the algorithm of {str(path)!r}: its folder has no config.json; pass --algo")
     cls = algo_class(name)
     try:  # a check (train.py --resume) must not touch the process's torch threads or cache
-        model = cls.load(path, device="cpu") if check_only else _load_model(cls, name, path)
+        model = load_model(cls, path, device="cpu") if check_only else _load_model(cls, name, path)
     except Exception as exc:  # SB3 raises many types for damaged archives
         raise PolicyError(f"model file {str(path)!r} could not be loaded as {name.upper()}: {exc}") from exc
     stats = None

@@ -41,7 +41,7 @@ from fault_aircraft_env.atomic import atomic_open, atomic_write_json
 from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, load_suite
 from fault_aircraft_env.task import TaskConfig
 
-from .loading import ALGOS, AgentPolicy, algo_class
+from .loading import ALGOS, AgentPolicy, algo_class, load_model
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
 
@@ -476,7 +476,7 @@ def train(
         extra["action_noise"] = NormalActionNoise(np.zeros(6), np.full(6, std))
     try:  # SB3 checks some hyperparameters only here (and some types only in learn)
         if resume_path is not None:
-            model = cls.load(resume_path, env=venv, device=device, tensorboard_log=str(run_dir / "tb"), **extra)
+            model = load_model(cls, resume_path, env=venv, device=device, tensorboard_log=str(run_dir / "tb"), **extra)
         else:
             model = cls(
                 policy,

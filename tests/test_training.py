@@ -506,3 +506,22 @@ def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs(
         omp = [d["num_threads"] for d in threadpool_info() if d["user_api"] == "openmp"]
         assert omp and all(n == 1 for n in omp), threadpool_info()
     assert (numba.get_num_threads(), torch.get_num_threads()) == before
+
+
+def test_a_shipped_n_step_sac_loads_with_its_n_step_buffer_and_no_warning():
+    import warnings
+    from pathlib import Path
+
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.buffers import NStepReplayBuffer
+
+    from agents.loading import load_model
+
+    path = Path(__file__).resolve().parents[1] / "agents/pretrained/sac/model.zip"
+    n = load_hyperparams("sac")["n_steps"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # SB3's "n_steps is ignored" would fail here
+        model = load_model(SAC, path, device="cpu")
+    assert model.replay_buffer_class is NStepReplayBuffer
+    assert model.replay_buffer_kwargs == {"n_steps": n, "gamma": model.gamma}
+    assert (n, model.gamma) == (3, 0.995)  # as the YAML that trained it
