@@ -45,6 +45,7 @@ def main(argv=None) -> int:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     n_sc = args.scenarios
     configs = []
+    folders: dict[str, int] = {}  # several folders: one colour per folder, a line style per run in it
     for run in args.runs:
         rows = list(csv.DictReader((run / "eval.csv").open()))
         cfg = json.loads((run / "config.json").read_text())
@@ -57,7 +58,12 @@ def main(argv=None) -> int:
         if name_folders:
             label += f", {run.parent.name}"
         ys = [scale * float(r[args.metric]) for r in rows]
-        ax.plot([int(r["timesteps"]) for r in rows], ys, "o-", ms=3, label=label)
+        style: dict[str, str] = {}
+        if name_folders:
+            k = folders.setdefault(run.parent.name, len(folders))
+            j = sum(r.parent.name == run.parent.name for r in args.runs[: len(configs) - 1])
+            style = {"color": f"C{k % 10}", "ls": ("-", "--", ":", "-.")[j % 4]}
+        ax.plot([int(r["timesteps"]) for r in rows], ys, marker="o", ms=3, label=label, **style)
         n_sc = n_sc or _eval_scenarios(run)
     setups = [validation_setup(c.get("task"), c["env_kwargs"]) for c in configs]
     if len({name for name, _ in setups}) > 1:
