@@ -105,10 +105,18 @@ def _cell(res: dict, spec: str, group: bool) -> dict:
     return {"survival": s["survival_rate"], "score": s["score"], "ci": s["score_ci95"], "stat": "mean"}
 
 
+def _survival(rate: float) -> str:
+    """Whole percent, unless rounding would hide a crash (99.7 % is not "100 %") or a survivor."""
+    text = f"{100 * rate:.0f}"
+    if (text == "100" and rate < 1.0) or (text == "0" and rate > 0.0):
+        text = f"{100 * rate:.1f}"
+    return text + " %"
+
+
 def _fmt(c: dict) -> str:
     lo, hi = c["ci"]
     interval = "" if math.isnan(lo) else f" [{lo:.1f}, {hi:.1f}]"
-    text = f"{100 * c['survival']:.0f} %, {c['score']:.1f}{interval}"
+    text = f"{_survival(c['survival'])}, {c['score']:.1f}{interval}"
     if "iqm" in c:
         text += f"; IQM {c['iqm']:.1f} [{c['iqm_ci'][0]:.1f}, {c['iqm_ci'][1]:.1f}]"
     return text
@@ -169,7 +177,7 @@ def figure(board: dict) -> bytes:
             end = float(np.nanmax([c["score"], c["ci"][1]]))
             inside = end > 75.0
             x, colour = (1.0, "white") if inside else (min(end, 100.0) + 1.5, "black")
-            ax.text(x, k, f"{100 * c['survival']:.0f} % survive", va="center", fontsize=7, color=colour)
+            ax.text(x, k, f"{_survival(c['survival'])} survive", va="center", fontsize=7, color=colour)
         ax.set_xlim(0, 100)
         ax.set_title(f"{suite} suite")
         ax.set_xlabel("score (100 x mean step reward, crashes 0)")

@@ -359,6 +359,12 @@ def test_leaderboard_script_end_to_end(tmp_path):
         lb.main(["--out", str(out), "--suites", "moon"])
 
 
+def test_leaderboard_survival_never_rounds_a_crash_away():
+    lb = _leaderboard()
+    got = [lb._survival(r) for r in (1.0, 0.997, 0.94, 0.005, 0.0)]
+    assert got == ["100 %", "99.7 %", "94 %", "0.5 %", "0 %"]  # 997 of 1000 survived: not "100 %"
+
+
 def test_leaderboard_writes_the_readme_block_and_figure_as_a_set(tmp_path, monkeypatch):
     lb = _leaderboard()
     cell = {"survival": 1.0, "score": 90.0, "ci": [89.0, 91.0], "stat": "mean"}
