@@ -13,14 +13,16 @@ from __future__ import annotations
 import argparse
 import time
 
-from agents.training import _make_env, _schedule, algo_class, load_hyperparams
+from agents.training import TrainError, _make_env, _schedule, algo_class, load_hyperparams, parse_overrides
 
 
-def measure(algo: str, threads: int, steps: int, residual: str | None) -> tuple[float, float]:
+def measure(
+    algo: str, threads: int, steps: int, residual: str | None, overrides: dict | None = None
+) -> tuple[float, float]:
     import torch
 
     torch.set_num_threads(threads)
-    hp = load_hyperparams(algo)
+    hp = load_hyperparams(algo, overrides)
     n_envs = int(hp.pop("n_envs", 1))
     env_kwargs = dict(hp.pop("env_kwargs", None) or {})
     for key in ("n_timesteps", "normalize", "policy"):
@@ -43,10 +45,17 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--threads", default="1,2", help="torch thread counts to compare (default: 1,2)")
     ap.add_argument("--steps", type=int, default=6000, help="timed env steps per measurement (default: 6000)")
     ap.add_argument("--residual", choices=("lqr", "sdre"), help="time the residual agent on this base")
+    ap.add_argument("--hyperparams", nargs="*", metavar="KEY=VALUE", help="override the YAML, as train.py does")
     args = ap.parse_args(argv)
+    try:
+        overrides = parse_overrides(args.hyperparams)
+        for algo in args.algo.split(","):
+            load_hyperparams(algo, overrides)  # every key taken by every algorithm, checked before timing
+    except TrainError as exc:
+        ap.error(str(exc))
     for algo in args.algo.split(","):
         for threads in (int(t) for t in args.threads.split(",")):
-            env_sps, grad_sps = measure(algo, threads, args.steps, args.residual)
+            env_sps, grad_sps = measure(algo, threads, args.steps, args.residual, overrides)
             print(f"{algo:4s} threads {threads}: {env_sps:7.0f} env-steps/s, {grad_sps:5.0f} gradient steps/s")
 
 
