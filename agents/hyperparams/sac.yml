@@ -5,11 +5,14 @@
 #   (4 envs, 1M steps, package 0.2.0) validation survival swung between 45 % and 100 % from
 #   one 50k-step score to the next until the end, and the final model was a draw: 98 % and
 #   72 % default-suite survival for seeds 0 and 3 (agents/seeds/sac_4envs_lr3e-4). With the
-#   decay they narrow to 83-100 % over the last 200k steps; five seeds (agents/seeds/sac) end at
-#   90-100 % validation survival and survive 85.5, 88.5, 97, 99 and 100 % of the default suite
-#   (94 % over the five; score 28.5 [27.6, 29.5], against 32.6 [30.8, 34.5] for the two
-#   former seeds: fewer gradient steps, so less accurate tracking). A sixth seed ended at 70 %
-#   validation survival (10 scenarios) and survives 82 %: still short of 100 % every time;
+#   decay (and 1-step returns) they narrow to 83-100 % over the last 200k steps; five seeds
+#   (agents/seeds/sac_1step) survive 85.5, 88.5, 97, 99 and 100 % of the default suite (94 %
+#   over the five; score 28.5 [27.6, 29.5]), a sixth 82 %: still short of 100 % every time;
+# - 3-step returns (n_steps 3, SB3's NStepReplayBuffer, whose returns stop at an episode's end
+#   or time limit): the crash penalty reaches the states before it in a third of the backups.
+#   The same five seeds and budget (agents/seeds/sac) reach 87-100 % validation survival by
+#   600k steps instead of 53-90 %, and survive 100, 100, 100, 100 and 98.5 % of the default
+#   suite (99.7 % over the five; score 46.6 [45.3, 47.9], IQM 46.2);
 # - gSDE exploration starting small (log_std -3): a = 0 already holds the trim, and SAC's
 #   default noise flew the aircraft into the ground before it learned anything;
 # - crash_penalty 200 (= 1 / (1 - gamma)) instead of the env's 1200: with a 1200 penalty in
@@ -21,10 +24,10 @@
 #   run each, 0.2.0: 98 % survival and a score of 42.1 at 1M steps against 90 % and 29.2 for
 #   gamma 0.99 and penalty 100 at 829k steps).
 # Cost: 1.2M env steps = 300k gradient steps. `python benchmarks/bench_train.py --algo sac`
-# measures 736-792 env-steps/s (184-198 gradient steps/s, 64x64 networks, one torch thread,
-# idle 2-core machine, 5 runs), so a run takes about 30 min with its validation scores (seed
-# 5 took 27.5 min, partly beside other work); the five seeds took 79-80 min each running five
-# at a time on the two cores.
+# measures 603-624 env-steps/s (151-156 gradient steps/s, 64x64 networks, one torch thread,
+# idle 2-core machine, 3 runs; 736-792 for the 1-step YAML in an earlier, faster sitting), so
+# a run takes 30-40 min with its validation scores (seed 5 took 39 min beside evaluations);
+# the five seeds took 96 min each running five at a time on the two cores.
 FaultAircraft-v0:
   n_envs: 8
   n_timesteps: 1200000
@@ -42,3 +45,4 @@ FaultAircraft-v0:
   use_sde: true
   sde_sample_freq: 8
   policy_kwargs: {net_arch: [64, 64], log_std_init: -3}
+  n_steps: 3
