@@ -128,11 +128,12 @@ def test_untrained_residual_agent_equals_its_base_controller(tmp_path):
     assert agent == base  # zero-initialised output: exactly the base controller
     from stable_baselines3 import SAC
 
+    from agents.loading import load_model
     from agents.residual import RESIDUAL_EXTRA
     from fault_aircraft_env.task import N_OBS
 
     # it sees the base's action and state beside the observation
-    assert SAC.load(run / "model.zip").observation_space.shape == (N_OBS + RESIDUAL_EXTRA,)
+    assert load_model(SAC, run / "model.zip").observation_space.shape == (N_OBS + RESIDUAL_EXTRA,)
 
 
 def test_zero_init_gives_exactly_zero_deterministic_output():
