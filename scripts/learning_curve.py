@@ -46,7 +46,7 @@ def main(argv=None) -> int:
     n_sc = args.scenarios
     configs = []
     folders: dict[str, int] = {}  # several folders: one colour per folder, a line style per run in it
-    for run in args.runs:
+    for i, run in enumerate(args.runs):
         rows = list(csv.DictReader((run / "eval.csv").open()))
         cfg = json.loads((run / "config.json").read_text())
         configs.append(cfg)
@@ -61,7 +61,7 @@ def main(argv=None) -> int:
         style: dict[str, str] = {}
         if name_folders:
             k = folders.setdefault(run.parent.name, len(folders))
-            j = sum(r.parent.name == run.parent.name for r in args.runs[: len(configs) - 1])
+            j = sum(r.parent.name == run.parent.name for r in args.runs[:i])  # earlier runs of its folder
             style = {"color": f"C{k % 10}", "ls": ("-", "--", ":", "-.")[j % 4]}
         ax.plot([int(r["timesteps"]) for r in rows], ys, marker="o", ms=3, label=label, **style)
         n_sc = n_sc or _eval_scenarios(run)
