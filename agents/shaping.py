@@ -1,5 +1,5 @@
-"""Potential-based reward shaping for training (Ng, Harada & Russell 1999, "Policy
-invariance under reward transformations").
+"""Training-only reward terms: potential-based shaping (Ng, Harada & Russell 1999, "Policy
+invariance under reward transformations") and an action-rate penalty.
 
 The env's step reward saturates: each tracking term stops changing once its error passes
 its scale (50 m, 5 m/s, 10 deg). After a failure the errors often are past it, and then the
@@ -19,6 +19,19 @@ noise adds zero-mean jitter to F, and telescopes away like the rest).
 It changes only what the agent learns from. Scores, validation and the logged episode
 returns (the VecMonitor inside this wrapper) are the env's own rewards. The coefficient is
 the ``potential_shaping`` hyperparameter (0: off), recorded in the run's config.
+
+The env's smoothness term, ``0.1 min(mean |a_t - a_(t-1)| / 0.05, 1)``, saturates at a mean
+change of 0.05 per step: a policy that flips its surfaces from one end of their range to the
+other every step (SAC's did: a relay feedback that the actuators' 40 deg/s rate limits turn
+into a +-1 deg dither) pays no more than one that moves them by 5 %. The action-rate penalty
+
+    -c * mean_k |a_t,k - a_(t-1),k|
+
+over the agent's own six outputs (the residual correction, for a residual agent; 0 before an
+episode's first action, as the env's own term) grows with the chatter however large. It is
+not potential-based, so it does change the optimal policy: towards smoother commands. The
+coefficient is the ``action_rate_penalty`` hyperparameter (0: off), recorded in the run's
+config; like the shaping, it never enters scores, validation or the logged returns.
 """
 
 from __future__ import annotations
@@ -28,7 +41,7 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from fault_aircraft_env.task import O_H_ERR, O_PSI_ERR, O_V_ERR, TaskConfig
 
-__all__ = ["PotentialShapingVecEnv"]
+__all__ = ["ActionRatePenaltyVecEnv", "PotentialShapingVecEnv"]
 
 
 class PotentialShapingVecEnv(VecEnvWrapper):
@@ -73,3 +86,33 @@ class PotentialShapingVecEnv(VecEnvWrapper):
         shaped = rewards + (self.gamma * phi_next - self._phi).astype(rewards.dtype)
         self._phi = after_reset
         return obs, shaped, dones, infos
+
+
+class ActionRatePenaltyVecEnv(VecEnvWrapper):
+    """Subtracts ``coef * mean |a_t - a_(t-1)|`` over the action's channels from each reward
+    (see the module docstring). ``a_(t-1)`` is 0 at an episode's first step, also after an
+    autoreset (SB3's ``dones``). ``coef`` >= 0."""
+
+    def __init__(self, venv, coef: float):
+        if not (np.isfinite(coef) and coef >= 0.0):
+            raise ValueError(f"action_rate_penalty = {coef!r} must be a number >= 0")
+        super().__init__(venv)
+        self.coef = float(coef)
+        shape = (self.num_envs, *venv.action_space.shape)
+        self._prev = np.zeros(shape)
+        self._rate = np.zeros(self.num_envs)
+
+    def reset(self):
+        self._prev[:] = 0.0
+        return self.venv.reset()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        a = np.asarray(actions, dtype=np.float64).reshape(self._prev.shape)
+        self._rate = np.abs(a - self._prev).reshape(self.num_envs, -1).mean(axis=1)
+        self._prev = a.copy()
+        self.venv.step_async(actions)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self._prev[np.asarray(dones, dtype=bool)] = 0.0  # the next action is its episode's first
+        return obs, rewards - (self.coef * self._rate).astype(rewards.dtype), dones, infos

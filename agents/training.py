@@ -67,6 +67,7 @@ _OWN_KEYS = {
     "noise_std",
     "residual_log_std",
     "potential_shaping",
+    "action_rate_penalty",
 }
 _OFF_POLICY = {"sac", "td3", "tqc", "ddpg"}
 
@@ -177,6 +178,7 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     "noise_std": (lambda v: _num(v) and v >= 0, "a number >= 0"),
     "residual_log_std": (_num, "a number"),
     "potential_shaping": (lambda v: _num(v) and math.isfinite(v) and v >= 0, "a number >= 0 (0: off)"),
+    "action_rate_penalty": (lambda v: _num(v) and math.isfinite(v) and v >= 0, "a number >= 0 (0: off)"),
     "env_kwargs": (lambda v: isinstance(v, dict), "a mapping of FaultAircraftEnv settings"),
 }
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
@@ -427,6 +429,7 @@ def train(
     noise_type, noise_std = hp.pop("noise_type", None), float(hp.pop("noise_std", 0.1))
     residual_log_std = float(hp.pop("residual_log_std", -3.0))
     shaping = float(hp.pop("potential_shaping", 0.0))
+    rate_penalty = float(hp.pop("action_rate_penalty", 0.0))
     policy = hp.pop("policy", "MlpPolicy")
     warnings: list[str] = []
     starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)
@@ -455,6 +458,10 @@ def train(
         from .shaping import PotentialShapingVecEnv
 
         venv = PotentialShapingVecEnv(venv, shaping, float(hp.get("gamma", 0.99)), task_config)
+    if rate_penalty > 0.0:  # also outside the VecMonitor
+        from .shaping import ActionRatePenaltyVecEnv
+
+        venv = ActionRatePenaltyVecEnv(venv, rate_penalty)
     vecnorm = None
     if normalize:
         stats_file = None if resume_path is None else resume_path.parent / NORM_FILE

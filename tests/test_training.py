@@ -189,6 +189,10 @@ def test_zero_init_gives_exactly_zero_deterministic_output():
             ["--algo", "sac", "--hyperparams", "potential_shaping=-1"],
             "potential_shaping = -1 for SAC: allowed is a number >= 0 (0: off)",
         ),
+        (
+            ["--algo", "ppo", "--hyperparams", "action_rate_penalty=nan"],
+            "action_rate_penalty = 'nan' for PPO: allowed is a number >= 0 (0: off)",
+        ),
     ],
 )
 def test_bad_training_requests_fail_before_training(tmp_path, args, message, capsys):
@@ -482,6 +486,37 @@ def test_potential_shaping_adds_a_telescoping_term_and_keeps_crashes_absorbing()
             break
     assert ended[0][0] and not ended[1][0]  # env 0 reached its time limit, env 1 crashed
     np.testing.assert_allclose(total, [ended[0][1], ended[1][1]], rtol=1e-5, atol=1e-5)
+
+
+def test_action_rate_penalty_subtracts_the_mean_action_change_from_zero_at_each_episode_start():
+    """Against a twin env flown with the same random actions: each reward is the env's own
+    minus c * mean_k |a_t,k - a_(t-1),k|, with a_(t-1) = 0 at the first step and again at the
+    first step after an autoreset (episodes of 0.5 s = 10 steps); observations and dones agree."""
+    from agents.shaping import ActionRatePenaltyVecEnv
+    from agents.vec_env import make_sb3_vec_env
+
+    kw = {"episode_s": 0.5}
+    c = 0.7
+    plain, penalised = make_sb3_vec_env(2, kw), make_sb3_vec_env(2, kw)
+    for v in (plain, penalised):
+        v.seed(1)
+    penalised = ActionRatePenaltyVecEnv(penalised, c)
+    np.testing.assert_array_equal(penalised.reset(), plain.reset())
+    rng = np.random.default_rng(0)
+    prev = np.zeros((2, 6))
+    n_done = 0
+    for _ in range(25):
+        a = rng.uniform(-0.3, 0.3, (2, 6)).astype(np.float32)
+        o, r, d, _ = plain.step(a)
+        o2, r2, d2, _ = penalised.step(a)
+        np.testing.assert_array_equal(o, o2)
+        np.testing.assert_array_equal(d, d2)
+        np.testing.assert_allclose(r - r2, c * np.abs(a - prev).mean(axis=1), rtol=1e-6, atol=1e-6)
+        prev = np.where(d[:, None], 0.0, a)
+        n_done += int(d.sum())
+    assert n_done == 4  # both envs ended twice, so the reset of a_(t-1) was exercised
+    with pytest.raises(ValueError, match="action_rate_penalty = -1"):
+        ActionRatePenaltyVecEnv(plain, -1)
 
 
 def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs():
