@@ -247,7 +247,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{wall:.1f} s with " + ("Ray" if args.backend == "ray" else f"{args.workers} worker(s)")
     )
     print(format_table(scored))
-    print("score: 100 x mean step reward over the episode, crashes 0; +- is the 95 % t-interval half-width")
+    print(
+        "score: 100 x mean step reward over the episode, crashes 0; +- is the 95 % t-interval half-width; "
+        "|da|: mean command change per step and channel (-1..1 units)"
+    )
     configurations = None
     if any(len(m) > 1 or m != [name] for name, m in groups.items()):  # a NAME=GLOB group: over seeds too
         from .statistics import configuration_statistics, score_matrix

@@ -24,6 +24,7 @@ _COLUMNS = (
     ("hdg err", 8),
     ("ISE alt", 10),
     ("nMAE", 7),
+    ("|da|", 6),
 )
 
 
@@ -62,6 +63,7 @@ def _row(policy: str, label: str, agg: dict[str, Any], width: int = 14) -> str:
         _fmt(agg["final_heading_err_deg"]["mean"], 2),
         _fmt(agg["ise_altitude"]["mean"], 0),
         _fmt(agg["nmae"]["mean"], 3),
+        _fmt(agg["action_rate"]["mean"], 3),
     ]
     return f"{policy:<{width}s} {label:<15s} " + " ".join(
         f"{c:>{w}s}" for c, (_, w) in zip(cells, _COLUMNS, strict=True)

@@ -44,6 +44,12 @@ def test_metrics_on_a_constant_error():
     assert m["final_altitude_err_m"] == pytest.approx(10.0)
     assert m["nmae"] == pytest.approx((10.0 / 50.0) / 5)
     assert m["control_effort"] == pytest.approx(6 * 0.25 * 10.0)
+    assert m["action_rate"] == 0.0  # a constant command
+    flip = np.zeros((n, 6))
+    flip[::2, 2] = 1.0  # the elevator command end to end and back every step, the rest held
+    flip[1::2, 2] = -1.0
+    m = episode_metrics(_hist(n, action=flip), 0.05, n, onset_s=None, termination=None, scales=SCALES)
+    assert m["action_rate"] == pytest.approx(2.0 / 6)
     assert m["score"] == pytest.approx(100.0) and m["survived"] and m["termination"] == "time_limit"
     assert m["time_to_recover_s"] == pytest.approx(0.05)  # inside the 20 m band from the first step
 
