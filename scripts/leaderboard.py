@@ -93,6 +93,10 @@ def _cell(res: dict, spec: str, group: bool) -> dict:
         n = sum(res["policies"][m]["summary"]["episodes"] for m in members)
         # the mean leads, as in the single runs' cells, so that the column compares like with
         # like (an IQM drops each configuration's worst quarter); the IQM follows
+        rate = sum(
+            res["policies"][m]["summary"]["action_rate"]["mean"] * res["policies"][m]["summary"]["episodes"]
+            for m in members
+        )
         return {
             "survival": k / n,
             "score": c["mean"],
@@ -100,9 +104,16 @@ def _cell(res: dict, spec: str, group: bool) -> dict:
             "stat": "mean",
             "iqm": c["iqm"],
             "iqm_ci": c["iqm_ci95"],
+            "action_rate": rate / n,
         }
     s = res["policies"][spec]["summary"]
-    return {"survival": s["survival_rate"], "score": s["score"], "ci": s["score_ci95"], "stat": "mean"}
+    return {
+        "survival": s["survival_rate"],
+        "score": s["score"],
+        "ci": s["score_ci95"],
+        "stat": "mean",
+        "action_rate": s["action_rate"]["mean"],
+    }
 
 
 def _survival(rate: float) -> str:
@@ -143,10 +154,14 @@ def build(groups: dict[str, str], workers: str, reps: int, suites=SUITES, episod
 
 def table(board: dict) -> str:
     suites = board["suites"]
-    head = "| policy | cost to train | " + " | ".join(f"{s} suite: survival, score [95 % CI]" for s in suites) + " |"
-    lines = [head, "|" + "---|" * (2 + len(suites))]
+    rate_suite = "default" if "default" in suites else suites[0]  # the chatter column: one suite is enough
+    head = "| policy | cost to train | " + " | ".join(f"{s} suite: survival, score [95 % CI]" for s in suites)
+    head += f" | command change per step, {rate_suite} suite |"
+    lines = [head, "|" + "---|" * (3 + len(suites))]
     for name, row in board["rows"].items():
         cells = [_fmt(row["suites"][s]) for s in suites]
+        rate = row["suites"][rate_suite].get("action_rate")  # absent from leaderboards before the metric
+        cells.append("-" if rate is None else f"{rate:.3f}")
         kind = "seeds, mean and IQM" if name in board["groups"] else "one run"
         label = f"`{name}`" if name in CLASSICAL else f"`{name}` ({kind})"
         lines.append(f"| {label} | {row['cost']} | " + " | ".join(cells) + " |")

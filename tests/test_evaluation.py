@@ -352,10 +352,12 @@ def test_leaderboard_script_end_to_end(tmp_path):
     assert board["groups"]["ppo_residual_lqr"] == "agents/seeds/ppo_residual_lqr/*/model.zip"
     cell = board["rows"]["ppo_residual_lqr"]["suites"]["thesis"]
     assert cell["stat"] == "mean" and "iqm" in cell  # the mean, comparable with the other rows, then the IQM
+    assert 0.0 <= lqr["action_rate"] < 0.01  # LQR's commands are smooth
     assert board["rows"]["ppo_residual_lqr"]["cost"].endswith("per run, 5 runs")
     assert (out / "leaderboard.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     md = (out / "leaderboard.md").read_text()
     assert md.splitlines()[0].startswith("| policy | cost to train | thesis suite")
+    assert md.splitlines()[0].endswith("| command change per step, thesis suite |")
     text = f"intro\n{lb.START}\nold table\n{lb.END}\nrest\n"
     assert lb.replace_block(text, md) == f"intro\n{lb.START}\n{md}{lb.END}\nrest\n"
     # a partial leaderboard never replaces the README's
