@@ -4,7 +4,8 @@ Plots the validation-suite score (or, with ``--metric survival``, the survival r
 against environment steps from each run's ``eval.csv``, with the LQR and SDRE figures on
 the same validation scenarios as horizontal lines (computed here, with the evaluator,
 under the settings all the runs validated with). The runs must share a validation suite,
-the one of their task (``validation`` or ``validation_hard``).
+the one of their task (``validation`` or ``validation_hard``). Runs validated on different
+numbers of its scenarios get one pair of lines per number, each labelled with it.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def main(argv=None) -> int:
     summary_key, scale, ylabel = METRICS[args.metric]
     name_folders = len({run.parent.name for run in args.runs}) > 1  # runs of several folders: say which
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    n_sc = args.scenarios
+    counts: list[int] = []  # validation scenarios of each run (or --scenarios for all)
     configs = []
     folders: dict[str, int] = {}  # several folders: one colour per folder, a line style per run in it
     for i, run in enumerate(args.runs):
@@ -64,7 +65,7 @@ def main(argv=None) -> int:
             j = sum(r.parent.name == run.parent.name for r in args.runs[:i])  # earlier runs of its folder
             style = {"color": f"C{k % 10}", "ls": ("-", "--", ":", "-.")[j % 4]}
         ax.plot([int(r["timesteps"]) for r in rows], ys, marker="o", ms=3, label=label, **style)
-        n_sc = n_sc or _eval_scenarios(run)
+        counts.append(args.scenarios or _eval_scenarios(run))
     setups = [validation_setup(c.get("task"), c["env_kwargs"]) for c in configs]
     if len({name for name, _ in setups}) > 1:
         print("learning_curve.py: the runs were validated on different suites (tasks)", file=sys.stderr)
@@ -72,13 +73,16 @@ def main(argv=None) -> int:
     suite_name = setups[0][0]
     # the settings every run validated with (a crash penalty, which no score depends on, may differ)
     env_kwargs = {k: v for k, v in setups[0][1].items() if all(k in e and e[k] == v for _, e in setups)}
-    suite = load_suite(suite_name)
-    suite["scenarios"] = suite["scenarios"][:n_sc]
-    for name, style in (("lqr", "k--"), ("sdre", "r:")):
-        res = run_suite([name], suite, make_policy, env_overrides=env_kwargs)
-        value = scale * score_policy(res[name])["summary"][summary_key]
-        ax.axhline(value, ls=style[1:], color=style[0], label=f"{name.upper()} ({value:.1f})")
-        print(f"{name}: {args.metric} {value:.2f} on {n_sc} validation scenarios")
+    full = load_suite(suite_name)
+    several = len(set(counts)) > 1
+    for n_sc in sorted(set(counts)):
+        suite = dict(full, scenarios=full["scenarios"][:n_sc])
+        for name, style in (("lqr", "k--"), ("sdre", "r:")):
+            res = run_suite([name], suite, make_policy, env_overrides=env_kwargs)
+            value = scale * score_policy(res[name])["summary"][summary_key]
+            label = f"{name.upper()} ({value:.1f}" + (f", {n_sc} scenarios)" if several else ")")
+            ax.axhline(value, ls=style[1:], color=style[0], alpha=1.0 if n_sc == max(counts) else 0.5, label=label)
+            print(f"{name}: {args.metric} {value:.2f} on {n_sc} validation scenarios")
     ax.set_xlabel("environment steps")
     ax.set_ylabel(ylabel)
     ax.set_ylim(0, 100)

@@ -395,7 +395,7 @@ def test_leaderboard_writes_the_readme_block_and_figure_as_a_set(tmp_path, monke
         lb.main(["--out", str(tmp_path / "lb"), "--readme", str(readme)])
 
 
-def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path):
+def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path, monkeypatch):
     import csv
     import importlib.util
     from pathlib import Path
@@ -417,4 +417,16 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
         rows = list(csv.DictReader((run / "eval.csv").open()))
         assert list(line.get_ydata()) == pytest.approx([100.0 * float(r["survival"]) for r in rows])
         assert line.get_label().endswith(run.parent.name)  # two seeds 0 from two configurations
+    plt.close("all")
+    # runs validated on different numbers of scenarios: LQR and SDRE lines for each number
+    counts = {str(runs[0]): 2, str(runs[1]): 3}
+    monkeypatch.setattr(module, "_eval_scenarios", lambda run: counts[str(run)])
+    assert module.main([*map(str, runs), "--out", str(out)]) == 0
+    labels = [line.get_label() for line in plt.gcf().axes[0].get_lines() if len(line.get_xdata()) == 2]
+    assert sorted(label.split(" (")[0] + label.split(",")[-1] for label in labels) == [
+        "LQR 2 scenarios)",
+        "LQR 3 scenarios)",
+        "SDRE 2 scenarios)",
+        "SDRE 3 scenarios)",
+    ]
     plt.close("all")
