@@ -262,6 +262,7 @@ def _check_seed(seed: Any) -> int:
 
 # run settings that --resume restores from the run's config.json; a contradicting value is refused
 _RESUMED = ("env_kwargs", "residual", "residual_scale", "normalize", "task")
+_REWARD_TERMS = ("potential_shaping", "action_rate_penalty")  # training-only rewards a resume keeps
 
 
 def _check_resume(path: str | None, algo: str) -> tuple[Path | None, dict[str, Any]]:
@@ -401,10 +402,22 @@ def train(
     if task is not None and task not in TASKS:
         raise TrainError(f"--task {task!r}: allowed {', '.join(TASKS)}")
     settings = {"env_kwargs": env_kwargs, "residual": residual, "residual_scale": residual_scale, "task": task}
+    resumed_terms: dict[str, float] = {}
     if resume_path is not None:
         settings = _resumed_settings(resume_cfg, settings | {"normalize": None}, resume_path)
         if "normalize" in resume_cfg:
             hp["normalize"] = resume_cfg["normalize"]
+        # what the run learned from besides the env's reward: its own training-only terms
+        run_hp = resume_cfg.get("hyperparams", {})
+        for key in _REWARD_TERMS:
+            have = float(run_hp.get(key, 0.0))
+            given = (hyperparams or {}).get(key)
+            if given is not None and float(given) != have:
+                raise TrainError(
+                    f"--resume {str(resume_path)!r}: the run was trained with {key} = {have!r}; "
+                    f"--hyperparams {key}={given!r} contradicts it (leave it out to continue with the run's own)"
+                )
+            hp[key] = resumed_terms[key] = have
     # the algorithm's own env settings (its YAML's env_kwargs, as in rl-zoo), under the command line's;
     # a resumed run keeps exactly the settings it recorded
     yaml_env = dict(hp.pop("env_kwargs", None) or {})
@@ -512,7 +525,7 @@ def train(
         "seed": seed,
         "total_timesteps": steps,
         "policy": policy,
-        "hyperparams": load_hyperparams(algo, copy.deepcopy(hyperparams)),
+        "hyperparams": load_hyperparams(algo, copy.deepcopy(hyperparams)) | resumed_terms,
         "normalize": normalize,
         "residual": residual,
         "residual_scale": residual_scale if residual else None,

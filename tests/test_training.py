@@ -303,7 +303,7 @@ def test_a_short_off_policy_run_warns_and_still_scores_its_final_model(tmp_path,
 
 @pytest.mark.slow
 def test_resume_keeps_the_runs_env_settings_and_refuses_contradictions(tmp_path, capsys):
-    first_args = _train_args("ppo", 256, 4, tmp_path / "a")
+    first_args = _train_args("ppo", 256, 4, tmp_path / "a", ["--hyperparams", "action_rate_penalty=0.5"])
     first_args[first_args.index("--env-kwargs") + 1] = '{"episode_s": 10.0, "action_mode": "absolute"}'
     assert train.main(first_args) == 0
     (first,) = list((tmp_path / "a").iterdir())
@@ -315,12 +315,20 @@ def test_resume_keeps_the_runs_env_settings_and_refuses_contradictions(tmp_path,
     (second,) = list((tmp_path / "b").iterdir())
     cfg = json.loads((second / "config.json").read_text())
     assert cfg["env_kwargs"] == {"episode_s": 10.0, "action_mode": "absolute"}
+    # and the training-only reward terms it learned from, which the YAML does not hold
+    assert cfg["hyperparams"]["action_rate_penalty"] == 0.5 and cfg["hyperparams"]["potential_shaping"] == 0.0
     # the resumed model is still refused where the original is
     assert evaluate.main(["--policy", str(second / "model.zip"), "--episodes", "1", "--no-progress"]) == 2
     assert "trained with action_mode = 'absolute'" in capsys.readouterr().err
     bad = _train_args("ppo", 256, 4, tmp_path / "c", ["--resume", str(first)])
     assert train.main(bad) == 2
     assert "the run was trained with env_kwargs" in capsys.readouterr().err and not (tmp_path / "c").exists()
+    bad = [*resumed, "--resume", str(first), "--hyperparams", "action_rate_penalty=0.2"]
+    bad[bad.index("--log-dir") + 1] = str(tmp_path / "d")
+    assert train.main(bad) == 2
+    err = capsys.readouterr().err
+    assert "trained with action_rate_penalty = 0.5; --hyperparams action_rate_penalty=0.2" in err
+    assert not (tmp_path / "d").exists()
 
 
 @pytest.mark.slow
