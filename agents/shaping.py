@@ -21,14 +21,15 @@ returns (the VecMonitor inside this wrapper) are the env's own rewards. The coef
 the ``potential_shaping`` hyperparameter (0: off), recorded in the run's config.
 
 The env's smoothness term, ``0.1 min(mean |a_t - a_(t-1)| / 0.05, 1)``, saturates at a mean
-change of 0.05 per step: a policy that flips its surfaces from one end of their range to the
-other every step (SAC's did: a relay feedback that the actuators' 40 deg/s rate limits turn
-into a +-1 deg dither) pays no more than one that moves them by 5 %. The action-rate penalty
+change of 0.05 per step: a policy whose commands jump by half their range every step (the
+shipped SAC's do; the actuators' 40 deg/s rate limits turn that into a dither of about a
+degree) pays no more than one that moves them by 5 %. The action-rate penalty
 
     -c * mean_k |a_t,k - a_(t-1),k|
 
-over the agent's own six outputs (the residual correction, for a residual agent; 0 before an
-episode's first action, as the env's own term) grows with the chatter however large. It is
+over the agent's own six outputs (the residual correction, for a residual agent), with
+a_(t-1) = 0 before an episode's first action (the env's own term starts from the trim, which
+is 0 in the default ``trim_offset`` mode), grows with the chatter however large. It is
 not potential-based, so it does change the optimal policy: towards smoother commands. The
 coefficient is the ``action_rate_penalty`` hyperparameter (0: off), recorded in the run's
 config; like the shaping, it never enters scores, validation or the logged returns.
