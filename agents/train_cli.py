@@ -58,7 +58,14 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
         help='JSON object of FaultAircraftEnv settings, e.g. \'{"turbulence": "light"}\' (default: the env '
         "defaults, or the resumed run's own)",
     )
-    ap.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE", help="override YAML hyperparameters")
+    ap.add_argument(  # given twice, the lists add up (argparse's default would drop the first)
+        "--hyperparams",
+        nargs="*",
+        action="extend",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override YAML hyperparameters",
+    )
     ap.add_argument("--log-dir", default="runs", help="folder that receives the run folders")
     ap.add_argument("--residual", default=None, choices=["lqr", "sdre"], help="learn a correction to this controller")
     ap.add_argument(

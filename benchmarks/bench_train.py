@@ -45,7 +45,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--threads", default="1,2", help="torch thread counts to compare (default: 1,2)")
     ap.add_argument("--steps", type=int, default=6000, help="timed env steps per measurement (default: 6000)")
     ap.add_argument("--residual", choices=("lqr", "sdre"), help="time the residual agent on this base")
-    ap.add_argument("--hyperparams", nargs="*", metavar="KEY=VALUE", help="override the YAML, as train.py does")
+    ap.add_argument(
+        "--hyperparams", nargs="*", action="extend", metavar="KEY=VALUE", help="override the YAML, as train.py does"
+    )
     args = ap.parse_args(argv)
     try:
         overrides = parse_overrides(args.hyperparams)

@@ -8,6 +8,7 @@ import pytest
 
 import evaluate
 import train
+from agents import train_cli
 from agents.training import TrainError, load_hyperparams
 
 TINY = {
@@ -304,6 +305,8 @@ def test_a_short_off_policy_run_warns_and_still_scores_its_final_model(tmp_path,
 @pytest.mark.slow
 def test_resume_keeps_the_runs_env_settings_and_refuses_contradictions(tmp_path, capsys):
     first_args = _train_args("ppo", 256, 4, tmp_path / "a", ["--hyperparams", "action_rate_penalty=0.5"])
+    # a second --hyperparams adds to the first (the tiny test settings stay)
+    assert train_cli.build_parser().parse_args(first_args).hyperparams[-2:] == [NETS["ppo"], "action_rate_penalty=0.5"]
     first_args[first_args.index("--env-kwargs") + 1] = '{"episode_s": 10.0, "action_mode": "absolute"}'
     assert train.main(first_args) == 0
     (first,) = list((tmp_path / "a").iterdir())
