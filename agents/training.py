@@ -56,6 +56,8 @@ __all__ = [
 ]
 
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
+# coefficients of the training-only reward terms (agents/shaping.py), which a resume keeps
+_REWARD_TERMS = ("potential_shaping", "action_rate_penalty")
 # keys the YAML files may hold that are ours, not the algorithm's
 _OWN_KEYS = {
     "n_envs",
@@ -66,8 +68,7 @@ _OWN_KEYS = {
     "noise_type",
     "noise_std",
     "residual_log_std",
-    "potential_shaping",
-    "action_rate_penalty",
+    *_REWARD_TERMS,
 }
 _OFF_POLICY = {"sac", "td3", "tqc", "ddpg"}
 
@@ -177,8 +178,7 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     "noise_type": (lambda v: v in (None, "normal"), "null or 'normal'"),
     "noise_std": (lambda v: _num(v) and v >= 0, "a number >= 0"),
     "residual_log_std": (_num, "a number"),
-    "potential_shaping": (lambda v: _num(v) and math.isfinite(v) and v >= 0, "a number >= 0 (0: off)"),
-    "action_rate_penalty": (lambda v: _num(v) and math.isfinite(v) and v >= 0, "a number >= 0 (0: off)"),
+    **dict.fromkeys(_REWARD_TERMS, (lambda v: _num(v) and math.isfinite(v) and v >= 0, "a number >= 0 (0: off)")),
     "env_kwargs": (lambda v: isinstance(v, dict), "a mapping of FaultAircraftEnv settings"),
 }
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
@@ -262,7 +262,6 @@ def _check_seed(seed: Any) -> int:
 
 # run settings that --resume restores from the run's config.json; a contradicting value is refused
 _RESUMED = ("env_kwargs", "residual", "residual_scale", "normalize", "task")
-_REWARD_TERMS = ("potential_shaping", "action_rate_penalty")  # training-only rewards a resume keeps
 
 
 def _check_resume(path: str | None, algo: str) -> tuple[Path | None, dict[str, Any]]:

@@ -86,17 +86,12 @@ def _score_suite(suite: str, entries: dict[str, str], workers: str, reps: int, e
 def _cell(res: dict, spec: str, group: bool) -> dict:
     if group:
         c = res["configurations"][spec.split("=", 1)[0]]
-        members = c["members"]
-        k = sum(
-            res["policies"][m]["summary"]["survival_rate"] * res["policies"][m]["summary"]["episodes"] for m in members
-        )
-        n = sum(res["policies"][m]["summary"]["episodes"] for m in members)
+        runs = [res["policies"][m]["summary"] for m in c["members"]]
+        n = sum(r["episodes"] for r in runs)
+        k = sum(r["survival_rate"] * r["episodes"] for r in runs)
+        rate = sum(r["action_rate"]["mean"] * r["episodes"] for r in runs)
         # the mean leads, as in the single runs' cells, so that the column compares like with
         # like (an IQM drops each configuration's worst quarter); the IQM follows
-        rate = sum(
-            res["policies"][m]["summary"]["action_rate"]["mean"] * res["policies"][m]["summary"]["episodes"]
-            for m in members
-        )
         return {
             "survival": k / n,
             "score": c["mean"],
