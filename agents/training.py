@@ -58,6 +58,8 @@ __all__ = [
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 # coefficients of the training-only reward terms (agents/shaping.py), which a resume keeps
 _REWARD_TERMS = ("potential_shaping", "action_rate_penalty")
+# the run's own training-only settings, which a resume keeps (agents/warmup.py for the last)
+_KEPT_ON_RESUME = (*_REWARD_TERMS, "critic_warmup")
 # keys the YAML files may hold that are ours, not the algorithm's
 _OWN_KEYS = {
     "n_envs",
@@ -68,7 +70,7 @@ _OWN_KEYS = {
     "noise_type",
     "noise_std",
     "residual_log_std",
-    *_REWARD_TERMS,
+    *_KEPT_ON_RESUME,
 }
 _OFF_POLICY = {"sac", "td3", "tqc", "ddpg"}
 
@@ -179,6 +181,7 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     "noise_std": (lambda v: _num(v) and v >= 0, "a number >= 0"),
     "residual_log_std": (_num, "a number"),
     **dict.fromkeys(_REWARD_TERMS, (lambda v: _num(v) and math.isfinite(v) and v >= 0, "a number >= 0 (0: off)")),
+    "critic_warmup": (lambda v: _int(v) and v >= 0, "an integer >= 0 (gradient steps; 0: off)"),
     "env_kwargs": (lambda v: isinstance(v, dict), "a mapping of FaultAircraftEnv settings"),
 }
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
@@ -406,12 +409,12 @@ def train(
         settings = _resumed_settings(resume_cfg, settings | {"normalize": None}, resume_path)
         if "normalize" in resume_cfg:
             hp["normalize"] = resume_cfg["normalize"]
-        # what the run learned from besides the env's reward: its own training-only terms
+        # what the run learned from besides the env's reward and SB3's settings: its own training-only ones
         run_hp = resume_cfg.get("hyperparams", {})
-        for key in _REWARD_TERMS:
-            have = float(run_hp.get(key, 0.0))
+        for key in _KEPT_ON_RESUME:
+            have = run_hp.get(key, 0)
             given = (hyperparams or {}).get(key)
-            if given is not None and float(given) != have:
+            if given is not None and float(given) != float(have):
                 raise TrainError(
                     f"--resume {str(resume_path)!r}: the run was trained with {key} = {have!r}; "
                     f"--hyperparams {key}={given!r} contradicts it (leave it out to continue with the run's own)"
@@ -442,6 +445,12 @@ def train(
     residual_log_std = float(hp.pop("residual_log_std", -3.0))
     shaping = float(hp.pop("potential_shaping", 0.0))
     rate_penalty = float(hp.pop("action_rate_penalty", 0.0))
+    critic_warmup = int(hp.pop("critic_warmup", 0))
+    if critic_warmup and algo not in _OFF_POLICY:
+        raise TrainError(
+            f"critic_warmup = {critic_warmup} for {algo.upper()}: it holds an off-policy actor "
+            f"({', '.join(sorted(_OFF_POLICY))}); leave it out or set 0"
+        )
     policy = hp.pop("policy", "MlpPolicy")
     warnings: list[str] = []
     starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)
@@ -487,6 +496,10 @@ def train(
             vecnorm = VecNormalize(venv, **norm_kwargs)
         venv = vecnorm
     cls = algo_class(algo)
+    if critic_warmup:
+        from .warmup import with_critic_warmup
+
+        cls = with_critic_warmup(cls)
     extra: dict[str, Any] = {}
     if noise_type == "normal" and algo in ("td3", "ddpg"):
         from stable_baselines3.common.noise import NormalActionNoise
@@ -511,6 +524,8 @@ def train(
                 from .residual import zero_init_output
 
                 zero_init_output(model, residual_log_std)
+        if critic_warmup:
+            model.critic_warmup = critic_warmup
     except (ValueError, TypeError, AssertionError, KeyError) as exc:
         venv.close()
         raise TrainError(f"{algo.upper()} refused the hyperparameters {hyperparams or {}}: {exc!r}") from exc

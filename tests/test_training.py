@@ -194,6 +194,8 @@ def test_zero_init_gives_exactly_zero_deterministic_output():
             ["--algo", "ppo", "--hyperparams", "action_rate_penalty=nan"],
             "action_rate_penalty = 'nan' for PPO: allowed is a number >= 0 (0: off)",
         ),
+        (["--algo", "ppo", "--hyperparams", "critic_warmup=5"], "critic_warmup = 5 for PPO: it holds an off-policy"),
+        (["--algo", "sac", "--hyperparams", "critic_warmup=0.5"], "critic_warmup = 0.5 for SAC: allowed is an integer"),
     ],
 )
 def test_bad_training_requests_fail_before_training(tmp_path, args, message, capsys):
@@ -332,6 +334,29 @@ def test_resume_keeps_the_runs_env_settings_and_refuses_contradictions(tmp_path,
     err = capsys.readouterr().err
     assert "trained with action_rate_penalty = 0.5; --hyperparams action_rate_penalty=0.2" in err
     assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.slow
+def test_critic_warmup_holds_the_actor_and_entropy_coefficient_while_the_critic_learns(tmp_path):
+    import torch
+    from stable_baselines3 import SAC
+
+    def nets(run):
+        model = SAC.load(run / "model.zip", device="cpu")
+        return model.actor.state_dict(), model.critic.state_dict(), model.log_ent_coef.item()
+
+    start = nets(_train(tmp_path / "start", "sac", steps=64))  # learning_starts 64: not one gradient step
+    held_run = _train(tmp_path / "held", "sac", extra=["critic_warmup=100000"])  # 384 gradient steps, all held
+    held, moved = nets(held_run), nets(_train(tmp_path / "moved", "sac", extra=["critic_warmup=100"]))
+
+    def same(a, b):
+        return all(torch.equal(a[k], b[k]) for k in a)
+
+    assert same(held[0], start[0]) and held[2] == start[2]  # the actor and alpha exactly as initialised
+    assert not same(held[1], start[1])  # while the critic learned
+    assert not same(moved[0], start[0]) and moved[2] != start[2]  # after 100 steps both move
+    cfg = json.loads((held_run / "config.json").read_text())
+    assert cfg["hyperparams"]["critic_warmup"] == 100000
 
 
 @pytest.mark.slow
