@@ -41,6 +41,7 @@ from fault_aircraft_env.atomic import atomic_open, atomic_write_json
 from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, load_suite
 from fault_aircraft_env.task import TaskConfig
 
+from .actor import check_caps
 from .loading import ALGOS, AgentPolicy, algo_class, load_model
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
@@ -58,8 +59,9 @@ __all__ = [
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 # coefficients of the training-only reward terms (agents/shaping.py), which a resume keeps
 _REWARD_TERMS = ("potential_shaping", "action_rate_penalty")
-# the run's own training-only settings, which a resume keeps (agents/warmup.py for the last)
-_KEPT_ON_RESUME = (*_REWARD_TERMS, "critic_warmup")
+# the run's own training-only settings, which a resume keeps, with their "off" values
+# (the reward terms: agents/shaping.py; the actor's options: agents/actor.py)
+_KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | {"critic_warmup": 0, "caps": None}
 # keys the YAML files may hold that are ours, not the algorithm's
 _OWN_KEYS = {
     "n_envs",
@@ -182,6 +184,10 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     "residual_log_std": (_num, "a number"),
     **dict.fromkeys(_REWARD_TERMS, (lambda v: _num(v) and math.isfinite(v) and v >= 0, "a number >= 0 (0: off)")),
     "critic_warmup": (lambda v: _int(v) and v >= 0, "an integer >= 0 (gradient steps; 0: off)"),
+    "caps": (
+        lambda v: v is None or check_caps(v),
+        "null or a mapping of temporal, spatial, sigma to numbers >= 0, e.g. {temporal: 1, spatial: 0.5, sigma: 0.05}",
+    ),
     "env_kwargs": (lambda v: isinstance(v, dict), "a mapping of FaultAircraftEnv settings"),
 }
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
@@ -208,6 +214,13 @@ def check_hyperparams(algo: str, hp: dict[str, Any]) -> None:
     bad = [] if isinstance(norm, bool | None) else sorted(set(_normalize_kwargs(norm)) - set(_NORMALIZE_KEYS))
     if bad:
         raise TrainError(f"normalize keys {bad} are unknown; allowed: {', '.join(_NORMALIZE_KEYS)}")
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equal settings, numbers compared as numbers (0 and 0.0 are the same)."""
+    if _num(a) and _num(b):
+        return float(a) == float(b)
+    return a == b
 
 
 def _schedule(value: Any) -> Any:
@@ -411,10 +424,10 @@ def train(
             hp["normalize"] = resume_cfg["normalize"]
         # what the run learned from besides the env's reward and SB3's settings: its own training-only ones
         run_hp = resume_cfg.get("hyperparams", {})
-        for key in _KEPT_ON_RESUME:
-            have = run_hp.get(key, 0)
+        for key, off in _KEPT_ON_RESUME.items():
+            have = run_hp.get(key, off)
             given = (hyperparams or {}).get(key)
-            if given is not None and float(given) != float(have):
+            if given is not None and not _same(given, have):
                 raise TrainError(
                     f"--resume {str(resume_path)!r}: the run was trained with {key} = {have!r}; "
                     f"--hyperparams {key}={given!r} contradicts it (leave it out to continue with the run's own)"
@@ -445,12 +458,13 @@ def train(
     residual_log_std = float(hp.pop("residual_log_std", -3.0))
     shaping = float(hp.pop("potential_shaping", 0.0))
     rate_penalty = float(hp.pop("action_rate_penalty", 0.0))
-    critic_warmup = int(hp.pop("critic_warmup", 0))
-    if critic_warmup and algo not in _OFF_POLICY:
-        raise TrainError(
-            f"critic_warmup = {critic_warmup} for {algo.upper()}: it holds an off-policy actor "
-            f"({', '.join(sorted(_OFF_POLICY))}); leave it out or set 0"
-        )
+    actor_options = {"critic_warmup": int(hp.pop("critic_warmup", 0)), "caps": hp.pop("caps", None)}
+    for key, value in actor_options.items():
+        if value and algo not in _OFF_POLICY:
+            raise TrainError(
+                f"{key} = {value!r} for {algo.upper()}: it is an option of the off-policy actors "
+                f"({', '.join(sorted(_OFF_POLICY))}); leave it out"
+            )
     policy = hp.pop("policy", "MlpPolicy")
     warnings: list[str] = []
     starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)
@@ -496,10 +510,10 @@ def train(
             vecnorm = VecNormalize(venv, **norm_kwargs)
         venv = vecnorm
     cls = algo_class(algo)
-    if critic_warmup:
-        from .warmup import with_critic_warmup
+    if any(actor_options.values()):
+        from .actor import actor_options_class
 
-        cls = with_critic_warmup(cls)
+        cls = actor_options_class(cls)
     extra: dict[str, Any] = {}
     if noise_type == "normal" and algo in ("td3", "ddpg"):
         from stable_baselines3.common.noise import NormalActionNoise
@@ -524,8 +538,9 @@ def train(
                 from .residual import zero_init_output
 
                 zero_init_output(model, residual_log_std)
-        if critic_warmup:
-            model.critic_warmup = critic_warmup
+        for key, value in actor_options.items():
+            if value:
+                setattr(model, key, value)
     except (ValueError, TypeError, AssertionError, KeyError) as exc:
         venv.close()
         raise TrainError(f"{algo.upper()} refused the hyperparameters {hyperparams or {}}: {exc!r}") from exc

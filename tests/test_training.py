@@ -194,8 +194,11 @@ def test_zero_init_gives_exactly_zero_deterministic_output():
             ["--algo", "ppo", "--hyperparams", "action_rate_penalty=nan"],
             "action_rate_penalty = 'nan' for PPO: allowed is a number >= 0 (0: off)",
         ),
-        (["--algo", "ppo", "--hyperparams", "critic_warmup=5"], "critic_warmup = 5 for PPO: it holds an off-policy"),
+        (["--algo", "ppo", "--hyperparams", "critic_warmup=5"], "critic_warmup = 5 for PPO: it is an option"),
         (["--algo", "sac", "--hyperparams", "critic_warmup=0.5"], "critic_warmup = 0.5 for SAC: allowed is an integer"),
+        (["--algo", "ppo", "--hyperparams", "caps={temporal: 1}"], "caps = {'temporal': 1} for PPO: it is an option"),
+        (["--algo", "sac", "--hyperparams", "caps={smooth: 1}"], "caps = {'smooth': 1} for SAC: allowed is null or a"),
+        (["--algo", "tqc", "--hyperparams", "caps={spatial: -1}"], "caps = {'spatial': -1} for TQC: allowed is null"),
     ],
 )
 def test_bad_training_requests_fail_before_training(tmp_path, args, message, capsys):
@@ -341,8 +344,10 @@ def test_critic_warmup_holds_the_actor_and_entropy_coefficient_while_the_critic_
     import torch
     from stable_baselines3 import SAC
 
+    from agents.loading import load_model
+
     def nets(run):
-        model = SAC.load(run / "model.zip", device="cpu")
+        model = load_model(SAC, run / "model.zip", device="cpu")
         return model.actor.state_dict(), model.critic.state_dict(), model.log_ent_coef.item()
 
     start = nets(_train(tmp_path / "start", "sac", steps=64))  # learning_starts 64: not one gradient step
@@ -357,6 +362,32 @@ def test_critic_warmup_holds_the_actor_and_entropy_coefficient_while_the_critic_
     assert not same(moved[0], start[0]) and moved[2] != start[2]  # after 100 steps both move
     cfg = json.loads((held_run / "config.json").read_text())
     assert cfg["hyperparams"]["critic_warmup"] == 100000
+
+
+@pytest.mark.slow
+def test_caps_makes_the_actor_smoother_in_time_and_in_state(tmp_path):
+    import torch
+    from stable_baselines3 import SAC
+
+    from agents.loading import load_model
+
+    fast = ["learning_rate=0.003"]  # moves the tiny actor far enough in 384 gradient steps to tell
+
+    def roughness(run):  # mean change of the deterministic command for a 0.05 step in normalised state
+        actor = load_model(SAC, run / "model.zip", device="cpu").actor
+        gen = torch.Generator().manual_seed(0)
+        x = torch.randn(512, actor.observation_space.shape[0], generator=gen)
+        near = x + 0.05 * torch.randn(x.shape, generator=gen)
+        with torch.no_grad():
+            return (actor(x, deterministic=True) - actor(near, deterministic=True)).norm(dim=1).mean().item()
+
+    plain = roughness(_train(tmp_path / "plain", "sac", extra=fast))
+    spatial = roughness(_train(tmp_path / "spatial", "sac", extra=[*fast, "caps={spatial: 1000, sigma: 0.05}"]))
+    temporal_run = _train(tmp_path / "temporal", "sac", extra=[*fast, "caps={temporal: 1000}"])
+    temporal = roughness(temporal_run)
+    assert spatial < 0.2 * plain and temporal < 0.2 * plain  # measured: 0.02 and 0.06 of plain
+    cfg = json.loads((temporal_run / "config.json").read_text())
+    assert cfg["hyperparams"]["caps"] == {"temporal": 1000}
 
 
 @pytest.mark.slow
