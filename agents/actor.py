@@ -72,25 +72,29 @@ class _ActorOptions:
     def _install_caps(self) -> None:
         """Add the CAPS terms' gradients to the actor's just before each of its optimizer steps:
         SB3's ``train`` samples a batch, computes the actor loss and calls ``backward`` and
-        ``step``; the batch is the one it last sampled. Installed once per buffer and optimizer
-        (a loaded model has new ones)."""
+        ``step``; the batch is the one the buffer last gave out. The buffer and the optimizer
+        are each wrapped once (a loaded model has new ones)."""
         import torch
 
         buffer, opt = self.replay_buffer, self.actor.optimizer  # type: ignore[attr-defined]
-        if getattr(buffer, "_caps_wrapped", False) and getattr(opt, "_caps_wrapped", False):
+        if not getattr(buffer, "_caps_wrapped", False):
+            sample = buffer.sample
+
+            def sample_and_keep(*args, **kwargs):
+                buffer._caps_last = out = sample(*args, **kwargs)
+                return out
+
+            buffer.sample, buffer._caps_wrapped = sample_and_keep, True
+        if getattr(opt, "_caps_wrapped", False):
             return
-        last: dict[str, Any] = {}
-        sample, step, actor = buffer.sample, opt.step, self.actor  # type: ignore[attr-defined]
+        step = opt.step
 
         def deterministic(obs):  # SAC's and TQC's actors sample unless told not to; TD3's never do
+            actor = self.actor  # type: ignore[attr-defined]
             return actor(obs, deterministic=True) if hasattr(actor, "action_dist") else actor(obs)
 
-        def sample_and_keep(*args, **kwargs):
-            last["batch"] = out = sample(*args, **kwargs)
-            return out
-
         def step_with_caps(*args, **kwargs):
-            batch = last.get("batch")
+            batch = getattr(self.replay_buffer, "_caps_last", None)  # type: ignore[attr-defined]
             if batch is not None:
                 lt, ls = float(self.caps.get("temporal", 0.0)), float(self.caps.get("spatial", 0.0))
                 sigma = float(self.caps.get("sigma", 0.05))
@@ -105,7 +109,6 @@ class _ActorOptions:
                 self.logger.record("train/caps_loss", loss.item())  # type: ignore[attr-defined]
             return step(*args, **kwargs)
 
-        buffer.sample, buffer._caps_wrapped = sample_and_keep, True
         opt.step, opt._caps_wrapped = step_with_caps, True
 
 
