@@ -616,7 +616,11 @@ def train(
             reset_num_timesteps=resume_path is None,
         )
         callbacks[0].finish()  # the learning curve always ends with the final model's score
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:
+        # a signal whose handler ran inside compiled code (numba calls back into Python to load a
+        # cached kernel's constants) surfaces as a SystemError caused by the KeyboardInterrupt
+        if not (isinstance(exc, KeyboardInterrupt) or isinstance(exc.__cause__, KeyboardInterrupt)):
+            raise
         interrupted = True
     finally:
         if main_thread:

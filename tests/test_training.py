@@ -296,6 +296,35 @@ def test_ctrl_c_or_sigterm_saves_a_final_checkpoint(tmp_path, signame, code):
     assert "final checkpoint saved" in err
 
 
+def test_a_signal_that_lands_in_compiled_code_still_saves_a_final_checkpoint(tmp_path, monkeypatch):
+    # as measured in CI-like runs: SIGTERM's handler ran inside numba's unpickling of a cached
+    # trim kernel, and the KeyboardInterrupt came out as "SystemError: CPUDispatcher(...) returned
+    # a result with an exception set", which ended train.py with exit 1 and no checkpoint
+    from stable_baselines3 import PPO
+
+    from agents.training import Interrupted, train
+
+    def learn(self, *args, **kwargs):
+        self.num_timesteps = 64
+        raise SystemError("CPUDispatcher(<function _newton_kernel>) returned a result with an exception set") from (
+            KeyboardInterrupt()
+        )
+
+    monkeypatch.setattr(PPO, "learn", learn)
+    hp = {"n_steps": 64, "batch_size": 64, "n_epochs": 1, "policy_kwargs": {"net_arch": [16, 16]}}
+    with pytest.raises(Interrupted) as info:
+        train("ppo", 10_000, 0, 2, {"episode_s": 10.0}, hp, "cpu", str(tmp_path), eval_freq=10**9, eval_scenarios=1)
+    cfg = json.loads((info.value.run_dir / "config.json").read_text())
+    assert cfg["interrupted"] is True and (info.value.run_dir / "model.zip").is_file()
+
+    def fails(self, *args, **kwargs):  # any other SystemError is a defect, not an interrupt
+        raise SystemError("something else")
+
+    monkeypatch.setattr(PPO, "learn", fails)
+    with pytest.raises(SystemError, match="something else"):
+        train("ppo", 10_000, 0, 2, {"episode_s": 10.0}, hp, "cpu", str(tmp_path), eval_freq=10**9, eval_scenarios=1)
+
+
 @pytest.mark.slow
 def test_a_short_off_policy_run_warns_and_still_scores_its_final_model(tmp_path, capsys):
     run = _train(tmp_path, "sac", steps=64, extra=["learning_starts=1000"])
