@@ -8,8 +8,8 @@ load with the algorithm itself.
 (``agents/residual.py``). From its first gradient step, though, its actor follows a critic
 that has not yet seen enough of the base controller's flights to tell a better correction
 from a worse one, and the correction drifts away from zero before it can improve anything
-(residual SAC on the hard task lost a quarter of LQR's validation score in its first 100k
-steps). Silver et al. (2018, "Residual policy learning") train the critic alone first. For
+(residual SAC on the hard task at scale 1.0 fell from LQR's validation score of 43.2 to
+9.6-35.9 in its first 100k steps). Silver et al. (2018, "Residual policy learning") train the critic alone first. For
 the first N gradient steps the actor and the entropy coefficient keep their initial values
 (their learning rate is 0; their gradients are still computed and Adam's moment estimates
 still run) while the critic learns the values of the policy the run starts from. Set the
@@ -20,9 +20,9 @@ narrow initial policy and SB3's initial alpha of 1 that term outweighs the rewar
 **CAPS** (``caps = {temporal: LT, spatial: LS, sigma: S}``; Mysore et al. 2021, "Regularizing
 action policies for smooth control with reinforcement learning"). The learned policies fly
 by chattering (README, Smooth commands): their commands jump by half their range from one
-step to the next. CAPS adds to the actor's loss ``LT * mean |mu(s) - mu(s')|`` (the
-deterministic actions of a replayed state and the state after it) and ``LS * mean |mu(s) -
-mu(s~)|`` with ``s~ ~ N(s, S^2)`` in the normalised observation's units: nearby states, and
+step to the next. CAPS adds to the actor's loss ``LT * mean ||mu(s) - mu(s')||`` (the
+deterministic actions of a replayed state and the state after it; Euclidean norms) and
+``LS * mean ||mu(s) - mu(s~)||`` with ``s~ ~ N(s, S^2)`` in the normalised observation's units: nearby states, and
 the next state, should get nearby commands. With n-step returns (``n_steps`` > 1) the replay
 buffer's next state lies n steps on, so the temporal term compares commands n steps apart.
 """
