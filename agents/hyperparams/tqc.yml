@@ -4,9 +4,9 @@
 # critics: two critics of 25 quantiles, 2 dropped per critic (the TQC paper's default for
 # most tasks). Until package 0.3.0 this file kept SAC's former settings (4 envs, constant
 # 3e-4, gamma 0.99, penalty 100, 1-step returns), on which one 300k-step run was measured.
-# Cost: a TQC gradient step is about three times SAC's with one torch thread (52-57 against
-# 151-156 per second, `python benchmarks/bench_train.py`, idle 2-core machine), so these
-# 1.2M env steps (300k gradient steps) take about 1.5-2 h alone. The five documented seeds
+# Cost: a TQC gradient step is about three times SAC's with one torch thread (50-56 against
+# 151-156 per second; 198-222 env-steps/s; `python benchmarks/bench_train.py`, idle 2-core
+# machine), so these 1.2M env steps (300k gradient steps) take about 1.5-2 h alone. The five documented seeds
 # (README, Learned agents) train 300k env steps each (`--total-timesteps 300000`; the
 # learning rate then decays to 0 over those 300k).
 FaultAircraft-v0:
