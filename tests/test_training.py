@@ -297,7 +297,7 @@ def test_ctrl_c_or_sigterm_saves_a_final_checkpoint(tmp_path, signame, code):
 
 
 def test_a_signal_that_lands_in_compiled_code_still_saves_a_final_checkpoint(tmp_path, monkeypatch):
-    # as measured in CI-like runs: SIGTERM's handler ran inside numba's unpickling of a cached
+    # as seen in a full test run (2026-12-17): SIGTERM's handler ran inside numba's unpickling of a cached
     # trim kernel, and the KeyboardInterrupt came out as "SystemError: CPUDispatcher(...) returned
     # a result with an exception set", which ended train.py with exit 1 and no checkpoint
     from stable_baselines3 import PPO
