@@ -29,25 +29,12 @@ buffer's next state lies n steps on, so the temporal term compares commands n st
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
-__all__ = ["actor_options_class", "check_caps"]
+__all__ = ["CAPS_KEYS", "actor_options_class"]
 
 _CLASSES: dict[type, type] = {}
-_CAPS_KEYS = ("temporal", "spatial", "sigma")
-
-
-def check_caps(value: Any) -> bool:
-    """Whether ``value`` is a CAPS setting: a mapping of temporal, spatial, sigma (numbers >= 0)."""
-    return (
-        isinstance(value, dict)
-        and set(value) <= set(_CAPS_KEYS)
-        and all(
-            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
-            for v in value.values()
-        )
-    )
+CAPS_KEYS = ("temporal", "spatial", "sigma")  # what ``caps`` may set (checked in agents/training.py)
 
 
 class _ActorOptions:

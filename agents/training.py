@@ -41,7 +41,7 @@ from fault_aircraft_env.atomic import atomic_open, atomic_write_json
 from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, load_suite
 from fault_aircraft_env.task import TaskConfig
 
-from .actor import check_caps
+from .actor import CAPS_KEYS
 from .loading import ALGOS, AgentPolicy, algo_class, load_model
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
@@ -57,7 +57,7 @@ __all__ = [
 ]
 
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
-# coefficients of the training-only reward terms (agents/shaping.py), which a resume keeps
+# coefficients of the training-only reward terms (agents/shaping.py)
 _REWARD_TERMS = ("potential_shaping", "action_rate_penalty")
 # the run's own training-only settings, which a resume keeps, with their "off" values
 # (the reward terms: agents/shaping.py; the actor's options: agents/actor.py)
@@ -182,10 +182,13 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     "noise_type": (lambda v: v in (None, "normal"), "null or 'normal'"),
     "noise_std": (lambda v: _num(v) and v >= 0, "a number >= 0"),
     "residual_log_std": (_num, "a number"),
-    **dict.fromkeys(_REWARD_TERMS, (lambda v: _num(v) and math.isfinite(v) and v >= 0, "a number >= 0 (0: off)")),
+    **dict.fromkeys(_REWARD_TERMS, (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)")),
     "critic_warmup": (lambda v: _int(v) and v >= 0, "an integer >= 0 (gradient steps; 0: off)"),
     "caps": (
-        lambda v: v is None or check_caps(v),
+        lambda v: (
+            v is None
+            or (isinstance(v, dict) and set(v) <= set(CAPS_KEYS) and all(_num(x) and x >= 0 for x in v.values()))
+        ),
         "null or a mapping of temporal, spatial, sigma to numbers >= 0, e.g. {temporal: 1, spatial: 0.5, sigma: 0.05}",
     ),
     "env_kwargs": (lambda v: isinstance(v, dict), "a mapping of FaultAircraftEnv settings"),
@@ -417,7 +420,7 @@ def train(
     if task is not None and task not in TASKS:
         raise TrainError(f"--task {task!r}: allowed {', '.join(TASKS)}")
     settings = {"env_kwargs": env_kwargs, "residual": residual, "residual_scale": residual_scale, "task": task}
-    resumed_terms: dict[str, float] = {}
+    resumed_terms: dict[str, Any] = {}
     if resume_path is not None:
         settings = _resumed_settings(resume_cfg, settings | {"normalize": None}, resume_path)
         if "normalize" in resume_cfg:
