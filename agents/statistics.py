@@ -40,10 +40,24 @@ def score_matrix(runs: Sequence[Sequence[Mapping[str, Any]]]) -> np.ndarray:
 @contextlib.contextmanager
 def _quiet_arch():
     """rliable hands arch a RandomState, which arch now answers with a FutureWarning per call;
-    the intervals are right (and reproducible), so users need not see it."""
+    the intervals are right, so users need not see it."""
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
         yield
+
+
+@contextlib.contextmanager
+def _seeded(seed: int):
+    """NumPy's global generator seeded for the duration, then put back as it was. rliable
+    (1.2.0) takes a ``random_state`` but its stratified bootstrap draws its indices from the
+    global generator, so without this an interval changed from run to run (and with the
+    configurations bootstrapped before it)."""
+    state = np.random.get_state()  # noqa: NPY002 (the generator rliable draws from)
+    np.random.seed(seed)  # noqa: NPY002 (the generator rliable draws from)
+    try:
+        yield
+    finally:
+        np.random.set_state(state)  # noqa: NPY002 (the generator rliable draws from)
 
 
 def configuration_statistics(
@@ -57,11 +71,15 @@ def configuration_statistics(
     def aggregates(x: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_iqm(x), metrics.aggregate_mean(x)])
 
-    rng = np.random.RandomState(seed)  # rliable's interface; the intervals are reproducible
-    with _quiet_arch():
-        point, interval = rly.get_interval_estimates(
-            dict(scores), aggregates, reps=reps, task_bootstrap=True, random_state=rng
-        )
+    # each configuration bootstrapped on its own from ``seed``, so that its interval depends on
+    # its scores alone: the same runs get the same interval in every table and every run
+    point, interval = {}, {}
+    for name, m in scores.items():
+        with _quiet_arch(), _seeded(seed):
+            p, i = rly.get_interval_estimates(
+                {name: m}, aggregates, reps=reps, task_bootstrap=True, random_state=np.random.RandomState(seed)
+            )
+        point[name], interval[name] = p[name], i[name]
     out: dict[str, dict[str, Any]] = {}
     for name, m in scores.items():
         out[name] = {
@@ -75,10 +93,16 @@ def configuration_statistics(
     if baseline is not None and baseline in scores:
         pairs = {f"{n},{baseline}": (scores[n], scores[baseline]) for n in scores if n != baseline}
         if pairs:
-            with _quiet_arch():
-                p_point, p_interval = rly.get_interval_estimates(
-                    pairs, metrics.probability_of_improvement, reps=reps, random_state=np.random.RandomState(seed)
-                )
+            p_point, p_interval = {}, {}
+            for key, pair in pairs.items():
+                with _quiet_arch(), _seeded(seed):
+                    p, i = rly.get_interval_estimates(
+                        {key: pair},
+                        metrics.probability_of_improvement,
+                        reps=reps,
+                        random_state=np.random.RandomState(seed),
+                    )
+                p_point[key], p_interval[key] = p[key], i[key]
             for key in pairs:
                 name = key.split(",")[0]
                 out[name][f"p_improvement_over_{baseline}"] = float(np.squeeze(p_point[key]))
@@ -99,7 +123,7 @@ def plot_performance_profiles(path, scores: Mapping[str, np.ndarray], reps: int 
     from fault_aircraft_env.atomic import atomic_save
 
     taus = np.linspace(0.0, 100.0, 101)
-    with _quiet_arch():
+    with _quiet_arch(), _seeded(0):
         profiles, cis = rly.create_performance_profile(dict(scores), taus, reps=reps)
     fig, ax = plt.subplots(figsize=(7, 4.5))
     plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, xlabel="score threshold", ax=ax)

@@ -25,6 +25,24 @@ def test_iqm_mean_and_probability_of_improvement_in_closed_form():
     assert same["x"]["p_improvement_over_lqr"] == pytest.approx(0.5)  # ties count half
 
 
+def test_a_configurations_intervals_do_not_depend_on_the_others_beside_it():
+    # an interval is a function of that configuration's scores and the seed alone, so the same
+    # runs get the same interval in every table and every run (exactly: the same bootstrap
+    # draws), and the caller's global NumPy generator is left where it was
+    rng = np.random.default_rng(1)
+    base, a, b = rng.uniform(30, 70, (1, 40)), rng.uniform(30, 70, (5, 40)), rng.uniform(30, 70, (3, 40))
+    np.random.seed(7)  # noqa: NPY002
+    expected = np.random.rand()  # noqa: NPY002
+    np.random.seed(7)  # noqa: NPY002
+    alone = configuration_statistics({"a": a, "lqr": base}, reps=200)
+    assert np.random.rand() == expected  # noqa: NPY002
+    beside = configuration_statistics({"b": b, "lqr": base, "a": a}, reps=200)
+    for name in ("a", "lqr"):
+        for key in ("iqm_ci95", "mean_ci95"):
+            assert beside[name][key] == alone[name][key], (name, key)
+    assert beside["a"]["p_improvement_over_lqr_ci95"] == alone["a"]["p_improvement_over_lqr_ci95"]
+
+
 def test_runs_must_fly_the_same_scenarios():
     a = [{"scenario": "s1", "score": 1.0}, {"scenario": "s2", "score": 2.0}]
     b = [{"scenario": "s2", "score": 1.0}, {"scenario": "s1", "score": 2.0}]
