@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["configuration_statistics", "plot_performance_profiles", "score_matrix"]
+__all__ = ["configuration_statistics", "plot_performance_profiles", "probability_of_improvement", "score_matrix"]
 
 
 def score_matrix(runs: Sequence[Sequence[Mapping[str, Any]]]) -> np.ndarray:
@@ -58,6 +58,16 @@ def _seeded(seed: int):
         yield
     finally:
         np.random.set_state(state)  # noqa: NPY002 (the generator rliable draws from)
+
+
+def probability_of_improvement(scores_x: np.ndarray, scores_y: np.ndarray) -> float:
+    """P(X > Y) on each scenario, ties counting half, averaged over the scenarios, for
+    (runs x scenarios) matrices: the value of rliable's ``metrics.probability_of_improvement``,
+    computed at once. rliable's calls SciPy's Mann-Whitney test once per scenario and per
+    bootstrap replicate (200,000 calls per pair on a 100-scenario suite at 2000 replicates),
+    and those calls took most of evaluate.py's time after the episodes were flown."""
+    x, y = scores_x[:, None, :], scores_y[None, :, :]
+    return float(np.mean((x > y) + 0.5 * (x == y)))
 
 
 def configuration_statistics(
@@ -98,7 +108,7 @@ def configuration_statistics(
                 with _quiet_arch(), _seeded(seed):
                     p, i = rly.get_interval_estimates(
                         {key: pair},
-                        metrics.probability_of_improvement,
+                        probability_of_improvement,
                         reps=reps,
                         random_state=np.random.RandomState(seed),
                     )

@@ -43,6 +43,19 @@ def test_a_configurations_intervals_do_not_depend_on_the_others_beside_it():
     assert beside["a"]["p_improvement_over_lqr_ci95"] == alone["a"]["p_improvement_over_lqr_ci95"]
 
 
+def test_probability_of_improvement_equals_rliables():
+    from rliable import metrics
+
+    from agents.statistics import probability_of_improvement
+
+    rng = np.random.default_rng(2)
+    x = rng.integers(0, 6, (5, 30)).astype(float)  # few values: many ties, and equal columns
+    y = rng.integers(0, 6, (3, 30)).astype(float)
+    y[:, 0] = x[:3, 0]
+    assert probability_of_improvement(x, y) == pytest.approx(metrics.probability_of_improvement(x, y), abs=1e-12)
+    assert probability_of_improvement(x, x) == pytest.approx(0.5, abs=1e-12)
+
+
 def test_runs_must_fly_the_same_scenarios():
     a = [{"scenario": "s1", "score": 1.0}, {"scenario": "s2", "score": 2.0}]
     b = [{"scenario": "s2", "score": 1.0}, {"scenario": "s1", "score": 2.0}]
