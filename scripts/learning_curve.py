@@ -63,7 +63,7 @@ def main(argv=None) -> int:
         if name_folders:
             k = folders.setdefault(run.parent.name, len(folders))
             j = sum(r.parent.name == run.parent.name for r in args.runs[:i])  # earlier runs of its folder
-            style = {"color": f"C{k % 10}", "ls": ("-", "--", ":", "-.")[j % 4]}
+            style = {"color": f"C{k % 10}", "ls": _STYLES[j % len(_STYLES)]}
         ax.plot([int(r["timesteps"]) for r in rows], ys, marker="o", ms=3, label=label, **style)
         counts.append(args.scenarios or _eval_scenarios(run))
     setups = [validation_setup(c.get("task"), c["env_kwargs"]) for c in configs]
@@ -87,11 +87,19 @@ def main(argv=None) -> int:
     ax.set_ylabel(ylabel)
     ax.set_ylim(0, 100)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower right", fontsize="small", framealpha=0.9)
+    if len(args.runs) > 4:  # a long legend would hide the curves: it goes under the axes
+        fig.set_size_inches(8, 4.5 + 0.2 * (len(args.runs) + 2))
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.15), fontsize="small", ncol=1, frameon=False)
+    else:
+        ax.legend(loc="lower right", fontsize="small", framealpha=0.9)
     fig.tight_layout()
     atomic_save(args.out, lambda fh: fig.savefig(fh, format="png", dpi=110))
     print(f"wrote {args.out}")
     return 0
+
+
+# line styles of the runs of one folder (five seeds each get their own)
+_STYLES = ("-", "--", ":", "-.", (0, (5, 1, 1, 1, 1, 1)))
 
 
 def _eval_scenarios(run: Path) -> int:
