@@ -49,9 +49,9 @@ def test_probability_of_improvement_equals_rliables():
     from agents.statistics import probability_of_improvement
 
     rng = np.random.default_rng(2)
-    x = rng.integers(0, 6, (5, 30)).astype(float)  # few values: many ties, and equal columns
+    x = rng.integers(0, 6, (5, 30)).astype(float)  # few values: many ties
     y = rng.integers(0, 6, (3, 30)).astype(float)
-    y[:, 0] = x[:3, 0]
+    y[:, 0] = x[:3, 0]  # a scenario where y's runs repeat x's first three
     assert probability_of_improvement(x, y) == pytest.approx(metrics.probability_of_improvement(x, y), abs=1e-12)
     assert probability_of_improvement(x, x) == pytest.approx(0.5, abs=1e-12)
 
