@@ -81,43 +81,34 @@ def configuration_statistics(
     def aggregates(x: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_iqm(x), metrics.aggregate_mean(x)])
 
+    def estimate(value, func, **kwargs):  # one configuration (or pair), bootstrapped on its own
+        with _quiet_arch(), _seeded(seed):
+            point, interval = rly.get_interval_estimates(
+                {"x": value}, func, reps=reps, random_state=np.random.RandomState(seed), **kwargs
+            )
+        return point["x"], interval["x"]
+
     # each configuration bootstrapped on its own from ``seed``, so that its interval depends on
     # its scores alone: the same runs get the same interval in every table and every run
-    point, interval = {}, {}
-    for name, m in scores.items():
-        with _quiet_arch(), _seeded(seed):
-            p, i = rly.get_interval_estimates(
-                {name: m}, aggregates, reps=reps, task_bootstrap=True, random_state=np.random.RandomState(seed)
-            )
-        point[name], interval[name] = p[name], i[name]
     out: dict[str, dict[str, Any]] = {}
     for name, m in scores.items():
+        point, interval = estimate(m, aggregates, task_bootstrap=True)
         out[name] = {
             "runs": int(m.shape[0]),
             "scenarios": int(m.shape[1]),
-            "iqm": float(point[name][0]),
-            "iqm_ci95": [float(interval[name][0, 0]), float(interval[name][1, 0])],
-            "mean": float(point[name][1]),
-            "mean_ci95": [float(interval[name][0, 1]), float(interval[name][1, 1])],
+            "iqm": float(point[0]),
+            "iqm_ci95": [float(interval[0, 0]), float(interval[1, 0])],
+            "mean": float(point[1]),
+            "mean_ci95": [float(interval[0, 1]), float(interval[1, 1])],
         }
     if baseline is not None and baseline in scores:
-        pairs = {f"{n},{baseline}": (scores[n], scores[baseline]) for n in scores if n != baseline}
-        if pairs:
-            p_point, p_interval = {}, {}
-            for key, pair in pairs.items():
-                with _quiet_arch(), _seeded(seed):
-                    p, i = rly.get_interval_estimates(
-                        {key: pair},
-                        probability_of_improvement,
-                        reps=reps,
-                        random_state=np.random.RandomState(seed),
-                    )
-                p_point[key], p_interval[key] = p[key], i[key]
-            for key in pairs:
-                name = key.split(",")[0]
-                out[name][f"p_improvement_over_{baseline}"] = float(np.squeeze(p_point[key]))
-                lo, hi = np.squeeze(p_interval[key])
-                out[name][f"p_improvement_over_{baseline}_ci95"] = [float(lo), float(hi)]
+        for name in scores:
+            if name == baseline:
+                continue
+            point, interval = estimate((scores[name], scores[baseline]), probability_of_improvement)
+            out[name][f"p_improvement_over_{baseline}"] = float(np.squeeze(point))
+            lo, hi = np.squeeze(interval)
+            out[name][f"p_improvement_over_{baseline}_ci95"] = [float(lo), float(hi)]
     return out
 
 
