@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines import PolicyError, make_policy
+from baselines import RESIDUAL_BASES, PolicyError, make_policy
 
 __all__ = [
     "ALGOS",
@@ -90,8 +90,10 @@ def run_config(path: Path) -> dict[str, Any] | None:
         raise PolicyError(f"run config {str(cfg)!r}: algo = {algo!r}; allowed: {', '.join(ALGOS)}")
     if not isinstance(doc.get("env_kwargs", {}), dict):
         raise PolicyError(f"run config {str(cfg)!r}: env_kwargs = {doc['env_kwargs']!r} must be a JSON object")
-    if doc.get("residual") not in (None, "lqr", "sdre"):
-        raise PolicyError(f"run config {str(cfg)!r}: residual = {doc['residual']!r}; allowed: null, lqr, sdre")
+    if doc.get("residual") not in (None, *RESIDUAL_BASES):
+        raise PolicyError(
+            f"run config {str(cfg)!r}: residual = {doc['residual']!r}; allowed: null, {', '.join(RESIDUAL_BASES)}"
+        )
     if doc.get("normalize") not in (None, True, False):
         raise PolicyError(f"run config {str(cfg)!r}: normalize = {doc['normalize']!r} must be true or false")
     scale = doc.get("residual_scale")

@@ -10,6 +10,8 @@ import json
 import sys
 from collections.abc import Sequence
 
+from baselines import RESIDUAL_BASES
+
 from .loading import ALGOS
 
 __all__ = ["add_run_arguments", "build_parser", "main", "parse_env_kwargs"]
@@ -67,7 +69,7 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
         help="override YAML hyperparameters",
     )
     ap.add_argument("--log-dir", default="runs", help="folder that receives the run folders")
-    ap.add_argument("--residual", default=None, choices=["lqr", "sdre"], help="learn a correction to this controller")
+    ap.add_argument("--residual", default=None, choices=RESIDUAL_BASES, help="learn a correction to this controller")
     ap.add_argument(
         "--residual-scale", type=float, default=None, help="scale of the correction, in (0, 1] (default 0.1)"
     )

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from baselines import PolicyError
+from baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
 from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, load_suite
@@ -446,8 +446,8 @@ def train(
     residual_scale = 0.1 if settings["residual_scale"] is None else settings["residual_scale"]
     task_config = TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
     validation_suite, validation_env_kwargs = validation_setup(task, env_kwargs)
-    if residual not in (None, "lqr", "sdre"):
-        raise TrainError(f"--residual {residual!r}: choose lqr or sdre")
+    if residual not in (None, *RESIDUAL_BASES):
+        raise TrainError(f"--residual {residual!r}: choose one of {', '.join(RESIDUAL_BASES)}")
     if residual and not (_num(residual_scale) and 0.0 < residual_scale <= 1.0):
         raise TrainError(f"--residual-scale {residual_scale!r}: allowed is a number in (0, 1]")
     n_envs = int(n_envs if n_envs is not None else hp.pop("n_envs", 1))

@@ -5,6 +5,7 @@
 - ``none``: hold the pre-failure trim (the thesis' "without control");
 - ``trim``: open-loop post-failure trim, ramped in over 5 s (thesis chapter 4);
 - ``lqr``: switched LQR with integral action (thesis 5.2-5.3);
+- ``lqr_soft_stab``: ``lqr`` with the stabilizer restrained after an elevator jam;
 - ``sdre``: SDRE with redistributed pseudo-inverse control allocation (thesis chapter 6).
 """
 
@@ -13,7 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 from .base import ClassicalPolicy, PolicyError
-from .lqr import LQRPolicy
+from .lqr import LQRPolicy, SoftStabilizerLQRPolicy
 from .open_loop import HoldTrimPolicy, OpenLoopTrimPolicy
 from .sdre import SDREPolicy
 
@@ -21,10 +22,14 @@ POLICIES: dict[str, type[ClassicalPolicy]] = {
     "none": HoldTrimPolicy,
     "trim": OpenLoopTrimPolicy,
     "lqr": LQRPolicy,
+    "lqr_soft_stab": SoftStabilizerLQRPolicy,
     "sdre": SDREPolicy,
 }
 
-__all__ = ["POLICIES", "ClassicalPolicy", "PolicyError", "make_policy"]
+#: the policies a residual agent can learn a correction to (they keep an error-integrator state)
+RESIDUAL_BASES = ("lqr", "lqr_soft_stab", "sdre")
+
+__all__ = ["POLICIES", "RESIDUAL_BASES", "ClassicalPolicy", "PolicyError", "make_policy"]
 
 
 def make_policy(name: str, env: Any, **kwargs: Any) -> ClassicalPolicy:

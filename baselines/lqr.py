@@ -30,7 +30,15 @@ from fault_aircraft_env.trim import TrimError, trim_for_failures
 
 from .base import ClassicalPolicy, Decoded, EpisodeContext, PolicyError
 
-__all__ = ["ALLOWED", "LQRDesign", "LQRPolicy", "design_lqr", "effective_lags", "relaxed_pitch"]
+__all__ = [
+    "ALLOWED",
+    "LQRDesign",
+    "LQRPolicy",
+    "SoftStabilizerLQRPolicy",
+    "design_lqr",
+    "effective_lags",
+    "relaxed_pitch",
+]
 
 _RIGID = (0, 1, 2, 3, 4, 5, 6, 7, 8, 11)  # u v w p q r phi theta psi h
 
@@ -192,12 +200,26 @@ class LQRPolicy(ClassicalPolicy):
 
     name = "lqr"
 
+    #: default of ``stabilizer_restraint``: the thesis design, the stabilizer weighted as always
+    STABILIZER_RESTRAINT = 1.0
+
     def __init__(
-        self, config, params, allowed: dict | None = None, integrator_limit: float = 5.0, slow_pitch_relax: float = 2.0
+        self,
+        config,
+        params,
+        allowed: dict | None = None,
+        integrator_limit: float = 5.0,
+        slow_pitch_relax: float = 2.0,
+        stabilizer_restraint: float | None = None,
     ):
         super().__init__(config, params)
         self.allowed = ALLOWED if allowed is None else allowed
         self.slow_pitch_relax = float(slow_pitch_relax)
+        restraint = self.STABILIZER_RESTRAINT if stabilizer_restraint is None else stabilizer_restraint
+        if not (isinstance(restraint, int | float) and math.isfinite(restraint) and restraint >= 1.0):
+            raise ValueError(f"stabilizer_restraint = {restraint!r}: allowed is a finite number >= 1")
+        # without the elevator, the stabilizer's allowed motion (Bryson's R) is divided by this
+        self.stabilizer_restraint = float(restraint)
         self.lags = None if config.ideal_actuators else effective_lags(self.table, self.allowed)
         self.integrator_limit = integrator_limit  # anti-windup, in units of the allowed integral
         self._cache: dict[Any, LQRDesign] = {}
@@ -210,6 +232,7 @@ class LQRPolicy(ClassicalPolicy):
             allowed = self.allowed
             if 2 not in healthy:  # pitch left to the rate-limited stabilizer and throttles: a slower pitch loop
                 allowed = relaxed_pitch(allowed, self.slow_pitch_relax)
+                allowed["effector"][5] /= self.stabilizer_restraint
             self._cache[key] = design_lqr(self.params, trim, healthy, self.dt, self.lags, allowed)
         return self._cache[key]
 
@@ -260,3 +283,22 @@ class LQRPolicy(ClassicalPolicy):
         err = np.stack([D.h_err, D.V_err, D.psi_err], axis=1)
         self._z = np.clip(self._z + err * self.dt, -self._lim, self._lim)
         return cmd
+
+
+class SoftStabilizerLQRPolicy(LQRPolicy):
+    """``lqr_soft_stab``: :class:`LQRPolicy` whose post-elevator-jam design lets the stabilizer
+    move 30 times less (Bryson's allowed motion 1/30 deg instead of 1 deg); everything else,
+    the pre-failure design included, is ``lqr``'s.
+
+    The stabilizer (1 deg/s) is the only pitch surface left after an elevator jam. In ``lqr``'s
+    design it keeps chasing the pitch and altitude errors; under the hard suite's turbulence
+    and sensor noise this drove it past the post-failure trim setting into stalls and
+    overloads, and ``lqr`` lost 9 of the hard suite's 15 single elevator jams, which the
+    open-loop ``trim`` flies. Restrained, the stabilizer stays near its trim setting and the
+    throttles and the integrators do the slow work. The factor 30 was chosen on the
+    ``validation_hard`` suite (1, 3, 10, 30 and 100 tried); the README's "The hard suite" gives
+    the figures. It is not the thesis design, which is why ``lqr`` keeps the thesis' weights.
+    """
+
+    name = "lqr_soft_stab"
+    STABILIZER_RESTRAINT = 30.0

@@ -14,6 +14,7 @@ import argparse
 import time
 
 from agents.training import TrainError, _make_env, _schedule, algo_class, load_hyperparams, parse_overrides
+from baselines import RESIDUAL_BASES
 
 
 def measure(
@@ -44,7 +45,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--algo", default="sac,tqc", help="comma-separated off-policy algorithms (default: sac,tqc)")
     ap.add_argument("--threads", default="1,2", help="torch thread counts to compare (default: 1,2)")
     ap.add_argument("--steps", type=int, default=6000, help="timed env steps per measurement (default: 6000)")
-    ap.add_argument("--residual", choices=("lqr", "sdre"), help="time the residual agent on this base")
+    ap.add_argument("--residual", choices=RESIDUAL_BASES, help="time the residual agent on this base")
     ap.add_argument(
         "--hyperparams", nargs="*", action="extend", metavar="KEY=VALUE", help="override the YAML, as train.py does"
     )
