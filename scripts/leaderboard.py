@@ -33,7 +33,7 @@ from agents.evaluate_cli import main as evaluate  # noqa: E402
 from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # noqa: E402
 
 SUITES = ("thesis", "default", "hard")
-CLASSICAL = ("none", "trim", "lqr", "sdre")
+CLASSICAL = ("none", "trim", "lqr", "lqr_soft_stab", "sdre")
 START, END = "<!-- leaderboard:start -->", "<!-- leaderboard:end -->"
 
 

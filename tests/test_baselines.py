@@ -34,7 +34,7 @@ def _flown(policy_name, failure, episode_s=100.0, **kw):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("policy", ["lqr", "sdre"])
+@pytest.mark.parametrize("policy", ["lqr", "lqr_soft_stab", "sdre"])
 @pytest.mark.parametrize("case", list(FAILURES))
 def test_lqr_and_sdre_fly_every_thesis_failure(policy, case):
     h, _ = _flown(policy, FAILURES[case])
@@ -163,9 +163,12 @@ def test_riccati_warm_start_and_lyapunov_match_the_schur_solvers():
 
 def test_registry_and_bad_input():
     env = FaultAircraftEnv()
-    assert set(POLICIES) == {"none", "trim", "lqr", "sdre"}
-    with pytest.raises(PolicyError, match="unknown policy 'pid'; available: lqr, none, sdre, trim"):
+    assert set(POLICIES) == {"none", "trim", "lqr", "lqr_soft_stab", "sdre"}
+    with pytest.raises(PolicyError, match="unknown policy 'pid'; available: lqr, lqr_soft_stab, none, sdre, trim"):
         make_policy("pid", env)
+    for bad in (0.5, float("nan"), "30"):
+        with pytest.raises(ValueError, match=f"stabilizer_restraint = {bad!r}: allowed is a finite number >= 1"):
+            make_policy("lqr", env, stabilizer_restraint=bad)
     pol = make_policy("lqr", env)
     with pytest.raises(PolicyError, match=r"shape \(28,\)"):
         pol.predict(np.zeros(5))
@@ -238,3 +241,57 @@ def test_sensor_noise_does_not_make_the_controllers_reidentify_a_jam(name):
         assert not te, info.get("termination")
     # detection, then at most a re-identification or two while the surface still travels to the jam
     assert 1 <= len(calls) <= 3, calls
+
+
+def _actions(name, failure, seconds, **env_kw):
+    env = FaultAircraftEnv(**env_kw)
+    pol = make_policy(name, env)
+    obs, _ = env.reset(seed=3, options={"failure": failure, "initial": THESIS_INIT})
+    out, detected_at = [], None
+    for k in range(int(seconds / env.config.dt)):
+        a, _ = pol.predict(obs, episode_start=np.array([k == 0]))
+        out.append(a)
+        obs, _, te, tr, _ = env.step(a)
+        if detected_at is None and pol._ctx[0].t_detect is not None:
+            detected_at = k  # the first action of the post-failure design
+        assert not (te or tr)
+    return np.array(out), detected_at
+
+
+@pytest.mark.parametrize(
+    "failure",
+    [
+        {"type": "rudder_jam", "angle_deg": 3.0, "onset_s": 2.0},
+        {"type": "engine_out", "engine": 2, "onset_s": 2.0, "ramp_s": 1.0},
+        {"type": "elevator_jam", "angle_deg": 2.0, "onset_s": 2.0},
+    ],
+)
+def test_lqr_soft_stab_is_lqr_until_the_elevator_jams(failure):
+    """lqr_soft_stab changes only the design without the elevator: on any other failure its
+    commands are lqr's to the bit, and on an elevator jam they are lqr's until the detection.
+    After it, the restrained stabilizer moves less than lqr's (in turbulence and noise)."""
+    kw = {"turbulence": "moderate", "sensor_noise": 0.01}
+    a, k_lqr = _actions("lqr", failure, 12.0, **kw)
+    b, k_soft = _actions("lqr_soft_stab", failure, 12.0, **kw)
+    assert k_lqr == k_soft is not None
+    if failure["type"] != "elevator_jam":
+        np.testing.assert_array_equal(a, b)
+        return
+    np.testing.assert_array_equal(a[:k_lqr], b[:k_lqr])  # the step of the detection acts on the new design
+    travel = [np.abs(np.diff(x[k_lqr:, 5])).sum() for x in (a, b)]
+    assert travel[1] < 0.5 * travel[0], travel
+
+
+@pytest.mark.slow
+def test_lqr_soft_stab_flies_hard_suite_elevator_jams_that_lqr_loses():
+    """lqr, with the thesis' stabilizer weight, stalls after these hard-suite elevator jams
+    (hard-021: +jam at 4524 m, Mach 0.41, severe turbulence; hard-042: a -0.25 deg jam at
+    7157 m, Mach 0.48); the open-loop trim survives both, and so must lqr_soft_stab."""
+    from fault_aircraft_env.evaluation import run_suite
+    from fault_aircraft_env.suites import load_suite
+
+    suite = load_suite("hard")
+    suite = dict(suite, scenarios=[sc for sc in suite["scenarios"] if sc["id"] in ("hard-021", "hard-042")])
+    rows = run_suite(["lqr", "lqr_soft_stab"], suite, make_policy)
+    assert [r["termination"] for r in rows["lqr"]] == ["stall", "stall"]
+    assert [r["survived"] for r in rows["lqr_soft_stab"]] == [True, True]
