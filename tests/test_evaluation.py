@@ -133,7 +133,7 @@ def test_thesis_suite_survival_pattern(tmp_path):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--policy", "pid"], "unknown policy 'pid'; available: lqr, none, sdre, trim"),
+        (["--policy", "pid"], "unknown policy 'pid'; available: lqr, lqr_soft_stab, none, sdre, trim"),
         (["--policy", "runs/missing/model.zip"], "does not exist"),
         (["--failure", '{"type": "rudder_jam", "angle_deg": }'], "--failure is not valid JSON"),
         (["--failure", '{"type": "gremlins"}'], "failure type 'gremlins' is unknown"),
@@ -344,7 +344,7 @@ def test_leaderboard_script_end_to_end(tmp_path):
     out = tmp_path / "lb"
     assert lb.main(["--out", str(out), "--suites", "thesis", "--episodes", "2", "--workers", "1"]) == 0
     board = json.loads((out / "leaderboard.json").read_text())
-    assert {"none", "trim", "lqr", "sdre", "ppo", "ppo_residual_lqr", "sac"} <= set(board["rows"])
+    assert {"none", "trim", "lqr", "lqr_soft_stab", "sdre", "ppo", "ppo_residual_lqr", "sac"} <= set(board["rows"])
     lqr = board["rows"]["lqr"]["suites"]["thesis"]
     assert lqr["survival"] == 1.0 and 90.0 < lqr["score"] <= 100.0  # LQR flies the thesis cases
     assert board["rows"]["ppo"]["cost"].startswith("10M steps")  # from the run's config.json
