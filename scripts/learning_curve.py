@@ -77,7 +77,7 @@ def main(argv=None) -> int:
     several = len(set(counts)) > 1
     for n_sc in sorted(set(counts)):
         suite = dict(full, scenarios=full["scenarios"][:n_sc])
-        for name, style in (("lqr", "k--"), ("sdre", "r:")):
+        for name, style in _reference_lines(configs):
             res = run_suite([name], suite, make_policy, env_overrides=env_kwargs)
             value = scale * score_policy(res[name])["summary"][summary_key]
             label = f"{name.upper()} ({value:.1f}" + (f", {n_sc} scenarios)" if several else ")")
@@ -96,6 +96,14 @@ def main(argv=None) -> int:
     atomic_save(args.out, lambda fh: fig.savefig(fh, format="png", dpi=110))
     print(f"wrote {args.out}")
     return 0
+
+
+def _reference_lines(configs: list[dict]) -> list[tuple[str, str]]:
+    """(policy, matplotlib colour + line style) of the horizontal lines: LQR and SDRE, and the
+    base of any residual run that is neither (``lqr_soft_stab``), so that a residual agent's
+    curve can be read against the controller it corrects."""
+    bases = sorted({c["residual"] for c in configs if c.get("residual")} - {"lqr", "sdre"})
+    return [("lqr", "k--"), ("sdre", "r:")] + [(b, f"{'gmc'[i % 3]}-.") for i, b in enumerate(bases)]
 
 
 # line styles of the runs of one folder (five seeds each get their own)

@@ -430,3 +430,6 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
         "SDRE 3 scenarios)",
     ]
     plt.close("all")
+    # a residual run on another base gets that base's line too, once
+    configs = [{"residual": "lqr_soft_stab"}, {"residual": "lqr"}, {"residual": "lqr_soft_stab"}, {}]
+    assert [name for name, _ in module._reference_lines(configs)] == ["lqr", "sdre", "lqr_soft_stab"]
