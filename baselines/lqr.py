@@ -292,12 +292,12 @@ class SoftStabilizerLQRPolicy(LQRPolicy):
 
     The stabilizer (1 deg/s) is the only pitch surface left after an elevator jam. In ``lqr``'s
     design it keeps chasing the pitch and altitude errors; under the hard suite's turbulence
-    and sensor noise this drove it past the post-failure trim setting into stalls and
-    overloads, and ``lqr`` lost 9 of the hard suite's 15 single elevator jams, which the
-    open-loop ``trim`` flies. Restrained, the stabilizer stays near its trim setting and the
-    throttles and the integrators do the slow work. The factor 30 was chosen on the
-    ``validation_hard`` suite (1, 3, 10, 30 and 100 tried); the README's "The hard suite" gives
-    the figures. It is not the thesis design, which is why ``lqr`` keeps the thesis' weights.
+    and sensor noise ``lqr`` stalls or overloads after 9 of the hard suite's 15 single
+    elevator jams, which the open-loop ``trim`` flies. Restrained, the stabilizer moves less
+    for the same errors and the throttles and the integrators do more of the slow work. The
+    factor 30 was chosen on the ``validation_hard`` suite (``scripts/stabilizer_restraint.py``:
+    1, 3, 10, 30 and 100 tried); the README's "The hard suite" gives the figures. It is not
+    the thesis design, which is why ``lqr`` keeps the thesis' weights.
     """
 
     name = "lqr_soft_stab"

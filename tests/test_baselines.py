@@ -285,8 +285,9 @@ def test_lqr_soft_stab_is_lqr_until_the_elevator_jams(failure):
 @pytest.mark.slow
 def test_lqr_soft_stab_flies_hard_suite_elevator_jams_that_lqr_loses():
     """lqr, with the thesis' stabilizer weight, stalls after these hard-suite elevator jams
-    (hard-021: +jam at 4524 m, Mach 0.41, severe turbulence; hard-042: a -0.25 deg jam at
-    7157 m, Mach 0.48); the open-loop trim survives both, and so must lqr_soft_stab."""
+    (hard-021: a 14.8 deg jam at 4524 m, Mach 0.41; hard-042: a -0.25 deg jam at 7157 m,
+    Mach 0.48; both in severe turbulence); the open-loop trim survives both, and so must
+    lqr_soft_stab."""
     from fault_aircraft_env.evaluation import run_suite
     from fault_aircraft_env.suites import load_suite
 
