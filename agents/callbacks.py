@@ -60,6 +60,10 @@ class ValidationCallback(BaseCallback):
     def _on_training_start(self) -> None:
         from .policies import make_policy
 
+        # a resumed run starts at its model's step count: the next score is due at the next
+        # multiple of eval_freq, not at every step until the count from zero catches up (a
+        # resumed 8M-step PPO run scored the same model eight times over its first 8 steps)
+        self._next = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
         self.reference_score, self.reference_survival = self._score(self.reference, make_policy)
         self.evaluate()
 

@@ -256,10 +256,17 @@ def _exit_code(args) -> int:
 @pytest.mark.slow
 def test_resume_continues_the_step_count_with_the_runs_seed(tmp_path):
     first = _train(tmp_path / "a", "ppo", extra=["--seed", "7"])
-    assert train.main(_train_args("ppo", 256, 4, tmp_path / "b", ["--resume", str(first)])) == 0
+    done = json.loads((first / "config.json").read_text())["timesteps_done"]
+    resumed = ["--resume", str(first), "--eval-freq", "128"]
+    assert train.main(_train_args("ppo", 256, 4, tmp_path / "b", resumed)) == 0
     (second,) = list((tmp_path / "b").iterdir())
     cfg = json.loads((second / "config.json").read_text())
     assert cfg["timesteps_done"] >= 512 and cfg["resumed_from"] == str(first / "model.zip")
+    # validation continues from the resumed count: the resumed model once, then one score per
+    # eval_freq steps (before the fix, a score at every step until a count from 0 caught up)
+    steps = [int(line.split(",")[0]) for line in (second / "eval.csv").read_text().splitlines()[1:]]
+    assert steps[0] == done and steps == sorted(set(steps)), steps
+    assert len(steps) <= 2 + (steps[-1] - done) // 128, steps
     assert cfg["seed"] == 7 and second.name.endswith("_s7")  # not --seed's default 0
     assert train.main(_train_args("ppo", 256, 4, tmp_path / "c", ["--resume", str(first), "--seed", "3"])) == 0
     (third,) = list((tmp_path / "c").iterdir())
