@@ -35,6 +35,7 @@ __all__ = [
     "LQRDesign",
     "LQRPolicy",
     "SoftStabilizerLQRPolicy",
+    "check_stabilizer_restraint",
     "design_lqr",
     "effective_lags",
     "relaxed_pitch",
@@ -90,6 +91,13 @@ def relaxed_pitch(allowed: dict, factor: float) -> dict:
     out["state"][[4, 7, 9]] *= factor  # q, theta, h in the rigid-state order
     out["integral"][0] *= factor
     return out
+
+
+def check_stabilizer_restraint(value: Any) -> float:
+    """``value`` as a ``stabilizer_restraint`` factor (a finite number >= 1), or ValueError naming it."""
+    if not (isinstance(value, int | float) and math.isfinite(value) and value >= 1.0):
+        raise ValueError(f"stabilizer_restraint = {value!r}: allowed is a finite number >= 1")
+    return float(value)
 
 
 @dataclasses.dataclass
@@ -215,11 +223,10 @@ class LQRPolicy(ClassicalPolicy):
         super().__init__(config, params)
         self.allowed = ALLOWED if allowed is None else allowed
         self.slow_pitch_relax = float(slow_pitch_relax)
-        restraint = self.STABILIZER_RESTRAINT if stabilizer_restraint is None else stabilizer_restraint
-        if not (isinstance(restraint, int | float) and math.isfinite(restraint) and restraint >= 1.0):
-            raise ValueError(f"stabilizer_restraint = {restraint!r}: allowed is a finite number >= 1")
         # without the elevator, the stabilizer's allowed motion (Bryson's R) is divided by this
-        self.stabilizer_restraint = float(restraint)
+        self.stabilizer_restraint = check_stabilizer_restraint(
+            self.STABILIZER_RESTRAINT if stabilizer_restraint is None else stabilizer_restraint
+        )
         self.lags = None if config.ideal_actuators else effective_lags(self.table, self.allowed)
         self.integrator_limit = integrator_limit  # anti-windup, in units of the allowed integral
         self._cache: dict[Any, LQRDesign] = {}

@@ -18,18 +18,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from baselines import make_policy
+from baselines.lqr import check_stabilizer_restraint
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.suites import load_suite
-
-
-def _factor(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (np.isfinite(value) and value >= 1.0):
-        raise argparse.ArgumentTypeError(f"{text!r}: allowed is a finite number >= 1")
-    return value
 
 
 def restrained(spec: str, env):
@@ -43,9 +34,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--factors", default="1,3,10,30,100", help="comma-separated factors >= 1 (default 1,3,10,30,100)")
     args = ap.parse_args(argv)
     try:
-        factors = [_factor(f) for f in args.factors.split(",")]
+        factors = [check_stabilizer_restraint(float(f)) for f in args.factors.split(",")]
         suite = load_suite(args.suite)
-    except (argparse.ArgumentTypeError, ValueError, OSError) as exc:
+    except (ValueError, OSError) as exc:  # a bad factor, or float()'s "could not convert string to float: 'x'"
         ap.error(f"{exc}")
     specs = [f"lqr@{f:g}" for f in factors]
     rows = run_suite(specs, suite, restrained)
