@@ -33,6 +33,20 @@ is 0 in the default ``trim_offset`` mode), grows with the chatter however large.
 not potential-based, so it does change the optimal policy: towards smoother commands. The
 coefficient is the ``action_rate_penalty`` hyperparameter (0: off), recorded in the run's
 config; like the shaping, it never enters scores, validation or the logged returns.
+
+A residual agent's correction costs nothing in the env's reward until it changes the flight,
+and the agents learned large ones: the residual PPO of ``agents/seeds`` moved the stabilizer
+by a mean 0.27-0.44 of its travel over and above its base, and lost elevator jams that the
+base alone flies. The residual penalty
+
+    -c * mean_k |a_t,k|
+
+over the agent's six outputs (the correction before its ``--residual-scale``, clipped to
+-1..1 as the residual env applies it) makes every correction pay for itself: the agent
+leaves the base alone where the base flies well, and a crash (``crash_penalty``, 1200 steps'
+worth) still outweighs any correction that prevents it. It is the ``residual_penalty``
+hyperparameter (0: off), for residual agents only, recorded in the run's config; it too
+never enters scores, validation or the logged returns.
 """
 
 from __future__ import annotations
@@ -42,7 +56,7 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from fault_aircraft_env.task import O_H_ERR, O_PSI_ERR, O_V_ERR, TaskConfig
 
-__all__ = ["ActionRatePenaltyVecEnv", "PotentialShapingVecEnv"]
+__all__ = ["ActionRatePenaltyVecEnv", "PotentialShapingVecEnv", "ResidualPenaltyVecEnv"]
 
 
 class PotentialShapingVecEnv(VecEnvWrapper):
@@ -117,3 +131,28 @@ class ActionRatePenaltyVecEnv(VecEnvWrapper):
         obs, rewards, dones, infos = self.venv.step_wait()
         self._prev[np.asarray(dones, dtype=bool)] = 0.0  # the next action is its episode's first
         return obs, rewards - (self.coef * self._rate).astype(rewards.dtype), dones, infos
+
+
+class ResidualPenaltyVecEnv(VecEnvWrapper):
+    """Subtracts ``coef * mean |clip(a_t, -1, 1)|`` over the action's channels from each reward
+    (see the module docstring). Wrap it around a :class:`agents.residual.ResidualVecEnv`, so
+    that the actions it sees are the agent's corrections. ``coef`` >= 0."""
+
+    def __init__(self, venv, coef: float):
+        if not (np.isfinite(coef) and coef >= 0.0):
+            raise ValueError(f"residual_penalty = {coef!r} must be a number >= 0")
+        super().__init__(venv)
+        self.coef = float(coef)
+        self._size = np.zeros(self.num_envs)
+
+    def reset(self):
+        return self.venv.reset()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        a = np.clip(np.asarray(actions, dtype=np.float64), -1.0, 1.0)
+        self._size = np.abs(a).reshape(self.num_envs, -1).mean(axis=1)
+        self.venv.step_async(actions)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        return obs, rewards - (self.coef * self._size).astype(rewards.dtype), dones, infos

@@ -58,7 +58,7 @@ __all__ = [
 
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 # coefficients of the training-only reward terms (agents/shaping.py)
-_REWARD_TERMS = ("potential_shaping", "action_rate_penalty")
+_REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty")
 # the run's own training-only settings, which a resume keeps, with their "off" values
 # (the reward terms: agents/shaping.py; the actor's options: agents/actor.py)
 _KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | {"critic_warmup": 0, "caps": None}
@@ -461,6 +461,12 @@ def train(
     residual_log_std = float(hp.pop("residual_log_std", -3.0))
     shaping = float(hp.pop("potential_shaping", 0.0))
     rate_penalty = float(hp.pop("action_rate_penalty", 0.0))
+    residual_penalty = float(hp.pop("residual_penalty", 0.0))
+    if residual_penalty and not residual:
+        raise TrainError(
+            f"residual_penalty = {residual_penalty!r} without --residual: it penalises a residual agent's "
+            f"correction (give --residual {' or '.join(RESIDUAL_BASES)}, or leave it out)"
+        )
     actor_options = {"critic_warmup": int(hp.pop("critic_warmup", 0)), "caps": hp.pop("caps", None)}
     for key, value in actor_options.items():
         if value and algo not in _OFF_POLICY:
@@ -500,6 +506,10 @@ def train(
         from .shaping import ActionRatePenaltyVecEnv
 
         venv = ActionRatePenaltyVecEnv(venv, rate_penalty)
+    if residual_penalty > 0.0:  # also outside the VecMonitor; the actions it sees are the corrections
+        from .shaping import ResidualPenaltyVecEnv
+
+        venv = ResidualPenaltyVecEnv(venv, residual_penalty)
     vecnorm = None
     if normalize:
         stats_file = None if resume_path is None else resume_path.parent / NORM_FILE

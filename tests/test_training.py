@@ -194,6 +194,14 @@ def test_zero_init_gives_exactly_zero_deterministic_output():
             ["--algo", "ppo", "--hyperparams", "action_rate_penalty=nan"],
             "action_rate_penalty = 'nan' for PPO: allowed is a number >= 0 (0: off)",
         ),
+        (
+            ["--algo", "ppo", "--hyperparams", "residual_penalty=0.2"],
+            "residual_penalty = 0.2 without --residual: it penalises a residual agent's correction",
+        ),
+        (
+            ["--algo", "sac", "--residual", "lqr", "--hyperparams", "residual_penalty=-0.1"],
+            "residual_penalty = -0.1 for SAC: allowed is a number >= 0 (0: off)",
+        ),
         (["--algo", "ppo", "--hyperparams", "critic_warmup=5"], "critic_warmup = 5 for PPO: it is an option"),
         (["--algo", "sac", "--hyperparams", "critic_warmup=0.5"], "critic_warmup = 0.5 for SAC: allowed is an integer"),
         (["--algo", "ppo", "--hyperparams", "caps={temporal: 1}"], "caps = {'temporal': 1} for PPO: it is an option"),
@@ -620,6 +628,36 @@ def test_action_rate_penalty_subtracts_the_mean_action_change_from_zero_at_each_
     assert n_done == 4  # both envs ended twice, so the reset of a_(t-1) was exercised
     with pytest.raises(ValueError, match="action_rate_penalty = -1"):
         ActionRatePenaltyVecEnv(plain, -1)
+
+
+def test_residual_penalty_subtracts_the_mean_clipped_correction_and_leaves_the_flight_alone():
+    """Two residual envs on LQR flown with the same random corrections, some past -1..1: each
+    reward of the penalised one is the other's minus c * mean_k |clip(a_t,k, -1, 1)|, and the
+    observations (so the flights) and dones agree, autoresets included (0.5 s episodes)."""
+    from agents.residual import ResidualVecEnv
+    from agents.shaping import ResidualPenaltyVecEnv
+    from agents.vec_env import make_sb3_vec_env
+
+    kw = {"episode_s": 0.5}
+    c = 0.3
+    plain, penalised = (ResidualVecEnv(make_sb3_vec_env(2, kw), "lqr", 0.1) for _ in range(2))
+    for v in (plain, penalised):
+        v.seed(3)
+    penalised = ResidualPenaltyVecEnv(penalised, c)
+    np.testing.assert_array_equal(penalised.reset(), plain.reset())
+    rng = np.random.default_rng(1)
+    n_done = 0
+    for _ in range(15):
+        a = rng.uniform(-1.5, 1.5, (2, 6)).astype(np.float32)
+        o, r, d, _ = plain.step(a)
+        o2, r2, d2, _ = penalised.step(a)
+        np.testing.assert_array_equal(o, o2)
+        np.testing.assert_array_equal(d, d2)
+        np.testing.assert_allclose(r - r2, c * np.abs(np.clip(a, -1, 1)).mean(axis=1), rtol=1e-6, atol=1e-6)
+        n_done += int(d.sum())
+    assert n_done == 2  # both envs ended once and went on
+    with pytest.raises(ValueError, match="residual_penalty = -1"):
+        ResidualPenaltyVecEnv(plain, -1)
 
 
 def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs():
