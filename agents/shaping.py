@@ -35,16 +35,19 @@ coefficient is the ``action_rate_penalty`` hyperparameter (0: off), recorded in 
 config; like the shaping, it never enters scores, validation or the logged returns.
 
 A residual agent's correction costs nothing in the env's reward until it changes the flight,
-and the agents learned large ones: the residual PPO of ``agents/seeds`` moved the stabilizer
-by a mean 0.27-0.44 of its travel over and above its base, and lost elevator jams that the
-base alone flies. The residual penalty
+and the residual PPO of ``agents/seeds`` loses elevator jams that its base alone flies. The
+residual penalty
 
     -c * mean_k |a_t,k|
 
 over the agent's six outputs (the correction before its ``--residual-scale``, clipped to
--1..1 as the residual env applies it) makes every correction pay for itself: the agent
-leaves the base alone where the base flies well, and a crash (``crash_penalty``, 1200 steps'
-worth) still outweighs any correction that prevents it. It is the ``residual_penalty``
+-1..1 as the residual env applies it) is meant to make every correction pay for itself, so
+that the agent leaves the base alone where the base flies well, while a crash
+(``crash_penalty``, 1200 steps' worth) still outweighs any correction that prevents it. It is
+on the action the agent sends, exploration noise included: for a Gaussian policy whose noise
+is as large as its mean correction, E|mean + noise| changes far more with the noise than with
+the mean, so the penalty likely shrinks the noise more than the correction (README: with PPO
+it did not reach the aim). It is the ``residual_penalty``
 hyperparameter (0: off), for residual agents only, recorded in the run's config; it too
 never enters scores, validation or the logged returns.
 """
