@@ -642,7 +642,15 @@ def train(
         if main_thread:
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
         wall = round(time.perf_counter() - t_learn, 1)  # the cost to train, validation included
-        _save_folder(run_dir, model, vecnorm, config | {"interrupted": interrupted, "train_wall_s": wall})
+        # a resumed run's whole cost: the earlier legs' (as their configs say) and this one's
+        earlier = resume_cfg.get("train_wall_total_s", resume_cfg.get("train_wall_s")) if resume_path else 0.0
+        total = None if earlier is None else round(earlier + wall, 1)
+        _save_folder(
+            run_dir,
+            model,
+            vecnorm,
+            config | {"interrupted": interrupted, "train_wall_s": wall, "train_wall_total_s": total},
+        )
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, previous)

@@ -51,15 +51,41 @@ def _seed_groups() -> dict[str, str]:
     return out
 
 
+def _run_config(model: str | Path) -> dict:
+    """The config.json of the run that saved ``model`` (``RUN/model.zip`` or ``RUN/best/model.zip``).
+    A path recorded on another machine (``resumed_from``) is looked up again in this repository
+    from its ``agents/`` part."""
+    p = Path(model)
+    if not p.is_absolute():
+        p = ROOT / p
+    if not p.exists() and "agents" in p.parts:
+        parts = p.parts
+        p = ROOT.joinpath(*parts[len(parts) - 1 - parts[::-1].index("agents") :])
+    for cfg_file in (p.parent / "config.json", p.parent.parent / "config.json"):
+        if cfg_file.is_file():
+            return json.loads(cfg_file.read_text(encoding="utf-8"))
+    return {}
+
+
+def _wall_s(cfg: dict, depth: int = 0) -> float | None:
+    """A run's whole cost to train: a resumed run's includes its earlier legs' (``train.py``
+    records the sum as ``train_wall_total_s``; for runs made before it did, the ``resumed_from``
+    chain is followed). None if any leg's is unknown."""
+    if cfg.get("train_wall_total_s") is not None:
+        return cfg["train_wall_total_s"]
+    own = cfg.get("train_wall_s")
+    if own is None or not cfg.get("resumed_from"):
+        return own
+    earlier = _wall_s(_run_config(cfg["resumed_from"]), depth + 1) if depth < 100 else None
+    return None if earlier is None else own + earlier
+
+
 def _cost(model_paths: list[str]) -> str:
     steps, walls = [], []
     for m in model_paths:
-        cfg_file = ROOT / Path(m).parent / "config.json"
-        if not cfg_file.is_file():
-            cfg_file = ROOT / Path(m).parent.parent / "config.json"  # best/model.zip
-        cfg = json.loads(cfg_file.read_text(encoding="utf-8")) if cfg_file.is_file() else {}
+        cfg = _run_config(m)
         steps.append(cfg.get("timesteps_done"))
-        walls.append(cfg.get("train_wall_s"))
+        walls.append(_wall_s(cfg))
     if not steps or None in steps:
         return "-"
     per_run = f"{sum(steps) / len(steps) / 1e6:.2g}M steps"

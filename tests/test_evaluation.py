@@ -367,6 +367,32 @@ def test_leaderboard_script_end_to_end(tmp_path):
         lb.main(["--out", str(out), "--suites", "moon"])
 
 
+def test_leaderboard_cost_of_a_resumed_run_adds_its_earlier_legs(tmp_path):
+    """A resumed run's cost to train is its legs' sum: from train.py's own total when recorded,
+    else by following ``resumed_from`` (looked up in this repository from its ``agents/`` part
+    when recorded elsewhere), and unknown ("-" for time) when a leg's is."""
+    import json
+
+    lb = _leaderboard()
+
+    def run(name, **cfg):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "config.json").write_text(json.dumps({"timesteps_done": 2_000_000, **cfg}))
+        return str(tmp_path / name / "model.zip")
+
+    first = run("a", train_wall_s=600.0)
+    second = run("b", train_wall_s=300.0, resumed_from=first)
+    assert lb._cost([second]) == "2M steps, 15 min"
+    third = run("c", train_wall_s=300.0, resumed_from=second, train_wall_total_s=3000.0)
+    assert lb._cost([third]) == "2M steps, 50 min"  # the recorded total wins
+    lost = run("d", train_wall_s=300.0, resumed_from=str(tmp_path / "gone" / "model.zip"))
+    assert lb._cost([lost]) == "2M steps"
+    shipped = "agents/seeds/ppo_residual_lqr_soft_stab_hard/s0/model.zip"
+    own = lb._run_config(shipped)["train_wall_s"]
+    moved = run("e", train_wall_s=60.0, resumed_from="/elsewhere/repo/" + shipped)
+    assert lb._wall_s(lb._run_config(moved)) == pytest.approx(own + 60.0)
+
+
 def test_leaderboard_survival_never_rounds_a_crash_away():
     lb = _leaderboard()
     got = [lb._survival(r) for r in (1.0, 0.997, 0.94, 0.005, 0.0)]

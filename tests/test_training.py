@@ -276,6 +276,10 @@ def test_resume_continues_the_step_count_with_the_runs_seed(tmp_path):
     assert steps[0] == done and steps == sorted(set(steps)), steps
     assert len(steps) <= 2 + (steps[-1] - done) // 128, steps
     assert cfg["seed"] == 7 and second.name.endswith("_s7")  # not --seed's default 0
+    # the cost to train a resumed run is both legs' (the leaderboard's column)
+    first_cfg = json.loads((first / "config.json").read_text())
+    assert first_cfg["train_wall_total_s"] == first_cfg["train_wall_s"] > 0
+    assert cfg["train_wall_total_s"] == pytest.approx(first_cfg["train_wall_s"] + cfg["train_wall_s"], abs=0.11)
     assert train.main(_train_args("ppo", 256, 4, tmp_path / "c", ["--resume", str(first), "--seed", "3"])) == 0
     (third,) = list((tmp_path / "c").iterdir())
     assert json.loads((third / "config.json").read_text())["seed"] == 3  # a given --seed still wins
