@@ -642,8 +642,12 @@ def train(
         if main_thread:
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
         wall = round(time.perf_counter() - t_learn, 1)  # the cost to train, validation included
-        # a resumed run's whole cost: the earlier legs' (as their configs say) and this one's
-        earlier = resume_cfg.get("train_wall_total_s", resume_cfg.get("train_wall_s")) if resume_path else 0.0
+        # a resumed run's whole cost: the earlier legs' (as their configs say) and this one's; unknown
+        # (None) when the run resumed was itself resumed and recorded no total (scripts/leaderboard.py
+        # then follows the resumed_from chain)
+        earlier = 0.0 if resume_path is None else resume_cfg.get("train_wall_total_s")
+        if earlier is None and not resume_cfg.get("resumed_from"):
+            earlier = resume_cfg.get("train_wall_s")
         total = None if earlier is None else round(earlier + wall, 1)
         _save_folder(
             run_dir,
