@@ -465,7 +465,7 @@ def train(
     if residual_penalty and not residual:
         raise TrainError(
             f"residual_penalty = {residual_penalty!r} without --residual: it penalises a residual agent's "
-            f"correction (give --residual {' or '.join(RESIDUAL_BASES)}, or leave it out)"
+            f"correction (give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
         )
     actor_options = {"critic_warmup": int(hp.pop("critic_warmup", 0)), "caps": hp.pop("caps", None)}
     for key, value in actor_options.items():
