@@ -53,7 +53,9 @@ def main(argv=None) -> int:
         configs.append(cfg)
         label = f"{cfg['algo'].upper()}" + (f" residual on {cfg['residual']}" if cfg.get("residual") else "")
         hp = cfg.get("hyperparams", {})
-        if cfg.get("residual"):
+        if cfg.get("resumed_from"):  # its exploration is the resumed model's, not a setting of this leg
+            label += ", resumed"
+        elif cfg.get("residual"):
             label += f", exploration log-std {hp.get('residual_log_std', -3.0)}"
         label += f" (seed {cfg['seed']})"
         if name_folders:
@@ -63,7 +65,7 @@ def main(argv=None) -> int:
         if name_folders:
             k = folders.setdefault(run.parent.name, len(folders))
             j = sum(r.parent.name == run.parent.name for r in args.runs[:i])  # earlier runs of its folder
-            style = {"color": f"C{k % 10}", "ls": _STYLES[j % len(_STYLES)]}
+            style = {"color": _FOLDER_COLOURS[k % len(_FOLDER_COLOURS)], "ls": _STYLES[j % len(_STYLES)]}
         ax.plot([int(r["timesteps"]) for r in rows], ys, marker="o", ms=3, label=label, **style)
         counts.append(args.scenarios or _eval_scenarios(run))
     setups = [validation_setup(c.get("task"), c["env_kwargs"]) for c in configs]
@@ -108,6 +110,8 @@ def _reference_lines(configs: list[dict]) -> list[tuple[str, str]]:
 
 # line styles of the runs of one folder (five seeds each get their own)
 _STYLES = ("-", "--", ":", "-.", (0, (5, 1, 1, 1, 1, 1)))
+# one colour per folder, none of them the reference lines' (black, red, green, magenta, cyan)
+_FOLDER_COLOURS = ("C0", "C1", "C4", "C5", "C7", "C8")
 
 
 def _eval_scenarios(run: Path) -> int:

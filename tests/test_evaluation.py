@@ -443,6 +443,19 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
         rows = list(csv.DictReader((run / "eval.csv").open()))
         assert list(line.get_ydata()) == pytest.approx([100.0 * float(r["survival"]) for r in rows])
         assert line.get_label().endswith(run.parent.name)  # two seeds 0 from two configurations
+    # a folder's colour is none of the reference lines' (matplotlib's C2 and C3 are within 0.3 in
+    # RGB of the green and red lines; the residual-PPO figure drew its third folder in C2)
+    from matplotlib.colors import to_rgb
+
+    for folder in module._FOLDER_COLOURS:
+        for reference in "krgmc":
+            assert np.linalg.norm(np.subtract(to_rgb(folder), to_rgb(reference))) > 0.3, (folder, reference)
+    plt.close("all")
+    # a resumed leg names no exploration setting of its own (the resumed model's is what it used)
+    leg = root / "agents/seeds/ppo_residual_lqr_soft_stab_hard_24m/s0"
+    assert module.main([str(leg), "--scenarios", "1", "--out", str(out)]) == 0
+    (curve,) = [line for line in plt.gcf().axes[0].get_lines() if len(line.get_xdata()) > 2]
+    assert curve.get_label() == "PPO residual on lqr_soft_stab, resumed (seed 0)"
     plt.close("all")
     # runs validated on different numbers of scenarios: LQR and SDRE lines for each number
     counts = {str(runs[0]): 2, str(runs[1]): 3}
