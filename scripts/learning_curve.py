@@ -61,7 +61,7 @@ def main(argv=None) -> int:
         if name_folders:
             label += f", {run.parent.name}"
         ys = [scale * float(r[args.metric]) for r in rows]
-        style: dict[str, str] = {}
+        style: dict[str, str] = {"color": _FOLDER_COLOURS[i % len(_FOLDER_COLOURS)]}  # one folder: a colour per run
         if name_folders:
             k = folders.setdefault(run.parent.name, len(folders))
             j = sum(r.parent.name == run.parent.name for r in args.runs[:i])  # earlier runs of its folder
@@ -110,7 +110,8 @@ def _reference_lines(configs: list[dict]) -> list[tuple[str, str]]:
 
 # line styles of the runs of one folder (five seeds each get their own)
 _STYLES = ("-", "--", ":", "-.", (0, (5, 1, 1, 1, 1, 1)))
-# one colour per folder, none of them the reference lines' (black, red, green, magenta, cyan)
+# run colours (one per folder when the runs come from several), none of them the reference
+# lines' (black, red, green, magenta, cyan)
 _FOLDER_COLOURS = ("C0", "C1", "C4", "C5", "C7", "C8")
 
 
