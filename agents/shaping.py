@@ -106,56 +106,69 @@ class PotentialShapingVecEnv(VecEnvWrapper):
         return obs, shaped, dones, infos
 
 
-class ActionRatePenaltyVecEnv(VecEnvWrapper):
+class _ActionCostVecEnv(VecEnvWrapper):
+    """Subtracts ``coef * cost(a_t)`` from each reward, ``cost`` being a subclass's per-env cost
+    of the actions the agent sends; ``coef`` >= 0 is the hyperparameter ``name``."""
+
+    name = ""
+
+    def __init__(self, venv, coef: float):
+        if not (np.isfinite(coef) and coef >= 0.0):
+            raise ValueError(f"{self.name} = {coef!r} must be a number >= 0")
+        super().__init__(venv)
+        self.coef = float(coef)
+        self._cost = np.zeros(self.num_envs)
+
+    def cost(self, actions: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def episodes_ended(self, dones: np.ndarray) -> None:
+        """Called after each step with SB3's ``dones`` (the envs that autoreset)."""
+
+    def reset(self):
+        return self.venv.reset()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._cost = self.cost(np.asarray(actions, dtype=np.float64))
+        self.venv.step_async(actions)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self.episodes_ended(np.asarray(dones, dtype=bool))
+        return obs, rewards - (self.coef * self._cost).astype(rewards.dtype), dones, infos
+
+
+class ActionRatePenaltyVecEnv(_ActionCostVecEnv):
     """Subtracts ``coef * mean |a_t - a_(t-1)|`` over the action's channels from each reward
     (see the module docstring). ``a_(t-1)`` is 0 at an episode's first step, also after an
     autoreset (SB3's ``dones``). ``coef`` >= 0."""
 
+    name = "action_rate_penalty"
+
     def __init__(self, venv, coef: float):
-        if not (np.isfinite(coef) and coef >= 0.0):
-            raise ValueError(f"action_rate_penalty = {coef!r} must be a number >= 0")
-        super().__init__(venv)
-        self.coef = float(coef)
-        shape = (self.num_envs, *venv.action_space.shape)
-        self._prev = np.zeros(shape)
-        self._rate = np.zeros(self.num_envs)
+        super().__init__(venv, coef)
+        self._prev = np.zeros((self.num_envs, *venv.action_space.shape))
 
     def reset(self):
         self._prev[:] = 0.0
         return self.venv.reset()
 
-    def step_async(self, actions: np.ndarray) -> None:
-        a = np.asarray(actions, dtype=np.float64).reshape(self._prev.shape)
-        self._rate = np.abs(a - self._prev).reshape(self.num_envs, -1).mean(axis=1)
+    def cost(self, actions: np.ndarray) -> np.ndarray:
+        a = actions.reshape(self._prev.shape)
+        rate = np.abs(a - self._prev).reshape(self.num_envs, -1).mean(axis=1)
         self._prev = a.copy()
-        self.venv.step_async(actions)
+        return rate
 
-    def step_wait(self):
-        obs, rewards, dones, infos = self.venv.step_wait()
-        self._prev[np.asarray(dones, dtype=bool)] = 0.0  # the next action is its episode's first
-        return obs, rewards - (self.coef * self._rate).astype(rewards.dtype), dones, infos
+    def episodes_ended(self, dones: np.ndarray) -> None:
+        self._prev[dones] = 0.0  # the next action is its episode's first
 
 
-class ResidualPenaltyVecEnv(VecEnvWrapper):
+class ResidualPenaltyVecEnv(_ActionCostVecEnv):
     """Subtracts ``coef * mean |clip(a_t, -1, 1)|`` over the action's channels from each reward
     (see the module docstring). Wrap it around a :class:`agents.residual.ResidualVecEnv`, so
     that the actions it sees are the agent's corrections. ``coef`` >= 0."""
 
-    def __init__(self, venv, coef: float):
-        if not (np.isfinite(coef) and coef >= 0.0):
-            raise ValueError(f"residual_penalty = {coef!r} must be a number >= 0")
-        super().__init__(venv)
-        self.coef = float(coef)
-        self._size = np.zeros(self.num_envs)
+    name = "residual_penalty"
 
-    def reset(self):
-        return self.venv.reset()
-
-    def step_async(self, actions: np.ndarray) -> None:
-        a = np.clip(np.asarray(actions, dtype=np.float64), -1.0, 1.0)
-        self._size = np.abs(a).reshape(self.num_envs, -1).mean(axis=1)
-        self.venv.step_async(actions)
-
-    def step_wait(self):
-        obs, rewards, dones, infos = self.venv.step_wait()
-        return obs, rewards - (self.coef * self._size).astype(rewards.dtype), dones, infos
+    def cost(self, actions: np.ndarray) -> np.ndarray:
+        return np.abs(np.clip(actions, -1.0, 1.0)).reshape(self.num_envs, -1).mean(axis=1)
