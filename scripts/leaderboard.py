@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from agents.evaluate_cli import main as evaluate  # noqa: E402
+from agents.loading import run_config  # noqa: E402
 from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # noqa: E402
 
 SUITES = ("thesis", "default", "hard")
@@ -61,10 +62,7 @@ def _run_config(model: str | Path) -> dict:
     if not p.exists() and "agents" in p.parts:
         parts = p.parts
         p = ROOT.joinpath(*parts[len(parts) - 1 - parts[::-1].index("agents") :])
-    for cfg_file in (p.parent / "config.json", p.parent.parent / "config.json"):
-        if cfg_file.is_file():
-            return json.loads(cfg_file.read_text(encoding="utf-8"))
-    return {}
+    return run_config(p) or run_config(p.parent) or {}  # beside the model, or in the run above best/
 
 
 def _wall_s(cfg: dict, depth: int = 0) -> float | None:
