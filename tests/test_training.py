@@ -603,6 +603,17 @@ def test_potential_shaping_adds_a_telescoping_term_and_keeps_crashes_absorbing()
     np.testing.assert_allclose(total, [ended[0][1], ended[1][1]], rtol=1e-5, atol=1e-5)
 
 
+def _twin_steps(plain, penalised, actions):
+    """Step two twin vec envs with the same actions, asserting that their observations and dones
+    agree; yields each action batch (float32), the reward the penalised one lost, and the dones."""
+    for a in np.asarray(actions, dtype=np.float32):
+        o, r, d, _ = plain.step(a)
+        o2, r2, d2, _ = penalised.step(a)
+        np.testing.assert_array_equal(o, o2)
+        np.testing.assert_array_equal(d, d2)
+        yield a, r - r2, d
+
+
 def test_action_rate_penalty_subtracts_the_mean_action_change_from_zero_at_each_episode_start():
     """Against a twin env flown with the same random actions: each reward is the env's own
     minus c * mean_k |a_t,k - a_(t-1),k|, with a_(t-1) = 0 at the first step and again at the
@@ -620,13 +631,8 @@ def test_action_rate_penalty_subtracts_the_mean_action_change_from_zero_at_each_
     rng = np.random.default_rng(0)
     prev = np.zeros((2, 6))
     n_done = 0
-    for _ in range(25):
-        a = rng.uniform(-0.3, 0.3, (2, 6)).astype(np.float32)
-        o, r, d, _ = plain.step(a)
-        o2, r2, d2, _ = penalised.step(a)
-        np.testing.assert_array_equal(o, o2)
-        np.testing.assert_array_equal(d, d2)
-        np.testing.assert_allclose(r - r2, c * np.abs(a - prev).mean(axis=1), rtol=1e-6, atol=1e-6)
+    for a, cut, d in _twin_steps(plain, penalised, rng.uniform(-0.3, 0.3, (25, 2, 6))):
+        np.testing.assert_allclose(cut, c * np.abs(a - prev).mean(axis=1), rtol=1e-6, atol=1e-6)
         prev = np.where(d[:, None], 0.0, a)
         n_done += int(d.sum())
     assert n_done == 4  # both envs ended twice, so the reset of a_(t-1) was exercised
@@ -651,13 +657,8 @@ def test_residual_penalty_subtracts_the_mean_clipped_correction_and_leaves_the_f
     np.testing.assert_array_equal(penalised.reset(), plain.reset())
     rng = np.random.default_rng(1)
     n_done = 0
-    for _ in range(15):
-        a = rng.uniform(-1.5, 1.5, (2, 6)).astype(np.float32)
-        o, r, d, _ = plain.step(a)
-        o2, r2, d2, _ = penalised.step(a)
-        np.testing.assert_array_equal(o, o2)
-        np.testing.assert_array_equal(d, d2)
-        np.testing.assert_allclose(r - r2, c * np.abs(np.clip(a, -1, 1)).mean(axis=1), rtol=1e-6, atol=1e-6)
+    for a, cut, d in _twin_steps(plain, penalised, rng.uniform(-1.5, 1.5, (15, 2, 6))):
+        np.testing.assert_allclose(cut, c * np.abs(np.clip(a, -1, 1)).mean(axis=1), rtol=1e-6, atol=1e-6)
         n_done += int(d.sum())
     assert n_done == 2  # both envs ended once and went on
     with pytest.raises(ValueError, match="residual_penalty = -1"):
