@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,8 @@ class ValidationCallback(BaseCallback):
     with ``env_kwargs`` over each scenario's own settings, and log ``eval/score`` and
     ``eval/survival`` with ``eval/lqr_score`` beside them, so the learning curve shows where
     the agent stands against the classical reference. The best model is saved with ``save_best(folder)``;
-    ``eval.csv`` holds the curve."""
+    ``eval.csv`` holds the curve, with the wall time since training started (``wall_s``,
+    validation included) so that a time-to-agent can be read off it."""
 
     def __init__(
         self,
@@ -51,6 +53,7 @@ class ValidationCallback(BaseCallback):
         self.best = -math.inf
         self._next = self.eval_freq
         self.reference_score: float | None = None
+        self._t0 = time.monotonic()
 
     def _score(self, spec: str, factory) -> tuple[float, float]:
         res = run_suite([spec], self.suite, factory, env_overrides=self.env_kwargs)
@@ -64,6 +67,7 @@ class ValidationCallback(BaseCallback):
         # multiple of eval_freq, not at every step until the count from zero catches up (a
         # resumed 8M-step PPO run scored the same model eight times over its first 8 steps)
         self._next = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
+        self._t0 = time.monotonic()
         self.reference_score, self.reference_survival = self._score(self.reference, make_policy)
         self.evaluate()
 
@@ -92,6 +96,7 @@ class ValidationCallback(BaseCallback):
                 "survival": survival,
                 f"{self.reference}_score": self.reference_score,
                 f"{self.reference}_survival": self.reference_survival,
+                "wall_s": round(time.monotonic() - self._t0, 1),
             }
         )
         if score > self.best:

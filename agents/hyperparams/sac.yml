@@ -28,6 +28,10 @@
 # idle 2-core machine, 3 runs; 736-792 for the 1-step YAML in an earlier, faster sitting), so
 # a run takes 30-40 min with its validation scores (seed 5 took 39 min beside evaluations);
 # the five seeds took 96 min each running five at a time on the two cores.
+# - CAPS (agents/actor.py): without it the actor's mean jumps by half its range from one step
+#   to the next (the reward's smoothness term saturates, and an action-rate penalty in the reward
+#   did not change that); the temporal weight makes consecutive commands agree, the spatial one
+#   nearby states'.
 FaultAircraft-v0:
   n_envs: 8
   n_timesteps: 1200000
@@ -46,3 +50,4 @@ FaultAircraft-v0:
   sde_sample_freq: 8
   policy_kwargs: {net_arch: [64, 64], log_std_init: -3}
   n_steps: 3
+  caps: {temporal: 5.0, spatial: 2.5, sigma: 0.05}
