@@ -28,6 +28,8 @@ from baselines import RESIDUAL_BASES, PolicyError, make_policy
 
 __all__ = [
     "ALGOS",
+    "LIBS",
+    "SBX_ALGOS",
     "SEMANTIC_ENV_KEYS",
     "AgentPolicy",
     "algo_class",
@@ -38,6 +40,10 @@ __all__ = [
 ]
 
 ALGOS = ("sac", "ppo", "td3", "tqc", "a2c", "ddpg")
+# the learning libraries: Stable-Baselines3 (torch; sb3-contrib for TQC), the project's stack, and
+# SBX (JAX; ``pip install ".[sbx]"``), the same authors' faster implementation of the same API
+LIBS = ("sb3", "sbx")
+SBX_ALGOS = ("sac", "ppo", "td3", "tqc", "ddpg")  # the algorithms both libraries have
 # settings that change what an observation or action means: training and evaluation must agree
 # the error integrals in the observation are integrals of error / reward scale, so the first
 # three scales are part of what the observation means
@@ -52,11 +58,21 @@ SEMANTIC_ENV_KEYS = (
 )
 
 
-def algo_class(name: str):
-    """The SB3 (or sb3-contrib) class of an algorithm name."""
+def algo_class(name: str, lib: str = "sb3"):
+    """The class of an algorithm name: SB3's (or sb3-contrib's), or SBX's with ``lib="sbx"``."""
     name = name.lower()
     if name not in ALGOS:
         raise PolicyError(f"unknown algorithm {name!r}; choose from {', '.join(ALGOS)}")
+    if lib not in LIBS:
+        raise PolicyError(f"unknown library {lib!r}; choose from {', '.join(LIBS)}")
+    if lib == "sbx":
+        if name not in SBX_ALGOS:
+            raise PolicyError(f"SBX has no {name.upper()}; with --lib sbx choose from {', '.join(SBX_ALGOS)}")
+        try:
+            import sbx
+        except ImportError as exc:
+            raise PolicyError(f"--lib sbx needs SBX: pip install -c constraints.txt -e '.[sbx]' ({exc})") from exc
+        return getattr(sbx, name.upper())
     if name == "tqc":
         from sb3_contrib import TQC
 
@@ -88,6 +104,8 @@ def run_config(path: Path) -> dict[str, Any] | None:
     algo = doc.get("algo")
     if algo is not None and algo not in ALGOS:
         raise PolicyError(f"run config {str(cfg)!r}: algo = {algo!r}; allowed: {', '.join(ALGOS)}")
+    if doc.get("lib", "sb3") not in LIBS:
+        raise PolicyError(f"run config {str(cfg)!r}: lib = {doc['lib']!r}; allowed: {', '.join(LIBS)}")
     if not isinstance(doc.get("env_kwargs", {}), dict):
         raise PolicyError(f"run config {str(cfg)!r}: env_kwargs = {doc['env_kwargs']!r} must be a JSON object")
     if doc.get("residual") not in (None, *RESIDUAL_BASES):
@@ -177,13 +195,13 @@ class AgentPolicy:
         return (a[0] if single else a), state
 
 
-_MODELS: dict[tuple[str, float, str], Any] = {}  # (path, mtime, algo) -> model, per process
+_MODELS: dict[tuple[str, float, str, str], Any] = {}  # (path, mtime, algo, lib) -> model, per process
 
 
-def _load_model(cls, name: str, path: Path):
+def _load_model(cls, name: str, path: Path, lib: str = "sb3"):
     """Load once per process: evaluation builds a policy per episode, and reloading the
     archive each time dominated its run time. The weights never change, so neither do results."""
-    key = (str(path.resolve()), path.stat().st_mtime, name)
+    key = (str(path.resolve()), path.stat().st_mtime, name, lib)
     if key not in _MODELS:
         import torch
 
@@ -210,11 +228,14 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
     name = algo or (cfg or {}).get("algo")
     if name is None:
         raise PolicyError(f"cannot tell the algorithm of {str(path)!r}: its folder has no config.json; pass --algo")
-    cls = algo_class(name)
+    lib = (cfg or {}).get("lib", "sb3")
+    cls = algo_class(name, lib)
     try:  # a check (train.py --resume) must not touch the process's torch threads or cache
-        model = load_model(cls, path, device="cpu") if check_only else _load_model(cls, name, path)
+        model = load_model(cls, path, device="cpu") if check_only else _load_model(cls, name, path, lib)
     except Exception as exc:  # SB3 raises many types for damaged archives
-        raise PolicyError(f"model file {str(path)!r} could not be loaded as {name.upper()}: {exc}") from exc
+        raise PolicyError(
+            f"model file {str(path)!r} could not be loaded as {lib.upper()} {name.upper()}: {exc}"
+        ) from exc
     stats = None
     if cfg and cfg.get("normalize"):
         from .normalization import FILE_NAME, load_stats

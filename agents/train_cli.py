@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from baselines import RESIDUAL_BASES
 from fault_aircraft_env.suites import TASKS
 
-from .loading import ALGOS
+from .loading import ALGOS, LIBS, SBX_ALGOS
 
 __all__ = ["add_run_arguments", "build_parser", "main", "parse_env_kwargs"]
 
@@ -132,6 +132,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="training seed, in [0, 1e9) (evaluation seeds are above); default 0, or with --resume the run's own",
     )
     add_run_arguments(ap)
+    ap.add_argument(
+        "--lib",
+        choices=LIBS,
+        default=None,
+        help="sb3: Stable-Baselines3 (torch); sbx: SBX (JAX, pip install '.[sbx]'), faster, for "
+        f"{', '.join(SBX_ALGOS)}, without CAPS, critic warm-up or residual agents (default: sb3, or with "
+        "--resume the run's own)",
+    )
     ap.add_argument("--device", default="cpu", help="torch device (cpu, cuda, auto)")
     ap.add_argument(
         "--threads",
@@ -177,6 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 progress_bar=not args.no_progress and sys.stderr.isatty(),
                 argv=list(sys.argv[1:] if argv is None else argv),
                 verbose=args.verbose,
+                lib=args.lib,
             )
     except (TrainError, ValueError) as exc:
         print(f"train.py: error: {exc}", file=sys.stderr)

@@ -42,7 +42,7 @@ from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, l
 from fault_aircraft_env.task import TaskConfig
 
 from .actor import CAPS_KEYS
-from .loading import ALGOS, AgentPolicy, algo_class, load_model
+from .loading import ALGOS, LIBS, SBX_ALGOS, AgentPolicy, algo_class, load_model
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
 
@@ -311,6 +311,15 @@ def _check_seed(seed: Any) -> int:
 _RESUMED = ("env_kwargs", "residual", "residual_scale", "normalize", "task")
 
 
+def _sbx_versions(lib: str) -> dict[str, str]:
+    if lib != "sbx":
+        return {}
+    import jax
+    import sbx
+
+    return {"sbx_version": sbx.__version__, "jax_version": jax.__version__}
+
+
 def _check_resume(path: str | None, algo: str) -> tuple[Path | None, dict[str, Any]]:
     """The model file to resume and its run's config (empty if it has none)."""
     if path is None:
@@ -369,6 +378,15 @@ def pinned_threads(threads: int | None):
     if threads is None:
         yield
         return
+    if "jax" not in sys.modules:  # SBX's XLA reads its thread pool's size once, from the environment
+        import os
+
+        flags = os.environ.get("XLA_FLAGS", "")
+        if "intra_op_parallelism_threads" not in flags:
+            os.environ["XLA_FLAGS"] = (
+                f"{flags} --xla_cpu_multi_thread_eigen={'true' if threads > 1 else 'false'} "
+                f"intra_op_parallelism_threads={threads}"
+            ).strip()
     import numba
     import torch
     from threadpoolctl import threadpool_limits
@@ -451,11 +469,12 @@ def train(
     progress_bar: bool = False,
     argv: list[str] | None = None,
     verbose: int = 0,
+    lib: str | None = None,
 ) -> Path:
     """Train and return the run folder (see the module docstring).
 
-    ``seed``, ``env_kwargs``, ``residual`` and ``residual_scale`` left as None take the
-    defaults (seed 0), or the resumed run's own settings with ``resume``. Every input is
+    ``seed``, ``env_kwargs``, ``residual``, ``residual_scale`` and ``lib`` left as None take
+    the defaults (seed 0, SB3), or the resumed run's own settings with ``resume``. Every input is
     checked, and the model built, before the run folder is made: a bad request leaves
     nothing behind.
     """
@@ -481,6 +500,14 @@ def train(
     hyperparams = copy.deepcopy(hyperparams)
     hp = copy.deepcopy(load_hyperparams(algo, hyperparams))  # SB3 mutates policy_kwargs in place
     resume_path, resume_cfg = _check_resume(resume, algo)
+    run_lib = resume_cfg.get("lib", "sb3") if resume_path is not None else None
+    if lib is not None and run_lib is not None and lib != run_lib:
+        raise TrainError(f"--resume {str(resume_path)!r} is a {run_lib} run; --lib {lib} cannot continue it")
+    lib = lib or run_lib or "sb3"
+    if lib not in LIBS:
+        raise TrainError(f"--lib {lib!r}: allowed {', '.join(LIBS)}")
+    if lib == "sbx" and algo not in SBX_ALGOS:
+        raise TrainError(f"--lib sbx --algo {algo}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
     if seed is None:  # a resumed run keeps its seed unless --seed says otherwise
         seed = _check_seed(resume_cfg.get("seed", 0))
     if task is not None and task not in TASKS:
@@ -547,6 +574,15 @@ def train(
                 f"{key} = {value!r} for {algo.upper()}: it is an option of the off-policy actors "
                 f"({', '.join(sorted(_OFF_POLICY))}); leave it out"
             )
+    if lib == "sbx":  # what lives in torch code of this project has no SBX twin: refused, never dropped
+        sb3_only = [f"{k} = {v!r}" for k, v in actor_options.items() if v]
+        if residual:
+            sb3_only.append(f"--residual {residual}")
+        if sb3_only:
+            raise TrainError(
+                f"--lib sbx: {', '.join(sb3_only)} exist for SB3 models only (agents/actor.py, agents/residual.py); "
+                "use --lib sb3, or turn them off (e.g. --hyperparams caps=null critic_warmup=0)"
+            )
     policy = hp.pop("policy", "MlpPolicy")
     warnings: list[str] = []
     starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)
@@ -595,7 +631,7 @@ def train(
         else:
             vecnorm = VecNormalize(venv, **norm_kwargs)
         venv = vecnorm
-    cls = algo_class(algo)
+    cls = algo_class(algo, lib)
     if any(actor_options.values()):
         from .actor import actor_options_class
 
@@ -649,7 +685,9 @@ def train(
         "validation_suite": validation_suite,
         "command": command,
         "package_version": __version__,
+        "lib": lib,
         "sb3_version": stable_baselines3.__version__,
+        **_sbx_versions(lib),
         "torch_version": torch.__version__,
         "python": platform.python_version(),
         # the result can depend on them (floating-point sums split over threads): recorded, to rerun alike

@@ -1,65 +1,137 @@
-"""Training throughput of the off-policy agents on a CPU: ``python benchmarks/bench_train.py``.
+"""Training throughput, SB3 (torch) against SBX (JAX): ``python benchmarks/bench_train.py``.
 
-Builds SAC (and TQC) with the hyperparameters of ``agents/hyperparams/ALGO.yml``, as
-``train.py`` does, and times ``learn`` for ``--steps`` env steps after a short warm-up
-(the replay buffer filled past ``learning_starts``, the first gradient steps taken), once
-per torch thread count. Prints env-steps/s and gradient steps/s; ``python train.py
---threads N`` sets the count (default: torch's own, one per core). Quote medians of
-several runs: machines are shared.
+Builds each algorithm with the hyperparameters of ``agents/hyperparams/ALGO.yml``, as
+``train.py`` does, and times ``learn`` for ``--steps`` env steps after a warm-up (the replay
+buffer filled past ``learning_starts`` and the first gradient steps taken, or one PPO
+rollout and update; JAX's compilation falls in the warm-up). Every measurement runs in a
+fresh process with its thread counts set before torch, numba or XLA start, and the
+libraries alternate, so that both see the same machine in the same run. Prints env-steps/s
+and gradient steps/s per library, algorithm and thread count, with the SBX / SB3 ratio of
+each repeat's pair.
+
+CAPS and critic warm-up (``agents/actor.py``) exist only for SB3 models, so both libraries
+are timed without them (``caps=null``): the like-for-like cost of the algorithm itself.
+``--hyperparams`` goes on top, as in train.py.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
-from agents.training import TrainError, _make_env, _schedule, algo_class, load_hyperparams, parse_overrides
-from baselines import RESIDUAL_BASES
+ROOT = Path(__file__).resolve().parents[1]
+ON_POLICY = ("ppo", "a2c")
 
 
-def measure(
-    algo: str, threads: int, steps: int, residual: str | None, overrides: dict | None = None
-) -> tuple[float, float]:
-    import torch
+def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None, overrides: dict) -> dict:
+    """One measurement, in this process: call it in a fresh one (see ``--one``)."""
+    from agents.training import _make_env, _schedule, algo_class, load_hyperparams, pinned_threads
 
-    torch.set_num_threads(threads)
-    hp = load_hyperparams(algo, overrides)
-    n_envs = int(hp.pop("n_envs", 1))
-    env_kwargs = dict(hp.pop("env_kwargs", None) or {})
-    for key in ("n_timesteps", "normalize", "policy"):
-        hp.pop(key, None)
-    hp["learning_starts"] = 1000
-    hp = {k: _schedule(v) for k, v in hp.items()}  # rl-zoo's lin_X, as train.py reads it
-    venv = _make_env(n_envs, env_kwargs, 0, residual, 0.1)
-    model = algo_class(algo)("MlpPolicy", venv, seed=0, device="cpu", **hp)
-    model.learn(2000)  # warm-up: past learning_starts, kernels compiled, buffers touched
-    t0, g0 = time.perf_counter(), model._n_updates
-    model.learn(steps, reset_num_timesteps=False)
-    dt = time.perf_counter() - t0
-    venv.close()
-    return steps / dt, (model._n_updates - g0) / dt
+    with pinned_threads(threads):
+        hp = load_hyperparams(algo, overrides)
+        n_envs = int(hp.pop("n_envs", 1))
+        env_kwargs = dict(hp.pop("env_kwargs", None) or {})
+        for key in ("n_timesteps", "normalize", "policy", "caps", "critic_warmup", "residual_log_std"):
+            hp.pop(key, None)
+        warm = 2000
+        if algo in ON_POLICY:
+            warm = n_envs * int(hp.get("n_steps", 2048))  # one rollout and its update
+            steps = max(steps, warm)  # whole rollouts only
+        else:
+            hp["learning_starts"] = 1000
+        hp = {k: _schedule(v) for k, v in hp.items()}  # rl-zoo's lin_X, as train.py reads it
+        venv = _make_env(n_envs, env_kwargs, 0, residual, 0.1)
+        model = algo_class(algo, lib)("MlpPolicy", venv, seed=0, device="cpu", **hp)
+        model.learn(warm)
+        t0, g0 = time.perf_counter(), model._n_updates
+        model.learn(steps, reset_num_timesteps=False)
+        dt = time.perf_counter() - t0
+        venv.close()
+    return {"env_sps": steps / dt, "grad_sps": (model._n_updates - g0) / dt}
+
+
+def _one(lib: str, algo: str, threads: int, args) -> dict:
+    cmd = [sys.executable, __file__, "--one", lib, algo, str(threads), "--steps", str(args.steps)]
+    if args.residual:
+        cmd += ["--residual", args.residual]
+    if args.hyperparams:
+        cmd += ["--hyperparams", *args.hyperparams]
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    if out.returncode:
+        raise SystemExit(f"bench_train.py: {lib} {algo} failed:\n{out.stderr}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _span(xs: list[float]) -> str:
+    return f"{min(xs):.0f}-{max(xs):.0f}" if len(xs) > 1 else f"{xs[0]:.0f}"
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--algo", default="sac,tqc", help="comma-separated off-policy algorithms (default: sac,tqc)")
-    ap.add_argument("--threads", default="1,2", help="torch thread counts to compare (default: 1,2)")
+    from agents.loading import LIBS, SBX_ALGOS
+    from agents.training import TrainError, load_hyperparams, parse_overrides
+    from baselines import RESIDUAL_BASES
+
+    ap = argparse.ArgumentParser(prog="bench_train.py", description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--algo", default=",".join(SBX_ALGOS), help=f"comma-separated algorithms (default: {','.join(SBX_ALGOS)})"
+    )
+    ap.add_argument("--lib", default=",".join(LIBS), help="comma-separated libraries (default: sb3,sbx)")
+    ap.add_argument("--threads", default="1", help="thread counts to compare, e.g. 1,2 (default: 1)")
     ap.add_argument("--steps", type=int, default=6000, help="timed env steps per measurement (default: 6000)")
-    ap.add_argument("--residual", choices=RESIDUAL_BASES, help="time the residual agent on this base")
+    ap.add_argument("--repeats", type=int, default=3, help="measurements per library and algorithm (default: 3)")
+    ap.add_argument("--residual", choices=RESIDUAL_BASES, help="time the residual agent on this base (SB3 only)")
     ap.add_argument(
         "--hyperparams", nargs="*", action="extend", metavar="KEY=VALUE", help="override the YAML, as train.py does"
     )
+    ap.add_argument("--one", nargs=3, metavar=("LIB", "ALGO", "THREADS"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     try:
         overrides = parse_overrides(args.hyperparams)
-        for algo in args.algo.split(","):
+        if args.one:
+            lib, algo, threads = args.one
+            print(json.dumps(measure(lib, algo, int(threads), args.steps, args.residual, overrides)))
+            return
+        algos, libs = args.algo.split(","), args.lib.split(",")
+        threads = [int(t) for t in args.threads.split(",")]
+        for lib in libs:
+            if lib not in LIBS:
+                raise TrainError(f"--lib {lib!r}: allowed {', '.join(LIBS)}")
+        for algo in algos:
             load_hyperparams(algo, overrides)  # every key taken by every algorithm, checked before timing
-    except TrainError as exc:
+            if "sbx" in libs and algo not in SBX_ALGOS:
+                raise TrainError(f"--algo {algo!r}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
+        if args.residual and "sbx" in libs:
+            raise TrainError("--residual: residual agents exist for SB3 only; pass --lib sb3")
+        if min(threads) < 1 or args.steps < 1 or args.repeats < 1:
+            raise TrainError("--threads, --steps and --repeats must be positive integers")
+    except (TrainError, ValueError) as exc:
         ap.error(str(exc))
-    for algo in args.algo.split(","):
-        for threads in (int(t) for t in args.threads.split(",")):
-            env_sps, grad_sps = measure(algo, threads, args.steps, args.residual, overrides)
-            print(f"{algo:4s} threads {threads}: {env_sps:7.0f} env-steps/s, {grad_sps:5.0f} gradient steps/s")
+    import platform
+
+    print(f"bench_train.py: {platform.machine()}, {platform.python_version()}, {args.repeats} repeats")
+    for algo in algos:
+        for n in threads:
+            runs: dict[str, list[dict]] = {lib: [] for lib in libs}
+            for _ in range(args.repeats):
+                for lib in libs:  # alternating, so that both see the same load
+                    runs[lib].append(_one(lib, algo, n, args))
+            for lib in libs:
+                env = [r["env_sps"] for r in runs[lib]]
+                grad = [r["grad_sps"] for r in runs[lib]]
+                g = f", {_span(grad)} gradient steps/s" if algo not in ON_POLICY else ""
+                print(f"{algo:4s} {lib} threads {n}: {_span(env)} env-steps/s{g}")
+            if len(libs) == 2:
+                key = "env_sps"
+                ratios = [b[key] / a[key] for a, b in zip(runs[libs[0]], runs[libs[1]], strict=True)]
+                print(
+                    f"{algo:4s} {libs[1]}/{libs[0]} threads {n}: {min(ratios):.2f}-{max(ratios):.2f}x "
+                    f"(median {statistics.median(ratios):.2f}x)"
+                )
 
 
 if __name__ == "__main__":
