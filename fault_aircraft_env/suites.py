@@ -392,11 +392,14 @@ def _validation() -> dict[str, Any]:
 def _validation_hard() -> dict[str, Any]:
     return _drawn_hard(
         "validation_hard",
-        2,  # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
-        30,
+        # v3: 120 scenarios, so that model selection can tell seeds apart; the first 30 are v2's
+        # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
+        3,
+        120,
         779,
         VALIDATION_SEED_MIN + 5000,
-        "30 scenarios drawn as 'hard' is, with seeds of their own, scored during --task hard training.",
+        "120 scenarios drawn as 'hard' is, with seeds of their own: the first --eval-scenarios are scored "
+        "during --task hard training, all of them choose between seeds.",
     )
 
 
