@@ -31,7 +31,7 @@ def _staged(path: Path, mode: str) -> Iterator[tuple[IO[Any], str]]:
     _remove_orphans(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as fh:
+        with os.fdopen(fd, mode, encoding=None if "b" in mode else "utf-8") as fh:
             yield fh, tmp
             fh.flush()
             os.fsync(fh.fileno())

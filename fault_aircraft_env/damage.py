@@ -308,7 +308,7 @@ def main() -> int:
     print(f"{'damage':58s} {'pdot':>7s} {'qdot':>7s} {'rdot':>7s}   trim: {'dT':>5s} {'de':>6s} {'da':>6s} {'dr':>6s}")
     for spec in examples:
         d = damaged_params(params, spec)
-        xd = derivatives(tr.x, tr.u, d)
+        xd = np.asarray(derivatives(tr.x, tr.u, d))
         try:
             t2 = trim_for_failures(d, tr.condition, [], tr.u)
             v = t2.values

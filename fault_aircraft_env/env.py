@@ -265,6 +265,7 @@ class FaultAircraftEnv(gym.Env):
 
     def _record(self) -> None:
         t = self.task
+        assert self._dash is not None  # called only when rendering
         self._dash.record(
             float(t.T[0]),
             t.X[0],

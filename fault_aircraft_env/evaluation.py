@@ -36,6 +36,7 @@ Metrics per episode (errors against the pre-failure references; angles in degree
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import multiprocessing
@@ -287,8 +288,8 @@ def _run_batch(task: tuple) -> list[dict[str, Any]]:
             ACT[k] = np.clip(np.asarray(action, float), -1, 1)
             X[k + 1], POS[k + 1], ALPHA[k + 1] = info["state"], info["effectors"], info["alpha"]
             ended = alive & (terminated | truncated)
-            for i in np.flatnonzero(ended & terminated):
-                termination[i] = str(info["termination"][i])
+            for j in np.flatnonzero(ended & terminated):
+                termination[j] = str(info["termination"][j])
             length[ended] = k + 1
             alive &= ~ended
             if not alive.any():
@@ -424,11 +425,11 @@ def run_suite(
         chunks = [[j] for j in range(len(scenarios))]
     units = [(spec, chunk) for chunk in chunks for spec in policy_specs]
     if batched:
-        tasks = [
+        tasks: list[tuple[Any, ...]] = [
             (spec, [scenarios[j] for j in c], kwargs[c[0]], make_policy, [j < history_for for j in c], kernel_threads)
             for spec, c in units
         ]
-        fn = _run_batch
+        fn: Callable[[tuple[Any, ...]], Any] = _run_batch
     else:
         tasks = [(spec, scenarios[c[0]], kwargs[c[0]], make_policy, c[0] < history_for) for spec, c in units]
         fn = _run_one
@@ -524,7 +525,7 @@ def ray_each(refs: Sequence[Any], handle: Callable[[int, Callable[[], Any]], Non
     try:
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
-            handle(index[ready[0]], lambda ref=ready[0]: ray.get(ref))
+            handle(index[ready[0]], functools.partial(ray.get, ready[0]))
     except KeyboardInterrupt:
         for ref in refs:
             ray.cancel(ref, force=True)

@@ -184,7 +184,7 @@ class SurfaceJam:
         return _uniform(type=self.kind, onset_s=self.onset_s, angle_deg=angle)
 
 
-def _check_fraction(name: str, v: object, hi: float = 1.0) -> None:
+def _check_fraction(name: str, v: Any, hi: float = 1.0) -> None:
     if not (is_real(v) and 0.0 <= v <= hi):
         raise FailureError(f"{name} = {v!r}: allowed is a number in [0, {hi:g}]")
 
@@ -371,7 +371,7 @@ Failure = EngineFailure | SurfaceJam | Damage
 _DAMAGE_CLASSES = {c.kind: c for c in (EffectivenessLoss, Icing, CgShift, VerticalTailLoss, WingTipLoss)}
 
 
-def _check_time(name: str, v: object) -> None:
+def _check_time(name: str, v: Any) -> None:
     if not (is_real(v) and math.isfinite(v) and v >= 0.0):
         raise FailureError(f"{name} = {v!r}: allowed is a finite number of seconds >= 0")
 
@@ -700,7 +700,8 @@ class FailureSampler:
         choice's per-call checks (a third of a reset's sampling; equality tested)."""
         if self.probabilities is None:
             return self.types[int(rng.integers(0, len(self.types)))]
-        return self.types[int(self._cdf.searchsorted(rng.random(), side="right"))]
+        cdf = self._cdf  # type: ignore[attr-defined]  # set in __post_init__, not a field: no repr, eq or replace
+        return self.types[int(cdf.searchsorted(rng.random(), side="right"))]
 
     def _damage(self, kind: str, given: Mapping[str, float], rng: np.random.Generator | None) -> dict[str, Any]:
         """A damage spec of ``kind``: its parameters drawn from ``damage_ranges`` in a fixed

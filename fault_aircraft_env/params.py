@@ -14,6 +14,7 @@ import tomllib
 from functools import cache
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -381,7 +382,7 @@ class AircraftParams:
         vec[list(UNCERTAIN)] *= 1.0 + scatter * z
         return AircraftParams.from_packed(vec, f"{self.name} (perturbed)", self.source)
 
-    def replace(self, **changes: float) -> AircraftParams:
+    def replace(self, **changes: Any) -> AircraftParams:
         """A validated copy with some fields changed (SI units, radians)."""
         new = dataclasses.replace(self, **changes)
         _validate(new)

@@ -7,6 +7,7 @@ also shows it in a window when an interactive backend is available.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -29,7 +30,7 @@ class Dashboard:
         self.rows: list[dict[str, float]] = []
         self.onset_s: float | None = None
         self._fig = None
-        self._window = None
+        self._window: Any = None
 
     def reset(self, onset_s: float | None) -> None:
         self.rows = []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 from pathlib import Path
@@ -149,7 +150,7 @@ def plot_histories(out_dir: Path, episodes: dict[str, list[dict]], max_scenarios
         fig.suptitle(f"{rows[0]['scenario']}: {rows[0]['failure']}", fontsize=9)
         fig.tight_layout()
         path = out_dir / f"history_{rows[0]['scenario']}.png"
-        atomic_save(path, lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=90))
+        atomic_save(path, functools.partial(fig.savefig, format="png", dpi=90))
         plt.close(fig)
         paths.append(path)
     return paths

@@ -255,7 +255,11 @@ def simulate(
     status = "time_limit"
     for i in range(n + 1):
         t = i * dt
-        cmd = hold if hold is not None else np.asarray(control(t, x.copy(), y.copy()), dtype=float)
+        if hold is not None:
+            cmd = hold
+        else:
+            assert callable(control)
+            cmd = np.asarray(control(t, x.copy(), y.copy()), dtype=float)
         ts.append(t)
         xs.append(x.copy())
         us.append(act.copy())

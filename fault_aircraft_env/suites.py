@@ -179,7 +179,9 @@ def _cruise_ok(initial: dict[str, float], max_alpha_deg: float = 10.0) -> bool:
         return False
 
 
-def _rounded(spec: dict[str, Any]) -> dict[str, Any]:
+def _rounded(spec: dict[str, Any] | list[dict[str, Any]]) -> Any:
+    if isinstance(spec, list):  # a combined failure: each part rounded
+        return [_rounded(s) for s in spec]
     return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in spec.items()}
 
 
@@ -328,7 +330,7 @@ def _drawn_damage(name: str, version: int, reps: int, master_seed: int, seed0: i
     in turbulence, ``reps`` times; the last of each cell's repetitions (when reps > 2) on a
     perturbed aircraft. Each damage's parameters are drawn from ``failures.DAMAGE_RANGES``."""
     rng = np.random.default_rng(master_seed)
-    scenarios = []
+    scenarios: list[dict[str, Any]] = []
     cells = [(d, c, turb) for d in DAMAGE_TYPES for c in DAMAGE_COMPANIONS for turb in (False, True)]
     for rep in range(reps):
         for kind, comp, turb in cells:

@@ -406,8 +406,6 @@ def _pair(name: str, v: Sequence[float], lo: float = -math.inf, hi: float = math
     return a, b
 
 
-
-
 def _check_jam_travel(sampler: FailureSampler, params: AircraftParams) -> None:
     for surf, (lo, hi) in sampler.jam_range_deg.items():
         if f"{surf}_jam" not in sampler.types:
@@ -748,9 +746,9 @@ class TaskConfig:
         return FailureSampler(
             types=tuple(self.failure_types),
             probabilities=None if self.failure_probabilities is None else tuple(self.failure_probabilities),
-            onset_range_s=tuple(self.onset_range_s),
+            onset_range_s=(self.onset_range_s[0], self.onset_range_s[1]),
             engine_ramp_s=self.engine_ramp_s,
-            thrust_remaining_range=tuple(self.thrust_remaining_range),
+            thrust_remaining_range=(self.thrust_remaining_range[0], self.thrust_remaining_range[1]),
             combined_probability=float(self.combined_probability),
             **kw,
         )
@@ -861,7 +859,7 @@ class FaultTask:
         self.steps = np.zeros(n, dtype=np.int64)
         self.A = np.zeros((n, 6))  # the actions of the step being taken
         self.ACTIVE = np.ones(n, dtype=np.bool_)
-        self._kernel_call = None  # the bound kernel: built on first use (and again after unpickling)
+        self._kernel_call: Any = None  # the bound kernel: built on first use (and again after unpickling)
         self.trims: list[TrimResult | None] = [None] * n
         # the aircraft each flies: the nominal one (``params``, what controllers know) unless
         # ``model_uncertainty`` draws another per episode
@@ -943,8 +941,8 @@ class FaultTask:
             for i in idx:
                 self._spec_obj[i] = self.failure_specs[i]
                 self._reason_obj[i] = self.recoverable_reason[i]
-            for k, g in gens.items():
-                g.bit_generator.state = states[k]
+            for gid, g in gens.items():
+                g.bit_generator.state = states[gid]
             raise
 
     def reset_one(self, i: int, rng: np.random.Generator, options: Mapping[str, Any] | None = None) -> None:

@@ -8,6 +8,7 @@ the open-loop application of the post-failure trims (thesis Figures 4.1-4.8).
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import sys
 import time
@@ -132,7 +133,7 @@ def plot_chapter4(res: dict, out_dir: Path) -> list[Path]:
         fig.suptitle(title)
         fig.tight_layout()
         path = out_dir / f"thesis_ch4_{name}.png"
-        atomic_save(path, lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=110))
+        atomic_save(path, functools.partial(fig.savefig, format="png", dpi=110))
         plt.close(fig)
         paths.append(path)
     return paths

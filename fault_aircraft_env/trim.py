@@ -94,6 +94,7 @@ class FlightCondition:
     def airspeed(self) -> float:
         if self.airspeed_m_s is not None:
             return float(self.airspeed_m_s)
+        assert self.mach is not None  # one of the two is given (checked on construction)
         return float(self.mach) * isa_kernel(self.altitude_m)[3]
 
 

@@ -272,7 +272,7 @@ def run_jsbsim(params: AircraftParams, name: str, duration_s: float, workdir: Pa
     tr = trim_normal(params)
     fault = compile_failures(parse_failures(failure), params)
     tmp = tempfile.TemporaryDirectory() if workdir is None else None
-    root = Path(tmp.name if tmp else workdir)
+    root = Path(tmp.name) if tmp is not None else Path(workdir or ".")
     (root / "aircraft" / "FaultTransport").mkdir(parents=True, exist_ok=True)
     (root / "aircraft" / "FaultTransport" / "FaultTransport.xml").write_text(jsbsim_model_xml(params))
     h = float(tr.x[11])

@@ -109,7 +109,7 @@ class FaultAircraftVectorEnv(VectorEnv):
         rngs = [old_rngs[i] if s is None or not mask[i] else seeding.np_random(s)[0] for i, s in enumerate(seeds)]
         # all sub-envs or none: a failed reset leaves every sub-env (and generator) as it was
         which = np.flatnonzero(mask)
-        self.task.reset_many([(i, rngs[i], per_env[i]) for i in which], restore_rngs=old_rngs)
+        self.task.reset_many([(int(i), rngs[i], per_env[i]) for i in which], restore_rngs=old_rngs)
         self._rngs = rngs
         self._done[which] = False
         return self.task.OBS.copy(), self._infos()
