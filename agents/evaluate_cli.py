@@ -20,6 +20,7 @@ from fault_aircraft_env.atomic import atomic_write_files, atomic_write_json
 from fault_aircraft_env.evaluation import check_ray_address, run_suite, score_policy
 from fault_aircraft_env.failures import FailureError, parse_failures
 from fault_aircraft_env.params import ParamsError
+from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.report import csv_text, format_table, json_safe, plot_histories, plot_summary
 from fault_aircraft_env.suites import (
     EVAL_SEED_MIN,
@@ -301,6 +302,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "suite": suite["name"],
         "suite_version": suite["version"],
         "package_version": __version__,
+        "commit": git_commit(),
         "command": "python evaluate.py " + shlex.join(argv_list),
         "policies": {p: {**scored[p], "episodes": [_strip(r) for r in episodes[p]]} for p in specs},
         "configurations": None

@@ -211,7 +211,8 @@ def _load_model(cls, name: str, path: Path, lib: str = "sb3"):
 
 
 def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check_only: bool = False):
-    """Load a model .zip (see the module docstring).
+    """Load a model .zip (see the module docstring), or a shipped agent by name:
+    ``"zoo:NAME"`` (its configuration's chosen seed) or ``"zoo:NAME/sK"`` (``agents/zoo.py``).
 
     Raises
     ------
@@ -219,6 +220,10 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
         Missing or corrupt file, unknown algorithm, or an env whose settings disagree
         with the training env's (naming the setting).
     """
+    if isinstance(path, str) and path.startswith("zoo:"):
+        from .zoo import resolve
+
+        path = resolve(path)
     path = Path(path)
     if not path.is_file():
         raise PolicyError(f"model file {str(path)!r} does not exist")

@@ -19,6 +19,11 @@ def check_policy_spec(spec: str, algo: str | None = None) -> None:
     """Fail early with a clear message: unknown name, missing or corrupt model file."""
     if spec in POLICIES:
         return
+    if spec.startswith("zoo:"):  # a shipped agent by name (agents/zoo)
+        from .loading import load_agent
+
+        load_agent(spec, algo=algo, check_only=True)
+        return
     path = Path(spec)
     if spec.endswith(".zip") or path.suffix or "/" in spec:
         from .loading import load_agent
@@ -26,7 +31,8 @@ def check_policy_spec(spec: str, algo: str | None = None) -> None:
         load_agent(path, algo=algo, check_only=True)
         return
     raise PolicyError(
-        f"unknown policy {spec!r}; available: {', '.join(sorted(POLICIES))}, or a path to a trained SB3 model .zip"
+        f"unknown policy {spec!r}; available: {', '.join(sorted(POLICIES))}, zoo:NAME (a shipped agent), "
+        "or a path to a trained SB3 model .zip"
     )
 
 
@@ -37,4 +43,4 @@ def make_policy(spec: str, env: Any, algo: str | None = None) -> Any:
     check_policy_spec(spec, algo)
     from .loading import load_agent
 
-    return load_agent(Path(spec), algo=algo, env=env)
+    return load_agent(spec if spec.startswith("zoo:") else Path(spec), algo=algo, env=env)

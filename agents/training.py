@@ -38,6 +38,7 @@ import yaml
 from baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
+from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, load_suite
 from fault_aircraft_env.task import TaskConfig
 
@@ -685,6 +686,7 @@ def train(
         "validation_suite": validation_suite,
         "command": command,
         "package_version": __version__,
+        "commit": git_commit(),
         "lib": lib,
         "sb3_version": stable_baselines3.__version__,
         **_sbx_versions(lib),

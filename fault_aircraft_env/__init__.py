@@ -1,6 +1,7 @@
 """fault-aircraft-env: a Gymnasium benchmark for fault-tolerant flight control.
 
-Importing this package registers ``FaultAircraft-v0``::
+Importing this package registers ``FaultAircraft-v0``, and ``FaultAircraftHard-v0`` and
+``FaultAircraftDamage-v0`` (the same env with the hard and damage tasks as defaults)::
 
     import gymnasium as gym
     import fault_aircraft_env  # noqa: F401  (or gym.make("fault_aircraft_env:FaultAircraft-v0"))
@@ -33,6 +34,14 @@ if ENV_ID not in registry:
         vector_entry_point="fault_aircraft_env.vector_env:FaultAircraftVectorEnv",
         max_episode_steps=None,
     )
+for _task, _id in (("hard", "FaultAircraftHard-v0"), ("damage", "FaultAircraftDamage-v0")):
+    if _id not in registry:
+        register(
+            id=_id,
+            entry_point=f"fault_aircraft_env.registration:{_task}_env",
+            vector_entry_point=f"fault_aircraft_env.registration:{_task}_vector_env",
+            max_episode_steps=None,
+        )
 
 __all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__", "make", "make_vec"]
 

@@ -626,3 +626,27 @@ def test_torchrl_flies_the_env_single_and_batched():
         td = batched.rollout(5)
         assert td["next", "reward"].shape == (3, 5, 1)
         assert td["next", "observation"].shape == (3, 5, 28)
+
+
+@pytest.mark.parametrize("task", ["hard", "damage"])
+def test_task_ids_are_the_env_with_the_tasks_conditions(task):
+    import json
+
+    from fault_aircraft_env.env import FaultAircraftEnv
+    from fault_aircraft_env.registration import TASK_IDS
+    from fault_aircraft_env.suites import TASKS
+
+    made = gym.make(TASK_IDS[task])
+    direct = FaultAircraftEnv(**json.loads(json.dumps(TASKS[task])))
+    assert made.spec.max_episode_steps == direct.config.episode_steps == 1800
+    a, _ = made.reset(seed=7)
+    b, _ = direct.reset(seed=7)
+    for _ in range(40):
+        np.testing.assert_array_equal(a, b)
+        act = np.full(6, 0.05, dtype=np.float32)
+        a = made.step(act)[0]
+        b = direct.step(act)[0]
+    # keywords go on top of the task's, as for train.py --task
+    assert gym.make(TASK_IDS[task], episode_s=30.0).spec.max_episode_steps == 600
+    vec = gym.make_vec(TASK_IDS[task], num_envs=2)
+    assert vec.task.config == direct.config

@@ -1,0 +1,214 @@
+"""The model zoo: the trained agents the documentation reports, one folder per configuration.
+
+``agents/zoo/NAME/sK/`` holds seed K of configuration NAME as ``train.py`` wrote it
+(``model.zip``, ``config.json``, ``normalization.json``, ``eval.csv``), and
+``agents/zoo/manifest.json`` describes each configuration: env id, algorithm and library,
+task, residual base, the package version and commit it was trained on, a hash of its
+hyperparameters, the sha256 of every file, each seed's validation result, the seed chosen
+on it (``default_seed``), and its per-suite results from the leaderboard.
+
+``load_agent("zoo:NAME")`` (or ``--policy zoo:NAME``) loads the chosen seed,
+``zoo:NAME/sK`` a given one; the file's sha256 is checked against the manifest first. The
+zoo lives in the repository, not in the wheel.
+
+``python -m agents.zoo --select`` flies every seed through its task's validation suite
+(``validation``, ``validation_hard`` or ``validation_damage``: never an evaluation suite) and
+chooses the best by score; ``python -m agents.zoo --write`` rewrites the manifest from the
+folders, the stored selection and ``results/leaderboard/leaderboard.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from baselines import PolicyError
+from fault_aircraft_env.atomic import atomic_write_json
+
+__all__ = ["CONFIGS", "MANIFEST", "ZOO", "build_manifest", "load_manifest", "resolve"]
+
+ROOT = Path(__file__).resolve().parents[1]
+ZOO = ROOT / "agents" / "zoo"
+MANIFEST = ZOO / "manifest.json"
+SCHEMA = 1
+PREFIX = "zoo:"
+
+# the configurations the documentation reports: name -> what it is
+CONFIGS: dict[str, str] = {
+    "ppo": "PPO on the default task (agents/hyperparams/ppo.yml)",
+    "sac": "SAC on the default task (agents/hyperparams/sac.yml: CAPS smoothing)",
+    "tqc": "TQC on the default task (agents/hyperparams/tqc.yml)",
+    "ppo_residual_lqr_soft_stab_hard": "residual PPO on lqr_soft_stab, hard task, 16M steps (8M resumed for 8M more)",
+    "sac_residual_lqr_hard": "residual SAC on lqr, hard task, 0.3M steps",
+    "ppo_residual_lqr_soft_stab_damage": "residual PPO on lqr_soft_stab, damage task, 4M steps",
+}
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _seeds(folder: Path) -> list[Path]:
+    return sorted((p for p in folder.glob("s*") if (p / "model.zip").is_file()), key=lambda p: int(p.name[1:]))
+
+
+def _hyperparams_hash(cfg: dict[str, Any]) -> str:
+    keys = ("algo", "lib", "hyperparams", "env_kwargs", "residual", "residual_scale", "task")
+    doc = {k: cfg.get(k) for k in keys}
+    doc["lib"] = doc["lib"] or "sb3"
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def load_manifest(zoo: Path = ZOO) -> dict[str, Any]:
+    path = zoo / "manifest.json"
+    if not path.is_file():
+        raise PolicyError(
+            f"no zoo manifest at {str(path)!r}: the zoo ships with the repository (agents/zoo), not the wheel"
+        )
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    if doc.get("schema") != SCHEMA:
+        raise PolicyError(f"zoo manifest {str(path)!r}: schema {doc.get('schema')!r}; this code reads {SCHEMA}")
+    return doc
+
+
+def resolve(spec: str, zoo: Path = ZOO) -> Path:
+    """The model file of ``zoo:NAME`` (the configuration's chosen seed) or ``zoo:NAME/sK``,
+    after checking its sha256 against the manifest."""
+    name = spec[len(PREFIX) :] if spec.startswith(PREFIX) else spec
+    name, _, seed = name.partition("/")
+    configs = load_manifest(zoo)["configs"]
+    if name not in configs:
+        raise PolicyError(f"zoo:{name}: no such configuration; available: {', '.join(sorted(configs))}")
+    entry = configs[name]
+    seed = seed or entry["default_seed"]
+    if seed not in entry["seeds"]:
+        raise PolicyError(f"zoo:{name}/{seed}: no such seed; available: {', '.join(entry['seeds'])}")
+    path = zoo / name / seed / "model.zip"
+    for fname, digest in entry["seeds"][seed]["files"].items():
+        f = zoo / name / seed / fname
+        if not f.is_file() or _sha256(f) != digest:
+            raise PolicyError(f"zoo:{name}/{seed}: {str(f)!r} is missing or differs from the manifest's sha256")
+    return path
+
+
+def _selection(entry: dict[str, Any] | None) -> dict[str, Any]:
+    return {s: v["validation"] for s, v in (entry or {}).get("seeds", {}).items() if v.get("validation")}
+
+
+def build_manifest(
+    zoo: Path = ZOO,
+    configs: dict[str, str] | None = None,
+    selection: dict[str, dict[str, Any]] | None = None,
+    leaderboard: Path | None = ROOT / "results" / "leaderboard" / "leaderboard.json",
+) -> dict[str, Any]:
+    """The manifest of the folders under ``zoo`` (see the module docstring). ``selection``:
+    per configuration, per seed, ``{"suite", "score", "survival"}``; without one, the stored
+    manifest's is kept."""
+    configs = CONFIGS if configs is None else configs
+    old = load_manifest(zoo)["configs"] if (zoo / "manifest.json").is_file() else {}
+    board = json.loads(leaderboard.read_text())["rows"] if leaderboard is not None and leaderboard.is_file() else {}
+    out: dict[str, Any] = {}
+    for name, description in configs.items():
+        seeds = _seeds(zoo / name)
+        if not seeds:
+            raise PolicyError(f"zoo configuration {name!r}: no seed folder with a model.zip under {zoo / name}")
+        cfgs = {s.name: json.loads((s / "config.json").read_text()) for s in seeds}
+        first = cfgs[seeds[0].name]
+        hashes = {_hyperparams_hash(c) for c in cfgs.values()}
+        if len(hashes) > 1:
+            raise PolicyError(f"zoo configuration {name!r}: its seeds were trained with different settings")
+        chosen = (selection or {}).get(name) or _selection(old.get(name))
+        entry_seeds = {}
+        for s in seeds:
+            files = {f.name: _sha256(f) for f in sorted(s.iterdir()) if f.is_file()}
+            entry_seeds[s.name] = {
+                "seed": cfgs[s.name]["seed"],
+                "files": files,
+                "timesteps": cfgs[s.name].get("timesteps_done"),
+                "validation": chosen.get(s.name),
+            }
+        scored = {s: v for s, v in chosen.items() if s in entry_seeds}
+        default = max(scored, key=lambda s: (scored[s]["score"], scored[s]["survival"])) if scored else seeds[0].name
+        versions = sorted({c.get("package_version") for c in cfgs.values()}, key=str)
+        out[name] = {
+            "description": description,
+            "env_id": first.get("env_id"),
+            "algo": first["algo"],
+            "lib": first.get("lib", "sb3"),
+            "task": first.get("task") or "default",
+            "residual": first.get("residual"),
+            "residual_scale": first.get("residual_scale"),
+            "package_version": versions[0] if len(versions) == 1 else versions,
+            "commit": sorted({str(c.get("commit")) for c in cfgs.values()}),
+            "hyperparams_sha256": hashes.pop(),
+            "timesteps": max(int(c.get("timesteps_done") or 0) for c in cfgs.values()),
+            "default_seed": default,
+            "selected_on": next(iter(scored.values()))["suite"] if scored else None,
+            "seeds": entry_seeds,
+            "results": (board.get(name) or {}).get("suites"),
+        }
+    return {"schema": SCHEMA, "configs": out}
+
+
+def select(zoo: Path = ZOO, names: Sequence[str] | None = None, workers: str = "auto") -> dict[str, dict[str, Any]]:
+    """Fly every seed of each configuration through its task's validation suite."""
+    import tempfile
+
+    from agents import evaluate_cli
+    from fault_aircraft_env.suites import VALIDATION_SUITES
+
+    out: dict[str, dict[str, Any]] = {}
+    for name in names or CONFIGS:
+        seeds = _seeds(zoo / name)
+        task = json.loads((seeds[0] / "config.json").read_text()).get("task") or "default"
+        suite = VALIDATION_SUITES[task]
+        policy = ",".join(f"{s.name}={s / 'model.zip'}" for s in seeds)
+        with tempfile.TemporaryDirectory() as tmp:
+            out_json = Path(tmp) / "v.json"
+            argv = ["--suite", suite, "--policy", policy, "--workers", workers, "--json", str(out_json)]
+            if evaluate_cli.main([*argv, "--no-progress"]) != 0:
+                raise PolicyError(f"zoo configuration {name!r}: validation failed")
+            doc = json.loads(out_json.read_text())
+        out[name] = {}
+        for s in seeds:
+            summary = doc["policies"][s.name]["summary"]
+            out[name][s.name] = {
+                "suite": suite,
+                "score": round(float(summary["score"]), 3),
+                "survival": round(float(summary["survival_rate"]), 4),
+            }
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m agents.zoo", description="Write the model zoo's manifest.")
+    ap.add_argument("--select", nargs="*", metavar="NAME", help="validate the seeds of these (default: all) first")
+    ap.add_argument("--workers", default="auto", help="evaluation processes for --select (default: auto)")
+    args = ap.parse_args(argv)
+    try:
+        chosen = None
+        if args.select is not None:
+            for name in args.select:
+                if name not in CONFIGS:
+                    ap.error(f"--select {name!r}: allowed {', '.join(CONFIGS)}")
+            chosen = select(names=args.select or None, workers=args.workers)
+        manifest = build_manifest(selection=chosen)
+    except PolicyError as exc:
+        print(f"agents.zoo: error: {exc}")
+        return 2
+    atomic_write_json(MANIFEST, manifest)
+    for name, entry in manifest["configs"].items():
+        print(f"{name}: {len(entry['seeds'])} seeds, chosen {entry['default_seed']} on {entry['selected_on']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
