@@ -646,6 +646,15 @@ def train(
     try:  # SB3 checks some hyperparameters only here (and some types only in learn)
         if resume_path is not None:
             model = load_model(cls, resume_path, env=venv, device=device, tensorboard_log=str(run_dir / "tb"), **extra)
+            if algo in _OFF_POLICY:
+                # the replay buffer is not saved with the model: SB3 compares learning_starts with the
+                # step count, so a resumed run would take gradient steps at once on the first few
+                # transitions (a resumed SAC fell from 60 % to 0 % validation survival that way).
+                # Fill the run's own learning_starts transitions again before learning (kept apart,
+                # so that a second resume does not add the first one's offset).
+                own = int(getattr(model, "learning_starts_per_leg", model.learning_starts))
+                model.learning_starts_per_leg = own
+                model.learning_starts = model.num_timesteps + own
         else:
             model = cls(
                 policy,

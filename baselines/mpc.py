@@ -22,7 +22,7 @@ pitch authority the 1 deg/s stabilizer cannot give, and flew the validation suit
 At each decision step it solves, over ``horizon`` steps (default 10, 0.5 s),
 
     min_V  sum_k (xi_k' Q xi_k + v_k' R v_k) + xi_N' S xi_N
-    s.t.   xi_k+1 = Ad xi_k + Bd v_k,  lo - u0 <= v_k <= hi - u0,  |p_k+1 - p_k| <= rate dt,
+    s.t.   xi_k+1 = Ad xi_k + Bd v_k,  lo - u0 <= v_k <= hi - u0,  abs(p_k+1 - p_k) <= rate dt,
 
 with S the Riccati solution of the same model (``lqr``'s infinite-horizon cost-to-go), so
 that without active constraints the first move is the LQR's. The QP is condensed (the

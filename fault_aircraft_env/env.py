@@ -101,26 +101,26 @@ class FaultAircraftEnv(gym.Env):
 
     **Observation** ``Box(-10, 10, (28,), float32)``, each entry value / scale, clipped:
 
-    ====  ===========  =====================================================  ============
-    idx   name         meaning                                                scale
-    ====  ===========  =====================================================  ============
-    0     h_err        altitude - reference                                   100 m
-    1     V_err        airspeed - reference                                   10 m/s
-    2     psi_err      heading - reference, wrapped to [-pi, pi)              0.5 rad
-    3-4   phi, theta   bank, pitch                                            0.5 rad
-    5-6   alpha, beta  angle of attack, sideslip                              0.1 rad
-    7-9   p, q, r      body rates                                             0.5 rad/s
-    10    h_dot        climb rate                                             20 m/s
-    11    altitude     h - 4000 m (air data)                                  1000 m
-    12    airspeed     V - 160 m/s (air data)                                 40 m/s
-    13-15 int_*        integrals of the three scaled tracking errors (h, V,   / 10 s
-                       psi, each error over its reward scale), held in +-10
-    16-21 pos_*        effector positions, -1..1 over travel                  travel
-    22-27 fdi_*        fault-detection signal per effector (dT1 .. ih): 1     flag
-                       once the failure is detected, after ``detection``
-                       "delayed" (onset + ``detection_delay_s`` = 0.5 s),
-                       "instant" or "none" (never)
-    ====  ===========  =====================================================  ============
+    =====  ===========  =====================================================  ============
+    idx    name         meaning                                                scale
+    =====  ===========  =====================================================  ============
+    0      h_err        altitude - reference                                   100 m
+    1      V_err        airspeed - reference                                   10 m/s
+    2      psi_err      heading - reference, wrapped to [-pi, pi)              0.5 rad
+    3-4    phi, theta   bank, pitch                                            0.5 rad
+    5-6    alpha, beta  angle of attack, sideslip                              0.1 rad
+    7-9    p, q, r      body rates                                             0.5 rad/s
+    10     h_dot        climb rate                                             20 m/s
+    11     altitude     h - 4000 m (air data)                                  1000 m
+    12     airspeed     V - 160 m/s (air data)                                 40 m/s
+    13-15  int_*        integrals of the three scaled tracking errors (h, V,   / 10 s
+                        psi, each error over its reward scale), held in +-10
+    16-21  pos_*        effector positions, -1..1 over travel                  travel
+    22-27  fdi_*        fault-detection signal per effector (dT1 .. ih): 1     flag
+                        once the failure is detected, after ``detection``
+                        "delayed" (onset + ``detection_delay_s`` = 0.5 s),
+                        "instant" or "none" (never)
+    =====  ===========  =====================================================  ============
 
     Sensor noise (std ``sensor_noise``) and a per-episode bias (std ``sensor_bias``), in
     these scaled units, apply to entries 0-21; the detection flags are exact. The
@@ -137,7 +137,7 @@ class FaultAircraftEnv(gym.Env):
     heading     0.2        10 deg  psi - psi_ref
     bank        0.1        10 deg  phi
     sideslip    0.1        2 deg   beta
-    smoothness  0.1        0.05    mean |a_t - a_(t-1)| over channels
+    smoothness  0.1        0.05    mean abs(a_t - a_(t-1)) over channels
     ==========  =========  ======  =====================================
 
     On termination the step reward is ``-crash_penalty`` (default: the episode length in
@@ -147,7 +147,7 @@ class FaultAircraftEnv(gym.Env):
 
     **Termination** (``info["termination"]``): "ground_impact" (h <= 0), "stall"
     (alpha > 14 deg or < -10 deg), "overspeed" (V > 250 m/s), "underspeed" (V < 60 m/s),
-    "load_factor" (nz outside [-1, 2.5]), "attitude" (|phi| > 60 deg or |theta| > 45 deg),
+    "load_factor" (nz outside [-1, 2.5]), "attitude" (abs(phi) > 60 deg or abs(theta) > 45 deg),
     "altitude_loss" (more than ``max_altitude_loss_m`` = 1000 m below the reference;
     None disables it) and "nonfinite" (the state blew up). ``envelope_limits=False``
     keeps only ground impact, altitude loss and blow-ups (the thesis runs fly to the

@@ -24,13 +24,13 @@ Metrics per episode (errors against the pre-failure references; angles in degree
 - ``control_effort``: the integral of the squared normalised action (sum over channels, s);
 - ``surface_travel_deg`` (elevator + aileron + rudder + stabilizer) and
   ``throttle_travel`` (both engines): total actuator travel;
-- ``action_rate``: the mean change of the command per step, mean_t,k |a_t,k - a_(t-1),k|
+- ``action_rate``: the mean change of the command per step, ``mean_t,k |a_t,k - a_(t-1),k|``
   over the six channels (clipped to [-1, 1]) and the steps after the first: the error of the
   reward's smoothness term before it saturates at 0.05. A smooth controller stays near 0;
   one that flips a channel end to end every step scores 2/6 per channel;
-- ``time_to_recover_s``: time after onset from which all of |h err| <= 20 m,
-  |V err| <= 2 m/s, |heading err| <= 2 deg, |bank| <= 5 deg, |sideslip| <= 2 deg hold to the
-  end (NaN if never, or if the episode crashed);
+- ``time_to_recover_s``: time after onset from which all of ``|h err| <= 20 m``,
+  ``|V err| <= 2 m/s``, ``|heading err| <= 2 deg``, ``|bank| <= 5 deg``, ``|sideslip| <= 2 deg`` hold
+  to the end (NaN if never, or if the episode crashed);
 - ``peak_sideslip_deg``, ``peak_bank_deg``, ``peak_nz``, ``min_nz``.
 """
 

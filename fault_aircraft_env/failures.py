@@ -271,7 +271,7 @@ class CgShift:
 
     Parameters
     ----------
-    dx_m, dy_m : shift, m, with |dx| <= 2 m and |dy| <= 1 m (``CG_SHIFT_MAX_M``).
+    dx_m, dy_m : shift, m, with ``|dx| <= 2`` m and ``|dy| <= 1`` m (``CG_SHIFT_MAX_M``).
     onset_s : time the shift starts, s.
     growth_s : time it takes, s (0 is a step).
     """

@@ -37,18 +37,25 @@ __all__ = ["FaultAircraftVectorEnv"]
 class FaultAircraftVectorEnv(VectorEnv):
     """N copies of ``FaultAircraftEnv`` in one batch (see its docstring for the task).
 
-    Parameters
-    ----------
-    num_envs : number of aircraft.
-    max_episode_steps : time limit in decision steps; the episode ends at the sooner of it and
-        ``episode_s`` x ``control_hz`` (the default), as a single env inside a TimeLimit does.
-        ``gym.make_vec`` passes the registered 1200 steps: for episodes longer than 60 s set
-        ``episode_s`` and use ``fault_aircraft_env.make_vec`` (or pass a ``max_episode_steps``
-        at least as long).
-    **config : the ``FaultAircraftEnv`` constructor arguments.
-
     ``reset(options=...)`` takes the single env's options, applied to every sub-env, or
     ``{"envs": [options_0, ..., options_{N-1}]}`` for one scenario per sub-env.
+
+    Parameters
+    ----------
+    num_envs : int
+        Number of aircraft.
+    max_episode_steps : int or None
+        Time limit in decision steps; the episode ends at the sooner of it and
+        ``episode_s`` x ``control_hz`` (the default), as a single env inside a TimeLimit does.
+        The registered ids set none, so ``gym.make_vec`` runs the episode ``episode_s`` asks for.
+    render_mode : None
+        The batched env does not render.
+    autoreset_mode : AutoresetMode or str
+        Gymnasium's ``NEXT_STEP`` (default), ``SAME_STEP`` or ``DISABLED``.
+    info_mode : {"full", "flat"}
+        "flat": numeric, stackable info for batched clients.
+    **config
+        The ``FaultAircraftEnv`` constructor arguments (``TaskConfig``'s fields).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}

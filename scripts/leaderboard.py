@@ -1,31 +1,41 @@
-"""The README's leaderboard, regenerated: ``python scripts/leaderboard.py --readme README.md``.
+"""The leaderboard: ``python scripts/leaderboard.py --readme README.md``.
 
-Scores every entry on the thesis, default, hard and damage suites with ``evaluate.py`` (the same
-code path, seeds and metrics), and writes ``OUT/leaderboard.json``, ``OUT/leaderboard.md``
-and ``OUT/leaderboard.png`` (default OUT: ``results/leaderboard``). With ``--readme`` the
-table also replaces the block between the ``<!-- leaderboard:start -->`` and
-``<!-- leaderboard:end -->`` markers of that file, and the figure goes to its
-``docs/figures/leaderboard.png``. Every file is written atomically.
+Flies every entry through the thesis, default, hard and damage suites with ``evaluate.py``
+(the same code path, seeds and metrics) and writes, atomically:
 
-Entries: the classical policies; every configuration in ``agents/seeds/NAME/`` (one run per
-seed, scored as one group: rliable's IQM and mean over runs and scenarios, with
-stratified-bootstrap 95 % intervals), and each ``--group NAME=GLOB`` likewise; every agent in
-``agents/pretrained`` whose configuration has no seeds folder (one trained run: its interval
-is over scenarios only). Where seeds exist, ``agents/pretrained/NAME`` is the best of them,
-shipped for use; ranking it by itself would flatter it, so its row is the group's. The cost to train is read from each
-run's config.json (env steps and wall time, as ``train.py`` records them).
+- ``OUT/leaderboard.json`` (every figure) and ``OUT/leaderboard.md`` (the full table; default
+  OUT: ``docs/generated``, which the docs' Results page shows);
+- ``docs/figures/leaderboard.png`` (interval estimates) and ``docs/figures/profiles_SUITE.png``
+  (rliable's performance profiles);
+- with ``--readme``, the short table (one row per method family) between the file's
+  ``<!-- leaderboard:start -->`` and ``<!-- leaderboard:end -->`` lines.
+
+Entries: the classical policies, each one run; every configuration of the model zoo
+(``agents/zoo/manifest.json``) over all its seeds; and each ``--group NAME=GLOB``. Every row
+gets the same statistics: rliable's stratified bootstrap over runs and scenarios (a
+classical policy is a group of one run), 95 % intervals. Per suite:
+
+- survival (the thesis suite as k/6 survived);
+- the normalized score ``100 (mean - none) / (lqr - none)`` of the mean step-reward score
+  (the D4RL habit: ``none`` is 0, ``lqr`` is 100, above 100 beats LQR), with its interval;
+- the probability of improvement over ``lqr`` (P(score > LQR's) on a scenario, ties half).
+
+The cost to train is the env steps each run took (``config.json``) and the package version
+it was trained on. Rows are sorted by the hard suite's normalized score.
 """
 
 from __future__ import annotations
 
 import argparse
 import glob
+import io
 import json
 import math
 import os
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -36,7 +46,9 @@ from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # n
 
 SUITES = ("thesis", "default", "hard", "damage")
 CLASSICAL = ("none", "trim", "lqr", "lqr_soft_stab", "sdre", "indi", "mpc")
+README_CLASSICAL = ("none", "trim", "lqr", "indi", "mpc")  # the short table's; the docs' has all
 START, END = "<!-- leaderboard:start -->", "<!-- leaderboard:end -->"
+REFERENCE = "lqr"
 
 
 def _in_repo(path: str) -> str:
@@ -44,67 +56,37 @@ def _in_repo(path: str) -> str:
     return path if os.path.isabs(path) else str(ROOT / path)
 
 
-def _pretrained() -> dict[str, str]:
-    return {p.parent.name: str(p.relative_to(ROOT)) for p in sorted((ROOT / "agents/pretrained").glob("*/model.zip"))}
-
-
-def _seed_groups() -> dict[str, str]:
-    """``{NAME: glob}`` for each ``agents/seeds/NAME/`` that holds runs (``*/model.zip``)."""
-    out = {}
-    for d in sorted((ROOT / "agents/seeds").glob("*/")):
-        pattern = str((d / "*" / "model.zip").relative_to(ROOT))
-        if glob.glob(str(ROOT / pattern)):
-            out[d.name] = pattern
-    return out
+def _zoo_groups() -> dict[str, str]:
+    """``{NAME: glob}`` for each configuration of the zoo's manifest."""
+    manifest = ROOT / "agents" / "zoo" / "manifest.json"
+    if not manifest.is_file():
+        return {}
+    names = json.loads(manifest.read_text())["configs"]
+    return {name: f"agents/zoo/{name}/s*/model.zip" for name in names}
 
 
 def _run_config(model: str | Path) -> dict:
-    """The config.json of the run that saved ``model`` (``RUN/model.zip`` or ``RUN/best/model.zip``).
-    A path recorded on another machine (``resumed_from``) is looked up again in this repository
-    from its ``agents/`` part."""
+    """The config.json of the run that saved ``model`` (``RUN/model.zip`` or ``RUN/best/model.zip``)."""
     p = Path(model)
     if not p.is_absolute():
         p = ROOT / p
-    if not p.exists() and "agents" in p.parts:
-        parts = p.parts
-        p = ROOT.joinpath(*parts[len(parts) - 1 - parts[::-1].index("agents") :])
-    return run_config(p) or run_config(p.parent) or {}  # beside the model, or in the run above best/
+    return run_config(p) or run_config(p.parent) or {}
 
 
-def _wall_s(cfg: dict, depth: int = 0) -> float | None:
-    """A run's whole cost to train: a resumed run's includes its earlier legs' (``train.py``
-    records the sum as ``train_wall_total_s``; for runs made before it did, the ``resumed_from``
-    chain is followed). None if any leg's is unknown."""
-    if cfg.get("train_wall_total_s") is not None:
-        return cfg["train_wall_total_s"]
-    own = cfg.get("train_wall_s")
-    if own is None or not cfg.get("resumed_from"):
-        return own
-    earlier = _wall_s(_run_config(cfg["resumed_from"]), depth + 1) if depth < 100 else None
-    return None if earlier is None else own + earlier
+def _cost(model_paths: list[str]) -> dict[str, Any]:
+    """Env steps per run and the package versions the runs were trained on."""
+    cfgs = [_run_config(m) for m in model_paths]
+    steps = [c.get("timesteps_done") for c in cfgs]
+    mean_steps = None if not steps or None in steps else sum(steps) / len(steps)
+    versions = sorted({str(c.get("package_version", "?")) for c in cfgs})
+    return {"env_steps": mean_steps, "runs": len(cfgs), "package_version": ", ".join(versions)}
 
 
-def _cost(model_paths: list[str]) -> str:
-    steps, walls = [], []
-    for m in model_paths:
-        cfg = _run_config(m)
-        steps.append(cfg.get("timesteps_done"))
-        walls.append(_wall_s(cfg))
-    if not steps or None in steps:
-        return "-"
-    per_run = f"{sum(steps) / len(steps) / 1e6:.2g}M steps"
-    if None not in walls:
-        per_run += f", {sum(walls) / len(walls) / 60:.0f} min"
-    return per_run + (f" per run, {len(steps)} runs" if len(steps) > 1 else "")
-
-
-def _score_suite(suite: str, entries: dict[str, str], workers: str, reps: int, episodes: int | None) -> dict:
+def _score_suite(suite: str, entries: dict[str, str], workers: str, episodes: int | None) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "results.json"
         argv = ["--suite", suite, "--policy", ",".join(entries.values()), "--json", str(out), "--no-progress"]
-        # no probability of improvement: the table does not show it, and its bootstrap (a
-        # Mann-Whitney test per scenario, replicate and pair) took most of the leaderboard's time
-        argv += ["--workers", workers, "--bootstrap-reps", str(reps), "--baseline", ""]
+        argv += ["--workers", workers, "--baseline", ""]  # the statistics are this script's, below
         if episodes is not None:
             argv += ["--episodes", str(episodes)]
         code = evaluate(argv)
@@ -113,32 +95,101 @@ def _score_suite(suite: str, entries: dict[str, str], workers: str, reps: int, e
         return json.loads(out.read_text(encoding="utf-8"))
 
 
-def _cell(res: dict, spec: str, group: bool) -> dict:
-    if group:
-        c = res["configurations"][spec.split("=", 1)[0]]
-        runs = [res["policies"][m]["summary"] for m in c["members"]]
-        n = sum(r["episodes"] for r in runs)
-        k = sum(r["survival_rate"] * r["episodes"] for r in runs)
-        rate = sum(r["action_rate"]["mean"] * r["episodes"] for r in runs)
-        # the mean leads, as in the single runs' cells, so that the column compares like with
-        # like (an IQM drops each configuration's worst quarter); the IQM follows
-        return {
-            "survival": k / n,
-            "score": c["mean"],
-            "ci": c["mean_ci95"],
-            "stat": "mean",
-            "iqm": c["iqm"],
-            "iqm_ci": c["iqm_ci95"],
-            "action_rate": rate / n,
-        }
-    s = res["policies"][spec]["summary"]
-    return {
-        "survival": s["survival_rate"],
-        "score": s["score"],
-        "ci": s["score_ci95"],
-        "stat": "mean",
-        "action_rate": s["action_rate"]["mean"],
+def _members(res: dict, name: str, spec: str) -> list[str]:
+    if "=" in spec:
+        return res["configurations"][name]["members"]
+    return [spec]
+
+
+def suite_cells(
+    res: dict, entries: dict[str, str], reps: int, matrices_out: dict | None = None
+) -> dict[str, dict[str, Any]]:
+    """Every entry's figures on one suite: the same statistics for every row. ``matrices_out``
+    receives the (runs x scenarios) score matrices."""
+    import numpy as np
+
+    from agents.statistics import configuration_statistics, probability_of_improvement, score_matrix
+
+    episodes = {
+        name: [res["policies"][m]["episodes"] for m in _members(res, name, spec)] for name, spec in entries.items()
     }
+    matrices = {name: score_matrix(runs) for name, runs in episodes.items()}
+    if matrices_out is not None:
+        matrices_out.update(matrices)
+    stats = configuration_statistics(matrices, baseline=None, reps=reps)
+    lo_ref, hi_ref = stats["none"]["mean"], stats[REFERENCE]["mean"]
+    span = hi_ref - lo_ref
+
+    def norm(x: float | None) -> float | None:
+        if x is None or not math.isfinite(x) or abs(span) < 1e-9:
+            return None
+        return 100.0 * (x - lo_ref) / span
+
+    out = {}
+    for name, runs in episodes.items():
+        rows = [r for run in runs for r in run]
+        survived = sum(bool(r["survived"]) for r in rows)
+        s = stats[name]
+        lo, hi = s["mean_ci95"]
+        out[name] = {
+            "survival": survived / len(rows),
+            "survived": survived / len(runs),  # per run, for the thesis' k/6
+            "scenarios": len(runs[0]),
+            "score": s["mean"],
+            "score_ci95": [lo, hi],
+            "normalized": norm(s["mean"]),
+            "normalized_ci95": [norm(lo), norm(hi)],
+            "iqm": s["iqm"],
+            "p_improvement_over_lqr": None
+            if name == REFERENCE
+            else probability_of_improvement(matrices[name], matrices[REFERENCE]),
+            "action_rate": float(np.mean([r["action_rate"] for r in rows])),
+        }
+    return out
+
+
+def build(
+    groups: dict[str, str],
+    workers: str,
+    reps: int,
+    suites=SUITES,
+    episodes: int | None = None,
+    matrices: dict[str, dict] | None = None,
+) -> dict:
+    groups = _zoo_groups() | groups
+    entries = {name: name for name in CLASSICAL} | {name: f"{name}={_in_repo(g)}" for name, g in groups.items()}
+    rows: dict[str, dict[str, Any]] = {name: {"suites": {}} for name in entries}
+    for name in CLASSICAL:
+        rows[name]["cost"] = None
+    for name, g in groups.items():
+        rows[name]["cost"] = _cost(sorted(glob.glob(_in_repo(g))))
+        rows[name]["config"] = _config_facts(sorted(glob.glob(_in_repo(g))))
+    commands, versions = {}, {}
+    for suite in suites:
+        res = _score_suite(suite, entries, workers, episodes)
+        commands[suite] = res["command"]
+        versions[suite] = res["suite_version"]
+        held: dict = {}
+        for name, cell in suite_cells(res, entries, reps, held).items():
+            rows[name]["suites"][suite] = cell
+        if matrices is not None:
+            matrices[suite] = held
+    key = "hard" if "hard" in suites else suites[0]
+    order = sorted(rows, key=lambda n: -(rows[n]["suites"][key]["normalized"] or -math.inf))
+    return {
+        "rows": {n: rows[n] for n in order},
+        "groups": groups,
+        "suites": list(suites),
+        "commands": commands,
+        "suite_versions": versions,
+        "reference": REFERENCE,
+        "bootstrap_reps": reps,
+    }
+
+
+def _config_facts(models: list[str]) -> dict[str, Any]:
+    cfg = _run_config(models[0]) if models else {}
+    return {"algo": cfg.get("algo"), "residual": cfg.get("residual"), "task": cfg.get("task") or "default"}
 
 
 def _survival(rate: float) -> str:
@@ -150,92 +201,109 @@ def _survival(rate: float) -> str:
 
 
 def _interval(ci) -> str:
-    """`` [lo, hi]``, or nothing where there is no interval (one episode has none)."""
     lo, hi = ci
     if lo is None or hi is None or not (math.isfinite(lo) and math.isfinite(hi)):
         return ""
-    return f" [{lo:.1f}, {hi:.1f}]"
+    return f" [{lo:.0f}, {hi:.0f}]"
 
 
-def _fmt(c: dict) -> str:
-    text = f"{_survival(c['survival'])}, {c['score']:.1f}{_interval(c['ci'])}"
-    if "iqm" in c:
-        text += f"; IQM {c['iqm']:.1f}{_interval(c['iqm_ci'])}"
-    return text
+def _suite_cell(suite: str, c: dict[str, Any]) -> str:
+    if suite == "thesis":
+        k = c["survived"]
+        return f"{k:.0f}/{c['scenarios']}" if float(k).is_integer() else f"{k:.1f}/{c['scenarios']}"
+    norm = "-" if c["normalized"] is None else f"{c['normalized']:.0f}{_interval(c['normalized_ci95'])}"
+    return f"{_survival(c['survival'])}, {norm}"
 
 
-def build(groups: dict[str, str], workers: str, reps: int, suites=SUITES, episodes: int | None = None) -> dict:
-    groups = _seed_groups() | groups
-    agents = {name: path for name, path in _pretrained().items() if name not in groups}
-    # the repository's paths are flown as absolute ones, so that the script works from any folder
-    entries = {name: name for name in CLASSICAL} | {name: _in_repo(p) for name, p in agents.items()}
-    entries |= {name: f"{name}={_in_repo(g)}" for name, g in groups.items()}
-    rows = {name: {"cost": "-" if name in CLASSICAL else "", "suites": {}} for name in entries}
-    for name, path in agents.items():
-        rows[name]["cost"] = _cost([_in_repo(path)])
-    for name, g in groups.items():
-        rows[name]["cost"] = _cost(sorted(glob.glob(_in_repo(g))))
-    commands, versions = {}, {}
-    for suite in suites:
-        res = _score_suite(suite, entries, workers, reps, episodes)
-        commands[suite] = res["command"]
-        versions[suite] = res["suite_version"]
-        for name, spec in entries.items():
-            rows[name]["suites"][suite] = _cell(res, spec, name in groups)
-    return {"rows": rows, "groups": groups, "suites": list(suites), "commands": commands, "suite_versions": versions}
+def _poi(c: dict[str, Any]) -> str:
+    p = c.get("p_improvement_over_lqr")
+    return "-" if p is None else f"{p:.2f}"
 
 
-def table(board: dict) -> str:
-    suites = board["suites"]
-    rate_suite = "default" if "default" in suites else suites[0]  # the chatter column: one suite is enough
-    head = "| policy | cost to train | " + " | ".join(f"{s} suite: survival, score [95 % CI]" for s in suites)
-    head += f" | command change per step, {rate_suite} suite |"
-    lines = [head, "|" + "---|" * (3 + len(suites))]
+def _steps(row: dict[str, Any]) -> str:
+    cost = row.get("cost")
+    if not cost or cost["env_steps"] is None:
+        return "-"
+    return f"{cost['env_steps'] / 1e6:.2g}M x {cost['runs']}"
+
+
+def readme_rows(board: dict) -> list[str]:
+    """One row per method family: the short table's classical policies, every plain learned
+    configuration, and each algorithm's best residual configuration on the hard suite."""
+    key = "hard" if "hard" in board["suites"] else board["suites"][0]
+    names = [n for n in board["rows"] if n in README_CLASSICAL]
+    best: dict[str, str] = {}
     for name, row in board["rows"].items():
-        cells = [_fmt(row["suites"][s]) for s in suites]
-        rate = row["suites"][rate_suite].get("action_rate")  # absent from leaderboards before the metric
-        cells.append("-" if rate is None else f"{rate:.3f}")
-        kind = "seeds, mean and IQM" if name in board["groups"] else "one run"
-        label = f"`{name}`" if name in CLASSICAL else f"`{name}` ({kind})"
-        lines.append(f"| {label} | {row['cost']} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+        facts = row.get("config")
+        if not facts:
+            continue
+        if not facts["residual"]:
+            names.append(name)
+            continue
+        algo = facts["algo"]
+        score = row["suites"][key]["normalized"] or -math.inf
+        if algo not in best or score > (board["rows"][best[algo]]["suites"][key]["normalized"] or -math.inf):
+            best[algo] = name
+    names += best.values()
+    return [n for n in board["rows"] if n in names]  # in the board's order (by the hard suite)
+
+
+def table(board: dict, names: list[str] | None = None) -> str:
+    suites = board["suites"]
+    names = list(board["rows"]) if names is None else names
+    head = ["policy"]
+    for s in suites:
+        head.append("thesis: survived" if s == "thesis" else f"{s}: survival, normalized score")
+    head += [f"{s}: P(better than LQR)" for s in suites if s in ("hard", "damage")]
+    rate_suite = "default" if "default" in suites else suites[0]
+    head += ["env steps x runs", "trained on", f"`|da|`, {rate_suite}"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name in names:
+        row = board["rows"][name]
+        cells = [f"`{name}`"] + [_suite_cell(s, row["suites"][s]) for s in suites]
+        cells += [_poi(row["suites"][s]) for s in suites if s in ("hard", "damage")]
+        cost = row.get("cost")
+        cells += [_steps(row), cost["package_version"] if cost else "-"]
+        cells.append(f"{row['suites'][rate_suite]['action_rate']:.3f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    foot = (
+        "\nSurvival, then the normalized score `100 (mean - none) / (lqr - none)` of the mean score "
+        "(100 x mean step reward, crashes 0) with its 95 % stratified-bootstrap interval over runs and "
+        f"scenarios ({board.get('bootstrap_reps', 2000)} replicates; a classical policy is one run). "
+        "P(better than LQR): the probability that the policy scores above LQR on a scenario. "
+        "`|da|`: mean command change per step and channel. Suite versions: "
+        + ", ".join(f"{s} v{v}" for s, v in board["suite_versions"].items())
+        + ".\n"
+    )
+    return "\n".join(lines) + "\n" + foot
 
 
 def figure(board: dict) -> bytes:
-    import io
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """Interval estimates of the normalized score, one panel per suite."""
+    import matplotlib.figure
     import numpy as np
 
-    names, suites = list(board["rows"]), board["suites"]
-    fig, axes = plt.subplots(1, len(suites), figsize=(4.2 * len(suites), 0.45 * len(names) + 1.5), sharey=True)
-    axes = np.atleast_1d(axes)
+    names, suites = list(board["rows"]), [s for s in board["suites"] if s != "thesis"] or board["suites"]
+    fig = matplotlib.figure.Figure(figsize=(4.2 * len(suites), 0.42 * len(names) + 1.5))
+    axes = fig.subplots(1, len(suites), sharey=True, squeeze=False)[0]
     y = np.arange(len(names))
     for ax, suite in zip(axes, suites, strict=True):
         cells = [board["rows"][n]["suites"][suite] for n in names]
-        score = np.array([c["score"] for c in cells])
-        # a cell with no interval (a single episode) draws no error bar
-        lo = np.array([np.nan if c["ci"][0] is None else c["ci"][0] for c in cells], dtype=float)
-        hi = np.array([np.nan if c["ci"][1] is None else c["ci"][1] for c in cells], dtype=float)
-        err = np.nan_to_num(np.vstack([score - lo, hi - score]))
-        ax.barh(y, score, xerr=err, color=["0.6" if n in CLASSICAL else "tab:blue" for n in names], capsize=3)
-        for k, c in enumerate(cells):  # inside a long bar, else beside the interval's end
-            end = float(np.nanmax([c["score"], np.nan if c["ci"][1] is None else c["ci"][1]]))
-            inside = end > 75.0
-            x, colour = (1.0, "white") if inside else (min(end, 100.0) + 1.5, "black")
-            ax.text(x, k, f"{_survival(c['survival'])} survive", va="center", fontsize=7, color=colour)
-        ax.set_xlim(0, 100)
+        val = np.array([np.nan if c["normalized"] is None else c["normalized"] for c in cells], dtype=float)
+        lo = np.array([np.nan if c["normalized_ci95"][0] is None else c["normalized_ci95"][0] for c in cells])
+        hi = np.array([np.nan if c["normalized_ci95"][1] is None else c["normalized_ci95"][1] for c in cells])
+        err = np.nan_to_num(np.vstack([val - lo, hi - val]))
+        colours = ["0.6" if n in CLASSICAL else "tab:blue" for n in names]
+        for k, colour in enumerate(colours):
+            ax.errorbar(np.nan_to_num(val[k]), y[k], xerr=err[:, k : k + 1], fmt="o", color=colour, capsize=3)
+        ax.axvline(100.0, color="0.8", lw=1, zorder=0)
         ax.set_title(f"{suite} suite")
-        ax.set_xlabel("score (100 x mean step reward, crashes 0)")
+        ax.set_xlabel("normalized score (none 0, LQR 100)")
     axes[0].set_yticks(y, names)
     axes[0].invert_yaxis()
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
     return buf.getvalue()
 
 
@@ -247,16 +315,14 @@ def replace_block(text: str, md: str, start: str = START, end: str = END) -> str
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "results/leaderboard", help="folder for the three files")
+    ap = argparse.ArgumentParser(prog="leaderboard.py", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "docs/generated", help="folder for the JSON and the full table")
     ap.add_argument("--readme", type=Path, default=None, help="rewrite the leaderboard block of this README")
     ap.add_argument("--group", action="append", default=[], metavar="NAME=GLOB", help="a multi-seed configuration")
     ap.add_argument("--workers", default="auto", help="evaluate.py --workers (default: auto)")
-    ap.add_argument("--bootstrap-reps", type=int, default=2000, help="rliable bootstrap replicates for groups")
+    ap.add_argument("--bootstrap-reps", type=int, default=2000, help="bootstrap replicates (default: 2000)")
     ap.add_argument("--suites", default=",".join(SUITES), help=f"comma-separated (default: {','.join(SUITES)})")
-    ap.add_argument(
-        "--episodes", type=int, default=None, help="only the first N scenarios of each suite (a quick look)"
-    )
+    ap.add_argument("--episodes", type=int, default=None, help="only the first N scenarios of each suite")
     args = ap.parse_args(argv)
     groups = {}
     for g in args.group:
@@ -272,36 +338,40 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--suites {args.suites!r}: unknown {bad}; allowed {', '.join(SUITES)}")
     if args.episodes is not None and args.episodes < 1:
         ap.error(f"--episodes {args.episodes}: allowed is an integer >= 1")
+    if args.bootstrap_reps < 1:
+        ap.error(f"--bootstrap-reps {args.bootstrap_reps}: allowed is an integer >= 1")
     if args.readme is not None and (args.episodes is not None or suites != SUITES):
         ap.error("--readme takes the full leaderboard: every suite, every scenario (no --suites or --episodes)")
-    readme_text = None
     if args.readme is not None:
         if not args.readme.is_file():
             ap.error(f"--readme {args.readme}: no such file")
-        readme_text = args.readme.read_text(encoding="utf-8")
-        if readme_text.count(START) != 1 or readme_text.count(END) != 1:
+        text = args.readme.read_text(encoding="utf-8")
+        if text.count(START) != 1 or text.count(END) != 1:
             ap.error(f"--readme {args.readme}: needs one {START} and one {END} line")
-    board = build(groups, args.workers, args.bootstrap_reps, suites, args.episodes)
+    matrices: dict[str, dict] = {}
+    board = build(groups, args.workers, args.bootstrap_reps, suites, args.episodes, matrices)
     md = table(board)
-    png = figure(board)
-    files = {
+    figures = args.readme.parent / "docs/figures" if args.readme is not None else args.out
+    files: dict[Path, Any] = {
         args.out / "leaderboard.json": json.dumps(board, indent=2) + "\n",
         args.out / "leaderboard.md": md,
-        args.out / "leaderboard.png": png,
+        figures / "leaderboard.png": figure(board),
     }
-    if readme_text is not None:  # the README shows the figure from its docs/figures
-        files[args.readme.parent / "docs/figures/leaderboard.png"] = png
     atomic_write_files(files)
-    if readme_text is not None:  # read again: the README may have been edited while the suites flew
+    from agents.statistics import plot_performance_profiles
+
+    for suite in ("hard", "damage"):
+        if suite in matrices:
+            names = readme_rows(board)
+            plot_performance_profiles(figures / f"profiles_{suite}.png", {n: matrices[suite][n] for n in names})
+            files[figures / f"profiles_{suite}.png"] = None
+    if args.readme is not None:  # read again: the README may have been edited while the suites flew
         current = args.readme.read_text(encoding="utf-8")
         if current.count(START) != 1 or current.count(END) != 1:
             raise SystemExit(f"leaderboard: {args.readme} lost its {START} / {END} lines while the suites flew")
-        atomic_write_text(args.readme, replace_block(current, md))
+        atomic_write_text(args.readme, replace_block(current, table(board, readme_rows(board))))
     print(md)
-    print(
-        f"wrote {args.out}/leaderboard.json, leaderboard.md, leaderboard.png"
-        + (f" and {args.readme}" if args.readme else "")
-    )
+    print(f"wrote {', '.join(str(p) for p in files)}" + (f" and {args.readme}" if args.readme else ""))
     return 0
 
 

@@ -371,65 +371,59 @@ def _leaderboard():
     return module
 
 
+@pytest.mark.slow
 def test_leaderboard_script_end_to_end(tmp_path, monkeypatch):
-    """The script scores every entry with evaluate.py's numbers and writes its three files,
-    from any folder (it once worked only from the repository's root), and one episode a suite
-    has no interval to draw (which once crashed it after the flying)."""
+    """The script scores every entry with evaluate.py's numbers, the same statistics for every
+    row, from any folder (it once worked only from the repository's root), and one episode a
+    suite has no interval to draw (which once crashed it after the flying)."""
+    import train
+
     lb = _leaderboard()
+    monkeypatch.setattr(lb, "_zoo_groups", dict)  # a tiny fixture group, not the zoo
+    runs = tmp_path / "runs"
+    for seed in ("0", "1"):
+        args = ["--algo", "ppo", "--total-timesteps", "128", "--n-envs", "2", "--log-dir", str(runs), "--seed", seed]
+        args += ["--eval-freq", str(10**9), "--eval-scenarios", "1", "--no-progress"]
+        args += ["--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=1", "policy_kwargs={net_arch: [8, 8]}"]
+        assert train.main(args) == 0
     out = tmp_path / "lb"
     monkeypatch.chdir(tmp_path)
-    assert lb.main(["--out", str(out), "--suites", "thesis", "--episodes", "1", "--workers", "1"]) == 0
+    group = f"tiny={runs}/*/model.zip"
+    argv = ["--out", str(out), "--suites", "thesis,hard", "--episodes", "2", "--workers", "1", "--group", group]
+    assert lb.main([*argv, "--bootstrap-reps", "50"]) == 0
     board = json.loads((out / "leaderboard.json").read_text())
-    assert {"none", "trim", "lqr", "lqr_soft_stab", "sdre", "ppo", "ppo_residual_lqr", "sac"} <= set(board["rows"])
+    assert set(lb.CLASSICAL) | {"tiny"} == set(board["rows"])
+    for suite in ("thesis", "hard"):  # the normalization's anchors, on every suite
+        assert board["rows"]["lqr"]["suites"][suite]["normalized"] == pytest.approx(100.0)
+        assert board["rows"]["none"]["suites"][suite]["normalized"] == pytest.approx(0.0)
+        assert board["rows"]["lqr"]["suites"][suite]["p_improvement_over_lqr"] is None
     lqr = board["rows"]["lqr"]["suites"]["thesis"]
-    assert lqr["survival"] == 1.0 and 90.0 < lqr["score"] <= 100.0  # LQR flies the thesis cases
-    assert board["rows"]["ppo"]["cost"].startswith("10M steps")  # from the run's config.json
-    # a configuration with an agents/seeds folder is one row over its seeds, never its best seed alone
-    assert board["groups"]["ppo_residual_lqr"] == "agents/seeds/ppo_residual_lqr/*/model.zip"
-    cell = board["rows"]["ppo_residual_lqr"]["suites"]["thesis"]
-    assert cell["stat"] == "mean" and "iqm" in cell  # the mean, comparable with the other rows, then the IQM
-    assert 0.0 <= lqr["action_rate"] < 0.01  # LQR's commands are smooth
-    assert board["rows"]["ppo_residual_lqr"]["cost"].endswith("per run, 5 runs")
-    assert (out / "leaderboard.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert lqr["survival"] == 1.0 and lqr["survived"] == 2 and 0.0 <= lqr["action_rate"] < 0.01
+    tiny = board["rows"]["tiny"]
+    assert tiny["cost"]["runs"] == 2 and tiny["cost"]["env_steps"] >= 128 and tiny["cost"]["package_version"]
+    assert 0.0 <= tiny["suites"]["hard"]["p_improvement_over_lqr"] <= 1.0
+    hard = [board["rows"][n]["suites"]["hard"]["normalized"] for n in board["rows"]]
+    assert hard == sorted(hard, reverse=True)  # sorted by the hard suite
     md = (out / "leaderboard.md").read_text()
-    assert md.splitlines()[0].startswith("| policy | cost to train | thesis suite")
-    assert md.splitlines()[0].endswith("| command change per step, thesis suite |")
+    assert md.splitlines()[0].startswith("| policy | thesis: survived | hard: survival, normalized score |")
+    assert "| `lqr` | 2/2 | " in md
+    for png in ("leaderboard.png", "profiles_hard.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     text = f"intro\n{lb.START}\nold table\n{lb.END}\nrest\n"
     assert lb.replace_block(text, md) == f"intro\n{lb.START}\n{md}{lb.END}\nrest\n"
-    # a partial leaderboard never replaces the README's
-    with pytest.raises(SystemExit):
-        lb.main(["--out", str(out), "--readme", str(tmp_path / "R.md"), "--episodes", "2"])
-    with pytest.raises(SystemExit):
-        lb.main(["--out", str(out), "--suites", "moon"])
-    (tmp_path / "afile").write_text("")
-    with pytest.raises(SystemExit):  # checked before anything is flown
-        lb.main(["--out", str(tmp_path / "afile")])
 
 
-def test_leaderboard_cost_of_a_resumed_run_adds_its_earlier_legs(tmp_path):
-    """A resumed run's cost to train is its legs' sum: from train.py's own total when recorded,
-    else by following ``resumed_from`` (looked up in this repository from its ``agents/`` part
-    when recorded elsewhere), and unknown ("-" for time) when a leg's is."""
-    import json
-
+def test_leaderboard_refuses_bad_input_before_flying(tmp_path):
     lb = _leaderboard()
-
-    def run(name, **cfg):
-        (tmp_path / name).mkdir()
-        (tmp_path / name / "config.json").write_text(json.dumps({"timesteps_done": 2_000_000, **cfg}))
-        return str(tmp_path / name / "model.zip")
-
-    first = run("a", train_wall_s=600.0)
-    second = run("b", train_wall_s=300.0, resumed_from=first)
-    assert lb._cost([second]) == "2M steps, 15 min"
-    third = run("c", train_wall_s=300.0, resumed_from=second, train_wall_total_s=3000.0)
-    assert lb._cost([third]) == "2M steps, 50 min"  # the recorded total wins
-    lost = run("d", train_wall_s=300.0, resumed_from=str(tmp_path / "gone" / "model.zip"))
-    assert lb._cost([lost]) == "2M steps"
-    shipped = "agents/seeds/ppo_residual_lqr_soft_stab_hard/s0/model.zip"
-    own = lb._run_config(shipped)["train_wall_s"]
-    moved = run("e", train_wall_s=60.0, resumed_from="/elsewhere/repo/" + shipped)
-    assert lb._wall_s(lb._run_config(moved)) == pytest.approx(own + 60.0)
+    with pytest.raises(SystemExit):  # a partial leaderboard never replaces the README's
+        lb.main(["--out", str(tmp_path), "--readme", str(tmp_path / "R.md"), "--episodes", "2"])
+    with pytest.raises(SystemExit):
+        lb.main(["--out", str(tmp_path), "--suites", "moon"])
+    (tmp_path / "afile").write_text("")
+    with pytest.raises(SystemExit):
+        lb.main(["--out", str(tmp_path / "afile")])
+    with pytest.raises(SystemExit):
+        lb.main(["--group", "x=/nowhere/*.zip"])
 
 
 def test_leaderboard_survival_never_rounds_a_crash_away():
@@ -438,22 +432,51 @@ def test_leaderboard_survival_never_rounds_a_crash_away():
     assert got == ["100 %", "99.7 %", "94 %", "0.5 %", "0 %"]  # 997 of 1000 survived: not "100 %"
 
 
-def test_leaderboard_writes_the_readme_block_and_figure_as_a_set(tmp_path, monkeypatch):
-    lb = _leaderboard()
-    cell = {"survival": 1.0, "score": 90.0, "ci": [89.0, 91.0], "stat": "mean"}
-    board = {
-        "rows": {"lqr": {"cost": "-", "suites": {s: cell for s in lb.SUITES}}},
-        "groups": {},
-        "suites": list(lb.SUITES),
-        "commands": {},
-        "suite_versions": {},
+def _board(lb, rows):
+    return {"rows": rows, "groups": {}, "suites": list(lb.SUITES), "commands": {}, "suite_versions": {"hard": 3}}
+
+
+def _row(normalized, residual=None, algo=None):
+    cell = {
+        "survival": 1.0,
+        "survived": 6,
+        "scenarios": 6,
+        "score": 90.0,
+        "score_ci95": [89.0, 91.0],
+        "normalized": normalized,
+        "normalized_ci95": [normalized - 1, normalized + 1],
+        "iqm": 90.0,
+        "p_improvement_over_lqr": 0.5,
+        "action_rate": 0.001,
     }
+    row = {"suites": dict.fromkeys(("thesis", "default", "hard", "damage"), cell), "cost": None}
+    if algo:
+        row["cost"] = {"env_steps": 1e6, "runs": 5, "package_version": "0.4.0"}
+        row["config"] = {"algo": algo, "residual": residual, "task": "hard"}
+    return row
+
+
+def test_leaderboard_readme_table_is_one_row_per_family(tmp_path, monkeypatch):
+    lb = _leaderboard()
+    rows = {
+        "res_ppo_a": _row(130.0, "lqr", "ppo"),
+        "indi": _row(120.0),
+        "res_ppo_b": _row(110.0, "lqr", "ppo"),
+        "lqr": _row(100.0),
+        "sdre": _row(90.0),
+        "ppo": _row(50.0, None, "ppo"),
+        "none": _row(0.0),
+    }
+    board = _board(lb, rows)
+    assert lb.readme_rows(board) == ["res_ppo_a", "indi", "lqr", "ppo", "none"]  # best residual per algorithm
     monkeypatch.setattr(lb, "build", lambda *a, **k: board)  # the suites' flying is tested above
     readme = tmp_path / "README.md"
     readme.write_text(f"intro\n{lb.START}\nold\n{lb.END}\nrest\n")
     assert lb.main(["--out", str(tmp_path / "lb"), "--readme", str(readme)]) == 0
     text = readme.read_text()
-    assert "old" not in text and "| `lqr` | - | 100 %, 90.0 [89.0, 91.0] |" in text and text.endswith("rest\n")
+    assert "old" not in text and text.endswith("rest\n")
+    assert "| `res_ppo_a` | 6/6 | 100 %, 130 [129, 131] |" in text and "`res_ppo_b`" not in text
+    assert "`res_ppo_b`" in (tmp_path / "lb" / "leaderboard.md").read_text()  # the full table has every row
     assert (tmp_path / "docs/figures/leaderboard.png").is_file()
     readme.write_text("no markers\n")
     with pytest.raises(SystemExit):

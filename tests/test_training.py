@@ -238,6 +238,29 @@ def test_help_is_complete_and_does_not_import_torch():
     assert out.stdout.strip().endswith("False")
 
 
+@pytest.mark.slow
+def test_a_resumed_off_policy_run_refills_its_buffer_before_learning(tmp_path):
+    """The replay buffer is not saved with the model; SB3 compares learning_starts with the
+    step count, so without care a resumed SAC took gradient steps at once on a handful of
+    transitions and collapsed. It must collect learning_starts transitions first."""
+    from agents.loading import algo_class, load_model
+
+    first = _train(tmp_path / "a", "sac", steps=256)  # learning_starts 64: it has learned
+    before = load_model(algo_class("sac"), first / "model.zip")._n_updates
+    assert before > 0
+
+    def resume(run, steps, out):
+        args = ["--algo", "sac", "--resume", str(run), "--total-timesteps", str(steps), "--log-dir", str(out)]
+        return train.main([*args, "--eval-freq", str(10**9), "--eval-scenarios", "1", "--no-progress"])
+
+    assert resume(first, 48, tmp_path / "b") == 0  # fewer than learning_starts
+    (second,) = list((tmp_path / "b").iterdir())
+    assert load_model(algo_class("sac"), second / "model.zip")._n_updates == before
+    assert resume(second, 128, tmp_path / "c") == 0  # past it: learning again
+    (third,) = list((tmp_path / "c").iterdir())
+    assert load_model(algo_class("sac"), third / "model.zip")._n_updates > before
+
+
 def test_corrupt_resume_fails_before_training(tmp_path, capsys):
     bad = tmp_path / "ckpt"
     bad.mkdir()

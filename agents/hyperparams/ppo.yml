@@ -1,6 +1,8 @@
 # PPO on FaultAircraft-v0 (rl-baselines3-zoo layout: one file per algorithm, keyed by env id).
-# 64 batched envs through the SB3 adapter; a rollout is 64 x 256 = 16384 steps. The
-# documented 10M-step run took 18.6 min on 2 CPU cores (about 9k env steps/s).
+# 64 batched envs through the SB3 adapter, a rollout of 64 x 256 steps: PPO's cost is the
+# env's, which the batched kernel makes cheap. Reward normalisation with clipping, as rl-zoo's
+# continuous-control settings; gamma 0.995 (a 10 s horizon) for drifts that end in a crash
+# seconds after they start.
 FaultAircraft-v0:
   n_envs: 64
   n_timesteps: 10000000
