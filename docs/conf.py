@@ -26,9 +26,9 @@ myst_heading_anchors = 4  # README-style "#section" links resolve within a page
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 exclude_patterns = ["_build", "generated/*.md"]  # the generated pages are included by the pages that show them
 suppress_warnings = [
-    "myst.header",
-    "ref.python",
-]  # ref.python: names re-exported by a package (PolicyError)  # pages moved from the README start below h1 in places
+    "myst.header",  # pages moved from the README start below h1 in places
+    "ref.python",  # names re-exported by a package (PolicyError) resolve twice
+]
 
 autosummary_generate = True
 autodoc_default_options = {"members": True, "undoc-members": False, "show-inheritance": True}
