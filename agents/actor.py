@@ -19,7 +19,7 @@ narrow initial policy and SB3's initial alpha of 1 that term outweighs the rewar
 
 **CAPS** (``caps = {temporal: LT, spatial: LS, sigma: S}``; Mysore et al. 2021, "Regularizing
 action policies for smooth control with reinforcement learning"). The learned policies fly
-by chattering (README, Smooth commands): their commands jump by half their range from one
+by chattering (docs/experiments.md, Smooth commands): their commands jump by half their range from one
 step to the next. CAPS adds to the actor's loss ``LT * mean ||mu(s) - mu(s')||`` (the
 deterministic actions of a replayed state and the state after it; Euclidean norms) and
 ``LS * mean ||mu(s) - mu(s~)||`` with ``s~ ~ N(s, S^2)`` in the normalised observation's units: nearby states, and

@@ -46,7 +46,7 @@ that the agent leaves the base alone where the base flies well, while a crash
 (``crash_penalty``, 1200 steps' worth) still outweighs any correction that prevents it. It is
 on the action the agent sends, exploration noise included: for a Gaussian policy whose noise
 is as large as its mean correction, E|mean + noise| changes far more with the noise than with
-the mean, so the penalty likely shrinks the noise more than the correction (README: with PPO
+the mean, so the penalty likely shrinks the noise more than the correction (docs/experiments.md: with PPO
 it did not reach the aim). It is the ``residual_penalty``
 hyperparameter (0: off), for residual agents only, recorded in the run's config; it too
 never enters scores, validation or the logged returns.

@@ -315,7 +315,7 @@ class SoftStabilizerLQRPolicy(LQRPolicy):
     elevator jams, which the open-loop ``trim`` flies. Restrained, the stabilizer moves less
     for the same errors and the throttles and the integrators do more of the slow work. The
     factor 30 was chosen on the ``validation_hard`` suite (``scripts/stabilizer_restraint.py``:
-    1, 3, 10, 30 and 100 tried); the README's "The hard suite" gives the figures. It is not
+    1, 3, 10, 30 and 100 tried); docs/baselines.md, "The hard suite", gives the figures. It is not
     the thesis design, which is why ``lqr`` keeps the thesis' weights.
     """
 

@@ -1,5 +1,5 @@
-"""The README's classical-controller tables, regenerated:
-``python scripts/classical_table.py --suite damage --readme README.md`` (and ``default``, ``hard``).
+"""The classical-controller tables of docs/baselines.md, regenerated:
+``python scripts/classical_table.py --suite damage --readme docs/baselines.md`` (and ``default``, ``hard``).
 
 Flies the classical policies (or any ``--policy`` specs evaluate.py accepts) through one
 suite with ``evaluate.py``, and prints a Markdown table: survival and score over all
@@ -64,7 +64,12 @@ def main(argv=None) -> int:
     ap.add_argument("--suite", required=True, choices=SUITE_NAMES)
     ap.add_argument("--policy", default=DEFAULT_POLICIES, help=f"as evaluate.py's (default: {DEFAULT_POLICIES})")
     ap.add_argument("--workers", default="auto", help="as evaluate.py's")
-    ap.add_argument("--readme", type=Path, default=None, help="a README whose table block for the suite to replace")
+    ap.add_argument(
+        "--readme",
+        type=Path,
+        default=None,
+        help="a Markdown page whose table block for the suite to replace (docs/baselines.md)",
+    )
     args = ap.parse_args(argv)
     start, end = markers(args.suite)
     readme = None if args.readme is None else args.readme.resolve()

@@ -1,7 +1,7 @@
 """Score INDI gain sets on the validation suites: ``python scripts/tune_indi.py``.
 
 Each gain set (a JSON object of ``baselines.indi.GAINS`` overrides; ``{}`` is the shipped
-design) flies the validation suites, never a suite the README reports, and one line per set
+design) flies the validation suites, never a suite the docs report, and one line per set
 prints survival and score on each. ``--grid`` takes a JSON list of sets; the default grid
 is the one the shipped gains were chosen from, varying one group of constants at a time
 around them. ``lqr_soft_stab`` is scored alongside as the reference.

@@ -2,7 +2,7 @@
 
 Each setting (a JSON object of ``MPCPolicy`` keywords, and ``"servo_lags": true`` for a
 design model with the actuators' own lags instead of ``lqr``'s effective ones) flies the
-validation suites, never a suite the README reports; one line per setting prints survival
+validation suites, never a suite the docs report; one line per setting prints survival
 and score on each, beside ``lqr_soft_stab``'s. The default grid is the one the shipped design
 was chosen from.
 """

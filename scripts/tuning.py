@@ -1,5 +1,5 @@
 """What ``tune_indi.py`` and ``tune_mpc.py`` share: a grid of settings flown on the validation
-suites only (never on a suite the README reports), one line per setting."""
+suites only (never on a suite the docs report), one line per setting."""
 
 from __future__ import annotations
 

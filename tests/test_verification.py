@@ -19,7 +19,7 @@ from fault_aircraft_env.trim import FlightCondition, TrimError, trim_normal
 FAST = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 # --- JSBSim ------------------------------------------------------------------------------
-# Tolerances, about 2-3x the differences measured (README table): JSBSim integrates with
+# Tolerances, about 2-3x the differences measured (docs/verification.md table): JSBSim integrates with
 # Adams-Bashforth at 200 Hz against our RK4 at 100 Hz, takes alpha-dot as a difference of
 # successive states, and the doublets' control steps land on different sample instants.
 # Altitude drifts most (a few m after 40 s) because both aircraft slowly enter the spiral
