@@ -12,7 +12,10 @@ engine: ``ray.init()`` starts a local instance on this machine unless ``address`
   retrying would fail the same way.
 - **Resume**: a run counts as done when a folder under ``log_dir`` holds a finished run with
   the same algorithm, seed, step count and settings (its ``config.json``, not interrupted,
-  with ``model.zip``). Running the same sweep again skips those and trains the rest.
+  with ``model.zip``; a resumed run counts with its steps done). Running the same sweep again
+  skips those and trains the rest. A run that was cut short (a retried task whose worker died,
+  a cancelled sweep) continues from its furthest checkpoint (``--checkpoint-freq``, or the
+  final one an interrupted run saves) instead of from step 0.
 - **Ctrl-C** cancels every pending and running run (their processes are killed) and shuts
   Ray down; no worker is left running.
 """
@@ -30,7 +33,7 @@ from fault_aircraft_env.evaluation import ray_each, ray_init
 
 from .training import TrainError
 
-__all__ = ["RunSpec", "completed_run", "parse_seeds", "run_sweep"]
+__all__ = ["RunSpec", "completed_run", "parse_seeds", "resumable_checkpoint", "run_sweep"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,7 +126,10 @@ def _matches(cfg: dict[str, Any], spec: RunSpec) -> bool:
 
     from .training import load_hyperparams
 
-    want_steps = spec.total_timesteps or int(load_hyperparams(spec.algo)["n_timesteps"])
+    want_steps = _want_steps(spec)
+    steps_ok = cfg.get("total_timesteps") == want_steps or (
+        bool(cfg.get("resumed_from")) and int(cfg.get("timesteps_done") or 0) >= want_steps
+    )
     yaml_env = dict(load_hyperparams(spec.algo).get("env_kwargs", {}) or {})
     task = spec.task or "default"
     env = json.loads(json.dumps(TASKS[task] | yaml_env | dict(spec.env_kwargs or {})))  # as config.json holds it
@@ -131,14 +137,58 @@ def _matches(cfg: dict[str, Any], spec: RunSpec) -> bool:
         cfg.get("algo") == spec.algo
         and cfg.get("seed") == spec.seed
         and (cfg.get("task") or "default") == task
-        and cfg.get("total_timesteps") == want_steps
+        and steps_ok
         and cfg.get("env_kwargs", {}) == env
         and (cfg.get("residual") or None) == spec.residual
         and _residual_scale(cfg.get("residual"), cfg.get("residual_scale"))
         == _residual_scale(spec.residual, spec.residual_scale)
-        and cfg.get("hyperparams") == load_hyperparams(spec.algo, dict(spec.hyperparams or {}))
+        and _settings(cfg.get("hyperparams") or {})
+        == _settings(load_hyperparams(spec.algo, dict(spec.hyperparams or {})))
         and (spec.n_envs is None or cfg.get("n_envs") == spec.n_envs)
     )
+
+
+def _settings(hp: dict[str, Any]) -> dict[str, Any]:
+    """Hyperparameters as they change a run: a resumed run records its training-only terms
+    even where they are off, a fresh one only where given."""
+    from .training import _KEPT_ON_RESUME
+
+    return {k: v for k, v in hp.items() if not (k in _KEPT_ON_RESUME and v == _KEPT_ON_RESUME[k])}
+
+
+def _want_steps(spec: RunSpec) -> int:
+    from .training import load_hyperparams
+
+    return spec.total_timesteps or int(load_hyperparams(spec.algo)["n_timesteps"])
+
+
+def resumable_checkpoint(log_dir: Path, spec: RunSpec) -> tuple[Path, int] | None:
+    """The furthest checkpoint (model file, steps done) of an unfinished run of ``spec`` under
+    ``log_dir``, or None."""
+    best: tuple[Path, int] | None = None
+    for cfg_file in sorted(Path(log_dir).glob("*/config.json")):
+        try:
+            cfg = json.loads(cfg_file.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if not isinstance(cfg, dict) or not _matches(cfg, spec):
+            continue
+        if "timesteps_done" in cfg and not cfg.get("interrupted", True):
+            continue  # finished
+        found = []
+        if cfg.get("interrupted") and (cfg_file.parent / "model.zip").is_file():
+            found.append((cfg_file.parent / "model.zip", int(cfg.get("timesteps_done") or 0)))
+        for ckpt in (cfg_file.parent / "checkpoints").glob("step_*/config.json"):
+            try:
+                steps = int(json.loads(ckpt.read_text(encoding="utf-8"))["timesteps_done"])
+            except (OSError, ValueError, KeyError, TypeError):
+                continue
+            if (ckpt.parent / "model.zip").is_file():
+                found.append((ckpt.parent / "model.zip", steps))
+        for item in found:
+            if best is None or item[1] > best[1]:
+                best = item
+    return best
 
 
 def completed_run(log_dir: Path, spec: RunSpec) -> Path | None:
@@ -163,10 +213,34 @@ def _remove_unfinished(log_dir: Path, before: set[str]) -> None:
 
 
 def _train_task(spec: RunSpec, log_dir: str, device: str, threads: int) -> str:
-    """Body of one Ray task: pin the threads, then train as train.py would."""
+    """Body of one Ray task: pin the threads, then train as train.py would, from the furthest
+    checkpoint of an earlier attempt at the same run if there is one (a retry after its worker
+    died resumes, not restarts)."""
     from .training import pinned_threads, train
 
+    ckpt = resumable_checkpoint(Path(log_dir), spec)
     with pinned_threads(threads):
+        if ckpt is not None and ckpt[1] < _want_steps(spec):
+            path, steps = ckpt
+            run_dir = train(  # the run's own env settings, residual and task come with the resume
+                spec.algo,
+                _want_steps(spec) - steps,
+                spec.seed,
+                spec.n_envs,
+                None,
+                spec.hyperparams,
+                device,
+                log_dir,
+                str(path),
+                None,
+                None,
+                spec.eval_freq,
+                spec.eval_scenarios,
+                spec.checkpoint_freq,
+                task=None,
+                argv=[*spec.argv(), "--resume", str(path)],
+            )
+            return str(run_dir)
         run_dir = train(
             spec.algo,
             spec.total_timesteps,

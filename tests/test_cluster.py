@@ -112,3 +112,43 @@ def _default_sigint() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.mark.slow
+def test_a_retried_run_resumes_from_its_furthest_checkpoint(tmp_path):
+    """A retried task (its worker died mid-run) continues from the run's furthest checkpoint,
+    not from step 0, and the sweep then counts the run as done."""
+    from agents.sweep import RunSpec, _train_task, completed_run, resumable_checkpoint
+
+    spec = RunSpec(
+        "ppo",
+        3,
+        total_timesteps=512,
+        n_envs=2,
+        env_kwargs={"episode_s": 5.0},
+        hyperparams={"n_steps": 64, "batch_size": 64, "n_epochs": 1, "policy_kwargs": {"net_arch": [8, 8]}},
+        eval_freq=10**9,
+        eval_scenarios=1,
+        checkpoint_freq=256,
+    )
+    log = tmp_path / "runs"
+    first = Path(_train_task(spec, str(log), "cpu", 1))
+    # make it a run whose worker was killed between checkpoints: no final model or checkpoint, no end record
+    import shutil
+
+    (first / "model.zip").unlink()
+    for ckpt in (first / "checkpoints").iterdir():
+        if int(ckpt.name.split("_")[1]) >= 512:
+            shutil.rmtree(ckpt)
+    cfg = json.loads((first / "config.json").read_text())
+    for key in ("timesteps_done", "interrupted", "train_wall_s", "train_wall_total_s"):
+        cfg.pop(key, None)
+    (first / "config.json").write_text(json.dumps(cfg))
+    assert completed_run(log, spec) is None
+    path, steps = resumable_checkpoint(log, spec)
+    assert path.parent.parent.name == "checkpoints" and 256 <= steps < 512
+    second = Path(_train_task(spec, str(log), "cpu", 1))
+    resumed = json.loads((second / "config.json").read_text())
+    assert resumed["resumed_from"] == str(path) and resumed["timesteps_done"] >= 512
+    assert resumed["total_timesteps"] == 512 - steps  # only the rest was trained
+    assert completed_run(log, spec) == second
