@@ -1,0 +1,105 @@
+"""Does model selection on a validation suite pick the seeds that do best where it counts?
+``python scripts/seed_ranking.py --group NAME=GLOB --validation validation_hard --test hard``.
+
+Flies every seed of the group through both suites with ``evaluate.py`` (or reads the results
+JSON of earlier runs with ``--validation-json`` and ``--test-json``) and prints each seed's
+score on both, the share of seed pairs that the two suites order alike, Kendall's tau, and the
+rank on the test suite of the seed the validation suite chooses.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from agents.evaluate_cli import main as evaluate  # noqa: E402
+
+
+def _scores(path: Path, first: int | None = None) -> dict[str, float]:
+    doc = json.loads(path.read_text())
+    if first is None:
+        return {name: float(p["summary"]["score"]) for name, p in doc["policies"].items()}
+    return {name: sum(float(e["score"]) for e in p["episodes"][:first]) / first for name, p in doc["policies"].items()}
+
+
+def _fly(suite: str, group: str, workers: str, keep: Path | None = None) -> dict[str, float]:
+    with tempfile.TemporaryDirectory() as tmp:
+        out = keep or Path(tmp) / "r.json"
+        argv = ["--suite", suite, "--policy", group, "--json", str(out), "--workers", workers, "--no-progress"]
+        if evaluate([*argv, "--baseline", ""]) != 0:
+            raise SystemExit(f"seed_ranking.py: evaluate.py on {suite} failed")
+        return _scores(out)
+
+
+def agreement(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
+    """Pairwise order agreement and Kendall's tau between two score maps over the same seeds."""
+    from scipy.stats import kendalltau
+
+    names = sorted(a)
+    pairs = list(itertools.combinations(names, 2))
+    alike = sum((a[x] - a[y]) * (b[x] - b[y]) > 0 for x, y in pairs)
+    tau = kendalltau([a[n] for n in names], [b[n] for n in names]).statistic
+    chosen = max(names, key=a.get)
+    rank = sorted(names, key=b.get, reverse=True).index(chosen) + 1
+    return {"pairs": len(pairs), "alike": alike, "tau": float(tau), "chosen": chosen, "chosen_rank_on_test": rank}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="seed_ranking.py", description=__doc__.splitlines()[0])
+    ap.add_argument("--group", help="NAME=GLOB of the seeds' model files (evaluate.py's form)")
+    ap.add_argument("--validation", default="validation_hard", help="the suite that chooses (default: validation_hard)")
+    ap.add_argument("--test", default="hard", help="the suite that judges (default: hard)")
+    ap.add_argument("--validation-json", type=Path, help="evaluate.py results of the validation suite, not flown again")
+    ap.add_argument("--test-json", type=Path, help="evaluate.py results of the test suite, not flown again")
+    ap.add_argument("--workers", default="auto")
+    ap.add_argument(
+        "--first",
+        default=None,
+        help="comma-separated sizes: also judge the validation suite's first N scenarios alone (e.g. 20,30,60)",
+    )
+    args = ap.parse_args(argv)
+    try:
+        sizes = [int(n) for n in args.first.split(",")] if args.first else []
+    except ValueError:
+        ap.error(f"--first {args.first!r}: allowed are positive integers, e.g. 20,30")
+    if any(n < 1 for n in sizes):
+        ap.error(f"--first {args.first!r}: allowed are positive integers")
+    if not args.group and not (args.validation_json and args.test_json):
+        ap.error("give --group, or both --validation-json and --test-json")
+    if args.validation_json is None:
+        import tempfile as _t
+
+        tmp = Path(_t.mkdtemp()) / "v.json"
+        _fly(args.validation, args.group, args.workers, tmp)
+        args.validation_json = tmp
+    val = _scores(args.validation_json)
+    test = _scores(args.test_json) if args.test_json else _fly(args.test, args.group, args.workers)
+    if set(val) != set(test):
+        ap.error(f"the two results hold different policies: {sorted(set(val) ^ set(test))}")
+    print(f"{'seed':40s} {args.validation:>16s} {args.test:>10s}")
+    for name in sorted(val):
+        print(f"{name:40s} {val[name]:16.1f} {test[name]:10.1f}")
+    r = agreement(val, test)
+    print(
+        f"pairs ordered alike: {r['alike']} of {r['pairs']}; Kendall's tau {r['tau']:.2f}; "
+        f"the seed {args.validation} chooses ({r['chosen']}) ranks {r['chosen_rank_on_test']} of {len(val)} "
+        f"on {args.test}"
+    )
+    for n in sizes:
+        r = agreement(_scores(args.validation_json, n), test)
+        print(
+            f"first {n} of {args.validation}: pairs ordered alike {r['alike']} of {r['pairs']}; tau {r['tau']:.2f}; "
+            f"its choice ranks {r['chosen_rank_on_test']} of {len(val)} on {args.test}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
