@@ -43,7 +43,7 @@ CONFIGS: dict[str, str] = {
     "sac": "SAC on the default task (agents/hyperparams/sac.yml: CAPS smoothing)",
     "tqc": "TQC on the default task (agents/hyperparams/tqc.yml)",
     "ppo_residual_lqr_soft_stab_hard": "residual PPO on lqr_soft_stab, hard task, 16M steps (8M resumed for 8M more)",
-    "sac_residual_lqr_hard": "residual SAC on lqr, hard task, 0.3M steps",
+    "sac_residual_lqr_hard": "residual SAC on lqr at scale 0.3, hard task, 0.6M steps",
     "ppo_residual_lqr_soft_stab_damage": "residual PPO on lqr_soft_stab, damage task, 4M steps",
 }
 

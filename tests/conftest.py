@@ -12,3 +12,22 @@ def params():
 @pytest.fixture(scope="session")
 def normal_trim(params):
     return trim_normal(params)
+
+
+def _tiny_runs(root, algo, seeds, extra=()):
+    """Train tiny runs of ``algo`` under ``root`` (a fixture model, not the zoo's agents)."""
+    import train
+
+    for seed in seeds:
+        args = ["--algo", algo, "--total-timesteps", "128", "--log-dir", str(root), "--seed", str(seed)]
+        args += ["--eval-freq", str(10**9), "--eval-scenarios", "1", "--no-progress", "--hyperparams", *extra]
+        assert train.main(args) == 0
+    return sorted(root.iterdir())
+
+
+@pytest.fixture(scope="session")
+def tiny_ppo_runs(tmp_path_factory):
+    """Two seeds of a tiny PPO (two envs, 8x8 networks, 128 steps)."""
+    root = tmp_path_factory.mktemp("tiny_ppo")
+    extra = ["n_envs=2", "n_steps=64", "batch_size=64", "n_epochs=1", "policy_kwargs={net_arch: [8, 8]}"]
+    return _tiny_runs(root, "ppo", (0, 1), extra)

@@ -64,15 +64,9 @@ def test_runs_must_fly_the_same_scenarios():
         score_matrix([a, b])
 
 
-def test_evaluate_scores_a_group_of_runs_as_one_configuration(tmp_path):
-    import shutil
-    from pathlib import Path
-
-    root = Path(__file__).parents[1]
-    for seed in (0, 1):  # two "seeds" of a configuration (copies of the shipped PPO agent)
-        shutil.copytree(root / "agents" / "pretrained" / "ppo", tmp_path / f"ppo_s{seed}")
+def test_evaluate_scores_a_group_of_runs_as_one_configuration(tmp_path, tiny_ppo_runs):
     out = tmp_path / "r.json"
-    group = f"ppo={tmp_path}/ppo_s*/model.zip"
+    group = f"ppo={tiny_ppo_runs[0].parent}/*/model.zip"  # two seeds of a tiny fixture configuration
     args = [
         "--policy",
         f"{group},lqr",

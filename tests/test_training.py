@@ -728,16 +728,16 @@ def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs(
     assert (numba.get_num_threads(), torch.get_num_threads()) == before
 
 
-def test_a_shipped_n_step_sac_loads_with_its_n_step_buffer_and_no_warning():
+@pytest.mark.slow
+def test_a_saved_n_step_sac_loads_with_its_n_step_buffer_and_no_warning(tmp_path):
     import warnings
-    from pathlib import Path
 
     from stable_baselines3 import SAC
     from stable_baselines3.common.buffers import NStepReplayBuffer
 
     from agents.loading import load_model
 
-    path = Path(__file__).resolve().parents[1] / "agents/pretrained/sac/model.zip"
+    path = _train(tmp_path, "sac", steps=64) / "model.zip"  # SAC's YAML: 3-step returns
     n = load_hyperparams("sac")["n_steps"]
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # SB3's "n_steps is ignored" would fail here

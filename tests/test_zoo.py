@@ -1,0 +1,78 @@
+"""The model zoo: manifest, hashes, the validation choice and ``zoo:NAME`` loading, on a tiny
+fixture zoo (tests never load the zoo's own agents); and the shipped manifest's integrity."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from agents import zoo
+from agents.loading import load_agent
+from baselines import PolicyError
+from fault_aircraft_env.env import FaultAircraftEnv
+
+
+@pytest.fixture
+def tiny_zoo(tmp_path, tiny_ppo_runs):
+    root = tmp_path / "zoo"
+    for k, run in enumerate(tiny_ppo_runs):
+        shutil.copytree(run, root / "tiny" / f"s{k}", ignore=shutil.ignore_patterns("tb", "best"))
+    return root
+
+
+def test_manifest_hashes_every_file_and_chooses_the_best_validated_seed(tiny_zoo):
+    selection = {
+        "tiny": {
+            "s0": {"suite": "validation", "score": 10.0, "survival": 0.5},
+            "s1": {"suite": "validation", "score": 20.0, "survival": 0.4},
+        }
+    }
+    m = zoo.build_manifest(tiny_zoo, {"tiny": "a fixture"}, selection, leaderboard=None)
+    entry = m["configs"]["tiny"]
+    assert entry["default_seed"] == "s1" and entry["selected_on"] == "validation"  # by score
+    assert entry["algo"] == "ppo" and entry["lib"] == "sb3" and entry["task"] == "default"
+    assert set(entry["seeds"]["s0"]["files"]) >= {"model.zip", "config.json", "normalization.json"}
+    assert entry["seeds"]["s0"]["files"]["model.zip"] == zoo._sha256(tiny_zoo / "tiny/s0/model.zip")
+    assert len(entry["hyperparams_sha256"]) == 16 and entry["commit"]
+    (tiny_zoo / "manifest.json").write_text(json.dumps(m))
+    # without a new selection the stored one is kept
+    again = zoo.build_manifest(tiny_zoo, {"tiny": "a fixture"}, None, leaderboard=None)
+    assert again["configs"]["tiny"]["default_seed"] == "s1"
+
+
+def test_zoo_name_loads_the_chosen_seed_and_refuses_a_changed_file(tiny_zoo, monkeypatch):
+    m = zoo.build_manifest(tiny_zoo, {"tiny": "a fixture"}, leaderboard=None)  # no selection: the first seed
+    (tiny_zoo / "manifest.json").write_text(json.dumps(m))
+    monkeypatch.setattr(zoo, "ZOO", tiny_zoo)
+    monkeypatch.setattr(zoo.resolve, "__defaults__", (tiny_zoo,))
+    assert zoo.resolve("zoo:tiny") == tiny_zoo / "tiny/s0/model.zip"
+    assert zoo.resolve("zoo:tiny/s1") == tiny_zoo / "tiny/s1/model.zip"
+    env = FaultAircraftEnv(episode_s=5.0)
+    agent = load_agent("zoo:tiny/s1", env=env)
+    direct = load_agent(tiny_zoo / "tiny/s1/model.zip", env=env)
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(agent.predict(obs)[0], direct.predict(obs)[0])
+    with pytest.raises(PolicyError, match="no such configuration; available: tiny"):
+        zoo.resolve("zoo:nothing")
+    with pytest.raises(PolicyError, match="no such seed"):
+        zoo.resolve("zoo:tiny/s9")
+    stats = tiny_zoo / "tiny/s0/normalization.json"
+    stats.write_text(stats.read_text().replace("1", "2", 1))
+    with pytest.raises(PolicyError, match="differs from the manifest's sha256"):
+        load_agent("zoo:tiny", env=env)
+
+
+def test_the_shipped_manifest_matches_the_zoos_files():
+    """Every file the manifest names exists with its sha256, every seed folder is in it, and
+    the chosen seed is one of its seeds (hashing only: the agents are not loaded)."""
+    if not zoo.MANIFEST.is_file():
+        pytest.skip("no zoo in this checkout")
+    configs = zoo.load_manifest()["configs"]
+    assert set(configs) == set(zoo.CONFIGS)
+    for name, entry in configs.items():
+        assert entry["default_seed"] in entry["seeds"]
+        assert {p.name for p in zoo._seeds(zoo.ZOO / name)} == set(entry["seeds"])
+        for seed, s in entry["seeds"].items():
+            for fname, digest in s["files"].items():
+                assert zoo._sha256(zoo.ZOO / name / seed / fname) == digest, (name, seed, fname)
