@@ -36,8 +36,17 @@ def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None,
         hp = load_hyperparams(algo, overrides)
         n_envs = int(hp.pop("n_envs", 1))
         env_kwargs = dict(hp.pop("env_kwargs", None) or {})
+        # this project's training-only keys (agents/training.py reads them), not the algorithm's
         for key in ("n_timesteps", "normalize", "policy", "caps", "critic_warmup", "residual_log_std"):
             hp.pop(key, None)
+        for key in ("potential_shaping", "action_rate_penalty", "residual_penalty"):
+            hp.pop(key, None)
+        noise_type, noise_std = hp.pop("noise_type", None), float(hp.pop("noise_std", 0.1))
+        if noise_type == "normal":  # as train.py builds it
+            import numpy as np
+            from stable_baselines3.common.noise import NormalActionNoise
+
+            hp["action_noise"] = NormalActionNoise(np.zeros(6), np.full(6, noise_std))
         warm = 2000
         if algo in ON_POLICY:
             warm = n_envs * int(hp.get("n_steps", 2048))  # one rollout and its update

@@ -196,17 +196,25 @@ class FaultAircraftEnv(gym.Env):
     **Disturbances**: ``turbulence`` None | "light" | "moderate" | "severe" (Dryden,
     MIL-F-8785C), a constant ``wind_ned_m_s``, sensor noise and bias. All off by default.
 
-    **Version history**: v0, initial release. Since then, within v0: an engine left with
-    partial thrust keeps running and no longer windmills (only ``thrust_remaining > 0`` is
-    affected; the default task and the default suite are unchanged, the hard suite is v2);
-    every failure spec in ``info`` has the same keys; the batched env defaults to Gymnasium's
-    NEXT_STEP autoreset. Package 0.2: turbulence and sensor noise come from a per-episode
-    counter-based generator inside the kernel (Philox), no longer from the env's numpy
-    generator step by step, so a seed gives other gust and noise realizations than in 0.1
-    (the same statistics; without turbulence and noise nothing changed). Package 0.4: the
-    damage failures, ``model_uncertainty`` and ``damage_detection``; every failure spec in
-    ``info`` gains the damage keys (None where they do not apply); without them nothing
-    changed, bit for bit.
+    **Version history** (the id stays ``FaultAircraft-v0``; the package version names the
+    physics, and every run and result records it):
+
+    - 0.1: initial release. Later within 0.1: an engine left with partial thrust keeps running
+      and no longer windmills (only ``thrust_remaining > 0``; the hard suite is v2); every
+      failure spec in ``info`` has the same keys; the batched env defaults to Gymnasium's
+      NEXT_STEP autoreset.
+    - 0.2: turbulence and sensor noise come from a per-episode counter-based generator inside
+      the kernel (Philox), no longer from the env's numpy generator step by step, so a seed
+      gives other gust and noise realizations (the same statistics; without turbulence and
+      noise nothing changed); batched envs end their episodes at ``episode_s``.
+    - 0.3: each RK4 step sees the effectors where their lags put them at its stage times and
+      is split where a failure starts; one 0.05 s step per decision replaces two 0.025 s steps
+      (every suite up one version, same scenarios).
+    - 0.4: the damage failures, ``model_uncertainty``, ``damage_detection`` and ``info_mode``;
+      every failure spec in ``info`` gains the damage keys (None where they do not apply);
+      ``FaultAircraftHard-v0`` and ``FaultAircraftDamage-v0``; the ids are registered without a
+      ``TimeLimit`` (``spec.max_episode_steps`` reports ``episode_s``). Without damage nothing
+      changed, bit for bit.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
