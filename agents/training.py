@@ -38,6 +38,7 @@ import yaml
 from baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
+from fault_aircraft_env.checks import is_real
 from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, load_suite
 from fault_aircraft_env.task import TaskConfig
@@ -123,7 +124,8 @@ def load_hyperparams(algo: str, overrides: dict[str, Any] | None = None) -> dict
 
 
 def _num(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+    """A finite real number, not a bool (``checks.is_real``, the project's one test of it)."""
+    return is_real(v) and math.isfinite(v)
 
 
 def _int(v: Any) -> bool:
