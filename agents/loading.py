@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from baselines import RESIDUAL_BASES, PolicyError, make_policy
+from fault_aircraft_env.checks import is_real
 
 __all__ = [
     "ALGOS",
@@ -115,7 +116,7 @@ def run_config(path: Path) -> dict[str, Any] | None:
     if doc.get("normalize") not in (None, True, False):
         raise PolicyError(f"run config {str(cfg)!r}: normalize = {doc['normalize']!r} must be true or false")
     scale = doc.get("residual_scale")
-    if doc.get("residual") and not (isinstance(scale, int | float) and not isinstance(scale, bool) and 0 < scale <= 1):
+    if doc.get("residual") and not (is_real(scale) and 0 < scale <= 1):
         raise PolicyError(f"run config {str(cfg)!r}: residual_scale = {scale!r} must be a number in (0, 1]")
     try:
         from fault_aircraft_env.task import TaskConfig
