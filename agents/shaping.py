@@ -35,7 +35,7 @@ coefficient is the ``action_rate_penalty`` hyperparameter (0: off), recorded in 
 config; like the shaping, it never enters scores, validation or the logged returns.
 
 A residual agent's correction costs nothing in the env's reward until it changes the flight,
-and the residual PPO of ``agents/seeds`` loses elevator jams that its base alone flies. The
+and residual PPO (docs/experiments.md) lost elevator jams that its base alone flies. The
 residual penalty
 
     -c * mean_k |a_t,k|

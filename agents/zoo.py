@@ -14,7 +14,7 @@ zoo lives in the repository, not in the wheel.
 ``python -m agents.zoo --select`` flies every seed through its task's validation suite
 (``validation``, ``validation_hard`` or ``validation_damage``: never an evaluation suite) and
 chooses the best by score; ``python -m agents.zoo --write`` rewrites the manifest from the
-folders, the stored selection and ``results/leaderboard/leaderboard.json``.
+folders, the stored selection and ``docs/generated/leaderboard.json``.
 """
 
 from __future__ import annotations
@@ -107,7 +107,7 @@ def build_manifest(
     zoo: Path = ZOO,
     configs: dict[str, str] | None = None,
     selection: dict[str, dict[str, Any]] | None = None,
-    leaderboard: Path | None = ROOT / "results" / "leaderboard" / "leaderboard.json",
+    leaderboard: Path | None = ROOT / "docs" / "generated" / "leaderboard.json",
 ) -> dict[str, Any]:
     """The manifest of the folders under ``zoo`` (see the module docstring). ``selection``:
     per configuration, per seed, ``{"suite", "score", "survival"}``; without one, the stored

@@ -494,7 +494,7 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
     spec = importlib.util.spec_from_file_location("learning_curve", root / "scripts" / "learning_curve.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    runs = [root / "agents/seeds/sac/s0", root / "agents/seeds/sac_4envs_lr3e-4/s0"]
+    runs = [root / "agents/zoo/tqc/s0", root / "agents/zoo/ppo/s0"]  # their eval.csv only
     out = tmp_path / "curve.png"
     argv = [*map(str, runs), "--metric", "survival", "--scenarios", "1", "--out", str(out)]
     assert module.main(argv) == 0
@@ -514,7 +514,7 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
             assert np.linalg.norm(np.subtract(to_rgb(folder), to_rgb(reference))) > 0.3, (folder, reference)
     plt.close("all")
     # a resumed leg names no exploration setting of its own (the resumed model's is what it used)
-    leg = root / "agents/seeds/ppo_residual_lqr_soft_stab_hard_24m/s0"
+    leg = root / "agents/zoo/ppo_residual_lqr_soft_stab_hard/s0"
     assert module.main([str(leg), "--scenarios", "1", "--out", str(out)]) == 0
     (curve,) = [line for line in plt.gcf().axes[0].get_lines() if len(line.get_xdata()) > 2]
     assert curve.get_label() == "PPO residual on lqr_soft_stab, resumed (seed 0)"
