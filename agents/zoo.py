@@ -158,28 +158,58 @@ def build_manifest(
     return {"schema": SCHEMA, "configs": out}
 
 
-def select(zoo: Path = ZOO, names: Sequence[str] | None = None, workers: str = "auto") -> dict[str, dict[str, Any]]:
-    """Fly every seed of each configuration through its task's validation suite."""
+def _summaries(doc: dict[str, Any], seeds: list[Path]) -> dict[str, dict[str, Any]]:
+    """Each seed's summary in an evaluate.py result, its policy named by the seed or by its
+    model file's path."""
+    out = {}
+    for s in seeds:
+        for key, p in doc["policies"].items():
+            if key == s.name or key.endswith(f"/{s.name}/model.zip"):
+                out[s.name] = p["summary"]
+        if s.name not in out:
+            raise PolicyError(f"the validation results hold no policy for seed {s.name} ({s})")
+    return out
+
+
+def select(
+    zoo: Path = ZOO,
+    names: Sequence[str] | None = None,
+    workers: str = "auto",
+    results: dict[str, Path] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Fly every seed of each configuration through its task's validation suite, or read an
+    earlier ``evaluate.py --json`` of them on it (``results``: name -> file)."""
     import tempfile
 
     from agents import evaluate_cli
-    from fault_aircraft_env.suites import VALIDATION_SUITES
+    from fault_aircraft_env.suites import VALIDATION_SUITES, load_suite
 
     out: dict[str, dict[str, Any]] = {}
     for name in names or CONFIGS:
         seeds = _seeds(zoo / name)
         task = json.loads((seeds[0] / "config.json").read_text()).get("task") or "default"
         suite = VALIDATION_SUITES[task]
-        policy = ",".join(f"{s.name}={s / 'model.zip'}" for s in seeds)
-        with tempfile.TemporaryDirectory() as tmp:
-            out_json = Path(tmp) / "v.json"
-            argv = ["--suite", suite, "--policy", policy, "--workers", workers, "--json", str(out_json)]
-            if evaluate_cli.main([*argv, "--no-progress"]) != 0:
-                raise PolicyError(f"zoo configuration {name!r}: validation failed")
-            doc = json.loads(out_json.read_text())
+        given = (results or {}).get(name)
+        if given is not None:
+            doc = json.loads(Path(given).read_text())
+            want = load_suite(suite)
+            n = len(want["scenarios"])
+            if doc.get("suite") != suite or doc.get("suite_version") != want["version"]:
+                raise PolicyError(f"{given}: results of {doc.get('suite')!r}, not {suite} v{want['version']}")
+            if any(len(p["episodes"]) != n for p in doc["policies"].values()):
+                raise PolicyError(f"{given}: not every policy flew all {n} scenarios of {suite}")
+        else:
+            policy = ",".join(f"{s.name}={s / 'model.zip'}" for s in seeds)
+            with tempfile.TemporaryDirectory() as tmp:
+                out_json = Path(tmp) / "v.json"
+                argv = ["--suite", suite, "--policy", policy, "--workers", workers, "--json", str(out_json)]
+                if evaluate_cli.main([*argv, "--no-progress"]) != 0:
+                    raise PolicyError(f"zoo configuration {name!r}: validation failed")
+                doc = json.loads(out_json.read_text())
+        summaries = _summaries(doc, seeds)
         out[name] = {}
         for s in seeds:
-            summary = doc["policies"][s.name]["summary"]
+            summary = summaries[s.name]
             out[name][s.name] = {
                 "suite": suite,
                 "score": round(float(summary["score"]), 3),
@@ -192,14 +222,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m agents.zoo", description="Write the model zoo's manifest.")
     ap.add_argument("--select", nargs="*", metavar="NAME", help="validate the seeds of these (default: all) first")
     ap.add_argument("--workers", default="auto", help="evaluation processes for --select (default: auto)")
+    ap.add_argument(
+        "--results",
+        action="append",
+        default=[],
+        metavar="NAME=FILE",
+        help="with --select: an evaluate.py --json of NAME's seeds on its validation suite, not flown again",
+    )
     args = ap.parse_args(argv)
+    results = {}
+    for item in args.results:
+        name, sep, path = item.partition("=")
+        if not sep or name not in CONFIGS or not Path(path).is_file():
+            ap.error(f"--results {item!r}: expected NAME=FILE with NAME one of {', '.join(CONFIGS)} and FILE a file")
+        results[name] = Path(path)
     try:
         chosen = None
         if args.select is not None:
             for name in args.select:
                 if name not in CONFIGS:
                     ap.error(f"--select {name!r}: allowed {', '.join(CONFIGS)}")
-            chosen = select(names=args.select or None, workers=args.workers)
+            chosen = select(names=args.select or None, workers=args.workers, results=results)
         manifest = build_manifest(selection=chosen)
     except PolicyError as exc:
         print(f"agents.zoo: error: {exc}")

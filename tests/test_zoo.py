@@ -76,3 +76,31 @@ def test_the_shipped_manifest_matches_the_zoos_files():
         for seed, s in entry["seeds"].items():
             for fname, digest in s["files"].items():
                 assert zoo._sha256(zoo.ZOO / name / seed / fname) == digest, (name, seed, fname)
+
+
+def test_select_reads_earlier_validation_results_and_refuses_other_suites(tiny_zoo, tmp_path, monkeypatch):
+    from fault_aircraft_env.suites import load_suite
+
+    monkeypatch.setitem(zoo.CONFIGS, "tiny", "a fixture")
+    suite = load_suite("validation")
+    n = len(suite["scenarios"])
+    doc = {"suite": "validation", "suite_version": suite["version"], "policies": {}}
+    for k, score in ((0, 12.5), (1, 30.0)):  # named by path, as evaluate.py names a group's members
+        path = f"{tiny_zoo}/tiny/s{k}/model.zip"
+        doc["policies"][path] = {"episodes": [{}] * n, "summary": {"score": score, "survival_rate": 0.5 + k / 4}}
+    given = tmp_path / "v.json"
+    given.write_text(json.dumps(doc))
+    sel = zoo.select(tiny_zoo, ["tiny"], results={"tiny": given})
+    assert sel == {
+        "tiny": {
+            "s0": {"suite": "validation", "score": 12.5, "survival": 0.5},
+            "s1": {"suite": "validation", "score": 30.0, "survival": 0.75},
+        }
+    }
+    given.write_text(json.dumps(doc | {"suite": "default"}))
+    with pytest.raises(PolicyError, match="not validation"):
+        zoo.select(tiny_zoo, ["tiny"], results={"tiny": given})
+    short = {p: {**v, "episodes": v["episodes"][:3]} for p, v in doc["policies"].items()}
+    given.write_text(json.dumps(doc | {"policies": short}))
+    with pytest.raises(PolicyError, match="not every policy flew all"):
+        zoo.select(tiny_zoo, ["tiny"], results={"tiny": given})
