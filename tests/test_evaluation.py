@@ -584,3 +584,18 @@ def test_ctrl_c_stops_a_parallel_evaluation_at_once_without_tracebacks():
     assert proc.returncode == 130, err
     assert time.time() - t0 < 10
     assert "Traceback" not in err and "interrupted; nothing was written" in err
+
+
+def test_time_to_agent_is_where_full_survival_begins_and_holds(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "time_to_agent.py"
+    spec = importlib.util.spec_from_file_location("time_to_agent", path)
+    tta = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tta)
+    rows = "timesteps,score,survival,wall_s\n0,0,0,1\n50,9,1.0,60\n100,8,0.9,120\n150,9,1.0,180\n200,9,1.0,240\n"
+    (tmp_path / "eval.csv").write_text(rows)
+    assert tta.time_to_agent(tmp_path) == (150, 180.0)  # the first 100 % did not hold
+    (tmp_path / "eval.csv").write_text(rows + "250,5,0.8,300\n")
+    assert tta.time_to_agent(tmp_path) == (None, None)  # lost at the end: never an agent
