@@ -124,7 +124,7 @@ def _residual_scale(residual: str | None, scale: float | None) -> float | None:
 def _matches(cfg: dict[str, Any], spec: RunSpec) -> bool:
     from fault_aircraft_env.suites import TASKS
 
-    from .training import load_hyperparams
+    from .training import load_hyperparams, run_settings
 
     want_steps = _want_steps(spec)
     steps_ok = cfg.get("total_timesteps") == want_steps or (
@@ -142,18 +142,10 @@ def _matches(cfg: dict[str, Any], spec: RunSpec) -> bool:
         and (cfg.get("residual") or None) == spec.residual
         and _residual_scale(cfg.get("residual"), cfg.get("residual_scale"))
         == _residual_scale(spec.residual, spec.residual_scale)
-        and _settings(cfg.get("hyperparams") or {})
-        == _settings(load_hyperparams(spec.algo, dict(spec.hyperparams or {})))
+        and run_settings(cfg.get("hyperparams") or {})
+        == run_settings(load_hyperparams(spec.algo, dict(spec.hyperparams or {})))
         and (spec.n_envs is None or cfg.get("n_envs") == spec.n_envs)
     )
-
-
-def _settings(hp: dict[str, Any]) -> dict[str, Any]:
-    """Hyperparameters as they change a run: a resumed run records its training-only terms
-    even where they are off, a fresh one only where given."""
-    from .training import _KEPT_ON_RESUME
-
-    return {k: v for k, v in hp.items() if not (k in _KEPT_ON_RESUME and v == _KEPT_ON_RESUME[k])}
 
 
 def _want_steps(spec: RunSpec) -> int:

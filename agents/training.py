@@ -123,6 +123,12 @@ def load_hyperparams(algo: str, overrides: dict[str, Any] | None = None) -> dict
     return hp
 
 
+def run_settings(hp: dict[str, Any]) -> dict[str, Any]:
+    """A run's recorded hyperparameters as they change the run: a resumed run records its
+    training-only terms even where they are off, a fresh one only where given."""
+    return {k: v for k, v in hp.items() if not (k in _KEPT_ON_RESUME and v == _KEPT_ON_RESUME[k])}
+
+
 def _num(v: Any) -> bool:
     """A finite real number, not a bool (``checks.is_real``, the project's one test of it)."""
     return is_real(v) and math.isfinite(v)

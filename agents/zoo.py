@@ -61,9 +61,12 @@ def _seeds(folder: Path) -> list[Path]:
 
 
 def _hyperparams_hash(cfg: dict[str, Any]) -> str:
+    from .training import run_settings
+
     keys = ("algo", "lib", "hyperparams", "env_kwargs", "residual", "residual_scale", "task")
     doc = {k: cfg.get(k) for k in keys}
     doc["lib"] = doc["lib"] or "sb3"
+    doc["hyperparams"] = run_settings(doc["hyperparams"] or {})  # a resumed seed is the same configuration
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
