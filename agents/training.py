@@ -657,7 +657,7 @@ def train(
             if algo in _OFF_POLICY:
                 # the replay buffer is not saved with the model: SB3 compares learning_starts with the
                 # step count, so a resumed run would take gradient steps at once on the first few
-                # transitions (a resumed SAC fell from 60 % to 0 % validation survival that way).
+                # transitions, and a resumed SAC's policy collapsed that way.
                 # Fill the run's own learning_starts transitions again before learning (kept apart,
                 # so that a second resume does not add the first one's offset).
                 own = int(getattr(model, "learning_starts_per_leg", model.learning_starts))
