@@ -5,8 +5,9 @@ if a page differs from what the sources give, for CI).
   dataclass, its meaning from the class docstring's numpydoc Parameters;
 - ``generated/suites.md``: every suite file's name, version, size, master seed, seed range
   and description;
-- ``generated/leaderboard.md``: the full leaderboard, from ``results/leaderboard/leaderboard.json``
-  (``python scripts/leaderboard.py`` writes it).
+- ``generated/leaderboard.md``: the full leaderboard's table, from ``generated/leaderboard.json``
+  (``python scripts/leaderboard.py`` writes both);
+- ``generated/zoo.md``: the model zoo's configurations, from ``agents/zoo/manifest.json``.
 """
 
 from __future__ import annotations
@@ -104,10 +105,17 @@ def suites() -> str:
 
 
 def leaderboard() -> str:
-    path = ROOT / "results" / "leaderboard" / "leaderboard.md"
+    """The full table, from the figures ``scripts/leaderboard.py`` wrote beside it."""
+    import importlib.util
+
+    path = OUT / "leaderboard.json"
     if not path.is_file():
         return "No leaderboard yet: `python scripts/leaderboard.py` writes it.\n"
-    return path.read_text(encoding="utf-8")
+    spec = importlib.util.spec_from_file_location("leaderboard", ROOT / "scripts" / "leaderboard.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.table(json.loads(path.read_text(encoding="utf-8")))
 
 
 def zoo() -> str:
