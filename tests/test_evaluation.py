@@ -599,3 +599,28 @@ def test_time_to_agent_is_where_full_survival_begins_and_holds(tmp_path):
     assert tta.time_to_agent(tmp_path) == (150, 180.0)  # the first 100 % did not hold
     (tmp_path / "eval.csv").write_text(rows + "250,5,0.8,300\n")
     assert tta.time_to_agent(tmp_path) == (None, None)  # lost at the end: never an agent
+
+
+def test_by_failure_pools_a_groups_runs_per_failure_type():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "by_failure.py"
+    spec = importlib.util.spec_from_file_location("by_failure", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+
+    def ep(kind, survived, score):
+        return {"failure_type": kind, "survived": survived, "score": score}
+
+    doc = {
+        "policies": {
+            "a/s0": {"episodes": [ep("icing", True, 80.0), ep("cg_shift", False, 0.0)]},
+            "a/s1": {"episodes": [ep("icing", False, 0.0), ep("cg_shift", True, 60.0)]},
+            "lqr": {"episodes": [ep("icing", True, 70.0), ep("cg_shift", True, 50.0)]},
+        },
+        "configurations": {"a": {"members": ["a/s0", "a/s1"]}},
+    }
+    table = mod.by_type(doc)
+    assert table["a"] == {"cg_shift": (0.5, 30.0, 2), "icing": (0.5, 40.0, 2)}
+    assert table["lqr"]["icing"] == (1.0, 70.0, 1) and set(table) == {"a", "lqr"}
