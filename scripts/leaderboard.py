@@ -175,7 +175,7 @@ def build(
         if matrices is not None:
             matrices[suite] = held
     key = "hard" if "hard" in suites else suites[0]
-    order = sorted(rows, key=lambda n: -(rows[n]["suites"][key]["normalized"] or -math.inf))
+    order = sorted(rows, key=lambda n: -_value(rows[n]["suites"][key]["normalized"]))
     return {
         "rows": {n: rows[n] for n in order},
         "groups": groups,
@@ -185,6 +185,11 @@ def build(
         "reference": REFERENCE,
         "bootstrap_reps": reps,
     }
+
+
+def _value(x: float | None) -> float:
+    """A normalized score for sorting: a missing one sorts last (0 is a score, not a missing one)."""
+    return -math.inf if x is None else x
 
 
 def _config_facts(models: list[str]) -> dict[str, Any]:
@@ -241,8 +246,8 @@ def readme_rows(board: dict) -> list[str]:
             names.append(name)
             continue
         algo = facts["algo"]
-        score = row["suites"][key]["normalized"] or -math.inf
-        if algo not in best or score > (board["rows"][best[algo]]["suites"][key]["normalized"] or -math.inf):
+        score = _value(row["suites"][key]["normalized"])
+        if algo not in best or score > _value(board["rows"][best[algo]]["suites"][key]["normalized"]):
             best[algo] = name
     names += best.values()
     return [n for n in board["rows"] if n in names]  # in the board's order (by the hard suite)

@@ -469,6 +469,7 @@ def test_leaderboard_readme_table_is_one_row_per_family(tmp_path, monkeypatch):
     }
     board = _board(lb, rows)
     assert lb.readme_rows(board) == ["res_ppo_a", "indi", "lqr", "ppo", "none"]  # best residual per algorithm
+    assert lb._value(0.0) == 0.0 and lb._value(None) == -math.inf  # none's 0 is a score, not a missing one
     monkeypatch.setattr(lb, "build", lambda *a, **k: board)  # the suites' flying is tested above
     readme = tmp_path / "README.md"
     readme.write_text(f"intro\n{lb.START}\nold\n{lb.END}\nrest\n")
