@@ -378,12 +378,12 @@ def _resumed_settings(cfg: dict[str, Any], given: dict[str, Any], path: Path) ->
 @contextlib.contextmanager
 def pinned_threads(threads: int | None):
     """torch's intra-op threads, the BLAS/OpenMP pools and the env kernel's numba threads at
-    ``threads`` while training (None: leave them as they are). On an idle 2-core machine
-    ``python benchmarks/bench_train.py`` measured SAC (64x64) at 126 gradient steps/s on one
-    thread and 141 on two, TQC at 53 and 65; runs side by side (a sweep) should take one
-    thread each, or they contend. numba must be pinned too: its OpenMP kernel shares libgomp
-    with torch, and each threaded launch sets the OpenMP thread count to numba's, so torch
-    ran on two threads again (SAC side by side with three other runs: 24 env steps/s)."""
+    ``threads`` while training (None: leave them as they are); ``python
+    benchmarks/bench_train.py --threads 1,2`` measures what threads buy. Runs side by side (a
+    sweep) should take one thread each, or they contend. numba must be pinned too: its OpenMP
+    kernel shares libgomp with torch, and each threaded launch sets the OpenMP thread count to
+    numba's, so torch pinned alone ran on two threads again. SBX's XLA pool is sized from
+    ``XLA_FLAGS`` when JAX starts, so it is set here if JAX has not started yet."""
     if threads is None:
         yield
         return

@@ -182,8 +182,9 @@ def design_lqr(params, trim, healthy, dt: float, lags: np.ndarray | None, allowe
     if ctrb_rank < N - 1:  # heading and position integrate; one near-uncontrollable direction is tolerated
         raise PolicyError(f"LQR design uncontrollable with effectors {names}: controllability rank {ctrb_rank} < {N}")
     # scipy's DARE solver, the one python-control's dlqr calls without slycot; called directly
-    # because importing python-control (scipy.signal, matplotlib.pyplot) took 1.2 s, a quarter of
-    # `evaluate.py --policy lqr`. tests/test_baselines.py checks the gains against control.dlqr.
+    # because importing python-control (scipy.signal, matplotlib.pyplot) was a large share of
+    # `evaluate.py --policy lqr` (benchmarks/bench_evaluate.py times the import). tests/test_baselines.py
+    # checks the gains against control.dlqr.
     Q = np.diag(q)
     try:
         S = solve_discrete_are(Ad, Bd, Q, R)

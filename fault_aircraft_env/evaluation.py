@@ -501,7 +501,7 @@ def ray_init(address: str | None) -> bool:
     """Join the Ray cluster at ``address`` (or ``RAY_ADDRESS``), or start a local instance; True
     if this call started Ray (the caller then shuts it down). A local instance runs its workers
     at normal priority: Ray's default niceness of 15 starved them behind any other process on
-    a small machine (a torch import took 44 s instead of 3), and here the runs are the workload.
+    a small machine (a torch import slowed more than tenfold), and here the runs are the workload.
     ``RAY_worker_niceness`` in the environment still decides."""
     import ray
 
@@ -550,7 +550,7 @@ def _run_on_ray(fn, units, tasks, collect, address: str | None) -> None:
 
 
 def _t_ci(values: np.ndarray) -> tuple[float, float, float]:
-    from scipy.special import stdtrit  # the t quantile; scipy.stats' import alone took 0.6 s
+    from scipy.special import stdtrit  # the t quantile, without scipy.stats' slow import
 
     v = values[np.isfinite(values)]
     if v.size == 0:
