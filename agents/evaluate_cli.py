@@ -34,7 +34,7 @@ from fault_aircraft_env.suites import (
 
 from .policies import check_policy_spec, make_policy
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "main", "results"]
 
 CLASSICAL = "none,trim,lqr,sdre"
 # rough cost per aircraft-step, s, on this project's 2-core machines: the batched policies are
@@ -338,6 +338,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.out is None and args.json is None:
         print("nothing was saved: pass --out DIR (or --json FILE) to keep the results")
     return 0
+
+
+def results(argv: Sequence[str]) -> dict:
+    """``evaluate.py ARGV --json FILE`` in this process, returning the file's document (for the
+    scripts that build on evaluations: the leaderboard, the zoo's selection, seed ranking).
+    Raises SystemExit naming the command if it fails."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "results.json"
+        argv = [*argv, "--json", str(out), "--no-progress"]
+        code = main(argv)
+        if code != 0:
+            raise SystemExit(f"evaluate.py {' '.join(argv)} failed with exit code {code}")
+        return json.loads(out.read_text(encoding="utf-8"))
 
 
 def _format_configurations(stats: dict, baseline: str) -> str:

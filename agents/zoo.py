@@ -182,8 +182,6 @@ def select(
 ) -> dict[str, dict[str, Any]]:
     """Fly every seed of each configuration through its task's validation suite, or read an
     earlier ``evaluate.py --json`` of them on it (``results``: name -> file)."""
-    import tempfile
-
     from agents import evaluate_cli
     from fault_aircraft_env.suites import VALIDATION_SUITES, load_suite
 
@@ -203,12 +201,7 @@ def select(
                 raise PolicyError(f"{given}: not every policy flew all {n} scenarios of {suite}")
         else:
             policy = ",".join(f"{s.name}={s / 'model.zip'}" for s in seeds)
-            with tempfile.TemporaryDirectory() as tmp:
-                out_json = Path(tmp) / "v.json"
-                argv = ["--suite", suite, "--policy", policy, "--workers", workers, "--json", str(out_json)]
-                if evaluate_cli.main([*argv, "--no-progress"]) != 0:
-                    raise PolicyError(f"zoo configuration {name!r}: validation failed")
-                doc = json.loads(out_json.read_text())
+            doc = evaluate_cli.results(["--suite", suite, "--policy", policy, "--workers", workers])
         summaries = _summaries(doc, seeds)
         out[name] = {}
         for s in seeds:

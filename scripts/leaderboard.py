@@ -33,14 +33,13 @@ import json
 import math
 import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from agents.evaluate_cli import main as evaluate  # noqa: E402
+from agents.evaluate_cli import results as evaluation_results  # noqa: E402
 from agents.loading import run_config  # noqa: E402
 from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # noqa: E402
 
@@ -83,16 +82,11 @@ def _cost(model_paths: list[str]) -> dict[str, Any]:
 
 
 def _score_suite(suite: str, entries: dict[str, str], workers: str, episodes: int | None) -> dict:
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "results.json"
-        argv = ["--suite", suite, "--policy", ",".join(entries.values()), "--json", str(out), "--no-progress"]
-        argv += ["--workers", workers, "--baseline", ""]  # the statistics are this script's, below
-        if episodes is not None:
-            argv += ["--episodes", str(episodes)]
-        code = evaluate(argv)
-        if code != 0:
-            raise SystemExit(f"leaderboard: evaluate.py {' '.join(argv)} failed with exit code {code}")
-        return json.loads(out.read_text(encoding="utf-8"))
+    argv = ["--suite", suite, "--policy", ",".join(entries.values())]
+    argv += ["--workers", workers, "--baseline", ""]  # the statistics are this script's, below
+    if episodes is not None:
+        argv += ["--episodes", str(episodes)]
+    return evaluation_results(argv)
 
 
 def _members(res: dict, name: str, spec: str) -> list[str]:

@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from agents.evaluate_cli import main as evaluate  # noqa: E402
+from agents.evaluate_cli import results as evaluation_results  # noqa: E402
 
 
 def _scores(path: Path, first: int | None = None) -> dict[str, float]:
@@ -29,13 +29,10 @@ def _scores(path: Path, first: int | None = None) -> dict[str, float]:
     return {name: sum(float(e["score"]) for e in p["episodes"][:first]) / first for name, p in doc["policies"].items()}
 
 
-def _fly(suite: str, group: str, workers: str, keep: Path | None = None) -> dict[str, float]:
-    with tempfile.TemporaryDirectory() as tmp:
-        out = keep or Path(tmp) / "r.json"
-        argv = ["--suite", suite, "--policy", group, "--json", str(out), "--workers", workers, "--no-progress"]
-        if evaluate([*argv, "--baseline", ""]) != 0:
-            raise SystemExit(f"seed_ranking.py: evaluate.py on {suite} failed")
-        return _scores(out)
+def _fly(suite: str, group: str, workers: str, keep: Path) -> None:
+    """Fly the group through ``suite`` and keep the results in ``keep``."""
+    doc = evaluation_results(["--suite", suite, "--policy", group, "--workers", workers, "--baseline", ""])
+    keep.write_text(json.dumps(doc))
 
 
 def agreement(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
@@ -73,16 +70,20 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--first {args.first!r}: allowed are positive integers")
     if not args.group and not (args.validation_json and args.test_json):
         ap.error("give --group, or both --validation-json and --test-json")
-    if args.validation_json is None:
-        import tempfile as _t
+    with tempfile.TemporaryDirectory() as tmp:
+        for which in ("validation", "test"):
+            if getattr(args, f"{which}_json") is None:
+                path = Path(tmp) / f"{which}.json"
+                _fly(getattr(args, which), args.group, args.workers, path)
+                setattr(args, f"{which}_json", path)
+        return _report(args, sizes)
 
-        tmp = Path(_t.mkdtemp()) / "v.json"
-        _fly(args.validation, args.group, args.workers, tmp)
-        args.validation_json = tmp
+
+def _report(args, sizes: list[int]) -> int:
     val = _scores(args.validation_json)
-    test = _scores(args.test_json) if args.test_json else _fly(args.test, args.group, args.workers)
+    test = _scores(args.test_json)
     if set(val) != set(test):
-        ap.error(f"the two results hold different policies: {sorted(set(val) ^ set(test))}")
+        raise SystemExit(f"seed_ranking.py: the two results hold different policies: {sorted(set(val) ^ set(test))}")
     print(f"{'seed':40s} {args.validation:>16s} {args.test:>10s}")
     for name in sorted(val):
         print(f"{name:40s} {val[name]:16.1f} {test[name]:10.1f}")
