@@ -30,22 +30,17 @@ def _parameters(doc: str) -> dict[str, tuple[str, str]]:
     lines = inspect.cleandoc(doc).splitlines()
     start = next(i for i, line in enumerate(lines) if line.strip() == "Parameters") + 2
     out: dict[str, tuple[str, str]] = {}
-    name = None
-    group: list[str] = []
+    group: list[str] = []  # the names of the entry being read
     for line in lines[start:]:
         if line and not line.startswith(" "):
-            if line.strip().endswith("---") or not re.match(r"^\w+ : ", line):
-                if name is not None and re.match(r"^[A-Z]", line):
-                    break
             m = re.match(r"^(\w+(?:, \w+)*) : (.*)$", line)  # numpydoc allows "a, b : type"
-            if m:
-                names = m.group(1).split(", ")
-                name = names[0]
-                for n in names:
-                    out[n] = (m.group(2), "")
-                group = names
-                continue
-        if name is not None and line.strip():
+            if m is None:
+                break  # the next section
+            group = m.group(1).split(", ")
+            for n in group:
+                out[n] = (m.group(2), "")
+            continue
+        if line.strip():
             for n in group:
                 kind, text = out[n]
                 out[n] = (kind, f"{text} {line.strip()}".strip())
