@@ -34,7 +34,9 @@ if ENV_ID not in registry:
         vector_entry_point="fault_aircraft_env.vector_env:FaultAircraftVectorEnv",
         max_episode_steps=None,
     )
-for _task, _id in (("hard", "FaultAircraftHard-v0"), ("damage", "FaultAircraftDamage-v0")):
+from .registration import TASK_IDS  # noqa: E402 (light: the factories import the env when called)
+
+for _task, _id in TASK_IDS.items():
     if _id not in registry:
         register(
             id=_id,
@@ -42,6 +44,7 @@ for _task, _id in (("hard", "FaultAircraftHard-v0"), ("damage", "FaultAircraftDa
             vector_entry_point=f"fault_aircraft_env.registration:{_task}_vector_env",
             max_episode_steps=None,
         )
+del _task, _id
 
 __all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__", "make", "make_vec"]
 
