@@ -73,12 +73,20 @@ def _run_config(model: str | Path) -> dict:
 
 
 def _cost(model_paths: list[str]) -> dict[str, Any]:
-    """Env steps per run and the package versions the runs were trained on."""
+    """Env steps per run, the package versions the runs were trained on, and the wall time of
+    each run's last leg as train.py recorded it (kept in the JSON, not the table: runs often
+    share a machine, so it is a record of how a run went, not a cost to compare)."""
     cfgs = [_run_config(m) for m in model_paths]
     steps = [c.get("timesteps_done") for c in cfgs]
     mean_steps = None if not steps or None in steps else sum(steps) / len(steps)
     versions = sorted({str(c.get("package_version", "?")) for c in cfgs})
-    return {"env_steps": mean_steps, "runs": len(cfgs), "package_version": ", ".join(versions)}
+    walls = [c.get("train_wall_s") for c in cfgs]
+    return {
+        "env_steps": mean_steps,
+        "runs": len(cfgs),
+        "package_version": ", ".join(versions),
+        "train_wall_s": walls,
+    }
 
 
 def _score_suite(suite: str, entries: dict[str, str], workers: str, episodes: int | None) -> dict:
