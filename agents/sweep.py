@@ -52,6 +52,7 @@ class RunSpec:
     eval_scenarios: int = 10
     checkpoint_freq: int = 0
     task: str | None = None
+    lib: str | None = None
 
     def argv(self) -> list[str]:
         """The train.py arguments of this run, as recorded in its config's command."""
@@ -73,6 +74,8 @@ class RunSpec:
         out += ["--eval-freq", str(self.eval_freq), "--eval-scenarios", str(self.eval_scenarios)]
         if self.checkpoint_freq:
             out += ["--checkpoint-freq", str(self.checkpoint_freq)]
+        if self.lib is not None:
+            out += ["--lib", self.lib]
         return out
 
 
@@ -145,6 +148,7 @@ def _matches(cfg: dict[str, Any], spec: RunSpec) -> bool:
         and run_settings(cfg.get("hyperparams") or {})
         == run_settings(load_hyperparams(spec.algo, dict(spec.hyperparams or {})))
         and (spec.n_envs is None or cfg.get("n_envs") == spec.n_envs)
+        and (cfg.get("lib") or "sb3") == (spec.lib or "sb3")
     )
 
 
@@ -231,6 +235,7 @@ def _train_task(spec: RunSpec, log_dir: str, device: str, threads: int) -> str:
                 spec.checkpoint_freq,
                 task=None,
                 argv=[*spec.argv(), "--resume", str(path)],
+                lib=spec.lib,
             )
             return str(run_dir)
         run_dir = train(
@@ -250,6 +255,7 @@ def _train_task(spec: RunSpec, log_dir: str, device: str, threads: int) -> str:
             spec.checkpoint_freq,
             task=spec.task,
             argv=spec.argv(),
+            lib=spec.lib,
         )
     return str(run_dir)
 

@@ -58,7 +58,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from fault_aircraft_env.task import TaskConfig
 
     from .sweep import RunSpec, parse_seeds, run_sweep
-    from .training import TrainError, check_eval_scenarios, load_hyperparams, parse_overrides
+    from .training import TrainError, check_eval_scenarios, check_lib, load_hyperparams, parse_overrides
 
     try:
         seeds = parse_seeds(args.seeds, limit=EVAL_SEED_MIN)
@@ -69,7 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             TaskConfig.from_kwargs(env_kwargs)
         overrides = parse_overrides(args.hyperparams)
         for a in algos:  # every run's hyperparameters are checked before the first one starts
-            load_hyperparams(a, overrides)
+            check_lib(args.lib or "sb3", a, load_hyperparams(a, overrides), args.residual)
         specs = [
             RunSpec(
                 a,
@@ -84,6 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 args.eval_scenarios,
                 args.checkpoint_freq,
                 args.task,
+                args.lib,
             )
             for a in algos
             for s in seeds

@@ -44,6 +44,14 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     """The arguments that define a run, shared by train.py and sweep.py."""
     ap.add_argument(
+        "--lib",
+        choices=LIBS,
+        default=None,
+        help="sb3: Stable-Baselines3 (torch); sbx: SBX (JAX, pip install '.[sbx]'), faster, for "
+        f"{', '.join(SBX_ALGOS)}, without CAPS, critic warm-up or residual agents (default: sb3, or with "
+        "--resume the run's own)",
+    )
+    ap.add_argument(
         "--task",
         default=None,
         choices=list(TASKS),
@@ -132,14 +140,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="training seed, in [0, 1e9) (evaluation seeds are above); default 0, or with --resume the run's own",
     )
     add_run_arguments(ap)
-    ap.add_argument(
-        "--lib",
-        choices=LIBS,
-        default=None,
-        help="sb3: Stable-Baselines3 (torch); sbx: SBX (JAX, pip install '.[sbx]'), faster, for "
-        f"{', '.join(SBX_ALGOS)}, without CAPS, critic warm-up or residual agents (default: sb3, or with "
-        "--resume the run's own)",
-    )
     ap.add_argument("--device", default="cpu", help="torch device (cpu, cuda, auto)")
     ap.add_argument(
         "--threads",

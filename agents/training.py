@@ -320,6 +320,26 @@ def _check_seed(seed: Any) -> int:
 _RESUMED = ("env_kwargs", "residual", "residual_scale", "normalize", "task")
 
 
+def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None) -> None:
+    """``lib`` can train ``algo`` with hyperparameters ``hp`` (the YAML and overrides) and
+    ``residual``, or a TrainError: what lives in this project's torch code (CAPS, critic warm-up,
+    residual agents) has no SBX twin, so it is refused, never dropped."""
+    if lib not in LIBS:
+        raise TrainError(f"--lib {lib!r}: allowed {', '.join(LIBS)}")
+    if lib != "sbx":
+        return
+    if algo not in SBX_ALGOS:
+        raise TrainError(f"--lib sbx --algo {algo}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
+    sb3_only = [f"{k} = {hp[k]!r}" for k in ("critic_warmup", "caps") if hp.get(k)]
+    if residual:
+        sb3_only.append(f"--residual {residual}")
+    if sb3_only:
+        raise TrainError(
+            f"--lib sbx: {', '.join(sb3_only)} exist for SB3 models only (agents/actor.py, agents/residual.py); "
+            "use --lib sb3, or turn them off (e.g. --hyperparams caps=null critic_warmup=0)"
+        )
+
+
 def _sbx_versions(lib: str) -> dict[str, str]:
     if lib != "sbx":
         return {}
@@ -513,10 +533,7 @@ def train(
     if lib is not None and run_lib is not None and lib != run_lib:
         raise TrainError(f"--resume {str(resume_path)!r} is a {run_lib} run; --lib {lib} cannot continue it")
     lib = lib or run_lib or "sb3"
-    if lib not in LIBS:
-        raise TrainError(f"--lib {lib!r}: allowed {', '.join(LIBS)}")
-    if lib == "sbx" and algo not in SBX_ALGOS:
-        raise TrainError(f"--lib sbx --algo {algo}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
+    check_lib(lib, algo, hp, residual if resume_path is None else resume_cfg.get("residual"))
     if seed is None:  # a resumed run keeps its seed unless --seed says otherwise
         seed = _check_seed(resume_cfg.get("seed", 0))
     if task is not None and task not in TASKS:
@@ -582,15 +599,6 @@ def train(
             raise TrainError(
                 f"{key} = {value!r} for {algo.upper()}: it is an option of the off-policy actors "
                 f"({', '.join(sorted(_OFF_POLICY))}); leave it out"
-            )
-    if lib == "sbx":  # what lives in torch code of this project has no SBX twin: refused, never dropped
-        sb3_only = [f"{k} = {v!r}" for k, v in actor_options.items() if v]
-        if residual:
-            sb3_only.append(f"--residual {residual}")
-        if sb3_only:
-            raise TrainError(
-                f"--lib sbx: {', '.join(sb3_only)} exist for SB3 models only (agents/actor.py, agents/residual.py); "
-                "use --lib sb3, or turn them off (e.g. --hyperparams caps=null critic_warmup=0)"
             )
     policy = hp.pop("policy", "MlpPolicy")
     warnings: list[str] = []

@@ -152,3 +152,21 @@ def test_a_retried_run_resumes_from_its_furthest_checkpoint(tmp_path):
     assert resumed["resumed_from"] == str(path) and resumed["timesteps_done"] >= 512
     assert resumed["total_timesteps"] == 512 - steps  # only the rest was trained
     assert completed_run(log, spec) == second
+
+
+def test_a_sweep_takes_the_library_and_refuses_what_it_cannot_train_before_ray_starts(tmp_path, capsys):
+    from agents.sweep import RunSpec, _matches
+
+    log = tmp_path / "runs"
+    assert sweep.main(["--algo", "sac", "--lib", "sbx", "--seeds", "0", "--log-dir", str(log)]) == 2
+    assert "--lib sbx: caps = " in capsys.readouterr().err and not log.exists()
+    assert sweep.main(["--algo", "ppo,a2c", "--lib", "sbx", "--seeds", "0", "--log-dir", str(log)]) == 2
+    assert "SBX has no A2C" in capsys.readouterr().err
+    spec = RunSpec("ppo", 0, total_timesteps=128, lib="sbx")
+    assert spec.argv()[-2:] == ["--lib", "sbx"]
+    from agents.training import load_hyperparams
+
+    cfg = {"algo": "ppo", "seed": 0, "task": "default", "total_timesteps": 128, "env_kwargs": {}}
+    cfg["hyperparams"] = load_hyperparams("ppo")
+    assert _matches(cfg | {"lib": "sbx"}, spec) and not _matches(cfg, spec)  # an SB3 run is not this run
+    assert _matches(cfg, RunSpec("ppo", 0, total_timesteps=128))  # runs made before the key: SB3
