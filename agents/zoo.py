@@ -56,6 +56,16 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+def _run_config(seed: Path) -> dict[str, Any]:
+    """A seed folder's config.json, read and checked as loading reads it."""
+    from .loading import run_config
+
+    cfg = run_config(seed / "model.zip")
+    if cfg is None:
+        raise PolicyError(f"zoo seed {str(seed)!r} has no config.json beside its model.zip")
+    return cfg
+
+
 def _seeds(folder: Path) -> list[Path]:
     return sorted((p for p in folder.glob("s*") if (p / "model.zip").is_file()), key=lambda p: int(p.name[1:]))
 
@@ -123,7 +133,7 @@ def build_manifest(
         seeds = _seeds(zoo / name)
         if not seeds:
             raise PolicyError(f"zoo configuration {name!r}: no seed folder with a model.zip under {zoo / name}")
-        cfgs = {s.name: json.loads((s / "config.json").read_text()) for s in seeds}
+        cfgs = {s.name: _run_config(s) for s in seeds}
         first = cfgs[seeds[0].name]
         hashes = {_hyperparams_hash(c) for c in cfgs.values()}
         if len(hashes) > 1:
@@ -188,7 +198,7 @@ def select(
     out: dict[str, dict[str, Any]] = {}
     for name in names or CONFIGS:
         seeds = _seeds(zoo / name)
-        task = json.loads((seeds[0] / "config.json").read_text()).get("task") or "default"
+        task = _run_config(seeds[0]).get("task") or "default"
         suite = VALIDATION_SUITES[task]
         given = (results or {}).get(name)
         if given is not None:

@@ -57,11 +57,11 @@ def _in_repo(path: str) -> str:
 
 def _zoo_groups() -> dict[str, str]:
     """``{NAME: glob}`` for each configuration of the zoo's manifest."""
-    manifest = ROOT / "agents" / "zoo" / "manifest.json"
-    if not manifest.is_file():
+    from agents import zoo
+
+    if not zoo.MANIFEST.is_file():
         return {}
-    names = json.loads(manifest.read_text())["configs"]
-    return {name: f"agents/zoo/{name}/s*/model.zip" for name in names}
+    return {name: f"agents/zoo/{name}/s*/model.zip" for name in zoo.load_manifest()["configs"]}
 
 
 def _run_config(model: str | Path) -> dict:
