@@ -343,13 +343,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 def results(argv: Sequence[str]) -> dict:
     """``evaluate.py ARGV --json FILE`` in this process, returning the file's document (for the
     scripts that build on evaluations: the leaderboard, the zoo's selection, seed ranking).
-    Raises SystemExit naming the command if it fails."""
+    Raises KeyboardInterrupt if it was interrupted (Ctrl-C: the caller exits 130 as the
+    command would), SystemExit naming the command if it failed."""
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "results.json"
         argv = [*argv, "--json", str(out), "--no-progress"]
         code = main(argv)
+        if code == 130:
+            raise KeyboardInterrupt
         if code != 0:
             raise SystemExit(f"evaluate.py {' '.join(argv)} failed with exit code {code}")
         return json.loads(out.read_text(encoding="utf-8"))

@@ -253,6 +253,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PolicyError as exc:
         print(f"agents.zoo: error: {exc}")
         return 2
+    except KeyboardInterrupt:  # the manifest is written at the end, atomically: it was not touched
+        print("agents.zoo: interrupted; the manifest was not written")
+        return 130
     atomic_write_json(MANIFEST, manifest)
     for name, entry in manifest["configs"].items():
         print(f"{name}: {len(entry['seeds'])} seeds, chosen {entry['default_seed']} on {entry['selected_on']}")

@@ -103,4 +103,8 @@ def _report(args, sizes: list[int]) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except KeyboardInterrupt:
+        print("seed_ranking.py: interrupted", file=sys.stderr)
+        raise SystemExit(130) from None
