@@ -244,11 +244,12 @@ def _episode_row(scenario, cfg: TaskConfig, hist, termination, failure, recovera
     }
 
 
-def _run_batch(task: tuple) -> list[dict[str, Any]]:
+def _run_batch(task: tuple, on_step: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
     """Fly one policy through scenarios that share their env settings, all at once: one
     natively batched env (autoreset disabled) and one ``predict`` per step for the batch.
     Sub-env i equals the single env of scenario i bit for bit, and a policy acts on each
-    row of its batch as on a single observation, so every row equals :func:`_run_one`'s."""
+    row of its batch as on a single observation, so every row equals :func:`_run_one`'s.
+    ``on_step(k, steps)`` (in-process only) is called after step k of the episode's steps."""
     import numba
 
     from .vector_env import FaultAircraftVectorEnv
@@ -292,6 +293,8 @@ def _run_batch(task: tuple) -> list[dict[str, Any]]:
                 termination[j] = str(info["termination"][j])
             length[ended] = k + 1
             alive &= ~ended
+            if on_step is not None:
+                on_step(k + 1, steps)
             if not alive.any():
                 break
         wall = (time.perf_counter() - t0) / n
@@ -434,20 +437,39 @@ def run_suite(
         tasks = [(spec, scenarios[c[0]], kwargs[c[0]], make_policy, c[0] < history_for) for spec, c in units]
         fn = _run_one
     out: dict[str, list[dict | None]] = {spec: [None] * len(scenarios) for spec in policy_specs}
+    reported: dict[tuple[str, int], int] = {}  # episodes of a unit already reported while it flew
 
     def collect(unit, result) -> None:
         spec, chunk = unit
         rows = result if batched else [result]
         for j, row in zip(chunk, rows, strict=True):
             out[spec][j] = row
-        if progress:
-            progress(spec, len(chunk))
+        left = len(chunk) - reported.pop((spec, chunk[0]), 0)
+        if progress and left:
+            progress(spec, left)
+
+    def flying(unit) -> Callable[[int, int], None] | None:
+        """In one process a unit is a batch of up to BATCH_CHUNK_ONE_WORKER episodes: report its
+        share of them as its steps go, or a progress bar stands still for the whole batch."""
+        if not (batched and progress):
+            return None
+        spec, chunk = unit
+        key = (spec, chunk[0])
+
+        def on_step(k: int, steps: int) -> None:
+            n = len(chunk) * k // steps
+            if n > reported.get(key, 0):
+                progress(spec, n - reported.get(key, 0))
+                reported[key] = n
+
+        return on_step
 
     if backend == "ray":
         _run_on_ray(fn, units, tasks, collect, address)
     elif workers == 1:
         for unit, task in zip(units, tasks, strict=True):
-            collect(unit, fn(task))
+            on_step = flying(unit)
+            collect(unit, fn(task) if on_step is None else _run_batch(task, on_step))
     else:
         # spawn, not fork: a parent that has started torch's (or numba's) thread pools hangs
         # forked children

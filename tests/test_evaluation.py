@@ -625,3 +625,27 @@ def test_by_failure_pools_a_groups_runs_per_failure_type():
     table = mod.by_type(doc)
     assert table["a"] == {"cg_shift": (0.5, 30.0, 2), "icing": (0.5, 40.0, 2)}
     assert table["lqr"]["icing"] == (1.0, 70.0, 1) and set(table) == {"a", "lqr"}
+
+
+def test_one_process_progress_moves_within_a_batch_and_adds_up():
+    """With one worker a batch holds up to BATCH_CHUNK_ONE_WORKER episodes; its progress is
+    reported as its steps go (a bar stood still for 200 episodes at a time), in whole
+    episodes that add up to each policy's count exactly."""
+    from agents.policies import make_policy
+    from fault_aircraft_env.evaluation import run_suite
+
+    suite = load_suite("default")
+    suite["scenarios"] = suite["scenarios"][:8]
+    calls: list[tuple[str, int]] = []
+    run_suite(
+        ["trim", "none"],
+        suite,
+        make_policy,
+        env_overrides={"episode_s": 2.0},
+        progress=lambda p, n: calls.append((p, n)),
+    )
+    for p in ("trim", "none"):
+        counts = [n for q, n in calls if q == p]
+        assert all(isinstance(n, int) and n > 0 for n in counts)
+        assert sum(counts) == 8
+        assert len(counts) == 8  # one scenario at a time: 8 episodes, 40 steps
