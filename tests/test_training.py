@@ -863,3 +863,27 @@ def test_a_sweep_skips_only_a_finished_run_with_every_setting_the_same(tmp_path)
     cfg["interrupted"] = True
     (run / "config.json").write_text(json.dumps(cfg))
     assert completed_run(tmp_path, spec) is None  # an interrupted run is never taken as finished
+
+
+def test_a_run_on_pinned_threads_repeats_bit_for_bit(tmp_path):
+    """The smoke run's promise (docs/getting_started.md): with --threads 1 the same command
+    trains the same weights, and config.json records the thread counts it ran on."""
+    import torch
+
+    runs = [_train(tmp_path / name, "ppo", steps=512, extra=["--threads", "1"]) for name in ("a", "b")]
+    weights = [_policy_weights(run) for run in runs]
+    assert weights[0].keys() == weights[1].keys()
+    for key in weights[0]:
+        assert torch.equal(weights[0][key], weights[1][key]), key
+    for run in runs:
+        assert json.loads((run / "config.json").read_text())["threads"] == {"torch": 1, "numba": 1}
+
+
+def _policy_weights(run):
+    import io
+    import zipfile
+
+    import torch
+
+    with zipfile.ZipFile(run / "model.zip") as zf:
+        return torch.load(io.BytesIO(zf.read("policy.pth")), weights_only=True)
