@@ -16,7 +16,6 @@ objects, and unpickling can run arbitrary code.
 from __future__ import annotations
 
 import dataclasses
-import json
 import warnings
 import zipfile
 from pathlib import Path
@@ -24,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from baselines import RESIDUAL_BASES, PolicyError, make_policy
-from fault_aircraft_env.checks import is_real
+from baselines import PolicyError, make_policy
+
+from .run_config import RunConfig
 
 __all__ = [
     "ALGOS",
@@ -91,40 +91,9 @@ def load_model(cls, path: str | Path, **kwargs):
         return cls.load(path, **kwargs)
 
 
-def run_config(path: Path) -> dict[str, Any] | None:
-    """The ``config.json`` beside a model file, checked; None if there is none."""
-    cfg = Path(path).parent / "config.json"
-    if not cfg.is_file():
-        return None
-    try:
-        doc = json.loads(cfg.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise PolicyError(f"run config {str(cfg)!r} is not valid JSON: {exc}") from exc
-    if not isinstance(doc, dict):
-        raise PolicyError(f"run config {str(cfg)!r} must be a JSON object, got {type(doc).__name__}")
-    algo = doc.get("algo")
-    if algo is not None and algo not in ALGOS:
-        raise PolicyError(f"run config {str(cfg)!r}: algo = {algo!r}; allowed: {', '.join(ALGOS)}")
-    if doc.get("lib", "sb3") not in LIBS:
-        raise PolicyError(f"run config {str(cfg)!r}: lib = {doc['lib']!r}; allowed: {', '.join(LIBS)}")
-    if not isinstance(doc.get("env_kwargs", {}), dict):
-        raise PolicyError(f"run config {str(cfg)!r}: env_kwargs = {doc['env_kwargs']!r} must be a JSON object")
-    if doc.get("residual") not in (None, *RESIDUAL_BASES):
-        raise PolicyError(
-            f"run config {str(cfg)!r}: residual = {doc['residual']!r}; allowed: null, {', '.join(RESIDUAL_BASES)}"
-        )
-    if doc.get("normalize") not in (None, True, False):
-        raise PolicyError(f"run config {str(cfg)!r}: normalize = {doc['normalize']!r} must be true or false")
-    scale = doc.get("residual_scale")
-    if doc.get("residual") and not (is_real(scale) and 0 < scale <= 1):
-        raise PolicyError(f"run config {str(cfg)!r}: residual_scale = {scale!r} must be a number in (0, 1]")
-    try:
-        from fault_aircraft_env.task import TaskConfig
-
-        TaskConfig.from_kwargs(doc.get("env_kwargs", {}))
-    except ValueError as exc:
-        raise PolicyError(f"run config {str(cfg)!r}: env_kwargs: {exc}") from exc
-    return doc
+def run_config(path: Path) -> RunConfig | None:
+    """The ``config.json`` beside a model file, checked (:class:`RunConfig`); None if there is none."""
+    return RunConfig.read(Path(path).parent)
 
 
 def env_differences(trained: dict[str, Any], config) -> dict[str, dict[str, Any]]:
@@ -231,10 +200,10 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
     if not zipfile.is_zipfile(path):
         raise PolicyError(f"model file {str(path)!r} is not an SB3 model (not a zip archive)")
     cfg = run_config(path)
-    name = algo or (cfg or {}).get("algo")
+    name = algo or (cfg.algo if cfg else None)
     if name is None:
         raise PolicyError(f"cannot tell the algorithm of {str(path)!r}: its folder has no config.json; pass --algo")
-    lib = (cfg or {}).get("lib", "sb3")
+    lib = cfg.lib if cfg else "sb3"
     cls = algo_class(name, lib)
     try:  # a check (train.py --resume) must not touch the process's torch threads or cache
         model = load_model(cls, path, device="cpu") if check_only else _load_model(cls, name, path, lib)
@@ -243,7 +212,7 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
             f"model file {str(path)!r} could not be loaded as {lib.upper()} {name.upper()}: {exc}"
         ) from exc
     stats = None
-    if cfg and cfg.get("normalize"):
+    if cfg and cfg.normalize:
         from .normalization import FILE_NAME, load_stats
 
         stats_file = path.parent / FILE_NAME
@@ -258,32 +227,32 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
         if cfg:
             from baselines.base import env_setup
 
-            diff = env_differences(cfg.get("env_kwargs", {}), env_setup(env)[0])
+            diff = env_differences(cfg.env_kwargs, env_setup(env)[0])
             if diff:
                 notes["env_differs_from_training"] = diff
     base = None
     scale = 0.0
-    if cfg and cfg.get("residual"):
-        base = make_policy(cfg["residual"], env)
-        scale = float(cfg.get("residual_scale", 0.1))
+    if cfg and cfg.residual:
+        base = make_policy(cfg.residual, env)
+        scale = float(cfg.residual_scale if cfg.residual_scale is not None else 0.1)
     return AgentPolicy(model, stats, base, scale, name=f"{name}:{path}", notes=notes)
 
 
-def _check_env(path: Path, cfg: dict[str, Any] | None, model, env) -> None:
+def _check_env(path: Path, cfg: RunConfig | None, model, env) -> None:
     from baselines.base import env_setup
 
     config, _ = env_setup(env)
     shape = getattr(model.observation_space, "shape", None)
     len_obs = env_obs_len(env)
     allowed = {(len_obs,)}
-    if cfg and cfg.get("residual"):  # a residual agent may also see its base's action and state
+    if cfg and cfg.residual:  # a residual agent may also see its base's action and state
         from .residual import RESIDUAL_EXTRA
 
         allowed.add((len_obs + RESIDUAL_EXTRA,))
     if shape not in allowed:
         raise PolicyError(f"model {str(path)!r} expects observations of shape {shape}; this env gives ({len_obs},)")
     if cfg:
-        trained = cfg.get("env_kwargs", {})
+        trained = cfg.env_kwargs
         for key in SEMANTIC_ENV_KEYS:
             want = trained.get(key, getattr(type(config)(), key))
             have = getattr(config, key)

@@ -29,8 +29,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from baselines import PolicyError
 from fault_aircraft_env.evaluation import ray_each, ray_init
 
+from .run_config import RunConfig
 from .training import TrainError
 
 __all__ = ["RunSpec", "completed_run", "parse_seeds", "resumable_checkpoint", "run_sweep"]
@@ -124,31 +126,29 @@ def _residual_scale(residual: str | None, scale: float | None) -> float | None:
     return 0.1 if scale is None else float(scale)
 
 
-def _matches(cfg: dict[str, Any], spec: RunSpec) -> bool:
+def _matches(cfg: RunConfig, spec: RunSpec) -> bool:
     from fault_aircraft_env.suites import TASKS
 
     from .training import load_hyperparams, run_settings
 
     want_steps = _want_steps(spec)
-    steps_ok = cfg.get("total_timesteps") == want_steps or (
-        bool(cfg.get("resumed_from")) and int(cfg.get("timesteps_done") or 0) >= want_steps
+    steps_ok = cfg.total_timesteps == want_steps or (
+        bool(cfg.resumed_from) and int(cfg.timesteps_done or 0) >= want_steps
     )
     yaml_env = dict(load_hyperparams(spec.algo).get("env_kwargs", {}) or {})
     task = spec.task or "default"
     env = json.loads(json.dumps(TASKS[task] | yaml_env | dict(spec.env_kwargs or {})))  # as config.json holds it
     return (
-        cfg.get("algo") == spec.algo
-        and cfg.get("seed") == spec.seed
-        and (cfg.get("task") or "default") == task
+        cfg.algo == spec.algo
+        and cfg.seed == spec.seed
+        and cfg.task == task
         and steps_ok
-        and cfg.get("env_kwargs", {}) == env
-        and (cfg.get("residual") or None) == spec.residual
-        and _residual_scale(cfg.get("residual"), cfg.get("residual_scale"))
-        == _residual_scale(spec.residual, spec.residual_scale)
-        and run_settings(cfg.get("hyperparams") or {})
-        == run_settings(load_hyperparams(spec.algo, dict(spec.hyperparams or {})))
-        and (spec.n_envs is None or cfg.get("n_envs") == spec.n_envs)
-        and (cfg.get("lib") or "sb3") == (spec.lib or "sb3")
+        and cfg.env_kwargs == env
+        and (cfg.residual or None) == spec.residual
+        and _residual_scale(cfg.residual, cfg.residual_scale) == _residual_scale(spec.residual, spec.residual_scale)
+        and run_settings(cfg.hyperparams) == run_settings(load_hyperparams(spec.algo, dict(spec.hyperparams or {})))
+        and (spec.n_envs is None or cfg.n_envs == spec.n_envs)
+        and cfg.lib == (spec.lib or "sb3")
     )
 
 
@@ -162,25 +162,15 @@ def resumable_checkpoint(log_dir: Path, spec: RunSpec) -> tuple[Path, int] | Non
     """The furthest checkpoint (model file, steps done) of an unfinished run of ``spec`` under
     ``log_dir``, or None."""
     best: tuple[Path, int] | None = None
-    for cfg_file in sorted(Path(log_dir).glob("*/config.json")):
-        try:
-            cfg = json.loads(cfg_file.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+    for folder, cfg in _runs(log_dir):
+        if not _matches(cfg, spec) or cfg.finished:
             continue
-        if not isinstance(cfg, dict) or not _matches(cfg, spec):
-            continue
-        if "timesteps_done" in cfg and not cfg.get("interrupted", True):
-            continue  # finished
         found = []
-        if cfg.get("interrupted") and (cfg_file.parent / "model.zip").is_file():
-            found.append((cfg_file.parent / "model.zip", int(cfg.get("timesteps_done") or 0)))
-        for ckpt in (cfg_file.parent / "checkpoints").glob("step_*/config.json"):
-            try:
-                steps = int(json.loads(ckpt.read_text(encoding="utf-8"))["timesteps_done"])
-            except (OSError, ValueError, KeyError, TypeError):
-                continue
-            if (ckpt.parent / "model.zip").is_file():
-                found.append((ckpt.parent / "model.zip", steps))
+        if cfg.interrupted and (folder / "model.zip").is_file():
+            found.append((folder / "model.zip", int(cfg.timesteps_done or 0)))
+        for ckpt, ckpt_cfg in _runs(folder / "checkpoints", "step_*"):
+            if ckpt_cfg.timesteps_done is not None and (ckpt / "model.zip").is_file():
+                found.append((ckpt / "model.zip", ckpt_cfg.timesteps_done))
         for item in found:
             if best is None or item[1] > best[1]:
                 best = item
@@ -189,15 +179,24 @@ def resumable_checkpoint(log_dir: Path, spec: RunSpec) -> tuple[Path, int] | Non
 
 def completed_run(log_dir: Path, spec: RunSpec) -> Path | None:
     """A finished run of ``spec`` under ``log_dir`` (see the module docstring), or None."""
-    for cfg_file in sorted(Path(log_dir).glob("*/config.json")):
-        try:
-            cfg = json.loads(cfg_file.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            continue
-        done = isinstance(cfg, dict) and not cfg.get("interrupted", True) and "timesteps_done" in cfg
-        if done and (cfg_file.parent / "model.zip").is_file() and _matches(cfg, spec):
-            return cfg_file.parent
+    for folder, cfg in _runs(log_dir):
+        if cfg.finished and (folder / "model.zip").is_file() and _matches(cfg, spec):
+            return folder
     return None
+
+
+def _runs(log_dir: Path, pattern: str = "*") -> list[tuple[Path, RunConfig]]:
+    """The model folders under ``log_dir`` and their configs; a folder whose config.json is
+    damaged or from another schema is not a run this sweep made, and is passed over."""
+    out = []
+    for folder in sorted(Path(log_dir).glob(pattern)):
+        try:
+            cfg = RunConfig.read(folder) if folder.is_dir() else None
+        except (OSError, PolicyError):
+            continue
+        if cfg is not None:
+            out.append((folder, cfg))
+    return out
 
 
 def _remove_unfinished(log_dir: Path, before: set[str]) -> None:

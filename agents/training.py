@@ -19,6 +19,7 @@ from __future__ import annotations
 import ast
 import contextlib
 import copy
+import dataclasses
 import datetime as dt
 import inspect
 import json
@@ -37,7 +38,7 @@ import yaml
 
 from baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env import ENV_ID, __version__
-from fault_aircraft_env.atomic import atomic_open, atomic_write_json
+from fault_aircraft_env.atomic import atomic_open
 from fault_aircraft_env.checks import is_real
 from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, load_suite
@@ -47,13 +48,20 @@ from .actor import CAPS_KEYS
 from .loading import ALGOS, LIBS, SBX_ALGOS, AgentPolicy, algo_class, load_model
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
+from .run_config import RunConfig
 
 __all__ = [
     "Interrupted",
+    "RunSetup",
     "TrainError",
+    "build_env",
+    "build_model",
     "check_hyperparams",
     "load_hyperparams",
+    "make_callbacks",
     "parse_overrides",
+    "resolve_settings",
+    "run",
     "train",
     "validation_setup",
 ]
@@ -284,13 +292,13 @@ def _make_env(n_envs: int, env_kwargs: dict[str, Any], seed: int, residual: str 
     return VecMonitor(venv)
 
 
-def _save_folder(folder: Path, model, vecnorm, config: dict[str, Any]) -> None:
+def _save_folder(folder: Path, model, vecnorm, config: RunConfig) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     with atomic_open(folder / "model.zip", "wb") as fh:
         model.save(fh)
     if vecnorm is not None:  # JSON, not VecNormalize's pickle: loading it cannot run code
         save_stats(folder, vecnorm)
-    atomic_write_json(folder / "config.json", config | {"timesteps_done": int(model.num_timesteps)})
+    config.replace(timesteps_done=int(model.num_timesteps)).write(folder)
 
 
 class _LiveAgent:
@@ -349,19 +357,19 @@ def _sbx_versions(lib: str) -> dict[str, str]:
     return {"sbx_version": sbx.__version__, "jax_version": jax.__version__}
 
 
-def _check_resume(path: str | None, algo: str) -> tuple[Path | None, dict[str, Any]]:
-    """The model file to resume and its run's config (empty if it has none)."""
+def _check_resume(path: str | None, algo: str) -> tuple[Path | None, RunConfig | None]:
+    """The model file to resume and its run's config."""
     if path is None:
-        return None, {}
+        return None, None
     p = Path(path)
     if p.is_dir():
         p = p / "model.zip"
     if not p.is_file():
         raise TrainError(f"--resume {path!r}: no such model file")
-    from .loading import load_agent, run_config
+    from .loading import load_agent
 
     try:
-        cfg = run_config(p)
+        cfg = RunConfig.read(p)
     except PolicyError as exc:
         raise TrainError(f"--resume {path!r}: {exc}") from exc
     if cfg is None:  # without it the run's task, env settings and seed are unknown: never guess them
@@ -369,8 +377,8 @@ def _check_resume(path: str | None, algo: str) -> tuple[Path | None, dict[str, A
             f"--resume {path!r}: no config.json beside {p.name}; a resume continues a run made by train.py "
             "with the settings it recorded there"
         )
-    if cfg and cfg.get("algo") != algo:
-        raise TrainError(f"--resume {path!r} is a {cfg.get('algo')!r} run, not {algo!r}")
+    if cfg.algo != algo:
+        raise TrainError(f"--resume {path!r} is a {cfg.algo!r} run, not {algo!r}")
     try:
         load_agent(p, algo=algo, check_only=True)
     except PolicyError as exc:
@@ -378,13 +386,11 @@ def _check_resume(path: str | None, algo: str) -> tuple[Path | None, dict[str, A
     return p, cfg
 
 
-def _resumed_settings(cfg: dict[str, Any], given: dict[str, Any], path: Path) -> dict[str, Any]:
+def _resumed_settings(cfg: RunConfig, given: dict[str, Any], path: Path) -> dict[str, Any]:
     """The run's own settings for a resume: what the user gave must agree with them."""
     out = dict(given)
     for key in _RESUMED:
-        if key not in cfg:
-            continue
-        have = cfg[key]
+        have = getattr(cfg, key)
         if given.get(key) is not None and given[key] != have:
             flag = "--" + key.replace("_", "-")
             raise TrainError(
@@ -479,7 +485,35 @@ def check_eval_scenarios(n: int) -> None:
         )
 
 
-def train(
+@dataclasses.dataclass
+class RunSetup:
+    """A run resolved from the command line, the YAML and a resume, every input checked
+    (:func:`resolve_settings`): what the env, the model, the callbacks and the run are built
+    from. ``config`` is what the run's config.json will say before its outcome is known."""
+
+    config: RunConfig
+    run_dir: Path
+    model_kwargs: dict[str, Any]  # the algorithm's own hyperparameters, rl-zoo schedules resolved
+    given_hyperparams: dict[str, Any] | None  # the overrides as given, for error messages
+    task_config: TaskConfig
+    validation_env_kwargs: dict[str, Any]
+    norm_kwargs: dict[str, Any]
+    noise_type: str | None
+    noise_std: float
+    residual_log_std: float
+    shaping: float
+    rate_penalty: float
+    residual_penalty: float
+    actor_options: dict[str, Any]
+    resume_path: Path | None
+    resume_cfg: RunConfig | None
+    device: str
+    verbose: int
+    progress_bar: bool
+    checkpoint_freq: int
+
+
+def resolve_settings(
     algo: str,
     total_timesteps: int | None = None,
     seed: int | None = None,
@@ -499,14 +533,9 @@ def train(
     argv: list[str] | None = None,
     verbose: int = 0,
     lib: str | None = None,
-) -> Path:
-    """Train and return the run folder (see the module docstring).
-
-    ``seed``, ``env_kwargs``, ``residual``, ``residual_scale`` and ``lib`` left as None take
-    the defaults (seed 0, SB3), or the resumed run's own settings with ``resume``. Every input is
-    checked, and the model built, before the run folder is made: a bad request leaves
-    nothing behind.
-    """
+) -> RunSetup:
+    """The run :func:`train` is asked for: the command line's settings over the YAML's, or a
+    resumed run's own, each checked (a TrainError names the bad one). Makes nothing."""
     if seed is not None:
         _check_seed(seed)
     if total_timesteps is not None:
@@ -529,25 +558,24 @@ def train(
     hyperparams = copy.deepcopy(hyperparams)
     hp = copy.deepcopy(load_hyperparams(algo, hyperparams))  # SB3 mutates policy_kwargs in place
     resume_path, resume_cfg = _check_resume(resume, algo)
-    run_lib = resume_cfg.get("lib", "sb3") if resume_path is not None else None
+    run_lib = resume_cfg.lib if resume_cfg is not None else None
     if lib is not None and run_lib is not None and lib != run_lib:
         raise TrainError(f"--resume {str(resume_path)!r} is a {run_lib} run; --lib {lib} cannot continue it")
     lib = lib or run_lib or "sb3"
-    check_lib(lib, algo, hp, residual if resume_path is None else resume_cfg.get("residual"))
+    check_lib(lib, algo, hp, residual if resume_cfg is None else resume_cfg.residual)
     if seed is None:  # a resumed run keeps its seed unless --seed says otherwise
-        seed = _check_seed(resume_cfg.get("seed", 0))
+        seed = _check_seed(resume_cfg.seed if resume_cfg is not None else 0)
     if task is not None and task not in TASKS:
         raise TrainError(f"--task {task!r}: allowed {', '.join(TASKS)}")
     settings = {"env_kwargs": env_kwargs, "residual": residual, "residual_scale": residual_scale, "task": task}
     resumed_terms: dict[str, Any] = {}
-    if resume_path is not None:
+    if resume_cfg is not None:
+        assert resume_path is not None
         settings = _resumed_settings(resume_cfg, settings | {"normalize": None}, resume_path)
-        if "normalize" in resume_cfg:
-            hp["normalize"] = resume_cfg["normalize"]
+        hp["normalize"] = resume_cfg.normalize
         # what the run learned from besides the env's reward and SB3's settings: its own training-only ones
-        run_hp = resume_cfg.get("hyperparams", {})
         for key, off in _KEPT_ON_RESUME.items():
-            have = run_hp.get(key, off)
+            have = resume_cfg.hyperparams.get(key, off)
             given = (hyperparams or {}).get(key)
             if given is not None and not _same(given, have):
                 raise TrainError(
@@ -560,7 +588,7 @@ def train(
     yaml_env = dict(hp.pop("env_kwargs", None) or {})
     task = settings["task"] or "default"
     fresh = json.loads(json.dumps(TASKS[task])) | yaml_env  # the task, then the algorithm's own, as JSON keeps them
-    env_kwargs = (fresh if resume_path is None else {}) | dict(settings["env_kwargs"] or {})
+    env_kwargs = (fresh if resume_cfg is None else {}) | dict(settings["env_kwargs"] or {})
     residual = settings["residual"]
     if settings["residual_scale"] is not None and not residual:
         raise TrainError(
@@ -574,8 +602,8 @@ def train(
         raise TrainError(f"--residual {residual!r}: choose one of {', '.join(RESIDUAL_BASES)}")
     if residual and not (_num(residual_scale) and 0.0 < residual_scale <= 1.0):
         raise TrainError(f"--residual-scale {residual_scale!r}: allowed is a number in (0, 1]")
-    if n_envs is None and resume_path is not None and "n_envs" in resume_cfg:
-        n_envs = resume_cfg["n_envs"]  # a resumed run keeps its batch unless --n-envs says otherwise
+    if n_envs is None and resume_cfg is not None:
+        n_envs = resume_cfg.n_envs  # a resumed run keeps its batch unless --n-envs says otherwise
     n_envs = int(n_envs if n_envs is not None else hp.pop("n_envs", 1))
     hp.pop("n_envs", None)
     steps = int(total_timesteps if total_timesteps is not None else hp.pop("n_timesteps"))
@@ -608,7 +636,6 @@ def train(
             f"learning_starts = {starts} >= --total-timesteps {steps}: {algo.upper()} makes no gradient step, "
             "so the saved model is untrained (lower learning_starts with --hyperparams, or train longer)"
         )
-    hp = {k: _schedule(v) for k, v in hp.items()}
 
     stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = log_dir / f"{algo}{'_res-' + residual if residual else ''}_{stamp}_s{seed}"
@@ -616,53 +643,119 @@ def train(
     while run_dir.exists():
         run_dir = run_dir.with_name(f"{run_dir.name}-{k}")
         k += 1
-
     import stable_baselines3
     import torch
-    from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import VecNormalize
 
-    set_random_seed(seed)
-    venv = _make_env(n_envs, env_kwargs, seed, residual, residual_scale)
-    if shaping > 0.0:  # outside the VecMonitor: the logged returns stay the env's own
+    config = RunConfig(
+        algo=algo,
+        env_id=ENV_ID,
+        env_kwargs=env_kwargs,
+        n_envs=n_envs,
+        seed=seed,
+        total_timesteps=steps,
+        policy=policy,
+        hyperparams=load_hyperparams(algo, copy.deepcopy(hyperparams)) | resumed_terms,
+        normalize=normalize,
+        residual=residual,
+        residual_scale=residual_scale if residual else None,
+        task=task,
+        validation_suite=validation_suite,
+        eval_freq=eval_freq,
+        eval_scenarios=eval_scenarios,
+        command="python train.py " + shlex.join(argv if argv is not None else sys.argv[1:]),
+        package_version=__version__,
+        commit=git_commit(),
+        lib=lib,
+        sb3_version=stable_baselines3.__version__,
+        **_sbx_versions(lib),
+        torch_version=torch.__version__,
+        python=platform.python_version(),
+        threads={"torch": torch.get_num_threads(), "numba": _numba_threads()},
+        resumed_from=None if resume_path is None else str(resume_path),
+        warnings=warnings,
+    )
+    return RunSetup(
+        config=config,
+        run_dir=run_dir,
+        model_kwargs={k: _schedule(v) for k, v in hp.items()},
+        given_hyperparams=hyperparams,
+        task_config=task_config,
+        validation_env_kwargs=validation_env_kwargs,
+        norm_kwargs=norm_kwargs,
+        noise_type=noise_type,
+        noise_std=noise_std,
+        residual_log_std=residual_log_std,
+        shaping=shaping,
+        rate_penalty=rate_penalty,
+        residual_penalty=residual_penalty,
+        actor_options=actor_options,
+        resume_path=resume_path,
+        resume_cfg=resume_cfg,
+        device=device,
+        verbose=verbose,
+        progress_bar=progress_bar,
+        checkpoint_freq=checkpoint_freq,
+    )
+
+
+def build_env(setup: RunSetup):
+    """The training env: the batched env through SB3's adapter, the residual wrapper, the
+    VecMonitor, the training-only reward terms outside it, then VecNormalize (a resumed run's
+    statistics restored). Returns ``(venv, vecnorm)``; vecnorm is None without normalisation."""
+    from stable_baselines3.common.utils import set_random_seed
+
+    cfg = setup.config
+    set_random_seed(cfg.seed)
+    venv = _make_env(cfg.n_envs, cfg.env_kwargs, cfg.seed, cfg.residual, cfg.residual_scale or 0.1)
+    if setup.shaping > 0.0:  # outside the VecMonitor: the logged returns stay the env's own
         from .shaping import PotentialShapingVecEnv
 
-        venv = PotentialShapingVecEnv(venv, shaping, float(hp.get("gamma", 0.99)), task_config)
-    if rate_penalty > 0.0:  # also outside the VecMonitor
+        gamma = float(setup.model_kwargs.get("gamma", 0.99))
+        venv = PotentialShapingVecEnv(venv, setup.shaping, gamma, setup.task_config)
+    if setup.rate_penalty > 0.0:  # also outside the VecMonitor
         from .shaping import ActionRatePenaltyVecEnv
 
-        venv = ActionRatePenaltyVecEnv(venv, rate_penalty)
-    if residual_penalty > 0.0:  # also outside the VecMonitor; the actions it sees are the corrections
+        venv = ActionRatePenaltyVecEnv(venv, setup.rate_penalty)
+    if setup.residual_penalty > 0.0:  # also outside the VecMonitor; the actions it sees are the corrections
         from .shaping import ResidualPenaltyVecEnv
 
-        venv = ResidualPenaltyVecEnv(venv, residual_penalty)
-    vecnorm = None
-    if normalize:
-        stats_file = None if resume_path is None else resume_path.parent / NORM_FILE
-        if stats_file is not None and stats_file.is_file():
-            try:
-                vecnorm = to_vecnormalize(load_stats(stats_file, venv.observation_space.shape[0]), venv)
-            except PolicyError as exc:
-                venv.close()
-                raise TrainError(f"--resume {resume!r}: {exc}") from exc
-        else:
-            vecnorm = VecNormalize(venv, **norm_kwargs)
-        venv = vecnorm
-    cls = algo_class(algo, lib)
-    if any(actor_options.values()):
+        venv = ResidualPenaltyVecEnv(venv, setup.residual_penalty)
+    if not cfg.normalize:
+        return venv, None
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    stats_file = None if setup.resume_path is None else setup.resume_path.parent / NORM_FILE
+    if stats_file is not None and stats_file.is_file():
+        try:
+            vecnorm = to_vecnormalize(load_stats(stats_file, venv.observation_space.shape[0]), venv)
+        except PolicyError as exc:
+            venv.close()
+            raise TrainError(f"--resume {str(setup.resume_path)!r}: {exc}") from exc
+    else:
+        vecnorm = VecNormalize(venv, **setup.norm_kwargs)
+    return vecnorm, vecnorm
+
+
+def build_model(setup: RunSetup, venv):
+    """A new model of the run's algorithm on ``venv`` (a residual agent's output layer zeroed),
+    or the resumed one; a TrainError (and the env closed) if the algorithm refuses the settings."""
+    cfg = setup.config
+    cls = algo_class(cfg.algo, cfg.lib)
+    if any(setup.actor_options.values()):
         from .actor import actor_options_class
 
         cls = actor_options_class(cls)
     extra: dict[str, Any] = {}
-    if noise_type == "normal" and algo in ("td3", "ddpg"):
+    if setup.noise_type == "normal" and cfg.algo in ("td3", "ddpg"):
         from stable_baselines3.common.noise import NormalActionNoise
 
-        std = noise_std * (0.1 if residual else 1.0)
+        std = setup.noise_std * (0.1 if cfg.residual else 1.0)
         extra["action_noise"] = NormalActionNoise(np.zeros(6), np.full(6, std))
+    tb = str(setup.run_dir / "tb")
     try:  # SB3 checks some hyperparameters only here (and some types only in learn)
-        if resume_path is not None:
-            model = load_model(cls, resume_path, env=venv, device=device, tensorboard_log=str(run_dir / "tb"), **extra)
-            if algo in _OFF_POLICY:
+        if setup.resume_path is not None:
+            model = load_model(cls, setup.resume_path, env=venv, device=setup.device, tensorboard_log=tb, **extra)
+            if cfg.algo in _OFF_POLICY:
                 # the replay buffer is not saved with the model: SB3 compares learning_starts with the
                 # step count, so a resumed run would take gradient steps at once on the first few
                 # transitions, and a resumed SAC's policy collapsed that way.
@@ -673,85 +766,70 @@ def train(
                 model.learning_starts = model.num_timesteps + own
         else:
             model = cls(
-                policy,
+                cfg.policy,
                 venv,
-                seed=seed,
-                device=device,
-                tensorboard_log=str(run_dir / "tb"),
-                verbose=verbose,
+                seed=cfg.seed,
+                device=setup.device,
+                tensorboard_log=tb,
+                verbose=setup.verbose,
                 **extra,
-                **hp,
+                **setup.model_kwargs,
             )
-            if residual:
+            if cfg.residual:
                 from .residual import zero_init_output
 
-                zero_init_output(model, residual_log_std)
-        for key, value in actor_options.items():
+                zero_init_output(model, setup.residual_log_std)
+        for key, value in setup.actor_options.items():
             if value:
                 setattr(model, key, value)
     except (ValueError, TypeError, AssertionError, KeyError) as exc:
         venv.close()
-        raise TrainError(f"{algo.upper()} refused the hyperparameters {hyperparams or {}}: {exc!r}") from exc
-    run_dir.mkdir(parents=True)
-    print(f"train.py: run folder {run_dir}", flush=True)  # first, so that a log names the run at once
-    command = "python train.py " + shlex.join(argv if argv is not None else sys.argv[1:])
-    config = {
-        "algo": algo,
-        "env_id": ENV_ID,
-        "env_kwargs": env_kwargs,
-        "n_envs": n_envs,
-        "seed": seed,
-        "total_timesteps": steps,
-        "policy": policy,
-        "hyperparams": load_hyperparams(algo, copy.deepcopy(hyperparams)) | resumed_terms,
-        "normalize": normalize,
-        "residual": residual,
-        "residual_scale": residual_scale if residual else None,
-        "task": task,
-        "validation_suite": validation_suite,
-        "command": command,
-        "package_version": __version__,
-        "commit": git_commit(),
-        "lib": lib,
-        "sb3_version": stable_baselines3.__version__,
-        **_sbx_versions(lib),
-        "torch_version": torch.__version__,
-        "python": platform.python_version(),
-        # the result can depend on them (floating-point sums split over threads): recorded, to rerun alike
-        "threads": {"torch": torch.get_num_threads(), "numba": _numba_threads()},
-        "resumed_from": None if resume_path is None else str(resume_path),
-        "warnings": warnings,
-    }
-    for w in warnings:
-        print(f"train.py: warning: {w}", file=sys.stderr)
-    atomic_write_json(run_dir / "config.json", config)
+        raise TrainError(
+            f"{cfg.algo.upper()} refused the hyperparameters {setup.given_hyperparams or {}}: {exc!r}"
+        ) from exc
+    return model
 
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+
+def make_callbacks(setup: RunSetup, model, vecnorm) -> list:
+    """Validation (eval.csv, best/) and, with ``checkpoint_freq``, checkpoints: each saves a
+    model folder of the run's form."""
+    from stable_baselines3.common.callbacks import CheckpointCallback
 
     from .callbacks import ValidationCallback
 
+    cfg, run_dir = setup.config, setup.run_dir
     callbacks = [
         ValidationCallback(
             run_dir,
-            eval_freq,
-            eval_scenarios,
-            lambda: _LiveAgent(model, vecnorm, residual, residual_scale),
-            lambda folder: _save_folder(folder, model, vecnorm, config),
-            validation_env_kwargs,
+            cfg.eval_freq,
+            cfg.eval_scenarios,
+            lambda: _LiveAgent(model, vecnorm, cfg.residual, cfg.residual_scale or 0.1),
+            lambda folder: _save_folder(folder, model, vecnorm, cfg),
+            setup.validation_env_kwargs,
             # off a terminal (nohup, a cluster's log) there is no progress bar: a line per score instead
-            verbose=verbose if sys.stdout.isatty() else max(verbose, 1),
-            suite=validation_suite,
+            verbose=setup.verbose if sys.stdout.isatty() else max(setup.verbose, 1),
+            suite=cfg.validation_suite,
         )
     ]
-    if checkpoint_freq:
+    if setup.checkpoint_freq:
 
         class _Checkpoint(CheckpointCallback):
             def _on_step(self) -> bool:
                 if self.n_calls % self.save_freq == 0:
-                    _save_folder(run_dir / "checkpoints" / f"step_{self.num_timesteps}", model, vecnorm, config)
+                    _save_folder(run_dir / "checkpoints" / f"step_{self.num_timesteps}", model, vecnorm, cfg)
                 return True
 
-        callbacks.append(_Checkpoint(max(1, checkpoint_freq // n_envs), str(run_dir / "checkpoints")))
+        callbacks.append(_Checkpoint(max(1, setup.checkpoint_freq // cfg.n_envs), str(run_dir / "checkpoints")))
+    return callbacks
+
+
+def run(setup: RunSetup, model, venv, vecnorm, callbacks: list) -> Path:
+    """Learn, then save the run's final folder: after Ctrl-C or SIGTERM too (marked
+    ``interrupted``, and :class:`Interrupted` raised after the save), with a second signal
+    during the save ignored so that the run is never left half-written."""
+    from stable_baselines3.common.callbacks import CallbackList
+
+    cfg, run_dir = setup.config, setup.run_dir
     interrupted = False
     stopped_by = [signal.SIGINT]
 
@@ -765,10 +843,10 @@ def train(
     t_learn = time.perf_counter()
     try:
         model.learn(
-            total_timesteps=steps,
+            total_timesteps=cfg.total_timesteps,
             callback=CallbackList(callbacks),
-            progress_bar=progress_bar,
-            reset_num_timesteps=resume_path is None,
+            progress_bar=setup.progress_bar,
+            reset_num_timesteps=setup.resume_path is None,
         )
         callbacks[0].finish()  # the learning curve always ends with the final model's score
     except (KeyboardInterrupt, SystemError) as exc:
@@ -787,16 +865,14 @@ def train(
         # a resumed run's whole cost: the earlier legs' (as their configs say) and this one's; unknown
         # (None) when the run resumed was itself resumed and recorded no total (scripts/leaderboard.py
         # then follows the resumed_from chain)
-        earlier = 0.0 if resume_path is None else resume_cfg.get("train_wall_total_s")
-        if earlier is None and not resume_cfg.get("resumed_from"):
-            earlier = resume_cfg.get("train_wall_s")
+        earlier: float | None = 0.0
+        if setup.resume_cfg is not None:
+            earlier = setup.resume_cfg.train_wall_total_s
+            if earlier is None and not setup.resume_cfg.resumed_from:
+                earlier = setup.resume_cfg.train_wall_s
         total = None if earlier is None else round(earlier + wall, 1)
-        _save_folder(
-            run_dir,
-            model,
-            vecnorm,
-            config | {"interrupted": interrupted, "train_wall_s": wall, "train_wall_total_s": total},
-        )
+        final = cfg.replace(interrupted=interrupted, train_wall_s=wall, train_wall_total_s=total)
+        _save_folder(run_dir, model, vecnorm, final)
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, previous)
@@ -804,3 +880,64 @@ def train(
     if interrupted:
         raise Interrupted(run_dir, int(stopped_by[0]))
     return run_dir
+
+
+def train(
+    algo: str,
+    total_timesteps: int | None = None,
+    seed: int | None = None,
+    n_envs: int | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    hyperparams: dict[str, Any] | None = None,
+    device: str = "cpu",
+    log_dir: str | Path = "runs",
+    resume: str | None = None,
+    residual: str | None = None,
+    residual_scale: float | None = None,
+    eval_freq: int = 50_000,
+    eval_scenarios: int = 10,
+    checkpoint_freq: int = 0,
+    task: str | None = None,
+    progress_bar: bool = False,
+    argv: list[str] | None = None,
+    verbose: int = 0,
+    lib: str | None = None,
+) -> Path:
+    """Train and return the run folder (see the module docstring).
+
+    ``seed``, ``env_kwargs``, ``residual``, ``residual_scale`` and ``lib`` left as None take
+    the defaults (seed 0, SB3), or the resumed run's own settings with ``resume``. Every input is
+    checked, and the model built, before the run folder is made: a bad request leaves
+    nothing behind. The stages, as rl-zoo's ExperimentManager splits them:
+    :func:`resolve_settings`, :func:`build_env`, :func:`build_model`, :func:`make_callbacks`
+    and :func:`run`.
+    """
+    setup = resolve_settings(
+        algo,
+        total_timesteps=total_timesteps,
+        seed=seed,
+        n_envs=n_envs,
+        env_kwargs=env_kwargs,
+        hyperparams=hyperparams,
+        device=device,
+        log_dir=log_dir,
+        resume=resume,
+        residual=residual,
+        residual_scale=residual_scale,
+        eval_freq=eval_freq,
+        eval_scenarios=eval_scenarios,
+        checkpoint_freq=checkpoint_freq,
+        task=task,
+        progress_bar=progress_bar,
+        argv=argv,
+        verbose=verbose,
+        lib=lib,
+    )
+    venv, vecnorm = build_env(setup)
+    model = build_model(setup, venv)
+    setup.run_dir.mkdir(parents=True)
+    print(f"train.py: run folder {setup.run_dir}", flush=True)  # first, so that a log names the run at once
+    for w in setup.config.warnings:
+        print(f"train.py: warning: {w}", file=sys.stderr)
+    setup.config.write(setup.run_dir)
+    return run(setup, model, venv, vecnorm, make_callbacks(setup, model, vecnorm))

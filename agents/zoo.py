@@ -29,6 +29,8 @@ from typing import Any
 from baselines import PolicyError
 from fault_aircraft_env.atomic import atomic_write_json
 
+from .run_config import RunConfig
+
 __all__ = ["CONFIGS", "MANIFEST", "ZOO", "build_manifest", "load_manifest", "resolve"]
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,7 +58,7 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def _run_config(seed: Path) -> dict[str, Any]:
+def _run_config(seed: Path) -> RunConfig:
     """A seed folder's config.json, read and checked as loading reads it."""
     from .loading import run_config
 
@@ -70,13 +72,12 @@ def _seeds(folder: Path) -> list[Path]:
     return sorted((p for p in folder.glob("s*") if (p / "model.zip").is_file()), key=lambda p: int(p.name[1:]))
 
 
-def _hyperparams_hash(cfg: dict[str, Any]) -> str:
+def _hyperparams_hash(cfg: RunConfig) -> str:
     from .training import run_settings
 
     keys = ("algo", "lib", "hyperparams", "env_kwargs", "residual", "residual_scale", "task")
-    doc = {k: cfg.get(k) for k in keys}
-    doc["lib"] = doc["lib"] or "sb3"
-    doc["hyperparams"] = run_settings(doc["hyperparams"] or {})  # a resumed seed is the same configuration
+    doc = {k: getattr(cfg, k) for k in keys}
+    doc["hyperparams"] = run_settings(doc["hyperparams"])  # a resumed seed is the same configuration
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -143,26 +144,26 @@ def build_manifest(
         for s in seeds:
             files = {f.name: _sha256(f) for f in sorted(s.iterdir()) if f.is_file()}
             entry_seeds[s.name] = {
-                "seed": cfgs[s.name]["seed"],
+                "seed": cfgs[s.name].seed,
                 "files": files,
-                "timesteps": cfgs[s.name].get("timesteps_done"),
+                "timesteps": cfgs[s.name].timesteps_done,
                 "validation": chosen.get(s.name),
             }
         scored = {s: v for s, v in chosen.items() if s in entry_seeds}
         default = max(scored, key=lambda s: (scored[s]["score"], scored[s]["survival"])) if scored else seeds[0].name
-        versions = sorted({c.get("package_version") for c in cfgs.values()}, key=str)
+        versions = sorted({c.package_version for c in cfgs.values()}, key=str)
         out[name] = {
             "description": description,
-            "env_id": first.get("env_id"),
-            "algo": first["algo"],
-            "lib": first.get("lib", "sb3"),
-            "task": first.get("task") or "default",
-            "residual": first.get("residual"),
-            "residual_scale": first.get("residual_scale"),
+            "env_id": first.env_id,
+            "algo": first.algo,
+            "lib": first.lib,
+            "task": first.task,
+            "residual": first.residual,
+            "residual_scale": first.residual_scale,
             "package_version": versions[0] if len(versions) == 1 else versions,
-            "commit": sorted({str(c.get("commit")) for c in cfgs.values()}),
+            "commit": sorted({str(c.commit) for c in cfgs.values()}),
             "hyperparams_sha256": hashes.pop(),
-            "timesteps": max(int(c.get("timesteps_done") or 0) for c in cfgs.values()),
+            "timesteps": max(int(c.timesteps_done or 0) for c in cfgs.values()),
             "default_seed": default,
             "selected_on": next(iter(scored.values()))["suite"] if scored else None,
             "seeds": entry_seeds,
@@ -198,7 +199,7 @@ def select(
     out: dict[str, dict[str, Any]] = {}
     for name in names or CONFIGS:
         seeds = _seeds(zoo / name)
-        task = _run_config(seeds[0]).get("task") or "default"
+        task = _run_config(seeds[0]).task
         suite = VALIDATION_SUITES[task]
         given = (results or {}).get(name)
         if given is not None:

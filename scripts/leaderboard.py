@@ -40,7 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from agents.evaluate_cli import results as evaluation_results  # noqa: E402
-from agents.loading import run_config  # noqa: E402
+from agents.run_config import RunConfig  # noqa: E402
 from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # noqa: E402
 
 SUITES = ("thesis", "default", "hard", "damage")
@@ -64,12 +64,12 @@ def _zoo_groups() -> dict[str, str]:
     return {name: f"agents/zoo/{name}/s*/model.zip" for name in zoo.load_manifest()["configs"]}
 
 
-def _run_config(model: str | Path) -> dict:
-    """The config.json of the run that saved ``model`` (``RUN/model.zip`` or ``RUN/best/model.zip``)."""
+def _run_config(model: str | Path) -> RunConfig | None:
+    """The config of the run that saved ``model`` (``RUN/model.zip`` or ``RUN/best/model.zip``)."""
     p = Path(model)
     if not p.is_absolute():
         p = ROOT / p
-    return run_config(p) or run_config(p.parent) or {}
+    return RunConfig.read(p) or RunConfig.read(p.parent.parent)
 
 
 def _cost(model_paths: list[str]) -> dict[str, Any]:
@@ -77,10 +77,10 @@ def _cost(model_paths: list[str]) -> dict[str, Any]:
     each run's last leg as train.py recorded it (kept in the JSON, not the table: runs often
     share a machine, so it is a record of how a run went, not a cost to compare)."""
     cfgs = [_run_config(m) for m in model_paths]
-    steps = [c.get("timesteps_done") for c in cfgs]
+    steps = [c.timesteps_done if c else None for c in cfgs]
     mean_steps = None if not steps or None in steps else sum(steps) / len(steps)
-    versions = sorted({str(c.get("package_version", "?")) for c in cfgs})
-    walls = [c.get("train_wall_s") for c in cfgs]
+    versions = sorted({str((c.package_version if c else None) or "?") for c in cfgs})
+    walls = [c.train_wall_s if c else None for c in cfgs]
     return {
         "env_steps": mean_steps,
         "runs": len(cfgs),
@@ -195,8 +195,10 @@ def _value(x: float | None) -> float:
 
 
 def _config_facts(models: list[str]) -> dict[str, Any]:
-    cfg = _run_config(models[0]) if models else {}
-    return {"algo": cfg.get("algo"), "residual": cfg.get("residual"), "task": cfg.get("task") or "default"}
+    cfg = _run_config(models[0]) if models else None
+    if cfg is None:
+        return {"algo": None, "residual": None, "task": "default"}
+    return {"algo": cfg.algo, "residual": cfg.residual, "task": cfg.task}
 
 
 def _survival(rate: float) -> str:

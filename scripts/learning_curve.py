@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import sys
 from pathlib import Path
 
@@ -22,6 +21,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from agents.policies import make_policy
+from agents.run_config import RunConfig
 from agents.training import validation_setup
 from fault_aircraft_env.atomic import atomic_save
 from fault_aircraft_env.evaluation import run_suite, score_policy
@@ -49,15 +49,20 @@ def main(argv=None) -> int:
     folders: dict[str, int] = {}  # several folders: one colour per folder, a line style per run in it
     for i, run in enumerate(args.runs):
         rows = list(csv.DictReader((run / "eval.csv").open()))
-        cfg = json.loads((run / "config.json").read_text())
+        cfg = RunConfig.read(run)
+        if cfg is None:
+            print(
+                f"learning_curve.py: {run}: no config.json (a run folder made by train.py is expected)", file=sys.stderr
+            )
+            return 2
         configs.append(cfg)
-        label = f"{cfg['algo'].upper()}" + (f" residual on {cfg['residual']}" if cfg.get("residual") else "")
-        hp = cfg.get("hyperparams", {})
-        if cfg.get("resumed_from"):  # its exploration is the resumed model's, not a setting of this leg
+        label = cfg.algo.upper() + (f" residual on {cfg.residual}" if cfg.residual else "")
+        hp = cfg.hyperparams
+        if cfg.resumed_from:  # its exploration is the resumed model's, not a setting of this leg
             label += ", resumed"
-        elif cfg.get("residual"):
+        elif cfg.residual:
             label += f", exploration log-std {hp.get('residual_log_std', -3.0)}"
-        label += f" (seed {cfg['seed']})"
+        label += f" (seed {cfg.seed})"
         if name_folders:
             label += f", {run.parent.name}"
         ys = [scale * float(r[args.metric]) for r in rows]
@@ -67,8 +72,8 @@ def main(argv=None) -> int:
             j = sum(r.parent.name == run.parent.name for r in args.runs[:i])  # earlier runs of its folder
             style = {"color": _FOLDER_COLOURS[k % len(_FOLDER_COLOURS)], "ls": _STYLES[j % len(_STYLES)]}
         ax.plot([int(r["timesteps"]) for r in rows], ys, marker="o", ms=3, label=label, **style)
-        counts.append(args.scenarios or _eval_scenarios(run))
-    setups = [validation_setup(c.get("task"), c["env_kwargs"]) for c in configs]
+        counts.append(args.scenarios or cfg.eval_scenarios)
+    setups = [validation_setup(c.task, c.env_kwargs) for c in configs]
     if len({name for name, _ in setups}) > 1:
         print("learning_curve.py: the runs were validated on different suites (tasks)", file=sys.stderr)
         return 2
@@ -100,11 +105,11 @@ def main(argv=None) -> int:
     return 0
 
 
-def _reference_lines(configs: list[dict]) -> list[tuple[str, str]]:
+def _reference_lines(configs: list[RunConfig]) -> list[tuple[str, str]]:
     """(policy, matplotlib colour + line style) of the horizontal lines: LQR and SDRE, and the
     base of any residual run that is neither (``lqr_soft_stab``), so that a residual agent's
     curve can be read against the controller it corrects."""
-    bases = sorted({c["residual"] for c in configs if c.get("residual")} - {"lqr", "sdre"})
+    bases = sorted({c.residual for c in configs if c.residual} - {"lqr", "sdre"})
     return [("lqr", "k--"), ("sdre", "r:")] + [(b, f"{'gmc'[i % 3]}-.") for i, b in enumerate(bases)]
 
 
@@ -113,11 +118,6 @@ _STYLES = ("-", "--", ":", "-.", (0, (5, 1, 1, 1, 1, 1)))
 # run colours (one per folder when the runs come from several), none of them the reference
 # lines' (black, red, green, magenta, cyan)
 _FOLDER_COLOURS = ("C0", "C1", "C4", "C5", "C7", "C8")
-
-
-def _eval_scenarios(run: Path) -> int:
-    cmd = json.loads((run / "config.json").read_text())["command"].split()
-    return int(cmd[cmd.index("--eval-scenarios") + 1]) if "--eval-scenarios" in cmd else 10
 
 
 if __name__ == "__main__":

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 from pathlib import Path
+
+from agents.run_config import RunConfig
 
 
 def time_to_agent(run: Path) -> tuple[int | None, float | None]:
@@ -36,11 +37,11 @@ def main(argv: list[str] | None = None) -> int:
         if not (run / "eval.csv").is_file():
             ap.error(f"{run}: no eval.csv (a run folder made by train.py is expected)")
     for run in args.runs:
-        cfg = json.loads((run / "config.json").read_text()) if (run / "config.json").is_file() else {}
+        cfg = RunConfig.read(run)
         steps, wall = time_to_agent(run)
-        lib = cfg.get("lib", "sb3")
+        who = "? ? seed ?" if cfg is None else f"{cfg.lib} {cfg.algo} seed {cfg.seed}"
         what = "never" if steps is None else f"{steps} steps" + ("" if wall is None else f", {wall / 60:.1f} min")
-        print(f"{run}: {lib} {cfg.get('algo', '?')} seed {cfg.get('seed', '?')}: 100 % validation survival from {what}")
+        print(f"{run}: {who}: 100 % validation survival from {what}")
     return 0
 
 

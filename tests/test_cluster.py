@@ -164,9 +164,10 @@ def test_a_sweep_takes_the_library_and_refuses_what_it_cannot_train_before_ray_s
     assert "SBX has no A2C" in capsys.readouterr().err
     spec = RunSpec("ppo", 0, total_timesteps=128, lib="sbx")
     assert spec.argv()[-2:] == ["--lib", "sbx"]
+    from agents.run_config import RunConfig
     from agents.training import load_hyperparams
 
-    cfg = {"algo": "ppo", "seed": 0, "task": "default", "total_timesteps": 128, "env_kwargs": {}}
-    cfg["hyperparams"] = load_hyperparams("ppo")
-    assert _matches(cfg | {"lib": "sbx"}, spec) and not _matches(cfg, spec)  # an SB3 run is not this run
-    assert _matches(cfg, RunSpec("ppo", 0, total_timesteps=128))  # runs made before the key: SB3
+    doc = {"algo": "ppo", "seed": 0, "task": "default", "total_timesteps": 128, "env_kwargs": {}}
+    cfg = RunConfig.from_json(doc | {"hyperparams": load_hyperparams("ppo")})  # runs made before the key: SB3
+    assert _matches(cfg.replace(lib="sbx"), spec) and not _matches(cfg, spec)  # an SB3 run is not this run
+    assert _matches(cfg, RunSpec("ppo", 0, total_timesteps=128))

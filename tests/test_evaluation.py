@@ -521,9 +521,18 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
     assert curve.get_label() == "PPO residual on lqr_soft_stab, resumed (seed 0)"
     plt.close("all")
     # runs validated on different numbers of scenarios: LQR and SDRE lines for each number
-    counts = {str(runs[0]): 2, str(runs[1]): 3}
-    monkeypatch.setattr(module, "_eval_scenarios", lambda run: counts[str(run)])
-    assert module.main([*map(str, runs), "--out", str(out)]) == 0
+    import shutil
+
+    from agents.run_config import RunConfig
+
+    copies = []
+    for run, n in zip(runs, (2, 3), strict=True):  # the validation settings as config.json records them
+        copy = tmp_path / run.parent.name / run.name
+        copy.mkdir(parents=True)
+        shutil.copy(run / "eval.csv", copy)
+        RunConfig.read(run).replace(eval_scenarios=n).write(copy)
+        copies.append(copy)
+    assert module.main([*map(str, copies), "--out", str(out)]) == 0
     labels = [line.get_label() for line in plt.gcf().axes[0].get_lines() if len(line.get_xdata()) == 2]
     assert sorted(label.split(" (")[0] + label.split(",")[-1] for label in labels) == [
         "LQR 2 scenarios)",
@@ -533,7 +542,9 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
     ]
     plt.close("all")
     # a residual run on another base gets that base's line too, once
-    configs = [{"residual": "lqr_soft_stab"}, {"residual": "lqr"}, {"residual": "lqr_soft_stab"}, {}]
+    configs = [
+        RunConfig("ppo", residual=r, residual_scale=r and 0.1) for r in ("lqr_soft_stab", "lqr", "lqr_soft_stab", None)
+    ]
     assert [name for name, _ in module._reference_lines(configs)] == ["lqr", "sdre", "lqr_soft_stab"]
 
 

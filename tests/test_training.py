@@ -587,6 +587,7 @@ def test_loading_refuses_an_agent_whose_error_integrals_meant_something_else(tmp
     import types
 
     from agents.loading import _check_env
+    from agents.run_config import RunConfig
     from baselines import PolicyError
     from fault_aircraft_env.env import FaultAircraftEnv
 
@@ -594,8 +595,8 @@ def test_loading_refuses_an_agent_whose_error_integrals_meant_something_else(tmp
     model = types.SimpleNamespace(observation_space=env.observation_space)
     refused = r"trained with heading_scale_deg = 20\.0, but the evaluation env has .* 10\.0"
     with pytest.raises(PolicyError, match=refused):
-        _check_env(tmp_path / "model.zip", {"env_kwargs": {"heading_scale_deg": 20.0}}, model, env)
-    _check_env(tmp_path / "model.zip", {"env_kwargs": {"w_heading": 0.3, "w_altitude": 0.2}}, model, env)
+        _check_env(tmp_path / "model.zip", RunConfig("ppo", env_kwargs={"heading_scale_deg": 20.0}), model, env)
+    _check_env(tmp_path / "model.zip", RunConfig("ppo", env_kwargs={"w_heading": 0.3, "w_altitude": 0.2}), model, env)
 
 
 def test_potential_shaping_adds_a_telescoping_term_and_keeps_crashes_absorbing():
@@ -887,3 +888,32 @@ def _policy_weights(run):
 
     with zipfile.ZipFile(run / "model.zip") as zf:
         return torch.load(io.BytesIO(zf.read("policy.pth")), weights_only=True)
+
+
+def test_the_run_config_reads_every_schema_and_refuses_what_it_cannot_mean(tmp_path):
+    """config.json has one reader: the zoo's schema-0 files (no schema key) read with their
+    validation settings recovered from the command line; a newer schema, an unknown key or a
+    bad value is refused naming it; a written config reads back equal."""
+    from pathlib import Path
+
+    from agents.run_config import SCHEMA, RunConfig
+    from baselines import PolicyError
+
+    zoo = Path(__file__).parents[1] / "agents" / "zoo"
+    old = RunConfig.read(zoo / "ppo_residual_lqr_soft_stab_hard" / "s0")
+    assert "schema" not in json.loads((zoo / "ppo_residual_lqr_soft_stab_hard/s0/config.json").read_text())
+    assert (old.schema, old.eval_scenarios, old.eval_freq) == (SCHEMA, 20, 1_000_000)  # from its command
+    assert old.residual == "lqr_soft_stab" and old.task == "hard" and old.lib == "sb3"
+    old.write(tmp_path)
+    assert RunConfig.read(tmp_path) == old
+    doc = old.to_json()
+    for change, message in [
+        ({"schema": SCHEMA + 1}, r"schema = 2; this package reads schemas 0-1"),
+        ({"eval_scenario": 5}, r"unknown key\(s\) \['eval_scenario'\]"),
+        ({"n_envs": 0}, r"n_envs = 0 must be an integer >= 1"),
+        ({"residual": "pid"}, r"residual = 'pid'"),
+        ({"env_kwargs": {"episode_s": -1.0}}, r"env_kwargs: .*episode_s"),
+    ]:
+        with pytest.raises(PolicyError, match=message):
+            RunConfig.from_json(doc | change, "x/config.json")
+    assert not RunConfig("ppo").finished and RunConfig("ppo", timesteps_done=5, interrupted=False).finished

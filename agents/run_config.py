@@ -1,0 +1,180 @@
+"""A training run's record, ``config.json``: the one reader and writer of that file.
+
+``train.py`` writes it into every model folder it saves (the run, ``best/``,
+``checkpoints/step_N/``); loading, resuming, the sweep's bookkeeping, the zoo, the
+leaderboard and the scripts read it through :meth:`RunConfig.read`, which checks it as it
+reads. What the run was asked for comes first, then where it ran, then its outcome (filled
+in by the saves: ``timesteps_done`` at each, ``interrupted`` and the wall times at the end).
+
+Schema versions:
+
+- 0 (packages 0.1-0.4, no ``schema`` key): ``eval_freq`` and ``eval_scenarios`` were not
+  recorded; they are read from the stored command line (or its defaults).
+- 1: ``schema``, ``eval_freq`` and ``eval_scenarios`` recorded.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shlex
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from baselines import RESIDUAL_BASES, PolicyError
+from fault_aircraft_env import ENV_ID
+from fault_aircraft_env.atomic import atomic_write_json
+from fault_aircraft_env.checks import is_real
+
+__all__ = ["FILE_NAME", "SCHEMA", "RunConfig"]
+
+FILE_NAME = "config.json"
+SCHEMA = 1
+
+# train.py's defaults for what schema 0 did not record
+_EVAL_DEFAULTS = {"eval_freq": 50_000, "eval_scenarios": 10}
+# keys written only when they hold something: the SBX versions, and the outcome before the saves fill it
+_OMITTED_IF_NONE = ("sbx_version", "jax_version", "timesteps_done", "interrupted", "train_wall_s", "train_wall_total_s")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """What a run was trained with, on what, and how it ended (see the module docstring)."""
+
+    algo: str
+    # the rest default to what a hand-written config (the algorithm alone, beside a model) means
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    n_envs: int = 1
+    seed: int = 0
+    total_timesteps: int | None = None
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+    env_id: str = ENV_ID
+    policy: str = "MlpPolicy"
+    normalize: bool = False
+    residual: str | None = None
+    residual_scale: float | None = None
+    task: str = "default"
+    validation_suite: str | None = None
+    eval_freq: int = _EVAL_DEFAULTS["eval_freq"]
+    eval_scenarios: int = _EVAL_DEFAULTS["eval_scenarios"]
+    command: str = ""
+    package_version: str | None = None
+    commit: str | None = None
+    lib: str = "sb3"
+    sb3_version: str | None = None
+    sbx_version: str | None = None
+    jax_version: str | None = None
+    torch_version: str | None = None
+    python: str | None = None
+    # the result can depend on them (floating-point sums split over threads): recorded, to rerun alike
+    threads: dict[str, int] | None = None
+    resumed_from: str | None = None
+    warnings: list[str] = field(default_factory=list)
+    timesteps_done: int | None = None
+    interrupted: bool | None = None
+    train_wall_s: float | None = None
+    train_wall_total_s: float | None = None
+    schema: int = SCHEMA
+
+    @property
+    def finished(self) -> bool:
+        """The run's own final save, not stopped by a signal (a checkpoint or ``best/`` is not)."""
+        return self.timesteps_done is not None and self.interrupted is False
+
+    def replace(self, **changes: Any) -> RunConfig:
+        return dataclasses.replace(self, **changes)
+
+    def to_json(self) -> dict[str, Any]:
+        doc = dataclasses.asdict(self)
+        return {k: v for k, v in doc.items() if not (v is None and k in _OMITTED_IF_NONE)}
+
+    def write(self, folder: Path) -> None:
+        atomic_write_json(Path(folder) / FILE_NAME, self.to_json())
+
+    @classmethod
+    def from_json(cls, doc: Any, where: str = FILE_NAME) -> RunConfig:
+        """A RunConfig from a parsed config.json, checked; a PolicyError names the bad key."""
+        if not isinstance(doc, dict):
+            raise PolicyError(f"run config {where!r} must be a JSON object, got {type(doc).__name__}")
+        from .loading import ALGOS, LIBS
+
+        schema = doc.get("schema", 0)
+        if isinstance(schema, bool) or not isinstance(schema, int) or not 0 <= schema <= SCHEMA:
+            raise PolicyError(
+                f"run config {where!r}: schema = {schema!r}; this package reads schemas 0-{SCHEMA} "
+                "(a newer package wrote it?)"
+            )
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(doc) - names)
+        if unknown:
+            raise PolicyError(f"run config {where!r}: unknown key(s) {unknown}; allowed: {', '.join(sorted(names))}")
+        if "algo" not in doc:
+            raise PolicyError(f"run config {where!r}: no algo; allowed: {', '.join(ALGOS)}")
+        doc = dict(doc)
+        if schema == 0:
+            doc |= _eval_settings_from_command(doc.get("command") or "")
+            doc["schema"] = SCHEMA
+        if doc.get("task") is None:
+            doc["task"] = "default"
+        if doc.get("lib") is None:
+            doc["lib"] = "sb3"
+        if doc["algo"] not in ALGOS:
+            raise PolicyError(f"run config {where!r}: algo = {doc['algo']!r}; allowed: {', '.join(ALGOS)}")
+        if doc["lib"] not in LIBS:
+            raise PolicyError(f"run config {where!r}: lib = {doc['lib']!r}; allowed: {', '.join(LIBS)}")
+        for key in ("env_kwargs", "hyperparams"):
+            if not isinstance(doc.get(key, {}), dict):
+                raise PolicyError(f"run config {where!r}: {key} = {doc[key]!r} must be a JSON object")
+        for key, low in (("n_envs", 1), ("total_timesteps", 1), ("eval_freq", 1), ("eval_scenarios", 1), ("seed", 0)):
+            v = doc.get(key, low)
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise PolicyError(f"run config {where!r}: {key} = {v!r} must be an integer >= {low}")
+        if doc.get("residual") not in (None, *RESIDUAL_BASES):
+            raise PolicyError(
+                f"run config {where!r}: residual = {doc['residual']!r}; allowed: null, {', '.join(RESIDUAL_BASES)}"
+            )
+        if doc.get("normalize") not in (None, True, False):
+            raise PolicyError(f"run config {where!r}: normalize = {doc['normalize']!r} must be true or false")
+        scale = doc.get("residual_scale")
+        if doc.get("residual") and not (is_real(scale) and 0 < scale <= 1):
+            raise PolicyError(f"run config {where!r}: residual_scale = {scale!r} must be a number in (0, 1]")
+        try:
+            from fault_aircraft_env.task import TaskConfig
+
+            TaskConfig.from_kwargs(doc.get("env_kwargs", {}))
+        except ValueError as exc:
+            raise PolicyError(f"run config {where!r}: env_kwargs: {exc}") from exc
+        doc["normalize"] = bool(doc.get("normalize"))
+        return cls(**doc)
+
+    @classmethod
+    def read(cls, path: str | Path) -> RunConfig | None:
+        """The config of a model folder, or of the folder of a model file (``RUN`` or
+        ``RUN/model.zip``), checked; None if it has none."""
+        path = Path(path)
+        file = path / FILE_NAME if path.is_dir() else path.parent / FILE_NAME
+        if not file.is_file():
+            return None
+        try:
+            doc = json.loads(file.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise PolicyError(f"run config {str(file)!r} is not valid JSON: {exc}") from exc
+        return cls.from_json(doc, str(file))
+
+
+def _eval_settings_from_command(command: str) -> dict[str, int]:
+    """Schema 0 recorded the validation settings only in the command line."""
+    try:
+        words = shlex.split(command)
+    except ValueError:
+        words = []
+    out = dict(_EVAL_DEFAULTS)
+    for key in out:
+        flag = "--" + key.replace("_", "-")
+        if flag in words[:-1]:
+            try:
+                out[key] = int(words[words.index(flag) + 1])
+            except ValueError:
+                pass
+    return out
