@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines import PolicyError
-from fault_aircraft_env.evaluation import ray_each, ray_init
+from fault_aircraft_env.runners import ray_each, ray_init
 
 from .run_config import RunConfig
 from .training import TrainError

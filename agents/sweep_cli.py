@@ -53,7 +53,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error(
             f"--residual-scale {args.residual_scale!r} without --residual: it scales a residual agent's correction"
         )
-    from fault_aircraft_env.evaluation import check_ray_address
+    from fault_aircraft_env.runners import check_ray_address
     from fault_aircraft_env.suites import EVAL_SEED_MIN
     from fault_aircraft_env.task import TaskConfig
 

@@ -193,7 +193,7 @@ def select(
 ) -> dict[str, dict[str, Any]]:
     """Fly every seed of each configuration through its task's validation suite, or read an
     earlier ``evaluate.py --json`` of them on it (``results``: name -> file)."""
-    from agents import evaluate_cli
+    from agents.evaluation import evaluate
     from fault_aircraft_env.suites import VALIDATION_SUITES, load_suite
 
     out: dict[str, dict[str, Any]] = {}
@@ -212,7 +212,7 @@ def select(
                 raise PolicyError(f"{given}: not every policy flew all {n} scenarios of {suite}")
         else:
             policy = ",".join(f"{s.name}={s / 'model.zip'}" for s in seeds)
-            doc = evaluate_cli.results(["--suite", suite, "--policy", policy, "--workers", workers])
+            doc = evaluate(suite, policy, workers=workers).to_json()
         summaries = _summaries(doc, seeds)
         out[name] = {}
         for s in seeds:

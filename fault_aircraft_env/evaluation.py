@@ -1,4 +1,4 @@
-"""Rollouts, metrics and summaries for the seeded benchmark suites.
+"""Rollouts and metrics for the seeded benchmark suites (their statistics: :mod:`fault_aircraft_env.statistics`).
 
 Policy-agnostic: a policy is named by a string and built by a ``make_policy(spec, env)``
 callable that the caller supplies (``evaluate.py`` passes one that knows the classical
@@ -36,20 +36,18 @@ Metrics per episode (errors against the pre-failure references; angles in degree
 
 from __future__ import annotations
 
-import functools
 import json
 import math
-import multiprocessing
-import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
 
 from .env import FaultAircraftEnv
 from .failures import DAMAGE_TYPES
+from .runners import run_in_pool, run_on_ray
+from .statistics import aggregate, score_policy
 from .task import TaskConfig
 
 __all__ = ["METRICS", "RECOVERY_BAND", "aggregate", "episode_metrics", "failure_label", "run_suite", "score_policy"]
@@ -327,44 +325,6 @@ def _run_batch(task: tuple, on_step: Callable[[int, int], None] | None = None) -
         numba.set_num_threads(threads)
 
 
-def _kill_pool(pool: ProcessPoolExecutor) -> None:
-    """End a process pool now: cancel what is queued and kill the workers mid-task."""
-    procs = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in procs:
-        proc.kill()
-    for proc in procs:
-        proc.join(timeout=5)
-
-
-def _worker_init(parent_pid: int) -> None:
-    """Start of each evaluation worker process.
-
-    - BLAS and OpenMP pools get one thread: workers already run side by side, one per core,
-      and SDRE's small Riccati solves ran 6.5x slower oversubscribed on a busy 2-core machine.
-    - A watchdog thread ends the worker when its parent dies (even by SIGKILL, which runs no
-      clean-up), instead of leaving it waiting forever for work.
-    - Ctrl-C is the parent's to handle (it kills the pool): a terminal sends SIGINT to the
-      whole process group, and each worker printed its own traceback.
-    """
-    import os
-    import signal
-    import threading
-
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-    def watch() -> None:
-        while True:
-            if os.getppid() != parent_pid:
-                os._exit(1)
-            time.sleep(0.5)
-
-    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
-
-
 def _policy_notes(policy, i: int = 0) -> dict[str, Any]:
     """What a policy reports about env i's episode (its ``diagnostics[i]``) and about
     itself (its ``notes``, e.g. how the env differs from the one it was trained in)."""
@@ -465,167 +425,11 @@ def run_suite(
         return on_step
 
     if backend == "ray":
-        _run_on_ray(fn, units, tasks, collect, address)
+        run_on_ray(fn, units, tasks, collect, address)
     elif workers == 1:
         for unit, task in zip(units, tasks, strict=True):
             on_step = flying(unit)
             collect(unit, fn(task) if on_step is None else _run_batch(task, on_step))
     else:
-        # spawn, not fork: a parent that has started torch's (or numba's) thread pools hangs
-        # forked children
-        pool = ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_worker_init,
-            initargs=(os.getpid(),),
-        )
-        try:
-            for unit, result in zip(units, pool.map(fn, tasks, chunksize=1), strict=True):
-                collect(unit, result)
-        except KeyboardInterrupt:  # stop at once: leaving the pool's block waited for every running task
-            _kill_pool(pool)
-            raise
-        pool.shutdown()
+        run_in_pool(fn, units, tasks, collect, workers)
     return {spec: [r for r in rows if r is not None] for spec, rows in out.items()}
-
-
-def _pinned(fn, task):
-    """A unit of work in a Ray worker: BLAS and OpenMP on one thread, as the process workers."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(1):
-        return fn(task)
-
-
-def check_ray_address(address: str | None, timeout_s: float = 3.0) -> None:
-    """A ValueError within ``timeout_s`` if nothing listens at a Ray ``address`` (``host:port``,
-    ``ray://host:port``; ``auto`` and None are not probed): ``ray.init`` itself retries a dead
-    address for minutes."""
-    import socket
-    from urllib.parse import urlsplit
-
-    if not address or address in ("auto", "local"):
-        return
-    parts = urlsplit(address if "://" in address else f"ray://{address}")
-    try:
-        host, port = parts.hostname, parts.port or 6379
-    except ValueError:
-        raise ValueError(f"--address {address!r}: allowed is HOST:PORT (or ray://HOST:PORT)") from None
-    if not host:
-        raise ValueError(f"--address {address!r}: allowed is HOST:PORT (or ray://HOST:PORT)")
-    try:
-        socket.create_connection((host, port), timeout=timeout_s).close()
-    except OSError as exc:
-        raise ValueError(f"cannot reach a Ray cluster at {address}: {exc}") from None
-
-
-def ray_init(address: str | None) -> bool:
-    """Join the Ray cluster at ``address`` (or ``RAY_ADDRESS``), or start a local instance; True
-    if this call started Ray (the caller then shuts it down). A local instance runs its workers
-    at normal priority: Ray's default niceness of 15 starved them behind any other process on
-    a small machine (a torch import slowed more than tenfold), and here the runs are the workload.
-    ``RAY_worker_niceness`` in the environment still decides."""
-    import ray
-
-    if ray.is_initialized():
-        return False
-    address = address or os.environ.get("RAY_ADDRESS")
-    check_ray_address(address)
-    if not address:
-        os.environ.setdefault("RAY_worker_niceness", "0")
-    ray.init(address=address, include_dashboard=False, log_to_driver=False)
-    return True
-
-
-def ray_each(refs: Sequence[Any], handle: Callable[[int, Callable[[], Any]], None]) -> None:
-    """Call ``handle(k, fetch)`` as each Ray task of ``refs`` finishes, ``k`` its position and
-    ``fetch()`` its result (raising its error); Ctrl-C cancels every task, running ones too."""
-    import ray
-
-    index = {ref: k for k, ref in enumerate(refs)}
-    pending = list(refs)
-    try:
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            handle(index[ready[0]], functools.partial(ray.get, ready[0]))
-    except KeyboardInterrupt:
-        for ref in refs:
-            ray.cancel(ref, force=True)
-        raise
-
-
-def _run_on_ray(fn, units, tasks, collect, address: str | None) -> None:
-    """Run the units as Ray tasks (one CPU each; retried if their worker dies), collecting each
-    as it finishes; Ctrl-C cancels them all. Starts and stops a local Ray unless one is running."""
-    import ray
-
-    started = ray_init(address)
-    try:
-        remote = ray.remote(_pinned).options(
-            num_cpus=1, max_retries=2, runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}}
-        )
-        refs = [remote.remote(fn, task) for task in tasks]
-        ray_each(refs, lambda k, fetch: collect(units[k], fetch()))
-    finally:
-        if started:
-            ray.shutdown()
-
-
-def _t_ci(values: np.ndarray) -> tuple[float, float, float]:
-    from scipy.special import stdtrit  # the t quantile, without scipy.stats' slow import
-
-    v = values[np.isfinite(values)]
-    if v.size == 0:
-        return math.nan, math.nan, math.nan
-    mean = float(v.mean())
-    if v.size < 2:
-        return mean, math.nan, math.nan
-    half = float(stdtrit(v.size - 1, 0.975) * v.std(ddof=1) / math.sqrt(v.size))
-    return mean, mean - half, mean + half
-
-
-def _wilson(k: int, n: int) -> tuple[float, float]:
-    if n == 0:
-        return math.nan, math.nan
-    z = 1.959963984540054
-    p = k / n
-    den = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / den
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return max(0.0, c - h), min(1.0, c + h)
-
-
-def aggregate(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Survival rate (Wilson 95 % interval), and mean with 95 % t-interval of every metric."""
-    n = len(rows)
-    k = sum(bool(r["survived"]) for r in rows)
-    lo, hi = _wilson(k, n)
-    out: dict[str, Any] = {"episodes": n, "survival_rate": k / n if n else math.nan, "survival_ci95": [lo, hi]}
-    terms: dict[str, int] = {}
-    for r in rows:
-        terms[r["termination"]] = terms.get(r["termination"], 0) + 1
-    out["terminations"] = terms
-    for m in METRICS:
-        vals = np.array([r[m] for r in rows], dtype=float)
-        mean, a, b = _t_ci(vals)
-        out[m] = {"mean": mean, "ci95": [a, b], "n": int(np.isfinite(vals).sum())}
-    return out
-
-
-def score_policy(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """``summary``, ``by_failure`` and ``by_recoverability`` for one policy's episodes."""
-    summary = aggregate(rows)
-    summary["score_ci95"] = summary["score"]["ci95"]
-    summary["score"] = summary["score"]["mean"]
-    by_failure: dict[str, Any] = {}
-    for label in sorted({r["failure_type"] for r in rows}):
-        by_failure[label] = aggregate([r for r in rows if r["failure_type"] == label])
-    groups = {}
-    for name, flag in (("recoverable", True), ("unrecoverable", False)):
-        sel = [r for r in rows if r["recoverable"] is flag]
-        if sel:
-            groups[name] = aggregate(sel)
-    perturbed = [r for r in rows if r.get("model_uncertainty", 0.0) > 0.0]
-    if perturbed:  # the aircraft flown was not the controllers' model
-        groups["perturbed aircraft"] = aggregate(perturbed)
-    return {"summary": summary, "by_failure": by_failure, "by_recoverability": groups}

@@ -109,10 +109,7 @@ def csv_text(episodes: dict[str, list[dict]]) -> str:
 
 def plot_histories(out_dir: Path, episodes: dict[str, list[dict]], max_scenarios: int) -> list[Path]:
     """Time histories per scenario with the policies overlaid (as the thesis' figures)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no backend chosen, no global figure state
 
     paths = []
     policies = list(episodes)
@@ -129,7 +126,8 @@ def plot_histories(out_dir: Path, episodes: dict[str, list[dict]], max_scenarios
         rows = [episodes[p][j] for p in policies]
         if any("_history" not in r for r in rows):
             continue
-        fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+        fig = Figure(figsize=(11, 8))
+        axes = fig.subplots(3, 2, sharex=True)
         for p, r in zip(policies, rows, strict=True):
             h = r["_history"]
             for ax, (label, fn) in zip(axes.flat, panels, strict=True):
@@ -151,23 +149,20 @@ def plot_histories(out_dir: Path, episodes: dict[str, list[dict]], max_scenarios
         fig.tight_layout()
         path = out_dir / f"history_{rows[0]['scenario']}.png"
         atomic_save(path, functools.partial(fig.savefig, format="png", dpi=90))
-        plt.close(fig)
         paths.append(path)
     return paths
 
 
 def plot_summary(path: Path, scored: dict[str, dict[str, Any]]) -> None:
     """Bar chart of survival rate and score by failure type, one bar per policy."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no backend chosen, no global figure state
 
     policies = list(scored)
     labels = sorted({lab for res in scored.values() for lab in res["by_failure"]})
     x = np.arange(len(labels))
     w = 0.8 / max(1, len(policies))
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig = Figure(figsize=(12, 4.5))
+    axes = fig.subplots(1, 2)
     for k, p in enumerate(policies):
         bf = scored[p]["by_failure"]
         surv = [100 * bf[lab]["survival_rate"] if lab in bf else 0 for lab in labels]
@@ -181,4 +176,20 @@ def plot_summary(path: Path, scored: dict[str, dict[str, Any]]) -> None:
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     atomic_save(path, lambda fh: fig.savefig(fh, format="png", dpi=100))
-    plt.close(fig)
+
+
+def plot_performance_profiles(path: Path, scores: dict[str, np.ndarray], reps: int = 2000) -> None:
+    """Performance profiles of (runs x scenarios) score matrices
+    (:func:`~fault_aircraft_env.statistics.performance_profiles`), with their bootstrap bands."""
+    from matplotlib.figure import Figure
+    from rliable import plot_utils
+
+    from .statistics import performance_profiles
+
+    taus, profiles, cis = performance_profiles(scores, reps=reps)
+    fig = Figure(figsize=(7, 4.5))
+    ax = fig.subplots()
+    plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, xlabel="score threshold", ax=ax)
+    ax.legend(list(scores), loc="lower left")
+    fig.tight_layout()
+    atomic_save(path, lambda fh: fig.savefig(fh, format="png", dpi=120))

@@ -101,17 +101,15 @@ def reproduce(params: AircraftParams | None = None, t_end: float = 300.0, dt: fl
 
 def plot_chapter4(res: dict, out_dir: Path) -> list[Path]:
     """Thesis Figures 4.1-4.8: altitude, y displacement, sideslip and alpha against time."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no backend chosen, no global figure state
 
     paths = []
     for name, title in (
         ("engine_out", "Left engine full thrust loss at t = 100 s (Fig. 4.1-4.4)"),
         ("rudder_jam", "Rudder jam at 2 deg at t = 100 s (Fig. 4.5-4.8)"),
     ):
-        fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+        fig = Figure(figsize=(11, 7))
+        axes = fig.subplots(2, 2, sharex=True)
         for policy, style, label in (("none", "r-", "without control"), ("trim", "b-", "post-failure trim, open loop")):
             s = res["sims"][f"{name}/{policy}"]
             axes[0, 0].plot(s.t, s.x[:, 11], style, label=label)
@@ -134,7 +132,6 @@ def plot_chapter4(res: dict, out_dir: Path) -> list[Path]:
         fig.tight_layout()
         path = out_dir / f"thesis_ch4_{name}.png"
         atomic_save(path, functools.partial(fig.savefig, format="png", dpi=110))
-        plt.close(fig)
         paths.append(path)
     return paths
 

@@ -365,12 +365,10 @@ def compare(ours: dict, theirs: dict) -> dict[str, float]:
 
 
 def _plot(path: Path, name: str, ours: dict, theirs: dict) -> None:
-    import matplotlib
+    from matplotlib.figure import Figure  # no pyplot: no backend chosen, no global figure state
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(5, 2, figsize=(11, 11), sharex=True)
+    fig = Figure(figsize=(11, 11))
+    axes = fig.subplots(5, 2, sharex=True)
     for ax, (key, (sig, angle)) in zip(axes.flat, _KEYS.items(), strict=True):
         f = np.degrees if angle else (lambda v: v)
         ax.plot(ours["t"], f(ours[sig]), "b-", lw=1.2, label="fault-aircraft-env (RK4)")
@@ -383,7 +381,6 @@ def _plot(path: Path, name: str, ours: dict, theirs: dict) -> None:
     fig.suptitle(f"{name}: same aircraft, same inputs, from the same trim")
     fig.tight_layout()
     atomic_save(path, lambda fh: fig.savefig(fh, format="png", dpi=90))
-    plt.close(fig)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

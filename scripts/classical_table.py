@@ -14,9 +14,7 @@ from __future__ import annotations
 
 import argparse
 import collections
-import json
 import sys
-import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,7 +22,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
 
 from leaderboard import replace_block  # noqa: E402  (scripts/leaderboard.py, beside this one)
 
-from agents.evaluate_cli import main as evaluate  # noqa: E402
+from agents.evaluation import evaluate  # noqa: E402
 from fault_aircraft_env.atomic import atomic_write_text  # noqa: E402
 from fault_aircraft_env.suites import SUITE_NAMES  # noqa: E402
 
@@ -78,11 +76,11 @@ def main(argv=None) -> int:
         text = readme.read_text(encoding="utf-8") if readme.is_file() else ""
         if text.count(start) != 1 or text.count(end) != 1:
             ap.error(f"--readme {str(args.readme)!r}: needs a file with one {start} and one {end} line")
-    with tempfile.TemporaryDirectory() as tmp:
-        rc = evaluate(["--suite", args.suite, "--policy", args.policy, "--workers", args.workers, "--out", tmp])
-        if rc != 0:
-            return rc
-        results = json.loads((Path(tmp) / "results.json").read_text())
+    try:
+        results = evaluate(args.suite, args.policy, workers=args.workers).to_json()
+    except ValueError as exc:
+        print(f"classical_table.py: error: {exc}", file=sys.stderr)
+        return 2
     md = table(results)
     print(md, end="")
     if readme is not None:

@@ -39,7 +39,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from agents.evaluate_cli import results as evaluation_results  # noqa: E402
+from agents.evaluation import evaluate  # noqa: E402
 from agents.run_config import RunConfig  # noqa: E402
 from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # noqa: E402
 
@@ -90,11 +90,9 @@ def _cost(model_paths: list[str]) -> dict[str, Any]:
 
 
 def _score_suite(suite: str, entries: dict[str, str], workers: str, episodes: int | None) -> dict:
-    argv = ["--suite", suite, "--policy", ",".join(entries.values())]
-    argv += ["--workers", workers, "--baseline", ""]  # the statistics are this script's, below
-    if episodes is not None:
-        argv += ["--episodes", str(episodes)]
-    return evaluation_results(argv)
+    # baseline "": the statistics are this script's, below
+    result = evaluate(suite, ",".join(entries.values()), workers=workers, baseline="", episodes=episodes)
+    return result.to_json()
 
 
 def _members(res: dict, name: str, spec: str) -> list[str]:
@@ -110,7 +108,7 @@ def suite_cells(
     receives the (runs x scenarios) score matrices."""
     import numpy as np
 
-    from agents.statistics import configuration_statistics, probability_of_improvement, score_matrix
+    from fault_aircraft_env.statistics import configuration_statistics, probability_of_improvement, score_matrix
 
     episodes = {
         name: [res["policies"][m]["episodes"] for m in _members(res, name, spec)] for name, spec in entries.items()
@@ -367,7 +365,7 @@ def main(argv: list[str] | None = None) -> int:
         figures / "leaderboard.png": figure(board),
     }
     atomic_write_files(files)
-    from agents.statistics import plot_performance_profiles
+    from fault_aircraft_env.report import plot_performance_profiles
 
     for suite in ("hard", "damage"):
         if suite in matrices:

@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from agents.evaluate_cli import results as evaluation_results  # noqa: E402
+from agents.evaluation import evaluate  # noqa: E402
 
 
 def _scores(path: Path, first: int | None = None) -> dict[str, float]:
@@ -31,8 +31,7 @@ def _scores(path: Path, first: int | None = None) -> dict[str, float]:
 
 def _fly(suite: str, group: str, workers: str, keep: Path) -> None:
     """Fly the group through ``suite`` and keep the results in ``keep``."""
-    doc = evaluation_results(["--suite", suite, "--policy", group, "--workers", workers, "--baseline", ""])
-    keep.write_text(json.dumps(doc))
+    keep.write_text(json.dumps(evaluate(suite, group, workers=workers, baseline="").to_json()))
 
 
 def agreement(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:

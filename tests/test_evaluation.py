@@ -229,7 +229,7 @@ def test_unusable_outputs_fail_before_anything_flies(tmp_path, capsys):
 
 
 def test_results_and_episodes_are_replaced_as_a_pair(tmp_path, monkeypatch):
-    from agents import evaluate_cli
+    from agents import evaluation
 
     out = tmp_path / "o"
     args = ["--policy", "none", "--episodes", "1", "--out", str(out), "--no-progress"]
@@ -239,7 +239,7 @@ def test_results_and_episodes_are_replaced_as_a_pair(tmp_path, monkeypatch):
     def broken(_episodes):
         raise OSError("disk full")
 
-    monkeypatch.setattr(evaluate_cli, "csv_text", broken)
+    monkeypatch.setattr(evaluation, "csv_text", broken)
     with pytest.raises(OSError, match="disk full"):
         evaluate.main([*args[:-1], "--seed", "7", "--no-progress"])
     assert {f: (out / f).read_text() for f in before} == before and sorted(os.listdir(out)) == sorted(before)
@@ -660,3 +660,39 @@ def test_one_process_progress_moves_within_a_batch_and_adds_up():
         assert all(isinstance(n, int) and n > 0 for n in counts)
         assert sum(counts) == 8
         assert len(counts) == 8  # one scenario at a time: 8 episodes, 40 steps
+
+
+def test_the_evaluation_api_is_what_the_command_prints_and_writes(tmp_path, capsys):
+    """evaluate() is evaluate.py without the command line: the same results document (but for
+    the timing and the command), the same printed table, the same files; bad input is refused
+    naming it before anything flies."""
+    from agents.evaluation import EvaluationResult, evaluate
+
+    path = tmp_path / "cli.json"
+    assert evaluate_cli_main(["--policy", "none,lqr", "--episodes", "2", "--json", str(path), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    cli = json.loads(path.read_text())
+    result = evaluate("default", "none,lqr", episodes=2)
+    assert isinstance(result, EvaluationResult)
+    doc = result.to_json()
+    assert doc["policies"] == cli["policies"] and doc["suite_version"] == cli["suite_version"]
+    table = result.table().split("\n")
+    assert table[1:] == printed.split("\n")[1 : len(table)]  # the first line holds the wall time
+    result.write(out=tmp_path / "api")
+    assert json.loads((tmp_path / "api" / "results.json").read_text())["policies"] == cli["policies"]
+    assert (tmp_path / "api" / "episodes.csv").read_bytes() == result.episodes_csv().encode()
+    for kwargs, message in [
+        ({"policies": "lqr", "baseline": "sdre"}, r"--baseline 'sdre' is not one of --policy \(lqr\)"),
+        ({"policies": "nope"}, r"nope"),
+        ({"episodes": 0}, r"--episodes 0 must be an integer >= 1"),
+        ({"workers": "many"}, r"--workers 'many'"),
+        ({"suite": "hardest"}, r"hardest"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            evaluate(**{"policies": "lqr", **kwargs})
+
+
+def evaluate_cli_main(argv):
+    from agents.evaluate_cli import main
+
+    return main(argv)

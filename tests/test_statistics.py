@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import evaluate
-from agents.statistics import configuration_statistics, score_matrix
+from fault_aircraft_env.statistics import configuration_statistics, score_matrix
 
 
 def test_iqm_mean_and_probability_of_improvement_in_closed_form():
@@ -46,7 +46,7 @@ def test_a_configurations_intervals_do_not_depend_on_the_others_beside_it():
 def test_probability_of_improvement_equals_rliables():
     from rliable import metrics
 
-    from agents.statistics import probability_of_improvement
+    from fault_aircraft_env.statistics import probability_of_improvement
 
     rng = np.random.default_rng(2)
     x = rng.integers(0, 6, (5, 30)).astype(float)  # few values: many ties

@@ -107,15 +107,6 @@ def test_select_reads_earlier_validation_results_and_refuses_other_suites(tiny_z
 
 
 def test_ctrl_c_during_selection_exits_130_and_leaves_the_manifest(tmp_path, monkeypatch, capsys):
-    from agents import evaluate_cli
-
-    monkeypatch.setattr(evaluate_cli, "main", lambda argv: 130)  # evaluate.py's answer to Ctrl-C
-    with pytest.raises(KeyboardInterrupt):
-        evaluate_cli.results(["--policy", "lqr"])
-    with pytest.raises(SystemExit, match="failed with exit code 2"):
-        monkeypatch.setattr(evaluate_cli, "main", lambda argv: 2)
-        evaluate_cli.results(["--policy", "lqr"])
-
     def interrupted(**kwargs):
         raise KeyboardInterrupt
 

@@ -1,8 +1,13 @@
-"""Statistics over seeds and scenarios, with the conventions of Agarwal et al., "Deep
-reinforcement learning at the edge of the statistical precipice" (NeurIPS 2021), through
-their library, rliable.
+"""The statistics of a benchmark's results, in one place.
 
-A configuration (an algorithm with its settings) is trained with several seeds; each run
+Of one policy's episodes on a suite (:func:`score_policy`, :func:`aggregate`): the survival
+rate with its Wilson 95 % interval, and the mean of every metric with its 95 % t-interval,
+overall, per failure type and per recoverability.
+
+Over seeds and scenarios, with the conventions of Agarwal et al., "Deep reinforcement
+learning at the edge of the statistical precipice" (NeurIPS 2021), through their library,
+rliable (the ``rl`` extra). A configuration (an algorithm with its settings) is trained
+with several seeds; each run
 flies every scenario of a suite. Its scores form a (runs x scenarios) matrix, scenarios
 playing the role of rliable's tasks. For each configuration:
 
@@ -20,13 +25,83 @@ The classical baselines are deterministic, so they are one "run" each.
 from __future__ import annotations
 
 import contextlib
+import math
 import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-__all__ = ["configuration_statistics", "plot_performance_profiles", "probability_of_improvement", "score_matrix"]
+__all__ = [
+    "aggregate",
+    "configuration_statistics",
+    "performance_profiles",
+    "probability_of_improvement",
+    "score_matrix",
+    "score_policy",
+]
+
+
+def _t_ci(values: np.ndarray) -> tuple[float, float, float]:
+    from scipy.special import stdtrit  # the t quantile, without scipy.stats' slow import
+
+    v = values[np.isfinite(values)]
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    mean = float(v.mean())
+    if v.size < 2:
+        return mean, math.nan, math.nan
+    half = float(stdtrit(v.size - 1, 0.975) * v.std(ddof=1) / math.sqrt(v.size))
+    return mean, mean - half, mean + half
+
+
+def _wilson(k: int, n: int) -> tuple[float, float]:
+    if n == 0:
+        return math.nan, math.nan
+    z = 1.959963984540054
+    p = k / n
+    den = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / den
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, c - h), min(1.0, c + h)
+
+
+def aggregate(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Survival rate (Wilson 95 % interval), and mean with 95 % t-interval of every metric."""
+    from .evaluation import METRICS  # the episode rows' metrics, defined where they are computed
+
+    n = len(rows)
+    k = sum(bool(r["survived"]) for r in rows)
+    lo, hi = _wilson(k, n)
+    out: dict[str, Any] = {"episodes": n, "survival_rate": k / n if n else math.nan, "survival_ci95": [lo, hi]}
+    terms: dict[str, int] = {}
+    for r in rows:
+        terms[r["termination"]] = terms.get(r["termination"], 0) + 1
+    out["terminations"] = terms
+    for m in METRICS:
+        vals = np.array([r[m] for r in rows], dtype=float)
+        mean, a, b = _t_ci(vals)
+        out[m] = {"mean": mean, "ci95": [a, b], "n": int(np.isfinite(vals).sum())}
+    return out
+
+
+def score_policy(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """``summary``, ``by_failure`` and ``by_recoverability`` for one policy's episodes."""
+    summary = aggregate(rows)
+    summary["score_ci95"] = summary["score"]["ci95"]
+    summary["score"] = summary["score"]["mean"]
+    by_failure: dict[str, Any] = {}
+    for label in sorted({r["failure_type"] for r in rows}):
+        by_failure[label] = aggregate([r for r in rows if r["failure_type"] == label])
+    groups = {}
+    for name, flag in (("recoverable", True), ("unrecoverable", False)):
+        sel = [r for r in rows if r["recoverable"] is flag]
+        if sel:
+            groups[name] = aggregate(sel)
+    perturbed = [r for r in rows if r.get("model_uncertainty", 0.0) > 0.0]
+    if perturbed:  # the aircraft flown was not the controllers' model
+        groups["perturbed aircraft"] = aggregate(perturbed)
+    return {"summary": summary, "by_failure": by_failure, "by_recoverability": groups}
 
 
 def score_matrix(runs: Sequence[Sequence[Mapping[str, Any]]]) -> np.ndarray:
@@ -112,23 +187,13 @@ def configuration_statistics(
     return out
 
 
-def plot_performance_profiles(path, scores: Mapping[str, np.ndarray], reps: int = 2000) -> None:
-    """Performance profiles (fraction of scores above each threshold, with bootstrap bands)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def performance_profiles(scores: Mapping[str, np.ndarray], reps: int = 2000):
+    """Performance profiles: for each configuration the fraction of its (run, scenario) scores
+    above each threshold of ``taus`` (0-100), with stratified-bootstrap 95 % bands. Returns
+    ``(taus, profiles, bands)``."""
     from rliable import library as rly
-    from rliable import plot_utils
-
-    from fault_aircraft_env.atomic import atomic_save
 
     taus = np.linspace(0.0, 100.0, 101)
     with _quiet_arch(), _seeded(0):
         profiles, cis = rly.create_performance_profile(dict(scores), taus, reps=reps)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, xlabel="score threshold", ax=ax)
-    ax.legend(list(scores), loc="lower left")
-    fig.tight_layout()
-    atomic_save(path, lambda fh: fig.savefig(fh, format="png", dpi=120))
-    plt.close(fig)
+    return taus, profiles, cis
