@@ -107,7 +107,7 @@ def _kernels_uncompiled() -> bool:
     import fault_aircraft_env
 
     cache = Path(fault_aircraft_env.__file__).parent / "__pycache__"
-    return not any(cache.glob("task.*.nbi"))
+    return not any(cache.glob("task_kernels.*.nbi"))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -265,7 +265,7 @@ class FaultAircraftEnv(gym.Env):
         if self._dash is not None:
             self._record()
         code = int(self.task.CODE[0])
-        truncated = code == 0 and self.task.steps[0] >= self.config.episode_steps
+        truncated = code == 0 and self.task.STEP[0] >= self.config.episode_steps
         return self.task.OBS[0].copy(), float(self.task.R[0]), code != 0, bool(truncated), self._info()
 
     def _info(self) -> dict[str, Any]:

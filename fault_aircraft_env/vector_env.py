@@ -154,7 +154,7 @@ class FaultAircraftVectorEnv(VectorEnv):
         obs = task.OBS.copy()
         rewards = task.R.copy()
         terminated = task.CODE != 0
-        truncated = (task.steps >= self.max_episode_steps) & ~terminated
+        truncated = (task.STEP >= self.max_episode_steps) & ~terminated
         if waiting.any():
             rewards[waiting] = 0.0
             if mode == AutoresetMode.NEXT_STEP:
