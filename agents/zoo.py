@@ -47,6 +47,7 @@ CONFIGS: dict[str, str] = {
     "ppo_residual_lqr_soft_stab_hard": "residual PPO on lqr_soft_stab, hard task, 16M steps (8M resumed for 8M more)",
     "sac_residual_lqr_hard": "residual SAC on lqr at scale 0.3, hard task, 0.6M steps",
     "ppo_residual_lqr_soft_stab_damage": "residual PPO on lqr_soft_stab, damage task, 4M steps",
+    "ppo_residual_indi_hard": "residual PPO on indi, hard task, 4M steps",
 }
 
 
