@@ -32,6 +32,7 @@ import io
 import json
 import math
 import os
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
@@ -90,8 +91,13 @@ def _cost(model_paths: list[str]) -> dict[str, Any]:
 
 
 def _score_suite(suite: str, entries: dict[str, str], workers: str, episodes: int | None) -> dict:
+    policies = ",".join(entries.values())
     # baseline "": the statistics are this script's, below
-    result = evaluate(suite, ",".join(entries.values()), workers=workers, baseline="", episodes=episodes)
+    argv = ["--suite", suite, "--policy", policies, "--workers", str(workers), "--baseline", ""]
+    if episodes is not None:
+        argv += ["--episodes", str(episodes)]
+    command = "python evaluate.py " + shlex.join(argv)  # the same flights from the command line
+    result = evaluate(suite, policies, workers=workers, baseline="", episodes=episodes, command=command)
     return result.to_json()
 
 

@@ -404,6 +404,9 @@ def test_leaderboard_script_end_to_end(tmp_path, monkeypatch):
     assert 0.0 <= tiny["suites"]["hard"]["p_improvement_over_lqr"] <= 1.0
     hard = [board["rows"][n]["suites"]["hard"]["normalized"] for n in board["rows"]]
     assert hard == sorted(hard, reverse=True)  # sorted by the hard suite
+    # each suite's flights as one evaluate.py command that makes them again
+    assert board["commands"]["hard"].startswith("python evaluate.py --suite hard --policy 'none,trim,lqr,")
+    assert board["commands"]["hard"].endswith("--workers 1 --baseline '' --episodes 2")
     md = (out / "leaderboard.md").read_text()
     assert md.splitlines()[0].startswith("| policy | thesis: survived | hard: survival, normalized score |")
     assert "| `lqr` | 2/2 | " in md
