@@ -7,7 +7,9 @@ reward and termination; turbulence and sensor noise are drawn inside it from eac
 aircraft's counter-based generator (``fault_aircraft_env.rng``). Resets (trim, scenario
 draw, recoverability, the episode's generator key) run in Python per aircraft with that
 aircraft's own numpy generator, so a batch equals N single envs.
-This module knows nothing about Gymnasium, baselines or SB3.
+The task's array layout is in ``task_layout``, its settings (``TaskConfig``) in
+``task_config`` and its compiled step in ``task_kernels``; their public names are importable
+from here. This module knows nothing about Gymnasium, baselines or SB3.
 """
 
 from __future__ import annotations
