@@ -1,8 +1,8 @@
-"""What an off-policy actor learns from, and when: critic warm-up and CAPS smoothness.
+"""What an actor learns from, and when: critic warm-up and CAPS smoothness.
 
-Both are options of SAC, TQC, TD3 and DDPG runs (``--hyperparams``), off by default, and
-live in a subclass of the SB3 algorithm (:func:`actor_options_class`) whose saved models
-load with the algorithm itself.
+Critic warm-up is an option of SAC, TQC, TD3 and DDPG runs, CAPS of those and of PPO and A2C
+(``--hyperparams``); both live in a subclass of the SB3 algorithm
+(:func:`actor_options_class`) whose saved models load with the algorithm itself.
 
 **Critic warm-up** (``critic_warmup = N``). A residual agent starts as its base controller
 (``agents/residual.py``). From its first gradient step, though, its actor follows a critic
@@ -25,6 +25,14 @@ deterministic actions of a replayed state and the state after it; Euclidean norm
 ``LS * mean ||mu(s) - mu(s~)||`` with ``s~ ~ N(s, S^2)`` in the normalised observation's units: nearby states, and
 the next state, should get nearby commands. With n-step returns (``n_steps`` > 1) the replay
 buffer's next state lies n steps on, so the temporal term compares commands n steps apart.
+
+In PPO and A2C the terms act on the policy's mean command (clipped to the action space, as it
+is flown) and join the loss of each minibatch: the pairs of states are drawn from the rollout
+just collected (a state and the next one of the same env, never across a reset), as many as
+the minibatch holds. Their gradients are added to the minibatch's after SB3 has clipped it,
+and the sum is clipped again to ``max_grad_norm``, so that the step's size stays bounded. The
+PPO loss is one of normalised advantages, orders of magnitude below SAC's action values, so
+its weights are of another scale (agents/hyperparams/ppo.yml).
 """
 
 from __future__ import annotations
@@ -35,6 +43,25 @@ __all__ = ["CAPS_KEYS", "actor_options_class"]
 
 _CLASSES: dict[type, type] = {}
 CAPS_KEYS = ("temporal", "spatial", "sigma")  # what ``caps`` may set (checked in agents/training.py)
+
+
+def _caps_on(caps: dict[str, float] | None) -> bool:
+    return bool(caps) and (caps.get("temporal", 0.0) > 0 or caps.get("spatial", 0.0) > 0)  # type: ignore[union-attr]
+
+
+def _caps_loss(model: Any, deterministic: Any, obs: Any, next_obs: Any):
+    """CAPS's loss for a batch of states and the states after them (the module docstring)."""
+    import torch
+
+    lt, ls = float(model.caps.get("temporal", 0.0)), float(model.caps.get("spatial", 0.0))
+    sigma = float(model.caps.get("sigma", 0.05))
+    mu = deterministic(obs)
+    loss = torch.zeros((), device=mu.device)
+    if lt > 0:
+        loss = loss + lt * (mu - deterministic(next_obs)).norm(dim=1).mean()
+    if ls > 0:
+        loss = loss + ls * (mu - deterministic(obs + sigma * torch.randn_like(obs))).norm(dim=1).mean()
+    return loss
 
 
 class _ActorOptions:
@@ -52,7 +79,7 @@ class _ActorOptions:
                     group["lr"] = 0.0
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
-        if self.caps and (self.caps.get("temporal", 0.0) > 0 or self.caps.get("spatial", 0.0) > 0):
+        if _caps_on(self.caps):
             self._install_caps()
         super().train(gradient_steps, batch_size)  # type: ignore[misc]
 
@@ -61,7 +88,6 @@ class _ActorOptions:
         SB3's ``train`` samples a batch, computes the actor loss and calls ``backward`` and
         ``step``; the batch is the one the buffer last gave out. The buffer and the optimizer
         are each wrapped once (a loaded model has new ones)."""
-        import torch
 
         buffer, opt = self.replay_buffer, self.actor.optimizer  # type: ignore[attr-defined]
         if not getattr(buffer, "_caps_wrapped", False):
@@ -83,15 +109,7 @@ class _ActorOptions:
         def step_with_caps(*args, **kwargs):
             batch = getattr(self.replay_buffer, "_caps_last", None)  # type: ignore[attr-defined]
             if batch is not None:
-                lt, ls = float(self.caps.get("temporal", 0.0)), float(self.caps.get("spatial", 0.0))
-                sigma = float(self.caps.get("sigma", 0.05))
-                obs = batch.observations
-                mu = deterministic(obs)
-                loss = torch.zeros((), device=mu.device)
-                if lt > 0:
-                    loss = loss + lt * (mu - deterministic(batch.next_observations)).norm(dim=1).mean()
-                if ls > 0:
-                    loss = loss + ls * (mu - deterministic(obs + sigma * torch.randn_like(obs))).norm(dim=1).mean()
+                loss = _caps_loss(self, deterministic, batch.observations, batch.next_observations)
                 loss.backward()  # adds to the actor loss's gradients, which SB3 has just computed
                 self.logger.record("train/caps_loss", loss.item())  # type: ignore[attr-defined]
             return step(*args, **kwargs)
@@ -99,9 +117,64 @@ class _ActorOptions:
         opt.step, opt._caps_wrapped = step_with_caps, True
 
 
+class _PolicyOptions:
+    caps: dict[str, float] | None = None  # CAPS weights, see the module docstring
+
+    def train(self) -> None:
+        if _caps_on(self.caps):
+            self._caps_pairs = self._consecutive_states()
+            self._install_caps()
+        super().train()  # type: ignore[misc]
+
+    def _consecutive_states(self):
+        """The rollout's states that have a successor in it, and those successors (same env, no
+        reset between), as tensors; read before SB3 flattens the buffer."""
+        import torch
+
+        buf = self.rollout_buffer  # type: ignore[attr-defined]
+        obs, starts = buf.observations, buf.episode_starts  # (n_steps, n_envs, ...), (n_steps, n_envs)
+        linked = starts[1:] == 0
+        as_tensor = lambda x: torch.as_tensor(x, dtype=torch.float32, device=self.device)  # type: ignore[attr-defined]  # noqa: E731
+        return as_tensor(obs[:-1][linked]), as_tensor(obs[1:][linked])
+
+    def _install_caps(self) -> None:
+        """Add the CAPS terms' gradients to each minibatch's just before its optimizer step (SB3
+        has computed and clipped them), clip again, and step. Wrapped once per optimizer (a
+        loaded model has a new one)."""
+        import torch
+
+        opt = self.policy.optimizer  # type: ignore[attr-defined]
+        if getattr(opt, "_caps_wrapped", False):
+            return
+        step = opt.step
+        space = self.action_space  # type: ignore[attr-defined]
+        low, high = (torch.as_tensor(b, dtype=torch.float32, device=self.device) for b in (space.low, space.high))  # type: ignore[attr-defined]
+
+        def mean_command(obs):
+            return self.policy.get_distribution(obs).mode().clamp(low, high)  # type: ignore[attr-defined]
+
+        def step_with_caps(*args, **kwargs):
+            states, following = self._caps_pairs
+            if len(states):
+                n = min(len(states), int(getattr(self, "batch_size", None) or len(states)))
+                pick = torch.randint(len(states), (n,), device=states.device)
+                loss = _caps_loss(self, mean_command, states[pick], following[pick])
+                loss.backward()
+                if self.max_grad_norm:  # type: ignore[attr-defined]
+                    torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)  # type: ignore[attr-defined]
+                self.logger.record("train/caps_loss", loss.item())  # type: ignore[attr-defined]
+            return step(*args, **kwargs)
+
+        opt.step, opt._caps_wrapped = step_with_caps, True
+
+
 def actor_options_class(cls: type) -> type:
-    """``cls`` (SAC, TQC, TD3 or DDPG) whose instances take ``critic_warmup`` and ``caps``
-    (instance attributes, saved with the model). Models it saves load with ``cls`` itself."""
+    """``cls`` whose instances take the options above (instance attributes, saved with the
+    model): ``critic_warmup`` and ``caps`` for SAC, TQC, TD3 and DDPG, ``caps`` for PPO and
+    A2C. Models it saves load with ``cls`` itself."""
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+
     if cls not in _CLASSES:
-        _CLASSES[cls] = type(cls.__name__, (_ActorOptions, cls), {"__module__": __name__})
+        options = _PolicyOptions if issubclass(cls, OnPolicyAlgorithm) else _ActorOptions
+        _CLASSES[cls] = type(cls.__name__, (options, cls), {"__module__": __name__})
     return _CLASSES[cls]

@@ -622,12 +622,11 @@ def resolve_settings(
             f"correction (give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
         )
     actor_options = {"critic_warmup": int(hp.pop("critic_warmup", 0)), "caps": hp.pop("caps", None)}
-    for key, value in actor_options.items():
-        if value and algo not in _OFF_POLICY:
-            raise TrainError(
-                f"{key} = {value!r} for {algo.upper()}: it is an option of the off-policy actors "
-                f"({', '.join(sorted(_OFF_POLICY))}); leave it out"
-            )
+    if actor_options["critic_warmup"] and algo not in _OFF_POLICY:
+        raise TrainError(
+            f"critic_warmup = {actor_options['critic_warmup']!r} for {algo.upper()}: it is an option of the "
+            f"off-policy actors ({', '.join(sorted(_OFF_POLICY))}); leave it out"
+        )
     policy = hp.pop("policy", "MlpPolicy")
     warnings: list[str] = []
     starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)

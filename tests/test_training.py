@@ -206,7 +206,7 @@ def test_zero_init_gives_exactly_zero_deterministic_output():
         ),
         (["--algo", "ppo", "--hyperparams", "critic_warmup=5"], "critic_warmup = 5 for PPO: it is an option"),
         (["--algo", "sac", "--hyperparams", "critic_warmup=0.5"], "critic_warmup = 0.5 for SAC: allowed is an integer"),
-        (["--algo", "ppo", "--hyperparams", "caps={temporal: 1}"], "caps = {'temporal': 1} for PPO: it is an option"),
+        (["--algo", "ppo", "--hyperparams", "caps={temporal: -1}"], "caps = {'temporal': -1} for PPO: allowed is null"),
         (["--algo", "sac", "--hyperparams", "caps={smooth: 1}"], "caps = {'smooth': 1} for SAC: allowed is null or a"),
         (["--algo", "tqc", "--hyperparams", "caps={spatial: -1}"], "caps = {'spatial': -1} for TQC: allowed is null"),
     ],
@@ -474,6 +474,46 @@ def test_caps_makes_the_actor_smoother_in_time_and_in_state(tmp_path):
     assert spatial < 0.2 * plain and temporal < 0.2 * plain  # measured: 0.02 and 0.06 of plain
     cfg = json.loads((temporal_run / "config.json").read_text())
     assert cfg["hyperparams"]["caps"] == {"temporal": 1000}
+
+
+@pytest.mark.slow
+def test_caps_makes_ppos_mean_command_smoother_and_the_model_loads_as_ppo(tmp_path):
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.loading import load_model
+
+    fast = ["learning_rate=0.003", "n_epochs=4"]
+
+    def roughness(run):  # mean change of the mean command for a 0.05 step in normalised state
+        policy = load_model(PPO, run / "model.zip", device="cpu").policy
+        gen = torch.Generator().manual_seed(0)
+        x = torch.randn(512, policy.observation_space.shape[0], generator=gen)
+        near = x + 0.05 * torch.randn(x.shape, generator=gen)
+        with torch.no_grad():
+            mode = lambda s: policy.get_distribution(s).mode().clamp(-1, 1)  # noqa: E731
+            return (mode(x) - mode(near)).norm(dim=1).mean().item()
+
+    plain = roughness(_train(tmp_path / "plain", "ppo", steps=512, extra=fast))
+    smooth_run = _train(tmp_path / "smooth", "ppo", steps=512, extra=[*fast, "caps={temporal: 100, spatial: 100}"])
+    assert roughness(smooth_run) < 0.5 * plain
+    cfg = json.loads((smooth_run / "config.json").read_text())
+    assert cfg["hyperparams"]["caps"] == {"temporal": 100, "spatial": 100}
+
+
+def test_ppos_caps_pairs_are_successive_states_of_one_env_never_across_a_reset():
+    from types import SimpleNamespace
+
+    from agents.actor import _PolicyOptions
+
+    n_steps, n_envs = 4, 2
+    obs = np.arange(n_steps * n_envs, dtype=np.float32).reshape(n_steps, n_envs, 1)  # value = 2 t + env
+    starts = np.zeros((n_steps, n_envs), dtype=np.float32)
+    starts[2, 1] = 1.0  # env 1 was reset before step 2: (t=1, t=2) is not a pair
+    fake = SimpleNamespace(rollout_buffer=SimpleNamespace(observations=obs, episode_starts=starts), device="cpu")
+    states, following = _PolicyOptions._consecutive_states(fake)
+    pairs = sorted(zip(states[:, 0].tolist(), following[:, 0].tolist(), strict=True))
+    assert pairs == [(0, 2), (1, 3), (2, 4), (4, 6), (5, 7)]
 
 
 @pytest.mark.slow
