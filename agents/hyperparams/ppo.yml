@@ -2,7 +2,10 @@
 # 64 batched envs through the SB3 adapter, a rollout of 64 x 256 steps: PPO's cost is the
 # env's, which the batched kernel makes cheap. Reward normalisation with clipping, as rl-zoo's
 # continuous-control settings; gamma 0.995 (a 10 s horizon) for drifts that end in a crash
-# seconds after they start.
+# seconds after they start. CAPS (agents/actor.py) on the mean command, whose chatter the
+# reward's saturating smoothness term does not charge for; its weights are a tenth of SAC's,
+# as PPO's loss is one of normalised advantages, and a pull ten times as strong cost survival
+# early in training.
 FaultAircraft-v0:
   n_envs: 64
   n_timesteps: 10000000
@@ -18,3 +21,4 @@ FaultAircraft-v0:
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: {net_arch: {pi: [128, 128], vf: [128, 128]}, log_std_init: -1.6}
+  caps: {temporal: 0.3, spatial: 0.15, sigma: 0.05}
