@@ -699,3 +699,15 @@ def evaluate_cli_main(argv):
     from agents.evaluate_cli import main
 
     return main(argv)
+
+
+def test_the_group_table_names_its_baseline_or_says_there_is_none():
+    from agents.evaluation import _format_configurations
+
+    stats = {"a": {"runs": 2, "iqm": 1.0, "iqm_ci95": [0.5, 1.5], "mean": 1.0, "mean_ci95": [0.5, 1.5]}}
+    stats["a"] |= {"p_improvement_over_lqr": 0.25, "p_improvement_over_lqr_ci95": [0.2, 0.3]}
+    assert "P(improve over lqr)" in _format_configurations(stats, "lqr") and "0.25 [0.20, 0.30]" in (
+        _format_configurations(stats, "lqr")
+    )
+    table = _format_configurations(stats, "")
+    assert "over )" not in table and "no --baseline" in table and "0.25" not in table
