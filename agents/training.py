@@ -881,28 +881,9 @@ def run(setup: RunSetup, model, venv, vecnorm, callbacks: list) -> Path:
     return run_dir
 
 
-def train(
-    algo: str,
-    total_timesteps: int | None = None,
-    seed: int | None = None,
-    n_envs: int | None = None,
-    env_kwargs: dict[str, Any] | None = None,
-    hyperparams: dict[str, Any] | None = None,
-    device: str = "cpu",
-    log_dir: str | Path = "runs",
-    resume: str | None = None,
-    residual: str | None = None,
-    residual_scale: float | None = None,
-    eval_freq: int = 50_000,
-    eval_scenarios: int = 10,
-    checkpoint_freq: int = 0,
-    task: str | None = None,
-    progress_bar: bool = False,
-    argv: list[str] | None = None,
-    verbose: int = 0,
-    lib: str | None = None,
-) -> Path:
-    """Train and return the run folder (see the module docstring).
+def train(algo: str, **settings: Any) -> Path:
+    """Train and return the run folder (see the module docstring); ``settings`` are
+    :func:`resolve_settings`' keyword arguments.
 
     ``seed``, ``env_kwargs``, ``residual``, ``residual_scale`` and ``lib`` left as None take
     the defaults (seed 0, SB3), or the resumed run's own settings with ``resume``. Every input is
@@ -911,27 +892,7 @@ def train(
     :func:`resolve_settings`, :func:`build_env`, :func:`build_model`, :func:`make_callbacks`
     and :func:`run`.
     """
-    setup = resolve_settings(
-        algo,
-        total_timesteps=total_timesteps,
-        seed=seed,
-        n_envs=n_envs,
-        env_kwargs=env_kwargs,
-        hyperparams=hyperparams,
-        device=device,
-        log_dir=log_dir,
-        resume=resume,
-        residual=residual,
-        residual_scale=residual_scale,
-        eval_freq=eval_freq,
-        eval_scenarios=eval_scenarios,
-        checkpoint_freq=checkpoint_freq,
-        task=task,
-        progress_bar=progress_bar,
-        argv=argv,
-        verbose=verbose,
-        lib=lib,
-    )
+    setup = resolve_settings(algo, **settings)
     venv, vecnorm = build_env(setup)
     model = build_model(setup, venv)
     setup.run_dir.mkdir(parents=True)

@@ -160,7 +160,7 @@ def test_a_sweep_takes_the_library_and_refuses_what_it_cannot_train_before_ray_s
     log = tmp_path / "runs"
     assert sweep.main(["--algo", "sac", "--lib", "sbx", "--seeds", "0", "--log-dir", str(log)]) == 2
     assert "--lib sbx: caps = " in capsys.readouterr().err and not log.exists()
-    assert sweep.main(["--algo", "ppo,a2c", "--lib", "sbx", "--seeds", "0", "--log-dir", str(log)]) == 2
+    assert sweep.main(["--algo", "a2c,ppo", "--lib", "sbx", "--seeds", "0", "--log-dir", str(log)]) == 2
     assert "SBX has no A2C" in capsys.readouterr().err
     spec = RunSpec("ppo", 0, total_timesteps=128, lib="sbx")
     assert spec.argv()[-2:] == ["--lib", "sbx"]

@@ -29,7 +29,7 @@ def test_sb3_only_options_are_refused_with_sbx_naming_them(tmp_path, capsys):
 def test_an_sbx_run_trains_reloads_evaluates_and_resumes_only_as_sbx(tmp_path, algo, capsys):
     pytest.importorskip("sbx")
     n_envs = 4 if algo == "ppo" else 1
-    extra = (["caps=null"] if algo == "sac" else []) + ["--lib", "sbx"]
+    extra = ["caps=null", "--lib", "sbx"]  # CAPS is in both YAMLs and exists for SB3 models only
     assert train.main(_train_args(algo, 256, n_envs, tmp_path, extra)) == 0
     (run,) = [p for p in tmp_path.iterdir() if p.name.startswith(algo)]
     cfg = json.loads((run / "config.json").read_text())

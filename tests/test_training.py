@@ -369,8 +369,10 @@ def test_a_signal_that_lands_in_compiled_code_still_saves_a_final_checkpoint(tmp
 
     monkeypatch.setattr(PPO, "learn", learn)
     hp = {"n_steps": 64, "batch_size": 64, "n_epochs": 1, "policy_kwargs": {"net_arch": [16, 16]}}
+    settings = dict(total_timesteps=10_000, seed=0, n_envs=2, env_kwargs={"episode_s": 10.0}, hyperparams=hp)
+    settings |= dict(device="cpu", log_dir=str(tmp_path), eval_freq=10**9, eval_scenarios=1)
     with pytest.raises(Interrupted) as info:
-        train("ppo", 10_000, 0, 2, {"episode_s": 10.0}, hp, "cpu", str(tmp_path), eval_freq=10**9, eval_scenarios=1)
+        train("ppo", **settings)
     cfg = json.loads((info.value.run_dir / "config.json").read_text())
     assert cfg["interrupted"] is True and (info.value.run_dir / "model.zip").is_file()
 
@@ -379,7 +381,7 @@ def test_a_signal_that_lands_in_compiled_code_still_saves_a_final_checkpoint(tmp
 
     monkeypatch.setattr(PPO, "learn", fails)
     with pytest.raises(SystemError, match="something else"):
-        train("ppo", 10_000, 0, 2, {"episode_s": 10.0}, hp, "cpu", str(tmp_path), eval_freq=10**9, eval_scenarios=1)
+        train("ppo", **settings)
 
 
 @pytest.mark.slow
