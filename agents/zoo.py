@@ -13,7 +13,7 @@ zoo lives in the repository, not in the wheel.
 
 ``python -m agents.zoo --select`` flies every seed through its task's validation suite
 (``validation``, ``validation_hard`` or ``validation_damage``: never an evaluation suite) and
-chooses the best by score; ``python -m agents.zoo --write`` rewrites the manifest from the
+chooses the best by score; ``python -m agents.zoo`` alone rewrites the manifest from the
 folders, the stored selection and ``docs/generated/leaderboard.json``.
 """
 
@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -253,10 +254,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             chosen = select(names=args.select or None, workers=args.workers, results=results)
         manifest = build_manifest(selection=chosen)
     except PolicyError as exc:
-        print(f"agents.zoo: error: {exc}")
+        print(f"agents.zoo: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # the manifest is written at the end, atomically: it was not touched
-        print("agents.zoo: interrupted; the manifest was not written")
+        print("agents.zoo: interrupted; the manifest was not written", file=sys.stderr)
         return 130
     atomic_write_json(MANIFEST, manifest)
     for name, entry in manifest["configs"].items():

@@ -115,4 +115,17 @@ def test_ctrl_c_during_selection_exits_130_and_leaves_the_manifest(tmp_path, mon
     monkeypatch.setattr(zoo, "MANIFEST", manifest)
     monkeypatch.setattr(zoo, "select", interrupted)
     assert zoo.main(["--select", "sac"]) == 130
-    assert manifest.read_text() == "{}" and "the manifest was not written" in capsys.readouterr().out
+    assert manifest.read_text() == "{}" and "the manifest was not written" in capsys.readouterr().err
+
+
+def test_a_refused_selection_exits_2_on_stderr_and_leaves_the_manifest(tmp_path, monkeypatch, capsys):
+    def refused(**kwargs):
+        raise PolicyError("zoo seed 'x' has no config.json beside its model.zip")
+
+    manifest = tmp_path / "manifest.json"
+    manifest.write_text("{}")
+    monkeypatch.setattr(zoo, "MANIFEST", manifest)
+    monkeypatch.setattr(zoo, "select", refused)
+    assert zoo.main(["--select", "sac"]) == 2
+    out = capsys.readouterr()
+    assert manifest.read_text() == "{}" and out.err.startswith("agents.zoo: error: zoo seed 'x'") and not out.out
