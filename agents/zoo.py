@@ -42,7 +42,8 @@ PREFIX = "zoo:"
 
 # the configurations the documentation reports: name -> what it is
 CONFIGS: dict[str, str] = {
-    "ppo": "PPO on the default task (agents/hyperparams/ppo.yml)",
+    "ppo": "PPO on the default task (agents/hyperparams/ppo.yml: CAPS smoothing)",
+    "ppo_no_caps": "PPO on the default task, ppo.yml as it was before CAPS (package 0.2.0)",
     "sac": "SAC on the default task (agents/hyperparams/sac.yml: CAPS smoothing)",
     "tqc": "TQC on the default task (agents/hyperparams/tqc.yml)",
     "ppo_residual_lqr_soft_stab_hard": "residual PPO on lqr_soft_stab, hard task, 16M steps (8M resumed for 8M more)",
