@@ -73,17 +73,11 @@ _REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty")
 # (the reward terms: agents/shaping.py; the actor's options: agents/actor.py)
 _KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | {"critic_warmup": 0, "caps": None}
 # keys the YAML files may hold that are ours, not the algorithm's
-_OWN_KEYS = {
-    "n_envs",
-    "n_timesteps",
-    "policy",
-    "normalize",
-    "env_kwargs",
-    "noise_type",
-    "noise_std",
-    "residual_log_std",
-    *_KEPT_ON_RESUME,
-}
+# this project's own options (no SB3 algorithm takes them): in a YAML they live under
+# PROJECT_SECTION, apart from the env id's section, which rl-zoo3 passes to the algorithm whole
+_PROJECT_KEYS = {"residual_log_std", *_KEPT_ON_RESUME}
+PROJECT_SECTION = "train_py_only"
+_OWN_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type", "noise_std", *_PROJECT_KEYS}
 _OFF_POLICY = {"sac", "td3", "tqc", "ddpg"}
 
 
@@ -115,11 +109,21 @@ def parse_overrides(items: list[str] | None) -> dict[str, Any]:
 
 
 def load_hyperparams(algo: str, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The algorithm's YAML entry for FaultAircraft-v0, with overrides; unknown keys are errors."""
+    """The algorithm's YAML entry for FaultAircraft-v0 and this project's own options beside it
+    (``PROJECT_SECTION``), with overrides; unknown keys are errors, and so is one of the
+    project's options in the env id's section (rl-zoo3 would hand it to the algorithm)."""
     if algo not in ALGOS:
         raise TrainError(f"unknown algorithm {algo!r}; choose from {', '.join(ALGOS)}")
-    doc = yaml.safe_load((HYPERPARAMS_DIR / f"{algo}.yml").read_text())
-    hp = dict(doc[ENV_ID]) | dict(overrides or {})
+    path = HYPERPARAMS_DIR / f"{algo}.yml"
+    doc = yaml.safe_load(path.read_text())
+    zoo_section, own = dict(doc[ENV_ID]), dict(doc.get(PROJECT_SECTION) or {})
+    misplaced = sorted(set(zoo_section) & _PROJECT_KEYS) + sorted(set(own) - _PROJECT_KEYS)
+    if misplaced:
+        raise TrainError(
+            f"{path}: {misplaced} in the wrong section: {', '.join(sorted(_PROJECT_KEYS))} belong under "
+            f"{PROJECT_SECTION}, everything else under {ENV_ID}"
+        )
+    hp = zoo_section | own | dict(overrides or {})
     allowed = set(inspect.signature(algo_class(algo).__init__).parameters) - {"self", "env", "policy"}
     bad = sorted(k for k in hp if k not in allowed | _OWN_KEYS)
     if bad:

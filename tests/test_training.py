@@ -531,25 +531,48 @@ def test_an_agent_is_scored_on_a_suite_with_other_flight_conditions(tmp_path):
     assert diff["episode_s"] == {"trained": 10.0, "evaluated": 110.0}
 
 
+_RL_ZOO_SMALL = {
+    "ppo": ["-n", "2048", "-params", "n_envs:4", "n_steps:256", "batch_size:256", "n_epochs:1"],
+    "sac": ["-n", "300", "-params", "learning_starts:100", "batch_size:32"],
+}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("conf", [None, "agents/hyperparams/ppo.yml"])
-def test_rl_zoo3_trains_the_env(tmp_path, conf):
+@pytest.mark.parametrize(("algo", "conf"), [("ppo", None), ("ppo", "ppo.yml"), ("sac", "sac.yml")])
+def test_rl_zoo3_trains_the_env(tmp_path, algo, conf):
     """The ecosystem's own trainer: rl-baselines3-zoo finds the env through --gym-packages, with
-    its default hyperparameters or with ours (our YAML files use rl-zoo's conventions)."""
+    its default hyperparameters or with ours (our YAML files use rl-zoo's conventions, and keep
+    this project's own options, CAPS among them, out of the section rl-zoo3 reads)."""
     import subprocess
     import sys
     from pathlib import Path
 
     root = Path(__file__).parents[1]
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "FaultAircraft-v0"]
-    cmd += ["--gym-packages", "fault_aircraft_env", "-n", "2048", "--log-folder", str(tmp_path), "--eval-freq", "-1"]
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", algo, "--env", "FaultAircraft-v0"]
+    cmd += ["--gym-packages", "fault_aircraft_env", "--log-folder", str(tmp_path), "--eval-freq", "-1"]
     if conf:
-        cmd += ["--conf-file", str(root / conf)]
-    cmd += ["-params", "n_envs:4", "n_steps:256", "batch_size:256", "n_epochs:1"]
+        cmd += ["--conf-file", str(root / "agents/hyperparams" / conf)]
+    cmd += _RL_ZOO_SMALL[algo]
     out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
-    (model,) = tmp_path.glob("ppo/FaultAircraft-v0_1/FaultAircraft-v0.zip")
+    (model,) = tmp_path.glob(f"{algo}/FaultAircraft-v0_1/FaultAircraft-v0.zip")
     assert model.stat().st_size > 0
+
+
+def test_a_project_option_in_the_yaml_section_rl_zoo3_reads_is_refused(tmp_path, monkeypatch):
+    import agents.training as training
+
+    for algo in ("sac", "ppo"):  # the shipped files: CAPS is read from the project's section
+        assert load_hyperparams(algo)["caps"]["temporal"] > 0
+    monkeypatch.setattr(training, "HYPERPARAMS_DIR", tmp_path)
+    (tmp_path / "ppo.yml").write_text("FaultAircraft-v0:\n  n_steps: 64\n  caps: {temporal: 1}\n")
+    with pytest.raises(TrainError, match=r"\['caps'\] in the wrong section: .* belong under train_py_only"):
+        load_hyperparams("ppo")
+    (tmp_path / "ppo.yml").write_text("FaultAircraft-v0:\n  n_steps: 64\ntrain_py_only:\n  n_epochs: 1\n")
+    with pytest.raises(TrainError, match=r"\['n_epochs'\] in the wrong section"):
+        load_hyperparams("ppo")
+    (tmp_path / "ppo.yml").write_text("FaultAircraft-v0:\n  n_steps: 64\ntrain_py_only:\n  caps: {temporal: 1}\n")
+    assert load_hyperparams("ppo") == {"n_steps": 64, "caps": {"temporal": 1}}
 
 
 def test_the_base_controllers_state_is_what_a_residual_agent_sees():

@@ -4,8 +4,8 @@
 # continuous-control settings; gamma 0.995 (a 10 s horizon) for drifts that end in a crash
 # seconds after they start. CAPS (agents/actor.py) on the mean command, whose chatter the
 # reward's saturating smoothness term does not charge for; its weights are a tenth of SAC's,
-# as PPO's loss is one of normalised advantages, and a pull ten times as strong cost survival
-# early in training.
+# as PPO's loss is one of normalised advantages, far below SAC's action values
+# (docs/learned_agents.md has the pilots that chose them).
 FaultAircraft-v0:
   n_envs: 64
   n_timesteps: 10000000
@@ -21,4 +21,7 @@ FaultAircraft-v0:
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: {net_arch: {pi: [128, 128], vf: [128, 128]}, log_std_init: -1.6}
+# this project's own options, which only train.py reads: rl-zoo3 hands every key of the
+# env id's section to the algorithm, and SB3's refuses these
+train_py_only:
   caps: {temporal: 0.3, spatial: 0.15, sigma: 0.05}

@@ -32,4 +32,7 @@ FaultAircraft-v0:
   sde_sample_freq: 8
   policy_kwargs: {net_arch: [64, 64], log_std_init: -3}
   n_steps: 3
+# this project's own options, which only train.py reads: rl-zoo3 hands every key of the
+# env id's section to the algorithm, and SB3's refuses these
+train_py_only:
   caps: {temporal: 5.0, spatial: 2.5, sigma: 0.05}
