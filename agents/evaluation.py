@@ -327,9 +327,7 @@ def _format_configurations(stats: dict, baseline: str) -> str:
     key = f"p_improvement_over_{baseline}"
     lines = [
         f"{'configuration':30s} {'runs':>4s}  {'IQM [95 % CI]':>22s}  {'mean [95 % CI]':>22s}  "
-        f"P(improve over {baseline})"
-        if baseline
-        else "P(improve): no --baseline",
+        + (f"P(improve over {baseline})" if baseline else "P(improve): no --baseline"),
         "-" * 110,
     ]
     for name, s in stats.items():

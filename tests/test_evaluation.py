@@ -711,3 +711,5 @@ def test_the_group_table_names_its_baseline_or_says_there_is_none():
     )
     table = _format_configurations(stats, "")
     assert "over )" not in table and "no --baseline" in table and "0.25" not in table
+    header = table.splitlines()[0]
+    assert header.startswith("configuration") and "IQM [95 % CI]" in header and header.endswith("no --baseline")
