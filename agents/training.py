@@ -72,11 +72,11 @@ _REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty")
 # the run's own training-only settings, which a resume keeps, with their "off" values
 # (the reward terms: agents/shaping.py; the actor's options: agents/actor.py)
 _KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | {"critic_warmup": 0, "caps": None}
-# keys the YAML files may hold that are ours, not the algorithm's
 # this project's own options (no SB3 algorithm takes them): in a YAML they live under
 # PROJECT_SECTION, apart from the env id's section, which rl-zoo3 passes to the algorithm whole
 _PROJECT_KEYS = {"residual_log_std", *_KEPT_ON_RESUME}
 PROJECT_SECTION = "train_py_only"
+# keys the YAML files may hold that are not the algorithm's (rl-zoo3's own, and the project's)
 _OWN_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type", "noise_std", *_PROJECT_KEYS}
 _OFF_POLICY = {"sac", "td3", "tqc", "ddpg"}
 
