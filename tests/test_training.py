@@ -452,51 +452,51 @@ def test_critic_warmup_holds_the_actor_and_entropy_coefficient_while_the_critic_
     assert cfg["hyperparams"]["critic_warmup"] == 100000
 
 
+def _roughness(command, n_obs):
+    """The mean change of ``command`` for a 0.05 step in normalised state, over 512 states."""
+    import torch
+
+    gen = torch.Generator().manual_seed(0)
+    x = torch.randn(512, n_obs, generator=gen)
+    near = x + 0.05 * torch.randn(x.shape, generator=gen)
+    with torch.no_grad():
+        return (command(x) - command(near)).norm(dim=1).mean().item()
+
+
 @pytest.mark.slow
 def test_caps_makes_the_actor_smoother_in_time_and_in_state(tmp_path):
-    import torch
     from stable_baselines3 import SAC
 
     from agents.loading import load_model
 
     fast = ["learning_rate=0.003"]  # moves the tiny actor far enough in 384 gradient steps to tell
 
-    def roughness(run):  # mean change of the deterministic command for a 0.05 step in normalised state
+    def roughness(run):
         actor = load_model(SAC, run / "model.zip", device="cpu").actor
-        gen = torch.Generator().manual_seed(0)
-        x = torch.randn(512, actor.observation_space.shape[0], generator=gen)
-        near = x + 0.05 * torch.randn(x.shape, generator=gen)
-        with torch.no_grad():
-            return (actor(x, deterministic=True) - actor(near, deterministic=True)).norm(dim=1).mean().item()
+        return _roughness(lambda s: actor(s, deterministic=True), actor.observation_space.shape[0])
 
-    plain = roughness(_train(tmp_path / "plain", "sac", extra=fast))
+    plain = roughness(_train(tmp_path / "plain", "sac", extra=[*fast, "caps=null"]))  # the YAML's CAPS off
     spatial = roughness(_train(tmp_path / "spatial", "sac", extra=[*fast, "caps={spatial: 1000, sigma: 0.05}"]))
     temporal_run = _train(tmp_path / "temporal", "sac", extra=[*fast, "caps={temporal: 1000}"])
     temporal = roughness(temporal_run)
-    assert spatial < 0.2 * plain and temporal < 0.2 * plain  # measured: 0.02 and 0.06 of plain
+    assert spatial < 0.2 * plain and temporal < 0.2 * plain
     cfg = json.loads((temporal_run / "config.json").read_text())
     assert cfg["hyperparams"]["caps"] == {"temporal": 1000}
 
 
 @pytest.mark.slow
 def test_caps_makes_ppos_mean_command_smoother_and_the_model_loads_as_ppo(tmp_path):
-    import torch
     from stable_baselines3 import PPO
 
     from agents.loading import load_model
 
     fast = ["learning_rate=0.003", "n_epochs=4"]
 
-    def roughness(run):  # mean change of the mean command for a 0.05 step in normalised state
+    def roughness(run):
         policy = load_model(PPO, run / "model.zip", device="cpu").policy
-        gen = torch.Generator().manual_seed(0)
-        x = torch.randn(512, policy.observation_space.shape[0], generator=gen)
-        near = x + 0.05 * torch.randn(x.shape, generator=gen)
-        with torch.no_grad():
-            mode = lambda s: policy.get_distribution(s).mode().clamp(-1, 1)  # noqa: E731
-            return (mode(x) - mode(near)).norm(dim=1).mean().item()
+        return _roughness(lambda s: policy.get_distribution(s).mode().clamp(-1, 1), policy.observation_space.shape[0])
 
-    plain = roughness(_train(tmp_path / "plain", "ppo", steps=512, extra=fast))
+    plain = roughness(_train(tmp_path / "plain", "ppo", steps=512, extra=[*fast, "caps=null"]))  # the YAML's CAPS off
     smooth_run = _train(tmp_path / "smooth", "ppo", steps=512, extra=[*fast, "caps={temporal: 100, spatial: 100}"])
     assert roughness(smooth_run) < 0.5 * plain
     cfg = json.loads((smooth_run / "config.json").read_text())
