@@ -11,6 +11,8 @@ each repeat's pair.
 
 CAPS and critic warm-up (``agents/actor.py``) exist only for SB3 models, so both libraries
 are timed without them (``caps=null``): the like-for-like cost of the algorithm itself.
+``--lib sb3,sb3-caps`` times what CAPS costs instead: SB3 without it against SB3 with the
+YAML's (``python benchmarks/bench_train.py --algo ppo --lib sb3,sb3-caps``).
 ``--hyperparams`` goes on top, as in train.py.
 """
 
@@ -26,6 +28,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 ON_POLICY = ("ppo", "a2c")
+WITH_CAPS = "sb3-caps"  # SB3 with the YAML's CAPS: a variant to time, not a library
 
 
 def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None, overrides: dict) -> dict:
@@ -34,6 +37,7 @@ def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None,
 
     with pinned_threads(threads):
         hp = load_hyperparams(algo, overrides)
+        caps = hp.get("caps") if lib == WITH_CAPS else None
         n_envs = int(hp.pop("n_envs", 1))
         env_kwargs = dict(hp.pop("env_kwargs", None) or {})
         # this project's training-only keys (agents/training.py reads them), not the algorithm's
@@ -55,7 +59,14 @@ def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None,
             hp["learning_starts"] = 1000
         hp = {k: _schedule(v) for k, v in hp.items()}  # rl-zoo's lin_X, as train.py reads it
         venv = _make_env(n_envs, env_kwargs, 0, residual, 0.1)
-        model = algo_class(algo, lib)("MlpPolicy", venv, seed=0, device="cpu", **hp)
+        cls = algo_class(algo, "sb3" if caps else lib)
+        if caps:
+            from agents.actor import actor_options_class
+
+            cls = actor_options_class(cls)
+        model = cls("MlpPolicy", venv, seed=0, device="cpu", **hp)
+        if caps:
+            model.caps = caps
         model.learn(warm)
         t0, g0 = time.perf_counter(), model._n_updates
         model.learn(steps, reset_num_timesteps=False)
@@ -89,7 +100,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument(
         "--algo", default=",".join(SBX_ALGOS), help=f"comma-separated algorithms (default: {','.join(SBX_ALGOS)})"
     )
-    ap.add_argument("--lib", default=",".join(LIBS), help="comma-separated libraries (default: sb3,sbx)")
+    ap.add_argument(
+        "--lib",
+        default=",".join(LIBS),
+        help=f"comma-separated libraries, or {WITH_CAPS} for SB3 with the YAML's CAPS (default: sb3,sbx)",
+    )
     ap.add_argument("--threads", default="1", help="thread counts to compare, e.g. 1,2 (default: 1)")
     ap.add_argument("--steps", type=int, default=6000, help="timed env steps per measurement (default: 6000)")
     ap.add_argument("--repeats", type=int, default=3, help="measurements per library and algorithm (default: 3)")
@@ -108,10 +123,12 @@ def main(argv: list[str] | None = None) -> None:
         algos, libs = args.algo.split(","), args.lib.split(",")
         threads = [int(t) for t in args.threads.split(",")]
         for lib in libs:
-            if lib not in LIBS:
-                raise TrainError(f"--lib {lib!r}: allowed {', '.join(LIBS)}")
+            if lib not in (*LIBS, WITH_CAPS):
+                raise TrainError(f"--lib {lib!r}: allowed {', '.join((*LIBS, WITH_CAPS))}")
         for algo in algos:
-            load_hyperparams(algo, overrides)  # every key taken by every algorithm, checked before timing
+            hp = load_hyperparams(algo, overrides)  # every key taken by every algorithm, checked before timing
+            if WITH_CAPS in libs and not hp.get("caps"):
+                raise TrainError(f"--lib {WITH_CAPS}: {algo}.yml (with --hyperparams) sets no caps to time")
             if "sbx" in libs and algo not in SBX_ALGOS:
                 raise TrainError(f"--algo {algo!r}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
         if args.residual and "sbx" in libs:
