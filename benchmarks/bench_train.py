@@ -33,17 +33,15 @@ WITH_CAPS = "sb3-caps"  # SB3 with the YAML's CAPS: a variant to time, not a lib
 
 def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None, overrides: dict) -> dict:
     """One measurement, in this process: call it in a fresh one (see ``--one``)."""
-    from agents.training import _make_env, _schedule, algo_class, load_hyperparams, pinned_threads
+    from agents.training import _PROJECT_KEYS, _make_env, _schedule, algo_class, load_hyperparams, pinned_threads
 
     with pinned_threads(threads):
         hp = load_hyperparams(algo, overrides)
         caps = hp.get("caps") if lib == WITH_CAPS else None
         n_envs = int(hp.pop("n_envs", 1))
         env_kwargs = dict(hp.pop("env_kwargs", None) or {})
-        # this project's training-only keys (agents/training.py reads them), not the algorithm's
-        for key in ("n_timesteps", "normalize", "policy", "caps", "critic_warmup", "residual_log_std"):
-            hp.pop(key, None)
-        for key in ("potential_shaping", "action_rate_penalty", "residual_penalty"):
+        # rl-zoo's run keys and this project's own options (agents/training.py reads them), not the algorithm's
+        for key in ("n_timesteps", "normalize", "policy", *_PROJECT_KEYS):
             hp.pop(key, None)
         noise_type, noise_std = hp.pop("noise_type", None), float(hp.pop("noise_std", 0.1))
         if noise_type == "normal":  # as train.py builds it
@@ -59,14 +57,13 @@ def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None,
             hp["learning_starts"] = 1000
         hp = {k: _schedule(v) for k, v in hp.items()}  # rl-zoo's lin_X, as train.py reads it
         venv = _make_env(n_envs, env_kwargs, 0, residual, 0.1)
-        cls = algo_class(algo, "sb3" if caps else lib)
         if caps:
             from agents.actor import actor_options_class
 
-            cls = actor_options_class(cls)
-        model = cls("MlpPolicy", venv, seed=0, device="cpu", **hp)
-        if caps:
+            model = actor_options_class(algo_class(algo, "sb3"))("MlpPolicy", venv, seed=0, device="cpu", **hp)
             model.caps = caps
+        else:
+            model = algo_class(algo, lib)("MlpPolicy", venv, seed=0, device="cpu", **hp)
         model.learn(warm)
         t0, g0 = time.perf_counter(), model._n_updates
         model.learn(steps, reset_num_timesteps=False)
