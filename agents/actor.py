@@ -134,8 +134,8 @@ class _PolicyOptions:
         buf = self.rollout_buffer  # type: ignore[attr-defined]
         obs, starts = buf.observations, buf.episode_starts  # (n_steps, n_envs, ...), (n_steps, n_envs)
         linked = starts[1:] == 0
-        as_tensor = lambda x: torch.as_tensor(x, dtype=torch.float32, device=self.device)  # type: ignore[attr-defined]  # noqa: E731
-        return as_tensor(obs[:-1][linked]), as_tensor(obs[1:][linked])
+        device = self.device  # type: ignore[attr-defined]
+        return tuple(torch.as_tensor(x[linked], dtype=torch.float32, device=device) for x in (obs[:-1], obs[1:]))
 
     def _install_caps(self) -> None:
         """Add the CAPS terms' gradients to each minibatch's just before its optimizer step (SB3
