@@ -33,6 +33,16 @@ the minibatch holds. Their gradients are added to the minibatch's after SB3 has 
 and the sum is clipped again to ``max_grad_norm``, so that the step's size stays bounded. The
 PPO loss is one of normalised advantages, orders of magnitude below SAC's action values, so
 its weights are of another scale (agents/hyperparams/ppo.yml).
+
+**A correction penalised in the loss** (``correction_loss = W``; PPO and A2C residual agents).
+A residual agent starts as its base (``agents/residual.py``), but PPO's first updates, made
+from advantages estimated around a controller that already flies most scenarios, move the
+correction away from zero where nothing is to be gained (residual PPO on INDI lost survival
+and score that way; docs/learned_agents.md). The reward-side ``residual_penalty`` charges the
+sampled corrections, noise included. This term charges the policy's mean correction itself:
+``W * mean ||mu(s)||`` over the same rollout states as CAPS's, added to each minibatch's loss
+in the same way. A Euclidean norm, not its square, so that a correction which gains less than
+``W`` per unit stays at exactly zero: the base flies alone where it needs no help.
 """
 
 from __future__ import annotations
@@ -119,9 +129,10 @@ class _ActorOptions:
 
 class _PolicyOptions:
     caps: dict[str, float] | None = None  # CAPS weights, see the module docstring
+    correction_loss = 0.0  # weight of the mean correction's norm, see the module docstring
 
     def train(self) -> None:
-        if _caps_on(self.caps):
+        if _caps_on(self.caps) or self.correction_loss > 0:
             self._caps_pairs = self._consecutive_states()
             self._install_caps()
         super().train()  # type: ignore[misc]
@@ -138,9 +149,9 @@ class _PolicyOptions:
         return tuple(torch.as_tensor(x[linked], dtype=torch.float32, device=device) for x in (obs[:-1], obs[1:]))
 
     def _install_caps(self) -> None:
-        """Add the CAPS terms' gradients to each minibatch's just before its optimizer step (SB3
-        has computed and clipped them), clip again, and step. Wrapped once per optimizer (a
-        loaded model has a new one)."""
+        """Add the CAPS terms' and the correction loss's gradients to each minibatch's just
+        before its optimizer step (SB3 has computed and clipped them), clip again, and step.
+        Wrapped once per optimizer (a loaded model has a new one)."""
         import torch
 
         opt = self.policy.optimizer  # type: ignore[attr-defined]
@@ -158,8 +169,12 @@ class _PolicyOptions:
             if len(states):
                 n = min(len(states), int(getattr(self, "batch_size", None) or len(states)))
                 pick = torch.randint(len(states), (n,), device=states.device)
-                loss = _caps_loss(self, mean_command, states[pick], following[pick])
-                loss.backward()
+                loss = _caps_loss(self, mean_command, states[pick], following[pick]) if _caps_on(self.caps) else 0.0
+                if self.correction_loss > 0:
+                    correction = self.correction_loss * mean_command(states[pick]).norm(dim=1).mean()
+                    self.logger.record("train/correction_loss", correction.item())  # type: ignore[attr-defined]
+                    loss = loss + correction
+                loss.backward()  # type: ignore[union-attr]
                 if self.max_grad_norm:  # type: ignore[attr-defined]
                     torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)  # type: ignore[attr-defined]
                 self.logger.record("train/caps_loss", loss.item())  # type: ignore[attr-defined]
@@ -170,8 +185,8 @@ class _PolicyOptions:
 
 def actor_options_class(cls: type) -> type:
     """``cls`` whose instances take the options above (instance attributes, saved with the
-    model): ``critic_warmup`` and ``caps`` for SAC, TQC, TD3 and DDPG, ``caps`` for PPO and
-    A2C. Models it saves load with ``cls`` itself."""
+    model): ``critic_warmup`` and ``caps`` for SAC, TQC, TD3 and DDPG, ``caps`` and
+    ``correction_loss`` for PPO and A2C. Models it saves load with ``cls`` itself."""
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
     if cls not in _CLASSES:

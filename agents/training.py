@@ -71,7 +71,11 @@ HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 _REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty")
 # the run's own training-only settings, which a resume keeps, with their "off" values
 # (the reward terms: agents/shaping.py; the actor's options: agents/actor.py)
-_KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | {"critic_warmup": 0, "caps": None}
+_KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | {
+    "critic_warmup": 0,
+    "caps": None,
+    "correction_loss": 0.0,
+}
 # this project's own options (no SB3 algorithm takes them): in a YAML they live under
 # PROJECT_SECTION, apart from the env id's section, which rl-zoo3 passes to the algorithm whole
 _PROJECT_KEYS = {"residual_log_std", *_KEPT_ON_RESUME}
@@ -216,6 +220,7 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     "residual_log_std": (_num, "a number"),
     **dict.fromkeys(_REWARD_TERMS, (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)")),
     "critic_warmup": (lambda v: _int(v) and v >= 0, "an integer >= 0 (gradient steps; 0: off)"),
+    "correction_loss": (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)"),
     "caps": (
         lambda v: (
             v is None
@@ -342,7 +347,7 @@ def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None) -> 
         return
     if algo not in SBX_ALGOS:
         raise TrainError(f"--lib sbx --algo {algo}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
-    sb3_only = [f"{k} = {hp[k]!r}" for k in ("critic_warmup", "caps") if hp.get(k)]
+    sb3_only = [f"{k} = {hp[k]!r}" for k in ("critic_warmup", "caps", "correction_loss") if hp.get(k)]
     if residual:
         sb3_only.append(f"--residual {residual}")
     if sb3_only:
@@ -625,7 +630,18 @@ def resolve_settings(
             f"residual_penalty = {residual_penalty!r} without --residual: it penalises a residual agent's "
             f"correction (give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
         )
-    actor_options = {"critic_warmup": int(hp.pop("critic_warmup", 0)), "caps": hp.pop("caps", None)}
+    actor_options = {
+        "critic_warmup": int(hp.pop("critic_warmup", 0)),
+        "caps": hp.pop("caps", None),
+        "correction_loss": hp.pop("correction_loss", 0.0),
+    }
+    if actor_options["correction_loss"] and (not residual or algo in _OFF_POLICY):
+        raise TrainError(
+            f"correction_loss = {actor_options['correction_loss']!r} "
+            + (f"for {algo.upper()}: it is an option of PPO and A2C" if residual else "without --residual")
+            + f": it penalises a residual agent's mean correction (give --residual, one of "
+            f"{', '.join(RESIDUAL_BASES)}, with --algo ppo or a2c; or leave it out)"
+        )
     if actor_options["critic_warmup"] and algo not in _OFF_POLICY:
         raise TrainError(
             f"critic_warmup = {actor_options['critic_warmup']!r} for {algo.upper()}: it is an option of the "

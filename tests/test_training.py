@@ -503,6 +503,46 @@ def test_caps_makes_ppos_mean_command_smoother_and_the_model_loads_as_ppo(tmp_pa
     assert cfg["hyperparams"]["caps"] == {"temporal": 100, "spatial": 100}
 
 
+@pytest.mark.slow
+def test_the_correction_loss_keeps_a_residual_ppos_mean_correction_nearer_zero(tmp_path):
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.loading import load_model
+
+    # a fast learner and a wide start, so that the plain run's correction moves far from zero
+    fast = ["learning_rate=0.003", "n_epochs=4", "caps=null", "residual_log_std=-0.5"]
+
+    def mean_correction(run):
+        policy = load_model(PPO, run / "model.zip", device="cpu").policy
+        x = torch.randn(512, policy.observation_space.shape[0], generator=torch.Generator().manual_seed(0))
+        with torch.no_grad():
+            return policy.get_distribution(x).mode().clamp(-1, 1).norm(dim=1).mean().item()
+
+    residual = ["--residual", "lqr", "--residual-scale", "1.0"]
+    plain = mean_correction(_train(tmp_path / "plain", "ppo", steps=512, extra=[*fast, *residual]))
+    held_run = _train(tmp_path / "held", "ppo", steps=512, extra=[*fast, "correction_loss=100", *residual])
+    assert plain > 0.01 and mean_correction(held_run) < 0.3 * plain
+    assert json.loads((held_run / "config.json").read_text())["hyperparams"]["correction_loss"] == 100
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["correction_loss=1"], "correction_loss = 1 without --residual"),
+        (["correction_loss=-1", "--residual", "lqr"], "correction_loss = -1 for PPO: allowed is a number >= 0"),
+    ],
+)
+def test_the_correction_loss_is_refused_where_it_has_no_correction_to_act_on(tmp_path, extra, message, capsys):
+    assert train.main(_train_args("ppo", 64, 1, tmp_path / "log", extra)) == 2
+    assert message in capsys.readouterr().err and not (tmp_path / "log").exists()
+
+
+def test_the_correction_loss_is_refused_for_off_policy_residual_agents(tmp_path, capsys):
+    assert train.main(_train_args("sac", 64, 1, tmp_path, ["correction_loss=1", "--residual", "lqr"])) == 2
+    assert "correction_loss = 1 for SAC: it is an option of PPO and A2C" in capsys.readouterr().err
+
+
 def test_ppos_caps_pairs_are_successive_states_of_one_env_never_across_a_reset():
     from types import SimpleNamespace
 
