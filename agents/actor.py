@@ -137,6 +137,9 @@ class _PolicyOptions:
             self._install_caps()
         super().train()  # type: ignore[misc]
 
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_caps_pairs"]  # type: ignore[misc]  # a rollout's states, not the model
+
     def _consecutive_states(self):
         """The rollout's states that have a successor in it, and those successors (same env, no
         reset between), as tensors; read before SB3 flattens the buffer."""

@@ -3,6 +3,7 @@
 import csv
 import json
 import re
+import zipfile
 
 import numpy as np
 import pytest
@@ -499,6 +500,8 @@ def test_caps_makes_ppos_mean_command_smoother_and_the_model_loads_as_ppo(tmp_pa
     plain = roughness(_train(tmp_path / "plain", "ppo", steps=512, extra=[*fast, "caps=null"]))  # the YAML's CAPS off
     smooth_run = _train(tmp_path / "smooth", "ppo", steps=512, extra=[*fast, "caps={temporal: 100, spatial: 100}"])
     assert roughness(smooth_run) < 0.5 * plain
+    with zipfile.ZipFile(smooth_run / "model.zip") as saved:  # the model, not the rollout CAPS drew from
+        assert "_caps_pairs" not in json.loads(saved.read("data"))
     cfg = json.loads((smooth_run / "config.json").read_text())
     assert cfg["hyperparams"]["caps"] == {"temporal": 100, "spatial": 100}
 
