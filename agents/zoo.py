@@ -50,6 +50,7 @@ CONFIGS: dict[str, str] = {
     "sac_residual_lqr_hard": "residual SAC on lqr at scale 0.3, hard task, 0.6M steps",
     "ppo_residual_lqr_soft_stab_damage": "residual PPO on lqr_soft_stab, damage task, 4M steps",
     "ppo_residual_indi_hard": "residual PPO on indi, hard task, 4M steps",
+    "ppo_residual_indi_hard_cl": "residual PPO on indi, hard task, 4M steps, correction_loss 0.01",
 }
 
 
