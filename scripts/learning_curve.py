@@ -62,6 +62,8 @@ def main(argv=None) -> int:
             label += ", resumed"
         elif cfg.residual:
             label += f", exploration log-std {hp.get('residual_log_std', -3.0)}"
+        if hp.get("correction_loss"):
+            label += f", correction_loss {hp['correction_loss']}"
         label += f" (seed {cfg.seed})"
         if name_folders:
             label += f", {run.parent.name}"
