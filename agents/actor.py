@@ -172,15 +172,16 @@ class _PolicyOptions:
             if len(states):
                 n = min(len(states), int(getattr(self, "batch_size", None) or len(states)))
                 pick = torch.randint(len(states), (n,), device=states.device)
-                loss = _caps_loss(self, mean_command, states[pick], following[pick]) if _caps_on(self.caps) else 0.0
+                terms = {}
+                if _caps_on(self.caps):
+                    terms["caps_loss"] = _caps_loss(self, mean_command, states[pick], following[pick])
                 if self.correction_loss > 0:
-                    correction = self.correction_loss * mean_command(states[pick]).norm(dim=1).mean()
-                    self.logger.record("train/correction_loss", correction.item())  # type: ignore[attr-defined]
-                    loss = loss + correction
-                loss.backward()  # type: ignore[union-attr]
+                    terms["correction_loss"] = self.correction_loss * mean_command(states[pick]).norm(dim=1).mean()
+                sum(terms.values()).backward()
                 if self.max_grad_norm:  # type: ignore[attr-defined]
                     torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)  # type: ignore[attr-defined]
-                self.logger.record("train/caps_loss", loss.item())  # type: ignore[attr-defined]
+                for name, term in terms.items():
+                    self.logger.record(f"train/{name}", term.item())  # type: ignore[attr-defined]
             return step(*args, **kwargs)
 
         opt.step, opt._caps_wrapped = step_with_caps, True
