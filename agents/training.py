@@ -71,11 +71,9 @@ HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 _REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty")
 # the run's own training-only settings, which a resume keeps, with their "off" values
 # (the reward terms: agents/shaping.py; the actor's options: agents/actor.py)
-_KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | {
-    "critic_warmup": 0,
-    "caps": None,
-    "correction_loss": 0.0,
-}
+# the actor's options (agents/actor.py), with their "off" values
+_ACTOR_OPTIONS: dict[str, Any] = {"critic_warmup": 0, "caps": None, "correction_loss": 0.0}
+_KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPTIONS
 # this project's own options (no SB3 algorithm takes them): in a YAML they live under
 # PROJECT_SECTION, apart from the env id's section, which rl-zoo3 passes to the algorithm whole
 _PROJECT_KEYS = {"residual_log_std", *_KEPT_ON_RESUME}
@@ -347,7 +345,7 @@ def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None) -> 
         return
     if algo not in SBX_ALGOS:
         raise TrainError(f"--lib sbx --algo {algo}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
-    sb3_only = [f"{k} = {hp[k]!r}" for k in ("critic_warmup", "caps", "correction_loss") if hp.get(k)]
+    sb3_only = [f"{k} = {hp[k]!r}" for k in _ACTOR_OPTIONS if hp.get(k)]
     if residual:
         sb3_only.append(f"--residual {residual}")
     if sb3_only:
@@ -625,22 +623,17 @@ def resolve_settings(
     shaping = float(hp.pop("potential_shaping", 0.0))
     rate_penalty = float(hp.pop("action_rate_penalty", 0.0))
     residual_penalty = float(hp.pop("residual_penalty", 0.0))
-    if residual_penalty and not residual:
+    actor_options = {key: hp.pop(key, off) for key, off in _ACTOR_OPTIONS.items()}  # checked on load
+    for key, value in (("residual_penalty", residual_penalty), ("correction_loss", actor_options["correction_loss"])):
+        if value and not residual:
+            raise TrainError(
+                f"{key} = {value!r} without --residual: it penalises a residual agent's correction "
+                f"(give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
+            )
+    if actor_options["correction_loss"] and algo in _OFF_POLICY:
         raise TrainError(
-            f"residual_penalty = {residual_penalty!r} without --residual: it penalises a residual agent's "
-            f"correction (give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
-        )
-    actor_options = {
-        "critic_warmup": int(hp.pop("critic_warmup", 0)),
-        "caps": hp.pop("caps", None),
-        "correction_loss": hp.pop("correction_loss", 0.0),
-    }
-    if actor_options["correction_loss"] and (not residual or algo in _OFF_POLICY):
-        raise TrainError(
-            f"correction_loss = {actor_options['correction_loss']!r} "
-            + (f"for {algo.upper()}: it is an option of PPO and A2C" if residual else "without --residual")
-            + f": it penalises a residual agent's mean correction (give --residual, one of "
-            f"{', '.join(RESIDUAL_BASES)}, with --algo ppo or a2c; or leave it out)"
+            f"correction_loss = {actor_options['correction_loss']!r} for {algo.upper()}: it is an option of "
+            "PPO and A2C residual agents; leave it out"
         )
     if actor_options["critic_warmup"] and algo not in _OFF_POLICY:
         raise TrainError(
