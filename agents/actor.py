@@ -59,13 +59,14 @@ def _caps_on(caps: dict[str, float] | None) -> bool:
     return bool(caps) and (caps.get("temporal", 0.0) > 0 or caps.get("spatial", 0.0) > 0)  # type: ignore[union-attr]
 
 
-def _caps_loss(model: Any, deterministic: Any, obs: Any, next_obs: Any):
-    """CAPS's loss for a batch of states and the states after them (the module docstring)."""
+def _caps_loss(model: Any, deterministic: Any, obs: Any, next_obs: Any, mu: Any = None):
+    """CAPS's loss for a batch of states and the states after them (the module docstring);
+    ``mu``, the commands for ``obs``, if the caller has them already."""
     import torch
 
     lt, ls = float(model.caps.get("temporal", 0.0)), float(model.caps.get("spatial", 0.0))
     sigma = float(model.caps.get("sigma", 0.05))
-    mu = deterministic(obs)
+    mu = deterministic(obs) if mu is None else mu
     loss = torch.zeros((), device=mu.device)
     if lt > 0:
         loss = loss + lt * (mu - deterministic(next_obs)).norm(dim=1).mean()
@@ -172,11 +173,11 @@ class _PolicyOptions:
             if len(states):
                 n = min(len(states), int(getattr(self, "batch_size", None) or len(states)))
                 pick = torch.randint(len(states), (n,), device=states.device)
-                terms = {}
+                mu, terms = mean_command(states[pick]), {}
                 if _caps_on(self.caps):
-                    terms["caps_loss"] = _caps_loss(self, mean_command, states[pick], following[pick])
+                    terms["caps_loss"] = _caps_loss(self, mean_command, states[pick], following[pick], mu)
                 if self.correction_loss > 0:
-                    terms["correction_loss"] = self.correction_loss * mean_command(states[pick]).norm(dim=1).mean()
+                    terms["correction_loss"] = self.correction_loss * mu.norm(dim=1).mean()
                 sum(terms.values()).backward()
                 if self.max_grad_norm:  # type: ignore[attr-defined]
                     torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)  # type: ignore[attr-defined]
