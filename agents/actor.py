@@ -66,13 +66,20 @@ def _caps_loss(model: Any, deterministic: Any, obs: Any, next_obs: Any, mu: Any 
 
     lt, ls = float(model.caps.get("temporal", 0.0)), float(model.caps.get("spatial", 0.0))
     sigma = float(model.caps.get("sigma", 0.05))
-    mu = deterministic(obs) if mu is None else mu
-    loss = torch.zeros((), device=mu.device)
+    weights, inputs = [], ([obs] if mu is None else [])
     if lt > 0:
-        loss = loss + lt * (mu - deterministic(next_obs)).norm(dim=1).mean()
+        weights.append(lt)
+        inputs.append(next_obs)
     if ls > 0:
-        loss = loss + ls * (mu - deterministic(obs + sigma * torch.randn_like(obs))).norm(dim=1).mean()
-    return loss
+        weights.append(ls)
+        inputs.append(obs + sigma * torch.randn_like(obs))
+    if not weights:
+        return torch.zeros((), device=obs.device)
+    # one forward pass over all the states the terms need: at these sizes a pass costs the
+    # actor's Python overhead more than its arithmetic
+    out = list(deterministic(torch.cat(inputs)).split(len(obs)))
+    mu = out.pop(0) if mu is None else mu
+    return sum(w * (mu - other).norm(dim=1).mean() for w, other in zip(weights, out, strict=True))
 
 
 class _ActorOptions:
