@@ -350,8 +350,9 @@ def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None) -> 
         sb3_only.append(f"--residual {residual}")
     if sb3_only:
         raise TrainError(
-            f"--lib sbx: {', '.join(sb3_only)} exist for SB3 models only (agents/actor.py, agents/residual.py); "
-            "use --lib sb3, or turn them off (e.g. --hyperparams caps=null critic_warmup=0)"
+            f"--lib sbx: {', '.join(sb3_only)} {'exists' if len(sb3_only) == 1 else 'exist'} for SB3 models only "
+            "(agents/actor.py, agents/residual.py); use --lib sb3, or turn "
+            f"{'it' if len(sb3_only) == 1 else 'them'} off (e.g. --hyperparams caps=null critic_warmup=0)"
         )
 
 

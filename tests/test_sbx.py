@@ -18,7 +18,10 @@ def test_sb3_only_options_are_refused_with_sbx_naming_them(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--lib sbx: caps = " in err and "caps=null" in err
     assert train.main(_train_args("sac", 64, 1, tmp_path, ["caps=null", "--lib", "sbx", "--residual", "lqr"])) == 2
-    assert "--residual lqr exist for SB3 models only" in capsys.readouterr().err
+    assert "--residual lqr exists for SB3 models only" in capsys.readouterr().err
+    both = ["caps=null", "critic_warmup=10", "--lib", "sbx", "--residual", "lqr"]
+    assert train.main(_train_args("sac", 64, 1, tmp_path, both)) == 2
+    assert "critic_warmup = 10, --residual lqr exist for SB3 models only" in capsys.readouterr().err
     assert train.main(_train_args("a2c", 64, 4, tmp_path, ["--lib", "sbx"])) == 2
     assert "SBX has no A2C" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())  # refused before any folder was made
