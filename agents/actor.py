@@ -142,7 +142,7 @@ class _PolicyOptions:
     def train(self) -> None:
         if _caps_on(self.caps) or self.correction_loss > 0:
             self._caps_pairs = self._consecutive_states()
-            self._install_caps()
+            self._install_loss_terms()
         super().train()  # type: ignore[misc]
 
     def _excluded_save_params(self) -> list[str]:
@@ -159,7 +159,7 @@ class _PolicyOptions:
         device = self.device  # type: ignore[attr-defined]
         return tuple(torch.as_tensor(x[linked], dtype=torch.float32, device=device) for x in (obs[:-1], obs[1:]))
 
-    def _install_caps(self) -> None:
+    def _install_loss_terms(self) -> None:
         """Add the CAPS terms' and the correction loss's gradients to each minibatch's just
         before its optimizer step (SB3 has computed and clipped them), clip again, and step.
         Wrapped once per optimizer (a loaded model has a new one)."""
@@ -175,7 +175,7 @@ class _PolicyOptions:
         def mean_command(obs):
             return self.policy.get_distribution(obs).mode().clamp(low, high)  # type: ignore[attr-defined]
 
-        def step_with_caps(*args, **kwargs):
+        def step_with_terms(*args, **kwargs):
             states, following = self._caps_pairs
             if len(states):
                 n = min(len(states), int(getattr(self, "batch_size", None) or len(states)))
@@ -192,7 +192,7 @@ class _PolicyOptions:
                     self.logger.record(f"train/{name}", term.item())  # type: ignore[attr-defined]
             return step(*args, **kwargs)
 
-        opt.step, opt._caps_wrapped = step_with_caps, True
+        opt.step, opt._caps_wrapped = step_with_terms, True
 
 
 def actor_options_class(cls: type) -> type:
