@@ -749,6 +749,18 @@ def build_env(setup: RunSetup):
     return vecnorm, vecnorm
 
 
+def with_fused_adam(algo: str, lib: str, model_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``model_kwargs`` with torch's fused Adam for an SB3 model whose policy has no optimizer
+    settings of its own. SB3's Adam on the CPU updates each parameter tensor in turn, in Python;
+    the fused one makes the same update in one kernel, and at these network sizes that loop is
+    a large part of a gradient step (docs/performance.md). A2C's RMSprop and SBX's optax are
+    left as they are."""
+    policy_kwargs = dict(model_kwargs.get("policy_kwargs") or {})
+    if lib != "sb3" or algo == "a2c" or {"optimizer_class", "optimizer_kwargs"} & policy_kwargs.keys():
+        return model_kwargs
+    return {**model_kwargs, "policy_kwargs": {**policy_kwargs, "optimizer_kwargs": {"fused": True}}}
+
+
 def build_model(setup: RunSetup, venv):
     """A new model of the run's algorithm on ``venv`` (a residual agent's output layer zeroed),
     or the resumed one; a TrainError (and the env closed) if the algorithm refuses the settings."""
@@ -786,7 +798,7 @@ def build_model(setup: RunSetup, venv):
                 tensorboard_log=tb,
                 verbose=setup.verbose,
                 **extra,
-                **setup.model_kwargs,
+                **with_fused_adam(cfg.algo, cfg.lib, setup.model_kwargs),
             )
             if cfg.residual:
                 from .residual import zero_init_output

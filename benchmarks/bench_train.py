@@ -33,7 +33,15 @@ WITH_CAPS = "sb3-caps"  # SB3 with the YAML's CAPS: a variant to time, not a lib
 
 def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None, overrides: dict) -> dict:
     """One measurement, in this process: call it in a fresh one (see ``--one``)."""
-    from agents.training import _PROJECT_KEYS, _make_env, _schedule, algo_class, load_hyperparams, pinned_threads
+    from agents.training import (
+        _PROJECT_KEYS,
+        _make_env,
+        _schedule,
+        algo_class,
+        load_hyperparams,
+        pinned_threads,
+        with_fused_adam,
+    )
 
     with pinned_threads(threads):
         hp = load_hyperparams(algo, overrides)
@@ -55,7 +63,8 @@ def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None,
             steps = max(steps, warm)  # whole rollouts only
         else:
             hp["learning_starts"] = 1000
-        hp = {k: _schedule(v) for k, v in hp.items()}  # rl-zoo's lin_X, as train.py reads it
+        # rl-zoo's lin_X and SB3's optimizer, as train.py builds them
+        hp = with_fused_adam(algo, "sb3" if lib == WITH_CAPS else lib, {k: _schedule(v) for k, v in hp.items()})
         venv = _make_env(n_envs, env_kwargs, 0, residual, 0.1)
         if caps:
             from agents.actor import actor_options_class

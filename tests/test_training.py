@@ -69,6 +69,18 @@ def test_each_algorithm_trains_saves_reloads_and_evaluates(tmp_path, algo):
     assert (run / "model.zip").is_file() and (run / "normalization.json").is_file()
     assert not list(run.rglob("*.pkl"))  # no pickle beside the model: loading it cannot run code
     assert (run / "best" / "model.zip").is_file() and (run / "eval.csv").is_file()
+    import torch
+
+    from agents.loading import algo_class
+
+    # SB3's Adam fused into one kernel (agents/training.py::with_fused_adam), kept on reload;
+    # A2C's RMSprop as SB3 has it
+    policy = algo_class(algo, "sb3").load(run / "model.zip", device="cpu").policy
+    (opt_class,) = {type(m.optimizer) for m in policy.modules() if hasattr(m, "optimizer")}
+    assert opt_class is (torch.optim.RMSprop if algo == "a2c" else torch.optim.Adam)
+    assert all(
+        bool(m.optimizer.defaults.get("fused")) is (algo != "a2c") for m in policy.modules() if hasattr(m, "optimizer")
+    )
     out = tmp_path / "eval.json"
     assert (
         evaluate.main(
@@ -88,6 +100,16 @@ def test_each_algorithm_trains_saves_reloads_and_evaluates(tmp_path, algo):
     )
     eps = json.loads(out.read_text())["policies"][str(run / "model.zip")]["episodes"]
     assert len(eps) == 2
+
+
+def test_fused_adam_is_the_default_only_where_nothing_else_is_asked_for():
+    from agents.training import with_fused_adam
+
+    fused = {"policy_kwargs": {"net_arch": [64, 64], "optimizer_kwargs": {"fused": True}}, "gamma": 0.99}
+    assert with_fused_adam("sac", "sb3", {"policy_kwargs": {"net_arch": [64, 64]}, "gamma": 0.99}) == fused
+    own = {"policy_kwargs": {"optimizer_kwargs": {"eps": 1e-5}}}
+    for algo, lib, kwargs in [("sac", "sb3", own), ("a2c", "sb3", {}), ("sac", "sbx", {})]:
+        assert with_fused_adam(algo, lib, kwargs) == kwargs
 
 
 @pytest.mark.slow
