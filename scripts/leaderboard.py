@@ -20,8 +20,8 @@ classical policy is a group of one run), 95 % intervals. Per suite:
   (the D4RL habit: ``none`` is 0, ``lqr`` is 100, above 100 beats LQR), with its interval;
 - the probability of improvement over ``lqr`` (P(score > LQR's) on a scenario, ties half).
 
-The cost to train is the env steps each run took (``config.json``) and the package version
-it was trained on. Rows are sorted by the hard suite's normalized score.
+The cost to train is the env steps each run took and its wall time (``config.json``), and the
+package version it was trained on. Rows are sorted by the hard suite's normalized score.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ import json
 import math
 import os
 import shlex
+import statistics
 import sys
 from pathlib import Path
 from typing import Any
@@ -74,19 +75,21 @@ def _run_config(model: str | Path) -> RunConfig | None:
 
 
 def _cost(model_paths: list[str]) -> dict[str, Any]:
-    """Env steps per run, the package versions the runs were trained on, and the wall time of
-    each run's last leg as train.py recorded it (kept in the JSON, not the table: runs often
-    share a machine, so it is a record of how a run went, not a cost to compare)."""
+    """Env steps per run, the package versions the runs were trained on, and each run's wall
+    time as train.py recorded it: the whole run's where it is known, else the last leg's (runs
+    resumed before config.json kept a total). Runs often shared the machine, so a wall time is
+    how a run went there, not a cost measured like a benchmark's."""
     cfgs = [_run_config(m) for m in model_paths]
     steps = [c.timesteps_done if c else None for c in cfgs]
     mean_steps = None if not steps or None in steps else sum(steps) / len(steps)
     versions = sorted({str((c.package_version if c else None) or "?") for c in cfgs})
-    walls = [c.train_wall_s if c else None for c in cfgs]
     return {
         "env_steps": mean_steps,
         "runs": len(cfgs),
         "package_version": ", ".join(versions),
-        "train_wall_s": walls,
+        "train_wall_s": [c.train_wall_s if c else None for c in cfgs],
+        "train_wall_total_s": [c.train_wall_total_s if c else None for c in cfgs],
+        "resumed": [bool(c and c.resumed_from) for c in cfgs],
     }
 
 
@@ -240,6 +243,19 @@ def _steps(row: dict[str, Any]) -> str:
     return f"{cost['env_steps'] / 1e6:.2g}M x {cost['runs']}"
 
 
+def _wall(row: dict[str, Any]) -> str:
+    """The median run's wall time in minutes; a dagger where some run's first leg is unknown."""
+    cost = row.get("cost") or {}
+    last = cost.get("train_wall_s") or []
+    total = cost.get("train_wall_total_s") or [None] * len(last)
+    resumed = cost.get("resumed") or [False] * len(last)
+    walls = [t if t is not None else w for t, w in zip(total, last, strict=True)]
+    if not walls or None in walls:
+        return "-"
+    partial = any(r and t is None for r, t in zip(resumed, total, strict=True))
+    return f"{statistics.median(walls) / 60:.0f} min" + (" †" if partial else "")
+
+
 def readme_rows(board: dict) -> list[str]:
     """One row per method family: the short table's classical policies, every plain learned
     configuration, and each algorithm's best residual configuration on the hard suite."""
@@ -269,14 +285,14 @@ def table(board: dict, names: list[str] | None = None) -> str:
         head.append("thesis: survived" if s == "thesis" else f"{s}: survival, normalized score")
     head += [f"{s}: P(better than LQR)" for s in suites if s in ("hard", "damage")]
     rate_suite = "default" if "default" in suites else suites[0]
-    head += ["env steps x runs", "trained on", f"`|da|`, {rate_suite}"]
+    head += ["env steps x runs", "wall time per run", "trained on", f"`|da|`, {rate_suite}"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name in names:
         row = board["rows"][name]
         cells = [f"`{name}`"] + [_suite_cell(s, row["suites"][s]) for s in suites]
         cells += [_poi(row["suites"][s]) for s in suites if s in ("hard", "damage")]
         cost = row.get("cost")
-        cells += [_steps(row), cost["package_version"] if cost else "-"]
+        cells += [_steps(row), _wall(row), cost["package_version"] if cost else "-"]
         cells.append(f"{row['suites'][rate_suite]['action_rate']:.3f}")
         lines.append("| " + " | ".join(cells) + " |")
     foot = (
@@ -284,6 +300,8 @@ def table(board: dict, names: list[str] | None = None) -> str:
         "(100 x mean step reward, crashes 0) with its 95 % stratified-bootstrap interval over runs and "
         f"scenarios ({board.get('bootstrap_reps', 2000)} replicates; a classical policy is one run). "
         "P(better than LQR): the probability that the policy scores above LQR on a scenario. "
+        "Wall time per run: the median run's, as train.py recorded it on the 2-core development "
+        "machine, often beside other runs († the last leg of a resumed run; its first is unrecorded). "
         "`|da|`: mean command change per step and channel. Suite versions: "
         + ", ".join(f"{s} v{v}" for s, v in board["suite_versions"].items())
         + ".\n"

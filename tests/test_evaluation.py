@@ -401,6 +401,7 @@ def test_leaderboard_script_end_to_end(tmp_path, monkeypatch):
     assert lqr["survival"] == 1.0 and lqr["survived"] == 2 and 0.0 <= lqr["action_rate"] < 0.01
     tiny = board["rows"]["tiny"]
     assert tiny["cost"]["runs"] == 2 and tiny["cost"]["env_steps"] >= 128 and tiny["cost"]["package_version"]
+    assert len(tiny["cost"]["train_wall_total_s"]) == 2 and tiny["cost"]["resumed"] == [False, False]
     assert 0.0 <= tiny["suites"]["hard"]["p_improvement_over_lqr"] <= 1.0
     hard = [board["rows"][n]["suites"]["hard"]["normalized"] for n in board["rows"]]
     assert hard == sorted(hard, reverse=True)  # sorted by the hard suite
@@ -433,6 +434,19 @@ def test_leaderboard_survival_never_rounds_a_crash_away():
     lb = _leaderboard()
     got = [lb._survival(r) for r in (1.0, 0.997, 0.94, 0.005, 0.0)]
     assert got == ["100 %", "99.7 %", "94 %", "0.5 %", "0 %"]  # 997 of 1000 survived: not "100 %"
+
+
+def test_leaderboard_wall_time_is_the_median_run_and_marks_an_unknown_first_leg():
+    lb = _leaderboard()
+
+    def cell(last, total, resumed):
+        return lb._wall({"cost": {"train_wall_s": last, "train_wall_total_s": total, "resumed": resumed}})
+
+    assert cell([600.0, 1800.0, 1200.0], [600.0, 1800.0, 1200.0], [False] * 3) == "20 min"
+    assert cell([600.0, 900.0], [1500.0, 1800.0], [True, True]) == "28 min"  # totals, not the last legs
+    assert cell([600.0, 900.0], [None, None], [True, True]) == "12 min †"  # only the last legs are known
+    assert cell([600.0, None], [600.0, None], [False, False]) == "-"
+    assert lb._wall({"cost": None}) == "-"
 
 
 def _board(lb, rows):
