@@ -1,7 +1,7 @@
 # SAC on FaultAircraft-v0 (rl-baselines3-zoo layout: one file per algorithm, keyed by env id).
 # Why each setting (docs/training.md has the runs that chose them):
-# - 8 batched envs, 1 gradient step per step: one gradient step per 8 transitions, since the
-#   env is cheap and the networks are not; 2 per step learned no better agents in twice the time;
+# - 8 batched envs, 2 gradient steps per step: one gradient step per 4 transitions, since the
+#   env is cheap and the networks are not;
 # - a learning rate decaying linearly to 0 (rl-zoo's lin_X): at a constant rate validation
 #   survival swung from one score to the next until the end;
 # - 3-step returns: the crash penalty reaches the states before it in a third of the backups;
@@ -27,7 +27,7 @@ FaultAircraft-v0:
   tau: 0.005
   gamma: 0.995
   train_freq: 1
-  gradient_steps: 1
+  gradient_steps: 2
   use_sde: true
   sde_sample_freq: 8
   policy_kwargs: {net_arch: [64, 64], log_std_init: -3}
