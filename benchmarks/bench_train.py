@@ -12,7 +12,9 @@ each repeat's pair.
 CAPS and critic warm-up (``agents/actor.py``) exist only for SB3 models, so both libraries
 are timed without them (``caps=null``): the like-for-like cost of the algorithm itself.
 ``--lib sb3,sb3-caps`` times what CAPS costs instead: SB3 without it against SB3 with the
-YAML's (``python benchmarks/bench_train.py --algo ppo --lib sb3,sb3-caps``).
+YAML's (``python benchmarks/bench_train.py --algo ppo --lib sb3,sb3-caps``), and ``--lib
+sb3-adam,sb3`` what the fused Adam train.py gives SB3 models gains over SB3's own
+(``agents/training.py::with_fused_adam``).
 ``--hyperparams`` goes on top, as in train.py.
 """
 
@@ -29,10 +31,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 ON_POLICY = ("ppo", "a2c")
 WITH_CAPS = "sb3-caps"  # SB3 with the YAML's CAPS: a variant to time, not a library
+SB3_ADAM = "sb3-adam"  # SB3 with its own per-tensor Adam, not train.py's fused one
+VARIANTS = (WITH_CAPS, SB3_ADAM)
 
 
-def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None, overrides: dict) -> dict:
-    """One measurement, in this process: call it in a fresh one (see ``--one``)."""
+def measure(
+    lib: str, algo: str, threads: int, steps: int, residual: str | None, overrides: dict, warm_steps: int = 2000
+) -> dict:
+    """One measurement, in this process: call it in a fresh one (see ``--one``). The warm-up
+    takes ``warm_steps`` env steps, gradient steps from half of them on (off-policy)."""
     from agents.training import (
         _PROJECT_KEYS,
         _make_env,
@@ -46,6 +53,7 @@ def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None,
     with pinned_threads(threads):
         hp = load_hyperparams(algo, overrides)
         caps = hp.get("caps") if lib == WITH_CAPS else None
+        model_lib = "sb3" if lib in VARIANTS else lib
         n_envs = int(hp.pop("n_envs", 1))
         env_kwargs = dict(hp.pop("env_kwargs", None) or {})
         # rl-zoo's run keys and this project's own options (agents/training.py reads them), not the algorithm's
@@ -57,14 +65,15 @@ def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None,
             from stable_baselines3.common.noise import NormalActionNoise
 
             hp["action_noise"] = NormalActionNoise(np.zeros(6), np.full(6, noise_std))
-        warm = 2000
+        warm = warm_steps
         if algo in ON_POLICY:
             warm = n_envs * int(hp.get("n_steps", 2048))  # one rollout and its update
             steps = max(steps, warm)  # whole rollouts only
         else:
-            hp["learning_starts"] = 1000
-        # rl-zoo's lin_X and SB3's optimizer, as train.py builds them
-        hp = with_fused_adam(algo, "sb3" if lib == WITH_CAPS else lib, {k: _schedule(v) for k, v in hp.items()})
+            hp["learning_starts"] = warm_steps // 2
+        hp = {k: _schedule(v) for k, v in hp.items()}  # rl-zoo's lin_X, as train.py reads it
+        if lib != SB3_ADAM:
+            hp = with_fused_adam(algo, model_lib, hp)  # SB3's optimizer as train.py builds it
         venv = _make_env(n_envs, env_kwargs, 0, residual, 0.1)
         if caps:
             from agents.actor import actor_options_class
@@ -72,13 +81,15 @@ def measure(lib: str, algo: str, threads: int, steps: int, residual: str | None,
             model = actor_options_class(algo_class(algo, "sb3"))("MlpPolicy", venv, seed=0, device="cpu", **hp)
             model.caps = caps
         else:
-            model = algo_class(algo, lib)("MlpPolicy", venv, seed=0, device="cpu", **hp)
+            model = algo_class(algo, model_lib)("MlpPolicy", venv, seed=0, device="cpu", **hp)
         model.learn(warm)
         t0, g0 = time.perf_counter(), model._n_updates
         model.learn(steps, reset_num_timesteps=False)
         dt = time.perf_counter() - t0
         venv.close()
-    return {"env_sps": steps / dt, "grad_sps": (model._n_updates - g0) / dt}
+    opt = getattr(model.policy, "optimizer", None) or getattr(model, "actor", model.policy).optimizer
+    fused = bool(getattr(opt, "defaults", {}).get("fused"))  # what was timed (SBX's optax has no such flag)
+    return {"env_sps": steps / dt, "grad_sps": (model._n_updates - g0) / dt, "fused_adam": fused}
 
 
 def _one(lib: str, algo: str, threads: int, args) -> dict:
@@ -109,7 +120,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument(
         "--lib",
         default=",".join(LIBS),
-        help=f"comma-separated libraries, or {WITH_CAPS} for SB3 with the YAML's CAPS (default: sb3,sbx)",
+        help=f"comma-separated libraries, {WITH_CAPS} for SB3 with the YAML's CAPS, or {SB3_ADAM} for "
+        "SB3 with its own Adam, not the fused one (default: sb3,sbx)",
     )
     ap.add_argument("--threads", default="1", help="thread counts to compare, e.g. 1,2 (default: 1)")
     ap.add_argument("--steps", type=int, default=6000, help="timed env steps per measurement (default: 6000)")
@@ -129,8 +141,8 @@ def main(argv: list[str] | None = None) -> None:
         algos, libs = args.algo.split(","), args.lib.split(",")
         threads = [int(t) for t in args.threads.split(",")]
         for lib in libs:
-            if lib not in (*LIBS, WITH_CAPS):
-                raise TrainError(f"--lib {lib!r}: allowed {', '.join((*LIBS, WITH_CAPS))}")
+            if lib not in (*LIBS, *VARIANTS):
+                raise TrainError(f"--lib {lib!r}: allowed {', '.join((*LIBS, *VARIANTS))}")
         for algo in algos:
             hp = load_hyperparams(algo, overrides)  # every key taken by every algorithm, checked before timing
             if WITH_CAPS in libs and not hp.get("caps"):

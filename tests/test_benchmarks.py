@@ -1,0 +1,28 @@
+"""benchmarks/bench_train.py: its variants build what they say, and bad input is refused."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _bench_train():
+    spec = importlib.util.spec_from_file_location("bench_train", ROOT / "benchmarks" / "bench_train.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize(("lib", "fused"), [("sb3", True), ("sb3-adam", False), ("sb3-caps", True)])
+def test_each_sb3_variant_times_the_optimizer_it_names(lib, fused):
+    # train.py's fused Adam for SB3 models, SB3's own for sb3-adam (agents/training.py::with_fused_adam)
+    got = _bench_train().measure(lib, "sac", 1, 16, None, {"n_envs": 1}, warm_steps=32)
+    assert got["fused_adam"] is fused and got["env_sps"] > 0 and got["grad_sps"] > 0
+
+
+def test_an_unknown_library_is_refused_naming_the_allowed_ones(capsys):
+    with pytest.raises(SystemExit):
+        _bench_train().main(["--lib", "sb3,moon"])
+    assert "--lib 'moon': allowed sb3, sbx, sb3-caps, sb3-adam" in capsys.readouterr().err
