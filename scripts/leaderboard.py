@@ -300,8 +300,8 @@ def table(board: dict, names: list[str] | None = None) -> str:
         "(100 x mean step reward, crashes 0) with its 95 % stratified-bootstrap interval over runs and "
         f"scenarios ({board.get('bootstrap_reps', 2000)} replicates; a classical policy is one run). "
         "P(better than LQR): the probability that the policy scores above LQR on a scenario. "
-        "Wall time per run: the median run's, as train.py recorded it on the 2-core development "
-        "machine, often beside other runs († the last leg of a resumed run; its first is unrecorded). "
+        "Wall time per run: the median run's, as train.py recorded it (the zoo's on the 2-core "
+        "development machine, often beside other runs; † the last leg of a resumed run, its first unrecorded). "
         "`|da|`: mean command change per step and channel. Suite versions: "
         + ", ".join(f"{s} v{v}" for s, v in board["suite_versions"].items())
         + ".\n"
