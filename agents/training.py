@@ -752,8 +752,8 @@ def build_env(setup: RunSetup):
 def with_fused_adam(algo: str, lib: str, model_kwargs: dict[str, Any]) -> dict[str, Any]:
     """``model_kwargs`` with torch's fused Adam for an SB3 model whose policy has no optimizer
     settings of its own. SB3's Adam on the CPU updates each parameter tensor in turn, in Python;
-    the fused one makes Adam's update for all of them in one kernel, and at these network sizes
-    that loop is a large part of a gradient step (docs/performance.md). A2C's RMSprop and SBX's
+    the fused one makes Adam's update for all of them in one kernel. At these network sizes that
+    loop is about a tenth of SAC's gradient step (docs/performance.md). A2C's RMSprop and SBX's
     optax are left as they are."""
     policy_kwargs = dict(model_kwargs.get("policy_kwargs") or {})
     if lib != "sb3" or algo == "a2c" or {"optimizer_class", "optimizer_kwargs"} & policy_kwargs.keys():
