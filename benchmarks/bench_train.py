@@ -13,7 +13,7 @@ CAPS and critic warm-up (``agents/actor.py``) exist only for SB3 models, so both
 are timed without them (``caps=null``): the like-for-like cost of the algorithm itself.
 ``--lib sb3,sb3-caps`` times what CAPS costs instead: SB3 without it against SB3 with the
 YAML's (``python benchmarks/bench_train.py --algo ppo --lib sb3,sb3-caps``), and ``--lib
-sb3-adam,sb3`` what the fused Adam train.py gives SB3 models gains over SB3's own
+sb3-adam,sb3`` what the fused Adam, which train.py gives SB3 models, gains over SB3's own
 (``agents/training.py::with_fused_adam``).
 ``--hyperparams`` goes on top, as in train.py.
 """
@@ -87,8 +87,9 @@ def measure(
         model.learn(steps, reset_num_timesteps=False)
         dt = time.perf_counter() - t0
         venv.close()
-    opt = getattr(model.policy, "optimizer", None) or getattr(model, "actor", model.policy).optimizer
-    fused = bool(getattr(opt, "defaults", {}).get("fused"))  # what was timed (SBX's optax has no such flag)
+    # what was timed: PPO's optimizer is its policy's, the off-policy ones' its actor's (SBX's optax has none)
+    opt = getattr(model.policy, "optimizer", None) or getattr(getattr(model, "actor", None), "optimizer", None)
+    fused = bool(getattr(opt, "defaults", {}).get("fused"))
     return {"env_sps": steps / dt, "grad_sps": (model._n_updates - g0) / dt, "fused_adam": fused}
 
 

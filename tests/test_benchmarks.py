@@ -15,8 +15,10 @@ def _bench_train():
     return module
 
 
-@pytest.mark.parametrize(("lib", "fused"), [("sb3", True), ("sb3-adam", False), ("sb3-caps", True)])
+@pytest.mark.parametrize(("lib", "fused"), [("sb3", True), ("sb3-adam", False), ("sb3-caps", True), ("sbx", False)])
 def test_each_sb3_variant_times_the_optimizer_it_names(lib, fused):
+    if lib == "sbx":
+        pytest.importorskip("sbx")
     # train.py's fused Adam for SB3 models, SB3's own for sb3-adam (agents/training.py::with_fused_adam)
     got = _bench_train().measure(lib, "sac", 1, 16, None, {"n_envs": 1}, warm_steps=32)
     assert got["fused_adam"] is fused and got["env_sps"] > 0 and got["grad_sps"] > 0
