@@ -1,10 +1,11 @@
 """benchmarks/bench_train.py: its variants build what they say, and bad input is refused."""
 
-import importlib.util
 import json
+import runpy
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -12,10 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _bench_train():
-    spec = importlib.util.spec_from_file_location("bench_train", ROOT / "benchmarks" / "bench_train.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return SimpleNamespace(**runpy.run_path(str(ROOT / "benchmarks" / "bench_train.py")))
 
 
 @pytest.mark.parametrize(("lib", "fused"), [("sb3", True), ("sb3-adam", False), ("sb3-caps", True)])
