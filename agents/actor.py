@@ -59,27 +59,28 @@ def _caps_on(caps: dict[str, float] | None) -> bool:
     return bool(caps) and (caps.get("temporal", 0.0) > 0 or caps.get("spatial", 0.0) > 0)  # type: ignore[union-attr]
 
 
-def _caps_loss(model: Any, deterministic: Any, obs: Any, next_obs: Any, mu: Any = None):
-    """CAPS's loss for a batch of states and the states after them (the module docstring);
-    ``mu``, the commands for ``obs``, if the caller has them already."""
+def _caps_loss(model: Any, deterministic: Any, obs: Any, next_obs: Any):
+    """CAPS's loss for a batch of states and the states after them (the module docstring), and
+    the commands for ``obs``, which the caller may use again."""
     import torch
 
     lt, ls = float(model.caps.get("temporal", 0.0)), float(model.caps.get("spatial", 0.0))
     sigma = float(model.caps.get("sigma", 0.05))
-    weights, inputs = [], ([obs] if mu is None else [])
+    weights, inputs = [], [obs]
     if lt > 0:
         weights.append(lt)
         inputs.append(next_obs)
     if ls > 0:
         weights.append(ls)
         inputs.append(obs + sigma * torch.randn_like(obs))
-    if not weights:
-        return torch.zeros((), device=obs.device)
     # one forward pass over all the states the terms need: at these sizes a pass costs the
     # actor's Python overhead more than its arithmetic
-    out = list(deterministic(torch.cat(inputs)).split(len(obs)))
-    mu = out.pop(0) if mu is None else mu
-    return sum(w * (mu - other).norm(dim=1).mean() for w, other in zip(weights, out, strict=True))
+    mu, *others = deterministic(torch.cat(inputs)).split(len(obs))
+    loss = sum(
+        (w * (mu - other).norm(dim=1).mean() for w, other in zip(weights, others, strict=True)),
+        torch.zeros((), device=mu.device),
+    )
+    return loss, mu
 
 
 class _ActorOptions:
@@ -127,7 +128,7 @@ class _ActorOptions:
         def step_with_caps(*args, **kwargs):
             batch = getattr(self.replay_buffer, "_caps_last", None)  # type: ignore[attr-defined]
             if batch is not None:
-                loss = _caps_loss(self, deterministic, batch.observations, batch.next_observations)
+                loss, _ = _caps_loss(self, deterministic, batch.observations, batch.next_observations)
                 loss.backward()  # adds to the actor loss's gradients, which SB3 has just computed
                 self.logger.record("train/caps_loss", loss.item())  # type: ignore[attr-defined]
             return step(*args, **kwargs)
@@ -180,9 +181,11 @@ class _PolicyOptions:
             if len(states):
                 n = min(len(states), int(getattr(self, "batch_size", None) or len(states)))
                 pick = torch.randint(len(states), (n,), device=states.device)
-                mu, terms = mean_command(states[pick]), {}
-                if _caps_on(self.caps):
-                    terms["caps_loss"] = _caps_loss(self, mean_command, states[pick], following[pick], mu)
+                terms = {}
+                if _caps_on(self.caps):  # its pass gives the mean commands the correction loss needs too
+                    terms["caps_loss"], mu = _caps_loss(self, mean_command, states[pick], following[pick])
+                else:
+                    mu = mean_command(states[pick])
                 if self.correction_loss > 0:
                     terms["correction_loss"] = self.correction_loss * mu.norm(dim=1).mean()
                 sum(terms.values()).backward()

@@ -583,11 +583,11 @@ def test_ppos_caps_pairs_are_successive_states_of_one_env_never_across_a_reset()
     assert pairs == [(0, 2), (1, 3), (2, 4), (4, 6), (5, 7)]
 
 
-@pytest.mark.parametrize("given_mu", [False, True])
 @pytest.mark.parametrize(("lt", "ls"), [(5.0, 2.5), (5.0, 0.0), (0.0, 2.5)])
-def test_caps_loss_is_its_two_terms_on_a_linear_actor(given_mu, lt, ls):
+def test_caps_loss_is_its_two_terms_on_a_linear_actor(lt, ls):
     """CAPS's loss (one forward pass over all its states) against the module docstring's terms,
-    written out for mu(s) = s W: LT mean ||(s - s') W|| + LS mean ||(s - s~) W||."""
+    written out for mu(s) = s W: LT mean ||(s - s') W|| + LS mean ||(s - s~) W||; and the
+    commands it returns are mu(s)."""
     from types import SimpleNamespace
 
     import torch
@@ -598,11 +598,12 @@ def test_caps_loss_is_its_two_terms_on_a_linear_actor(given_mu, lt, ls):
     w, obs, nxt = (torch.randn(*shape, generator=g) for shape in ((4, 2), (16, 4), (16, 4)))
     model = SimpleNamespace(caps={"temporal": lt, "spatial": ls, "sigma": 0.05})
     torch.manual_seed(0)
-    loss = _caps_loss(model, lambda s: s @ w, obs, nxt, obs @ w if given_mu else None)
+    loss, mu = _caps_loss(model, lambda s: s @ w, obs, nxt)
     torch.manual_seed(0)
     noisy = obs + 0.05 * torch.randn_like(obs)
     expected = lt * ((obs - nxt) @ w).norm(dim=1).mean() + ls * ((obs - noisy) @ w).norm(dim=1).mean()
     assert float(loss) == pytest.approx(float(expected), rel=1e-6)
+    assert torch.allclose(mu, obs @ w, rtol=1e-6, atol=1e-6)
 
 
 @pytest.mark.slow
