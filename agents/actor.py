@@ -201,9 +201,14 @@ class _PolicyOptions:
 def actor_options_class(cls: type) -> type:
     """``cls`` whose instances take the options above (instance attributes, saved with the
     model): ``critic_warmup`` and ``caps`` for SAC, TQC, TD3 and DDPG, ``caps`` and
-    ``correction_loss`` for PPO and A2C. Models it saves load with ``cls`` itself."""
+    ``correction_loss`` for PPO and A2C; ``caps`` alone for SBX's SAC. Models it saves load
+    with ``cls`` itself."""
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
+    if cls.__module__.startswith("sbx."):  # CAPS only, in JAX (agents/actor_sbx.py)
+        from .actor_sbx import sbx_caps_class
+
+        return sbx_caps_class(cls)
     if cls not in _CLASSES:
         options = _PolicyOptions if issubclass(cls, OnPolicyAlgorithm) else _ActorOptions
         _CLASSES[cls] = type(cls.__name__, (options, cls), {"__module__": __name__})

@@ -48,7 +48,8 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
         choices=LIBS,
         default=None,
         help="sb3: Stable-Baselines3 (torch); sbx: SBX (JAX, pip install '.[sbx]'), faster, for "
-        f"{', '.join(SBX_ALGOS)}, without CAPS, critic warm-up or residual agents (default: sb3, or with "
+        f"{', '.join(SBX_ALGOS)}, without critic warm-up or residual agents, with CAPS for SAC only (default: sb3, "
+        "or with "
         "--resume the run's own)",
     )
     ap.add_argument(

@@ -337,21 +337,25 @@ _RESUMED = ("env_kwargs", "residual", "residual_scale", "normalize", "task")
 
 def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None) -> None:
     """``lib`` can train ``algo`` with hyperparameters ``hp`` (the YAML and overrides) and
-    ``residual``, or a TrainError: what lives in this project's torch code (CAPS, critic warm-up,
-    residual agents) has no SBX twin, so it is refused, never dropped."""
+    ``residual``, or a TrainError: what lives in this project's torch code and has no SBX twin
+    (critic warm-up, residual agents, CAPS for other than SAC: agents/actor_sbx.py) is refused,
+    never dropped."""
     if lib not in LIBS:
         raise TrainError(f"--lib {lib!r}: allowed {', '.join(LIBS)}")
     if lib != "sbx":
         return
     if algo not in SBX_ALGOS:
         raise TrainError(f"--lib sbx --algo {algo}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
-    sb3_only = [f"{k} = {hp[k]!r}" for k in _ACTOR_OPTIONS if hp.get(k)]
+    sbx_has = {"caps"} if algo == "sac" else set()
+    listed = [k for k in _ACTOR_OPTIONS if hp.get(k) and k not in sbx_has]
+    sb3_only = [f"{k} = {hp[k]!r}" for k in listed]
     if residual:
         sb3_only.append(f"--residual {residual}")
     if sb3_only:
         raise TrainError(
             f"--lib sbx: {', '.join(sb3_only)} {'exists' if len(sb3_only) == 1 else 'exist'} for SB3 models only "
-            "(agents/actor.py, agents/residual.py); use --lib sb3, or turn "
+            f"(agents/actor.py, agents/residual.py{'; caps also for SBX SAC' if 'caps' in listed else ''}); "
+            "use --lib sb3, or turn "
             f"{'it' if len(sb3_only) == 1 else 'them'} off (e.g. --hyperparams caps=null critic_warmup=0)"
         )
 

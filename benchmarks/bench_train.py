@@ -9,10 +9,12 @@ libraries alternate, so that both see the same machine in the same run. Prints e
 and gradient steps/s per library, algorithm and thread count, with the SBX / SB3 ratio of
 each repeat's pair.
 
-CAPS and critic warm-up (``agents/actor.py``) exist only for SB3 models, so both libraries
-are timed without them (``caps=null``): the like-for-like cost of the algorithm itself.
+Both libraries are timed without CAPS and critic warm-up (``caps=null``; ``agents/actor.py``,
+for SBX's SAC ``agents/actor_sbx.py``): the like-for-like cost of the algorithm itself.
 ``--lib sb3,sb3-caps`` times what CAPS costs instead: SB3 without it against SB3 with the
-YAML's (``python benchmarks/bench_train.py --algo ppo --lib sb3,sb3-caps``), and ``--lib
+YAML's (``python benchmarks/bench_train.py --algo ppo --lib sb3,sb3-caps``), ``--lib
+sbx,sbx-caps`` the same for SBX's SAC, ``--lib sb3-caps,sbx-caps`` the two libraries on SAC's
+defaults as train.py runs them, and ``--lib
 sb3-adam,sb3`` what the fused Adam, which train.py gives SB3 models, gains over SB3's own
 (``agents/training.py::with_fused_adam``).
 ``--hyperparams`` goes on top, as in train.py.
@@ -30,9 +32,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 ON_POLICY = ("ppo", "a2c")
-WITH_CAPS = "sb3-caps"  # SB3 with the YAML's CAPS: a variant to time, not a library
+WITH_CAPS = {"sb3-caps": "sb3", "sbx-caps": "sbx"}  # a library with the YAML's CAPS: variants to time
 SB3_ADAM = "sb3-adam"  # SB3 with its own per-tensor Adam, not train.py's fused one
-VARIANTS = (WITH_CAPS, SB3_ADAM)
+VARIANTS = {**WITH_CAPS, SB3_ADAM: "sb3"}  # variant: the library it times
 
 
 def measure(
@@ -52,8 +54,8 @@ def measure(
 
     with pinned_threads(threads):
         hp = load_hyperparams(algo, overrides)
-        caps = hp.get("caps") if lib == WITH_CAPS else None
-        model_lib = "sb3" if lib in VARIANTS else lib
+        caps = hp.get("caps") if lib in WITH_CAPS else None
+        model_lib = VARIANTS.get(lib, lib)
         n_envs = int(hp.pop("n_envs", 1))
         env_kwargs = dict(hp.pop("env_kwargs", None) or {})
         # rl-zoo's run keys and this project's own options (agents/training.py reads them), not the algorithm's
@@ -78,7 +80,7 @@ def measure(
         if caps:
             from agents.actor import actor_options_class
 
-            model = actor_options_class(algo_class(algo, "sb3"))("MlpPolicy", venv, seed=0, device="cpu", **hp)
+            model = actor_options_class(algo_class(algo, model_lib))("MlpPolicy", venv, seed=0, device="cpu", **hp)
             model.caps = caps
         else:
             model = algo_class(algo, model_lib)("MlpPolicy", venv, seed=0, device="cpu", **hp)
@@ -90,7 +92,8 @@ def measure(
     # what was timed: PPO's optimizer is its policy's, the off-policy ones' its actor's (SBX's optax has none)
     opt = getattr(model.policy, "optimizer", None) or getattr(getattr(model, "actor", None), "optimizer", None)
     fused = bool(getattr(opt, "defaults", {}).get("fused"))
-    return {"env_sps": steps / dt, "grad_sps": (model._n_updates - g0) / dt, "fused_adam": fused}
+    caps = bool(getattr(model, "caps", None))
+    return {"env_sps": steps / dt, "grad_sps": (model._n_updates - g0) / dt, "fused_adam": fused, "caps": caps}
 
 
 def _one(lib: str, algo: str, threads: int, args) -> dict:
@@ -121,8 +124,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument(
         "--lib",
         default=",".join(LIBS),
-        help=f"comma-separated libraries, {WITH_CAPS} for SB3 with the YAML's CAPS, or {SB3_ADAM} for "
-        "SB3 with its own Adam, not the fused one (default: sb3,sbx)",
+        help=f"comma-separated libraries, {' or '.join(WITH_CAPS)} for one with the YAML's CAPS (SBX: SAC "
+        f"only), or {SB3_ADAM} for SB3 with its own Adam, not the fused one (default: sb3,sbx)",
     )
     ap.add_argument("--threads", default="1", help="thread counts to compare, e.g. 1,2 (default: 1)")
     ap.add_argument("--steps", type=int, default=6000, help="timed env steps per measurement (default: 6000)")
@@ -146,11 +149,14 @@ def main(argv: list[str] | None = None) -> None:
                 raise TrainError(f"--lib {lib!r}: allowed {', '.join((*LIBS, *VARIANTS))}")
         for algo in algos:
             hp = load_hyperparams(algo, overrides)  # every key taken by every algorithm, checked before timing
-            if WITH_CAPS in libs and not hp.get("caps"):
-                raise TrainError(f"--lib {WITH_CAPS}: {algo}.yml (with --hyperparams) sets no caps to time")
-            if "sbx" in libs and algo not in SBX_ALGOS:
+            for lib in WITH_CAPS.keys() & set(libs):
+                if lib == "sbx-caps" and algo != "sac":
+                    raise TrainError(f"--lib sbx-caps --algo {algo}: CAPS exists for SBX's SAC only")
+                if not hp.get("caps"):
+                    raise TrainError(f"--lib {lib}: {algo}.yml (with --hyperparams) sets no caps to time")
+            if {"sbx", "sbx-caps"} & set(libs) and algo not in SBX_ALGOS:
                 raise TrainError(f"--algo {algo!r}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
-        if args.residual and "sbx" in libs:
+        if args.residual and {"sbx", "sbx-caps"} & set(libs):
             raise TrainError("--residual: residual agents exist for SB3 only; pass --lib sb3")
         if min(threads) < 1 or args.steps < 1 or args.repeats < 1:
             raise TrainError("--threads, --steps and --repeats must be positive integers")

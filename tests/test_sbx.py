@@ -13,10 +13,11 @@ from fault_aircraft_env.env import FaultAircraftEnv
 
 
 def test_sb3_only_options_are_refused_with_sbx_naming_them(tmp_path, capsys):
-    # SAC's YAML turns CAPS on; SBX has no CAPS, so the run would silently chatter
-    assert train.main(_train_args("sac", 64, 1, tmp_path, ["--lib", "sbx"])) == 2
+    # TQC's SBX twin has no CAPS, so the run would silently chatter
+    assert train.main(_train_args("tqc", 64, 1, tmp_path, ["caps={temporal: 5}", "--lib", "sbx"])) == 2
     err = capsys.readouterr().err
-    assert "--lib sbx: caps = " in err and "caps=null" in err
+    assert "--lib sbx: caps = {'temporal': 5} exists for SB3 models only" in err and "also for SBX SAC" in err
+    assert "caps=null" in err
     assert train.main(_train_args("sac", 64, 1, tmp_path, ["caps=null", "--lib", "sbx", "--residual", "lqr"])) == 2
     assert "--residual lqr exists for SB3 models only" in capsys.readouterr().err
     both = ["caps=null", "critic_warmup=10", "--lib", "sbx", "--residual", "lqr"]
@@ -32,7 +33,7 @@ def test_sb3_only_options_are_refused_with_sbx_naming_them(tmp_path, capsys):
 def test_an_sbx_run_trains_reloads_evaluates_and_resumes_only_as_sbx(tmp_path, algo, capsys):
     pytest.importorskip("sbx")
     n_envs = 4 if algo == "ppo" else 1
-    extra = ["caps=null", "--lib", "sbx"]  # CAPS is in both YAMLs and exists for SB3 models only
+    extra = ["caps=null", "--lib", "sbx"]  # PPO's CAPS exists for SB3 models only; SAC's is tested below
     assert train.main(_train_args(algo, 256, n_envs, tmp_path, extra)) == 0
     (run,) = [p for p in tmp_path.iterdir() if p.name.startswith(algo)]
     cfg = json.loads((run / "config.json").read_text())
@@ -56,3 +57,108 @@ def test_an_sbx_run_trains_reloads_evaluates_and_resumes_only_as_sbx(tmp_path, a
     resume = ["--algo", algo, "--resume", str(run), "--total-timesteps", "64", "--log-dir", str(tmp_path / "r")]
     assert train.main([*resume, "--lib", "sb3", "--no-progress"]) == 2
     assert "is a sbx run; --lib sb3 cannot continue it" in capsys.readouterr().err
+
+
+def _linear_actor_case():
+    jnp = pytest.importorskip("jax.numpy")
+    import jax
+
+    shapes = ((4, 2), (16, 4), (16, 4), (16, 4))
+    keys = jax.random.split(jax.random.PRNGKey(3), len(shapes))
+    w, obs, nxt, noise = (jax.random.normal(k, shape) for k, shape in zip(keys, shapes, strict=True))
+    return jnp, w, obs, nxt, noise
+
+
+@pytest.mark.parametrize(("lt", "ls"), [(5.0, 2.5), (5.0, 0.0), (0.0, 2.5)])
+def test_sbx_caps_terms_are_the_two_terms_on_a_linear_actor(lt, ls):
+    """The JAX CAPS terms against agents/actor.py's, written out for mu(s) = s W:
+    LT mean ||(s - s') W|| + LS mean ||S noise W||."""
+    jnp, w, obs, nxt, noise = _linear_actor_case()
+    from agents.actor_sbx import caps_terms
+
+    got = caps_terms(lambda s: s @ w, obs, nxt, noise, jnp.array([lt, ls, 0.05]))
+    norm = jnp.linalg.norm
+    expected = lt * norm((obs - nxt) @ w, axis=1).mean() + ls * norm(0.05 * noise @ w, axis=1).mean()
+    assert float(got) == pytest.approx(float(expected), rel=1e-5)
+
+
+def test_sbx_caps_gradient_is_finite_where_the_commands_coincide():
+    """Saturated commands are equal for a state and its successor; the norm's gradient there is
+    0 (torch's convention), where JAX's own norm gives NaN and would end the run."""
+    jnp, w, obs, _, noise = _linear_actor_case()
+    import jax
+
+    from agents.actor_sbx import caps_terms
+
+    def loss(w):
+        return caps_terms(lambda s: jnp.tanh(s @ w), obs, obs, 0.0 * noise, jnp.array([5.0, 2.5, 0.05]))
+
+    assert float(loss(w)) == 0.0
+    assert np.array_equal(np.asarray(jax.grad(loss)(w)), np.zeros((4, 2)))
+
+
+def _sbx_sac_params(caps, steps):
+    sbx = pytest.importorskip("sbx")
+    import jax
+
+    from agents.actor_sbx import sbx_caps_class
+
+    cls = sbx.SAC if caps is None else sbx_caps_class(sbx.SAC)
+    kwargs = {"learning_starts": 64, "gradient_steps": 2, "batch_size": 32, "policy_kwargs": {"net_arch": [16, 16]}}
+    model = cls("MlpPolicy", FaultAircraftEnv(episode_s=10.0), seed=3, **kwargs)
+    if caps is not None:
+        model.caps = caps
+    model.learn(steps)
+    leaves = jax.tree.leaves((model.policy.actor_state.params, model.policy.qf_state.params))
+    return [np.asarray(leaf) for leaf in leaves]
+
+
+@pytest.mark.slow
+def test_sbx_sac_with_caps_at_zero_weight_learns_as_sbx_sac_does():
+    """The CAPS actor update re-states SBX's (agents/actor_sbx.py), and the batches carry extra
+    columns: at zero weights both must give SBX's parameters (to rounding: XLA compiles the
+    longer loss in another order), and at the YAML's weights they must not."""
+    steps = 70  # 6 calls of 2 gradient steps: long enough to differ, short enough that rounding stays small
+    plain = _sbx_sac_params(None, steps)
+    zero = _sbx_sac_params({"temporal": 0.0, "spatial": 0.0}, steps)
+    weighted = _sbx_sac_params({"temporal": 5.0, "spatial": 2.5, "sigma": 0.05}, steps)
+    assert max(np.abs(a - b).max() for a, b in zip(plain, zero, strict=True)) < 1e-6
+    assert max(np.abs(a - b).max() for a, b in zip(plain, weighted, strict=True)) > 1e-4
+
+
+@pytest.mark.slow
+def test_caps_makes_sbx_sacs_actor_smoother_in_time_and_in_state(tmp_path):
+    sbx = pytest.importorskip("sbx")
+    from test_training import _train
+
+    fast = ["learning_rate=0.003"]  # moves the tiny actor far enough in 384 gradient steps to tell
+    sbx_lib = ["--lib", "sbx"]
+
+    def in_state(run):  # the command's change for a 0.05 step in normalised state, over 512 states
+        state = sbx.SAC.load(run / "model.zip", device="cpu").policy.actor_state  # loads as SBX's own SAC
+        x = np.random.default_rng(0).standard_normal((512, state.params["params"]["Dense_0"]["kernel"].shape[0]))
+        near = x + 0.05 * np.random.default_rng(1).standard_normal(x.shape)
+        mu, mu_near = (np.asarray(state.apply_fn(state.params, s.astype(np.float32)).mode()) for s in (x, near))
+        return np.linalg.norm(mu - mu_near, axis=1).mean()
+
+    def in_time(run):  # the command's change from one step to the next, flown
+        env = FaultAircraftEnv(episode_s=5.0)
+        agent, changes = load_agent(run / "model.zip", env=env), []
+        for seed in range(2):
+            obs, _ = env.reset(seed=seed)
+            done, last = False, None
+            while not done:
+                a, _ = agent.predict(obs)
+                if last is not None:
+                    changes.append(np.linalg.norm(a - last))
+                obs, _, term, trunc, _ = env.step(a)
+                last, done = a, term or trunc
+        return np.mean(changes)
+
+    plain = _train(tmp_path / "plain", "sac", extra=[*fast, "caps=null", *sbx_lib])
+    spatial = _train(tmp_path / "spatial", "sac", extra=[*fast, "caps={spatial: 1000, sigma: 0.05}", *sbx_lib])
+    temporal = _train(tmp_path / "temporal", "sac", extra=[*fast, "caps={temporal: 1000}", *sbx_lib])
+    assert in_state(spatial) < 0.2 * in_state(plain)
+    assert in_time(temporal) < 0.2 * in_time(plain)
+    cfg = json.loads((temporal / "config.json").read_text())
+    assert cfg["lib"] == "sbx" and cfg["hyperparams"]["caps"] == {"temporal": 1000}

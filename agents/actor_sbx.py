@@ -1,0 +1,115 @@
+"""CAPS for SBX's SAC: the terms of agents/actor.py, in JAX, inside SBX's compiled update.
+
+SBX makes all of a training call's gradient steps in one compiled loop, which hands the
+actor's update a batch of states but not the states after them, and CAPS's temporal term needs
+both. So each replayed batch carries its next states and the CAPS weights as extra columns of
+its observations, ``[s | s' | LT, LS, S]``: the critic's update is given the first block only,
+and the actor's update splits the rest off and adds the CAPS terms to SAC's actor loss, so
+that one Adam step follows their sum, as in SB3. The weights travel as data rather than as
+constants of the compiled code, so a resumed run that changes them compiles nothing new.
+
+Models it saves load with ``sbx.SAC`` itself (``caps`` is a plain attribute of the model).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["caps_terms", "sbx_caps_class"]
+
+_CLASSES: dict[type, type] = {}
+_N_WEIGHTS = 3  # LT, LS, S: the columns after the next states
+
+
+def caps_terms(mu_fn: Any, obs: Any, next_obs: Any, noise: Any, weights: Any):
+    """``LT mean ||mu(s) - mu(s')|| + LS mean ||mu(s) - mu(s + S noise)||`` (agents/actor.py)
+    for ``weights = (LT, LS, S)`` and standard normal ``noise`` of ``obs``'s shape, with one
+    call of ``mu_fn`` over all the states. Where two commands coincide (both saturated, say)
+    the norm's gradient is 0, as torch's is, not NaN."""
+    import jax.numpy as jnp
+    import optax
+
+    lt, ls, sigma = weights[0], weights[1], weights[2]
+    mu, mu_next, mu_near = jnp.split(mu_fn(jnp.concatenate([obs, next_obs, obs + sigma * noise])), 3)
+
+    def mean_norm(d):
+        return optax.safe_norm(d, 0.0, axis=1).mean()
+
+    return lt * mean_norm(mu - mu_next) + ls * mean_norm(mu - mu_near)
+
+
+def _update_actor_with_caps(actor_state, qf_state, ent_coef_state, obs, next_obs, weights, key):
+    """SBX's SAC actor update (``sbx.SAC.update_actor``) with the CAPS terms in its loss; it
+    returns what that one does, the actor loss being SAC's own part."""
+    import jax
+    import jax.numpy as jnp
+
+    key, dropout_key, noise_key = jax.random.split(key, 3)  # SBX's keys, so that zero weights train as SBX does
+    noise = jax.random.normal(jax.random.fold_in(noise_key, 1), obs.shape, obs.dtype)
+
+    def loss(params):
+        dist = actor_state.apply_fn(params, obs)
+        actions = dist.sample(seed=noise_key)
+        log_prob = dist.log_prob(actions).reshape(-1, 1)
+        qf_pi = qf_state.apply_fn(qf_state.params, obs, actions, rngs={"dropout": dropout_key})
+        ent_coef = ent_coef_state.apply_fn({"params": ent_coef_state.params})
+        sac_loss = (ent_coef * log_prob - jnp.min(qf_pi, axis=0)).mean()
+        caps = caps_terms(lambda s: actor_state.apply_fn(params, s).mode(), obs, next_obs, noise, weights)
+        return sac_loss + caps, (sac_loss, -log_prob.mean())
+
+    (_, (sac_loss, entropy)), grads = jax.value_and_grad(loss, has_aux=True)(actor_state.params)
+    return actor_state.apply_gradients(grads=grads), qf_state, sac_loss, key, entropy
+
+
+class _SbxCaps:
+    caps: dict[str, float] | None = None  # CAPS weights (agents/actor.py)
+
+    def train(self, gradient_steps: int, batch_size: int) -> None:
+        self._carry_caps_columns()
+        super().train(gradient_steps, batch_size)  # type: ignore[misc]
+
+    def _carry_caps_columns(self) -> None:
+        """Wrap the replay buffer's ``sample`` (once: a loaded model has a new buffer) so that
+        its observations carry the next states and the weights (the module docstring)."""
+        import torch
+
+        buffer = self.replay_buffer  # type: ignore[attr-defined]
+        if getattr(buffer, "_caps_columns", False):
+            return
+        sample = buffer.sample
+
+        def sample_with_caps_columns(*args, **kwargs):
+            out = sample(*args, **kwargs)
+            caps = self.caps or {}
+            weights = [float(caps.get(k, off)) for k, off in (("temporal", 0.0), ("spatial", 0.0), ("sigma", 0.05))]
+            w = torch.tensor(weights, dtype=out.observations.dtype).expand(len(out.observations), _N_WEIGHTS)
+            return out._replace(observations=torch.cat([out.observations, out.next_observations, w], dim=1))
+
+        buffer.sample, buffer._caps_columns = sample_with_caps_columns, True
+
+    @classmethod
+    def update_critic(cls, actor_state, qf_state, ent_coef_state, observations, actions, next_observations, *rest):
+        own = observations[:, : next_observations.shape[1]]
+        return super().update_critic(actor_state, qf_state, ent_coef_state, own, actions, next_observations, *rest)  # type: ignore[misc]
+
+    @classmethod
+    def update_actor_and_temperature(cls, actor_state, qf_state, ent_coef_state, observations, target_entropy, key):
+        n = (observations.shape[1] - _N_WEIGHTS) // 2
+        obs, next_obs, weights = observations[:, :n], observations[:, n : 2 * n], observations[0, 2 * n :]
+        actor_state, qf_state, actor_loss, key, entropy = _update_actor_with_caps(
+            actor_state, qf_state, ent_coef_state, obs, next_obs, weights, key
+        )
+        ent_coef_state, ent_coef_loss = cls.update_temperature(target_entropy, ent_coef_state, entropy)  # type: ignore[attr-defined]
+        return actor_state, qf_state, ent_coef_state, actor_loss, ent_coef_loss, key
+
+
+def sbx_caps_class(cls: type) -> type:
+    """SBX's SAC (``cls``) whose instances take ``caps``; a TypeError for any other SBX class,
+    whose compiled updates differ."""
+    import sbx
+
+    if cls is not sbx.SAC:
+        raise TypeError(f"CAPS exists for SBX's SAC only, not {cls.__name__}")
+    if cls not in _CLASSES:
+        _CLASSES[cls] = type(cls.__name__, (_SbxCaps, cls), {"__module__": __name__})
+    return _CLASSES[cls]
