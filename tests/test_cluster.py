@@ -158,7 +158,7 @@ def test_a_sweep_takes_the_library_and_refuses_what_it_cannot_train_before_ray_s
     from agents.sweep import RunSpec, _matches
 
     log = tmp_path / "runs"
-    assert sweep.main(["--algo", "sac", "--lib", "sbx", "--seeds", "0", "--log-dir", str(log)]) == 2
+    assert sweep.main(["--algo", "ppo", "--lib", "sbx", "--seeds", "0", "--log-dir", str(log)]) == 2  # PPO's CAPS
     assert "--lib sbx: caps = " in capsys.readouterr().err and not log.exists()
     assert sweep.main(["--algo", "a2c,ppo", "--lib", "sbx", "--seeds", "0", "--log-dir", str(log)]) == 2
     assert "SBX has no A2C" in capsys.readouterr().err
