@@ -2,7 +2,8 @@
 
 Critic warm-up is an option of SAC, TQC, TD3 and DDPG runs, CAPS of those and of PPO and A2C
 (``--hyperparams``); both live in a subclass of the SB3 algorithm
-(:func:`actor_options_class`) whose saved models load with the algorithm itself.
+(:func:`actor_options_class`) whose saved models load with the algorithm itself. SBX's SAC
+takes CAPS too, in JAX (``agents/actor_sbx.py``).
 
 **Critic warm-up** (``critic_warmup = N``). A residual agent starts as its base controller
 (``agents/residual.py``). From its first gradient step, though, its actor follows a critic
