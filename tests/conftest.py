@@ -1,13 +1,13 @@
 import pytest
 
+from fault_aircraft_env.params import default_params
+from fault_aircraft_env.trim import trim_normal
+
 
 def pytest_collection_modifyitems(items):
     """SBX's tests last: they start JAX's threads in this process, and a later test's fork
     beside them could deadlock (os.fork warns so). The sort is stable: each part keeps its order."""
     items.sort(key=lambda item: item.path.name == "test_sbx.py")
-
-from fault_aircraft_env.params import default_params
-from fault_aircraft_env.trim import trim_normal
 
 
 @pytest.fixture(scope="session")
