@@ -1,9 +1,6 @@
 """benchmarks/bench_train.py: its variants build what they say, and bad input is refused."""
 
-import json
 import runpy
-import subprocess
-import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -23,20 +20,6 @@ def test_each_sb3_variant_times_the_optimizer_and_caps_it_names(lib, fused, caps
     # train.py's fused Adam for SB3 models, SB3's own for sb3-adam (agents/training.py::with_fused_adam)
     got = _bench_train().measure(lib, "sac", 1, 16, None, {"n_envs": 1}, warm_steps=32)
     assert got["fused_adam"] is fused and got["caps"] is caps and got["env_sps"] > 0 and got["grad_sps"] > 0
-
-
-def test_the_sbx_caps_variant_times_sbx_with_caps_and_no_fused_adam():
-    """In a process of its own, as the benchmark runs each: JAX's threads in this one would
-    make the later tests' forks unsafe."""
-    pytest.importorskip("sbx")
-    code = (
-        "import json, runpy; m = runpy.run_path('benchmarks/bench_train.py'); "
-        "print(json.dumps(m['measure']('sbx-caps', 'sac', 1, 16, None, {'n_envs': 1}, warm_steps=32)))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr[-2000:]
-    got = json.loads(out.stdout.splitlines()[-1])
-    assert got["caps"] is True and got["fused_adam"] is False and got["grad_sps"] > 0
 
 
 def test_caps_for_sbx_is_refused_for_other_than_sac(capsys):

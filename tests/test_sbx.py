@@ -161,3 +161,14 @@ def test_caps_makes_sbx_sacs_actor_smoother_in_time_and_in_state(tmp_path):
     assert in_state(smooth) < 0.5 * in_state(plain) and in_time(smooth) < 0.5 * in_time(plain)
     cfg = json.loads((smooth / "config.json").read_text())
     assert cfg["lib"] == "sbx" and cfg["hyperparams"]["caps"] == {"temporal": 1000, "spatial": 1000}
+
+
+def test_the_benchmarks_sbx_caps_variant_times_sbx_with_caps_and_no_fused_adam():
+    # here, not in test_benchmarks.py: SBX's tests run last (conftest.py), so JAX may start in-process
+    pytest.importorskip("sbx")
+    import runpy
+    from pathlib import Path
+
+    bench = runpy.run_path(str(Path(__file__).resolve().parents[1] / "benchmarks" / "bench_train.py"))
+    got = bench["measure"]("sbx-caps", "sac", 1, 16, None, {"n_envs": 1}, warm_steps=32)
+    assert got["caps"] is True and got["fused_adam"] is False and got["grad_sps"] > 0
