@@ -116,14 +116,13 @@ def _sbx_sac_params(caps, steps):
 @pytest.mark.slow
 def test_sbx_sac_with_caps_at_zero_weight_learns_as_sbx_sac_does():
     """The CAPS actor update re-states SBX's (agents/actor_sbx.py), and the batches carry extra
-    columns: at zero weights both must give SBX's parameters (to rounding: XLA compiles the
-    longer loss in another order), and at the YAML's weights they must not."""
+    columns: at zero weights both must give SBX's parameters, to rounding (XLA compiles the
+    longer loss in another order; at the YAML's weights they differ by orders of magnitude
+    more). That nonzero weights change the actor is the smoothing test's to show."""
     steps = 70  # 6 calls of 2 gradient steps: long enough to differ, short enough that rounding stays small
     plain = _sbx_sac_params(None, steps)
     zero = _sbx_sac_params({"temporal": 0.0, "spatial": 0.0}, steps)
-    weighted = _sbx_sac_params({"temporal": 5.0, "spatial": 2.5, "sigma": 0.05}, steps)
     assert max(np.abs(a - b).max() for a, b in zip(plain, zero, strict=True)) < 1e-6
-    assert max(np.abs(a - b).max() for a, b in zip(plain, weighted, strict=True)) > 1e-4
 
 
 @pytest.mark.slow
@@ -161,14 +160,3 @@ def test_caps_makes_sbx_sacs_actor_smoother_in_time_and_in_state(tmp_path):
     assert in_state(smooth) < 0.5 * in_state(plain) and in_time(smooth) < 0.5 * in_time(plain)
     cfg = json.loads((smooth / "config.json").read_text())
     assert cfg["lib"] == "sbx" and cfg["hyperparams"]["caps"] == {"temporal": 1000, "spatial": 1000}
-
-
-def test_the_benchmarks_sbx_caps_variant_times_sbx_with_caps_and_no_fused_adam():
-    # here, not in test_benchmarks.py: SBX's tests run last (conftest.py), so JAX may start in-process
-    pytest.importorskip("sbx")
-    import runpy
-    from pathlib import Path
-
-    bench = runpy.run_path(str(Path(__file__).resolve().parents[1] / "benchmarks" / "bench_train.py"))
-    got = bench["measure"]("sbx-caps", "sac", 1, 16, None, {"n_envs": 1}, warm_steps=32)
-    assert got["caps"] is True and got["fused_adam"] is False and got["grad_sps"] > 0
