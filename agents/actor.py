@@ -206,11 +206,16 @@ def actor_options_class(cls: type) -> type:
     with ``cls`` itself."""
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
-    if cls.__module__.startswith("sbx."):  # CAPS only, in JAX (agents/actor_sbx.py)
-        from .actor_sbx import sbx_caps_class
-
-        return sbx_caps_class(cls)
     if cls not in _CLASSES:
-        options = _PolicyOptions if issubclass(cls, OnPolicyAlgorithm) else _ActorOptions
+        if cls.__module__.startswith("sbx."):  # CAPS only, in JAX (agents/actor_sbx.py)
+            import sbx
+
+            from .actor_sbx import SbxSacCaps
+
+            if cls is not sbx.SAC:  # the other SBX algorithms' compiled updates differ
+                raise TypeError(f"CAPS exists for SBX's SAC only, not {cls.__name__}")
+            options: type = SbxSacCaps
+        else:
+            options = _PolicyOptions if issubclass(cls, OnPolicyAlgorithm) else _ActorOptions
         _CLASSES[cls] = type(cls.__name__, (options, cls), {"__module__": __name__})
     return _CLASSES[cls]

@@ -15,9 +15,8 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["caps_terms", "sbx_caps_class"]
+__all__ = ["SbxSacCaps", "caps_terms"]
 
-_CLASSES: dict[type, type] = {}
 _N_WEIGHTS = 3  # LT, LS, S: the columns after the next states
 
 
@@ -61,7 +60,10 @@ def _update_actor_with_caps(actor_state, qf_state, ent_coef_state, obs, next_obs
     return actor_state.apply_gradients(grads=grads), qf_state, sac_loss, key, entropy
 
 
-class _SbxCaps:
+class SbxSacCaps:
+    """The mix-in that gives SBX's SAC ``caps`` (``agents.actor.actor_options_class`` makes the
+    class)."""
+
     caps: dict[str, float] | None = None  # CAPS weights (agents/actor.py)
 
     def train(self, gradient_steps: int, batch_size: int) -> None:
@@ -101,15 +103,3 @@ class _SbxCaps:
         )
         ent_coef_state, ent_coef_loss = cls.update_temperature(target_entropy, ent_coef_state, entropy)  # type: ignore[attr-defined]
         return actor_state, qf_state, ent_coef_state, actor_loss, ent_coef_loss, key
-
-
-def sbx_caps_class(cls: type) -> type:
-    """SBX's SAC (``cls``) whose instances take ``caps``; a TypeError for any other SBX class,
-    whose compiled updates differ."""
-    import sbx
-
-    if cls is not sbx.SAC:
-        raise TypeError(f"CAPS exists for SBX's SAC only, not {cls.__name__}")
-    if cls not in _CLASSES:
-        _CLASSES[cls] = type(cls.__name__, (_SbxCaps, cls), {"__module__": __name__})
-    return _CLASSES[cls]

@@ -147,6 +147,7 @@ def main(argv: list[str] | None = None) -> None:
         for lib in libs:
             if lib not in (*LIBS, *VARIANTS):
                 raise TrainError(f"--lib {lib!r}: allowed {', '.join((*LIBS, *VARIANTS))}")
+        sbx_libs = [lib for lib in libs if VARIANTS.get(lib, lib) == "sbx"]
         for algo in algos:
             hp = load_hyperparams(algo, overrides)  # every key taken by every algorithm, checked before timing
             for lib in WITH_CAPS.keys() & set(libs):
@@ -154,9 +155,9 @@ def main(argv: list[str] | None = None) -> None:
                     raise TrainError(f"--lib sbx-caps --algo {algo}: CAPS exists for SBX's SAC only")
                 if not hp.get("caps"):
                     raise TrainError(f"--lib {lib}: {algo}.yml (with --hyperparams) sets no caps to time")
-            if {"sbx", "sbx-caps"} & set(libs) and algo not in SBX_ALGOS:
+            if sbx_libs and algo not in SBX_ALGOS:
                 raise TrainError(f"--algo {algo!r}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
-        if args.residual and {"sbx", "sbx-caps"} & set(libs):
+        if args.residual and sbx_libs:
             raise TrainError("--residual: residual agents exist for SB3 only; pass --lib sb3")
         if min(threads) < 1 or args.steps < 1 or args.repeats < 1:
             raise TrainError("--threads, --steps and --repeats must be positive integers")

@@ -101,9 +101,9 @@ def _sbx_sac_params(caps, steps):
     sbx = pytest.importorskip("sbx")
     import jax
 
-    from agents.actor_sbx import sbx_caps_class
+    from agents.actor import actor_options_class
 
-    cls = sbx.SAC if caps is None else sbx_caps_class(sbx.SAC)
+    cls = sbx.SAC if caps is None else actor_options_class(sbx.SAC)
     kwargs = {"learning_starts": 64, "gradient_steps": 2, "batch_size": 32, "policy_kwargs": {"net_arch": [16, 16]}}
     model = cls("MlpPolicy", FaultAircraftEnv(episode_s=10.0), seed=3, **kwargs)
     if caps is not None:
