@@ -45,7 +45,7 @@ from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, l
 from fault_aircraft_env.task import TaskConfig
 
 from .actor import CAPS_KEYS
-from .loading import ALGOS, LIBS, SBX_ALGOS, AgentPolicy, algo_class, load_model
+from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_class, load_model
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
 from .run_config import RunConfig
@@ -346,7 +346,7 @@ def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None) -> 
         return
     if algo not in SBX_ALGOS:
         raise TrainError(f"--lib sbx --algo {algo}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
-    sbx_has = {"caps"} if algo == "sac" else set()
+    sbx_has = {"caps"} if algo in SBX_CAPS_ALGOS else set()
     listed = [k for k in _ACTOR_OPTIONS if hp.get(k) and k not in sbx_has]
     sb3_only = [f"{k} = {hp[k]!r}" for k in listed]
     if residual:

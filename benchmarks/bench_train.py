@@ -113,7 +113,7 @@ def _span(xs: list[float]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from agents.loading import LIBS, SBX_ALGOS
+    from agents.loading import LIBS, SBX_ALGOS, SBX_CAPS_ALGOS
     from agents.training import TrainError, load_hyperparams, parse_overrides
     from baselines import RESIDUAL_BASES
 
@@ -151,7 +151,7 @@ def main(argv: list[str] | None = None) -> None:
         for algo in algos:
             hp = load_hyperparams(algo, overrides)  # every key taken by every algorithm, checked before timing
             for lib in WITH_CAPS.keys() & set(libs):
-                if lib == "sbx-caps" and algo != "sac":
+                if lib == "sbx-caps" and algo not in SBX_CAPS_ALGOS:
                     raise TrainError(f"--lib sbx-caps --algo {algo}: CAPS exists for SBX's SAC only")
                 if not hp.get("caps"):
                     raise TrainError(f"--lib {lib}: {algo}.yml (with --hyperparams) sets no caps to time")
