@@ -6,6 +6,7 @@ import csv
 import io
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +27,8 @@ class ValidationCallback(BaseCallback):
     ``eval/survival`` with ``eval/lqr_score`` beside them, so the learning curve shows where
     the agent stands against the classical reference. The best model is saved with ``save_best(folder)``;
     ``eval.csv`` holds the curve, with the wall time since training started (``wall_s``,
-    validation included) so that a time-to-agent can be read off it."""
+    validation included) so that a time-to-agent can be read off it, and ``columns()``'s
+    figures beside each row when given."""
 
     def __init__(
         self,
@@ -39,6 +41,7 @@ class ValidationCallback(BaseCallback):
         reference: str = "lqr",
         verbose: int = 0,
         suite: str = "validation",
+        columns: Callable[[], dict[str, Any]] | None = None,
     ):
         super().__init__(verbose)
         self.run_dir = Path(run_dir)
@@ -49,6 +52,7 @@ class ValidationCallback(BaseCallback):
         self.save_best = save_best
         self.env_kwargs = dict(env_kwargs)
         self.reference = reference
+        self.columns = columns
         self.rows: list[dict[str, Any]] = []
         self.best = -math.inf
         self._next = self.eval_freq
@@ -98,6 +102,7 @@ class ValidationCallback(BaseCallback):
                 f"{self.reference}_survival": self.reference_survival,
                 "wall_s": round(time.monotonic() - self._t0, 1),
             }
+            | (self.columns() if self.columns is not None else {})
         )
         if score > self.best:
             self.best = score

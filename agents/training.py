@@ -73,7 +73,9 @@ _REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty")
 # (the reward terms: agents/shaping.py; the actor's options: agents/actor.py)
 # the actor's options (agents/actor.py), with their "off" values
 _ACTOR_OPTIONS: dict[str, Any] = {"critic_warmup": 0, "caps": None, "correction_loss": 0.0}
-_KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPTIONS
+# which episodes are drawn (agents/replay.py)
+_SAMPLING_OPTIONS: dict[str, Any] = {"scenario_replay": 0.0}
+_KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPTIONS | _SAMPLING_OPTIONS
 # this project's own options (no SB3 algorithm takes them): in a YAML they live under
 # PROJECT_SECTION, apart from the env id's section, which rl-zoo3 passes to the algorithm whole
 _PROJECT_KEYS = {"residual_log_std", *_KEPT_ON_RESUME}
@@ -219,6 +221,10 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     **dict.fromkeys(_REWARD_TERMS, (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)")),
     "critic_warmup": (lambda v: _int(v) and v >= 0, "an integer >= 0 (gradient steps; 0: off)"),
     "correction_loss": (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)"),
+    "scenario_replay": (
+        lambda v: _num(v) and 0 <= v <= 1,
+        "a probability in [0, 1]: the share of episodes that replay a lost scenario (0: off)",
+    ),
     "caps": (
         lambda v: (
             v is None
@@ -286,9 +292,12 @@ def _schedule(value: Any) -> Any:
     return value
 
 
-def _make_env(n_envs: int, env_kwargs: dict[str, Any], seed: int, residual: str | None, scale: float):
+def _make_env(
+    n_envs: int, env_kwargs: dict[str, Any], seed: int, residual: str | None, scale: float, replay: float = 0.0
+):
     from stable_baselines3.common.vec_env import VecMonitor
 
+    from .replay import ScenarioReplayVecEnv
     from .residual import ResidualVecEnv
     from .vec_env import make_sb3_vec_env
 
@@ -296,6 +305,8 @@ def _make_env(n_envs: int, env_kwargs: dict[str, Any], seed: int, residual: str 
     venv.seed(seed)
     if residual:
         venv = ResidualVecEnv(venv, residual, scale)
+    if replay > 0.0:  # its own generator, from the run's seed: the env's draws stay as they were
+        venv = ScenarioReplayVecEnv(venv, replay, seed)
     return VecMonitor(venv)
 
 
@@ -516,6 +527,7 @@ class RunSetup:
     shaping: float
     rate_penalty: float
     residual_penalty: float
+    scenario_replay: float
     actor_options: dict[str, Any]
     resume_path: Path | None
     resume_cfg: RunConfig | None
@@ -628,6 +640,7 @@ def resolve_settings(
     shaping = float(hp.pop("potential_shaping", 0.0))
     rate_penalty = float(hp.pop("action_rate_penalty", 0.0))
     residual_penalty = float(hp.pop("residual_penalty", 0.0))
+    scenario_replay = float(hp.pop("scenario_replay", 0.0))
     actor_options = {key: hp.pop(key, off) for key, off in _ACTOR_OPTIONS.items()}  # checked on load
     for key, value in (("residual_penalty", residual_penalty), ("correction_loss", actor_options["correction_loss"])):
         if value and not residual:
@@ -705,6 +718,7 @@ def resolve_settings(
         shaping=shaping,
         rate_penalty=rate_penalty,
         residual_penalty=residual_penalty,
+        scenario_replay=scenario_replay,
         actor_options=actor_options,
         resume_path=resume_path,
         resume_cfg=resume_cfg,
@@ -723,7 +737,9 @@ def build_env(setup: RunSetup):
 
     cfg = setup.config
     set_random_seed(cfg.seed)
-    venv = _make_env(cfg.n_envs, cfg.env_kwargs, cfg.seed, cfg.residual, cfg.residual_scale or 0.1)
+    venv = _make_env(
+        cfg.n_envs, cfg.env_kwargs, cfg.seed, cfg.residual, cfg.residual_scale or 0.1, setup.scenario_replay
+    )
     if setup.shaping > 0.0:  # outside the VecMonitor: the logged returns stay the env's own
         from .shaping import PotentialShapingVecEnv
 
@@ -823,10 +839,13 @@ def make_callbacks(setup: RunSetup, model, vecnorm) -> list:
     """Validation (eval.csv, best/) and, with ``checkpoint_freq``, checkpoints: each saves a
     model folder of the run's form."""
     from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.vec_env import unwrap_vec_wrapper
 
     from .callbacks import ValidationCallback
+    from .replay import ScenarioReplayVecEnv
 
     cfg, run_dir = setup.config, setup.run_dir
+    replay = unwrap_vec_wrapper(model.get_env(), ScenarioReplayVecEnv)
     callbacks = [
         ValidationCallback(
             run_dir,
@@ -838,6 +857,8 @@ def make_callbacks(setup: RunSetup, model, vecnorm) -> list:
             # off a terminal (nohup, a cluster's log) there is no progress bar: a line per score instead
             verbose=setup.verbose if sys.stdout.isatty() else max(setup.verbose, 1),
             suite=cfg.validation_suite,
+            # what the replay did by then, beside each score (replay_episodes, ...)
+            columns=None if replay is None else lambda: {f"replay_{k}": v for k, v in replay.stats().items()},
         )
     ]
     if setup.checkpoint_freq:

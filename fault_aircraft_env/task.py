@@ -14,6 +14,7 @@ from here. This module knows nothing about Gymnasium, baselines or SB3.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import math
@@ -24,6 +25,7 @@ import numpy as np
 
 from .dynamics import derivatives
 from .failures import (
+    FailureError,
     compile_failures,
     failures_to_spec,
     parse_failures,
@@ -118,10 +120,14 @@ __all__ = [
     "TERMINATION_REASONS",
     "FaultTask",
     "TaskConfig",
+    "check_reset_options",
 ]
 
 
-_INITIAL_KEYS = {"altitude_m", "mach", "heading_deg"}
+# what options["initial"] may give, and the range of each
+_INITIAL_RANGES = (("altitude_m", 100.0, 12000.0), ("mach", 0.2, 0.8), ("heading_deg", -360.0, 720.0))
+_INITIAL_KEYS = {key for key, _, _ in _INITIAL_RANGES}
+_RANGE = {key: (lo, hi) for key, lo, hi in _INITIAL_RANGES}
 MAX_START_ALPHA_DEG = 10.0  # drawn starts keep this margin to the stall (as the suites' do)
 _START_DRAWS = 100
 _OPTION_KEYS = {"failure", "initial"}
@@ -234,23 +240,8 @@ class FaultTask:
         """Trimmed cruise for aircraft i with a drawn (or given) initial condition and failure.
         Every check that can fail runs before aircraft i is touched; :meth:`reset_many` also
         puts its generator back."""
-        if options is not None and not isinstance(options, Mapping):
-            raise ValueError(
-                f"reset options = {options!r} must be a dict with keys {sorted(_OPTION_KEYS)} (or None), "
-                f"got {type(options).__name__}"
-            )
-        options = dict(options or {})
-        extra = set(options) - _OPTION_KEYS
-        if extra:
-            raise ValueError(f"unknown reset option(s) {sorted(extra)}; allowed: {sorted(_OPTION_KEYS)}")
+        options, init = _checked_options(options)
         c = self.config
-        init = options.get("initial")
-        init = {} if init is None else init
-        if not isinstance(init, Mapping):
-            raise ValueError(f"options['initial'] must be a dict with keys {sorted(_INITIAL_KEYS)}, got {init!r}")
-        bad = set(init) - _INITIAL_KEYS
-        if bad:
-            raise ValueError(f"unknown key(s) {sorted(bad)} in options['initial']; allowed: {sorted(_INITIAL_KEYS)}")
         # draw every random number in a fixed order, whether or not an option overrides it; a
         # drawn start with no cruise trim near the stall is drawn again (as the suites' starts
         # are), so wide ranges such as the hard task's work; given starts are checked below
@@ -268,9 +259,7 @@ class FaultTask:
             if given and not perturbed:
                 break
             if given:  # a fixed start: the drawn aircraft must trim there
-                start_trim = self._given_trim(
-                    aircraft, _number(init, "altitude_m", h, 100.0, 12000.0), _number(init, "mach", mach, 0.2, 0.8)
-                )
+                start_trim = self._given_trim(aircraft, _number(init, "altitude_m", h), _number(init, "mach", mach))
             else:
                 start_trim = self._cruise_trim(aircraft, h, mach)
             if start_trim is not None:
@@ -284,9 +273,9 @@ class FaultTask:
         drawn = self._sampler.sample(rng)
         levels = c.turbulence_levels
         level = int(rng.integers(len(levels))) if levels is not None and len(levels) > 1 else 0
-        h = _number(init, "altitude_m", h, 100.0, 12000.0)
-        mach = _number(init, "mach", mach, 0.2, 0.8)
-        hdg = _number(init, "heading_deg", hdg, -360.0, 720.0)
+        h = _number(init, "altitude_m", h)
+        mach = _number(init, "mach", mach)
+        hdg = _number(init, "heading_deg", hdg)
         spec = options["failure"] if "failure" in options else drawn
         failures = parse_failures(spec)
         fault = compile_failures(failures, aircraft)
@@ -366,6 +355,16 @@ class FaultTask:
             self.OBS[i],
             np.empty(N_OBS),
         )
+
+    def scenario(self, i: int) -> dict[str, Any]:
+        """Reset options that pose aircraft i's episode again: its failure and its start. What
+        else the episode drew (the aircraft of ``model_uncertainty``, turbulence, sensor noise)
+        is drawn anew; in calm air on the nominal aircraft the episode is the same."""
+        cond = self.trims[i].condition
+        return {
+            "failure": copy.deepcopy(self.failure_specs[i]) or {"type": "none"},
+            "initial": {"altitude_m": cond.altitude_m, "mach": cond.mach, "heading_deg": math.degrees(cond.psi)},
+        }
 
     # -- step -----------------------------------------------------------------------------
     def step(self, actions: np.ndarray, active: np.ndarray | None = None) -> None:
@@ -549,9 +548,46 @@ def _object_array(items: Sequence[Any]) -> np.ndarray:
     return out
 
 
-def _number(d: Mapping[str, Any], key: str, default: float, lo: float, hi: float) -> float:
+def _checked_options(options: Any) -> tuple[dict[str, Any], Mapping[str, Any]]:
+    """Reset options as a dict, and their ``initial`` part, with every key known; the values
+    are checked where they are used."""
+    if options is not None and not isinstance(options, Mapping):
+        raise ValueError(
+            f"reset options = {options!r} must be a dict with keys {sorted(_OPTION_KEYS)} (or None), "
+            f"got {type(options).__name__}"
+        )
+    options = dict(options or {})
+    extra = set(options) - _OPTION_KEYS
+    if extra:
+        raise ValueError(f"unknown reset option(s) {sorted(extra)}; allowed: {sorted(_OPTION_KEYS)}")
+    init = options.get("initial")
+    init = {} if init is None else init
+    if not isinstance(init, Mapping):
+        raise ValueError(f"options['initial'] must be a dict with keys {sorted(_INITIAL_KEYS)}, got {init!r}")
+    bad = set(init) - _INITIAL_KEYS
+    if bad:
+        raise ValueError(f"unknown key(s) {sorted(bad)} in options['initial']; allowed: {sorted(_INITIAL_KEYS)}")
+    return options, init
+
+
+def check_reset_options(options: Any) -> None:
+    """Raise ValueError, naming the bad value, for reset options a reset would refuse for
+    their form: unknown keys, a failure spec that does not parse, an initial value out of its
+    range (whether the start trims is known only at the reset)."""
+    options, init = _checked_options(options)
+    for key in _INITIAL_KEYS:
+        _number(init, key, 0.0)
+    if "failure" in options:
+        try:
+            parse_failures(options["failure"])
+        except FailureError as exc:
+            raise ValueError(f"options['failure']: {exc}") from None
+
+
+def _number(d: Mapping[str, Any], key: str, default: float) -> float:
     if key not in d:
         return default
+    lo, hi = _RANGE[key]
     v = d[key]
     if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not lo <= v <= hi:
         raise ValueError(f"options['initial'][{key!r}] = {v!r} must be a number in [{lo}, {hi}]")

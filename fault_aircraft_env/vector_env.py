@@ -18,6 +18,7 @@ Autoreset follows Gymnasium 1.x's three modes (``autoreset_mode=``):
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from typing import Any
 
@@ -29,7 +30,7 @@ from gymnasium.vector.utils import batch_space
 
 from .checks import check_count, check_seeds
 from .env import check_action, check_info_mode, truthful_spec
-from .task import N_OBS, OBS_CLIP, FaultTask, TaskConfig
+from .task import N_OBS, OBS_CLIP, FaultTask, TaskConfig, check_reset_options
 
 __all__ = ["FaultAircraftVectorEnv"]
 
@@ -38,7 +39,10 @@ class FaultAircraftVectorEnv(VectorEnv):
     """N copies of ``FaultAircraftEnv`` in one batch (see its docstring for the task).
 
     ``reset(options=...)`` takes the single env's options, applied to every sub-env, or
-    ``{"envs": [options_0, ..., options_{N-1}]}`` for one scenario per sub-env.
+    ``{"envs": [options_0, ..., options_{N-1}]}`` for one scenario per sub-env. Gymnasium's
+    autoreset passes no options; :meth:`queue_options` gives one sub-env's next reset its
+    options (scenario replay in training: ``agents/replay.py``), and :meth:`scenario` the
+    options that pose a sub-env's episode again.
 
     Parameters
     ----------
@@ -95,6 +99,7 @@ class FaultAircraftVectorEnv(VectorEnv):
         self.render_mode = None
         self._rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(num_envs)]
         self._done = np.zeros(num_envs, dtype=bool)  # finished, awaiting (NEXT_STEP) or needing a reset
+        self._queued: list[dict[str, Any] | None] = [None] * num_envs  # options of each one's next reset
 
     @property
     def spec(self):
@@ -111,7 +116,10 @@ class FaultAircraftVectorEnv(VectorEnv):
             raise ValueError(f"reset options = {options!r} must be a dict (or None), got {type(options).__name__}")
         options = dict(options) if options else None
         mask = self._reset_mask(options)
-        per_env = self._per_env_options(options)
+        per_env = [
+            given if given is not None else queued
+            for given, queued in zip(self._per_env_options(options), self._queued, strict=True)
+        ]
         old_rngs = list(self._rngs)
         rngs = [old_rngs[i] if s is None or not mask[i] else seeding.np_random(s)[0] for i, s in enumerate(seeds)]
         # all sub-envs or none: a failed reset leaves every sub-env (and generator) as it was
@@ -119,7 +127,34 @@ class FaultAircraftVectorEnv(VectorEnv):
         self.task.reset_many([(int(i), rngs[i], per_env[i]) for i in which], restore_rngs=old_rngs)
         self._rngs = rngs
         self._done[which] = False
+        for i in which:
+            self._queued[i] = None
         return self.task.OBS.copy(), self._infos()
+
+    def queue_options(self, i: int, options: dict[str, Any] | None) -> None:
+        """Reset sub-env ``i`` with ``options`` (the single env's reset options) the next time
+        it is reset without options of its own, an autoreset included; None takes them back.
+        Checked here, so that a bad one is refused now and not inside a later ``step``."""
+        i = self._index(i)
+        if options is not None:
+            check_reset_options(options)
+            options = copy.deepcopy(options)
+        self._queued[i] = options
+
+    def scenario(self, i: int) -> dict[str, Any]:
+        """The reset options that pose sub-env ``i``'s current episode again
+        (``FaultTask.scenario``)."""
+        return self.task.scenario(self._index(i))
+
+    def _index(self, i: Any) -> int:
+        if isinstance(i, bool) or not isinstance(i, int | np.integer) or not 0 <= i < self.num_envs:
+            raise ValueError(f"sub-env index {i!r}: allowed is an integer in [0, {self.num_envs - 1}]")
+        return int(i)
+
+    def _autoreset(self, which: np.ndarray) -> None:
+        self.task.reset_many([(i, self._rngs[i], self._queued[i]) for i in which])
+        for i in which:
+            self._queued[i] = None
 
     def _reset_mask(self, options: dict[str, Any] | None) -> np.ndarray:
         n = self.num_envs
@@ -159,7 +194,7 @@ class FaultAircraftVectorEnv(VectorEnv):
             rewards[waiting] = 0.0
             if mode == AutoresetMode.NEXT_STEP:
                 restart = np.flatnonzero(waiting)
-                task.reset_many([(i, self._rngs[i], None) for i in restart])
+                self._autoreset(restart)
                 obs[restart] = task.OBS[restart]
                 terminated[restart] = truncated[restart] = False
         self._done = terminated | truncated
@@ -173,7 +208,7 @@ class FaultAircraftVectorEnv(VectorEnv):
                     final_obs[i] = obs[i].copy()
                     one = task.info_one(i) if self.info_mode == "full" else task.info_flat_one(i)
                     final_info = self._add_info(final_info, one, i)
-                task.reset_many([(i, self._rngs[i], None) for i in done])
+                self._autoreset(done)
                 obs[done] = task.OBS[done]
                 mask = np.zeros(self.num_envs, dtype=bool)
                 mask[done] = True
