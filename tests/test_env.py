@@ -650,3 +650,54 @@ def test_task_ids_are_the_env_with_the_tasks_conditions(task):
     assert gym.make(TASK_IDS[task], episode_s=30.0).spec.max_episode_steps == 600
     vec = gym.make_vec(TASK_IDS[task], num_envs=2)
     assert vec.task.config == direct.config
+
+
+def _episode_end(venv, action):
+    """Step until sub-env 0's episode ends (SAME_STEP: it is reset in that step)."""
+    for _ in range(10_000):
+        *_, terminated, truncated, _ = venv.step(action)
+        if terminated[0] or truncated[0]:
+            return
+    raise AssertionError("sub-env 0 never finished")
+
+
+def test_a_queued_scenario_poses_an_episode_again_and_leaves_the_draws_as_they_were():
+    """``scenario(i)`` queued for another sub-env's autoreset flies i's episode (calm air,
+    nominal aircraft; to rounding: the heading passes through degrees); it is used once, and
+    the draws after it are the ones an env without the queue makes (the reset draws its
+    numbers either way)."""
+    kw = {"episode_s": 2.0, "autoreset_mode": "SameStep"}
+    queued, plain = FaultAircraftVectorEnv(2, **kw), FaultAircraftVectorEnv(2, **kw)
+    queued.reset(seed=[1, 2])
+    plain.reset(seed=[1, 2])
+    start_1, scenario_1 = queued.task.X[1].copy(), queued.scenario(1)
+    queued.queue_options(0, scenario_1)
+    hold = np.zeros((2, 6), np.float32)
+    for env in (queued, plain):
+        _episode_end(env, hold)
+    np.testing.assert_allclose(queued.task.X[0], start_1, rtol=1e-14, atol=0)
+    assert queued.task.failure_specs[0] == scenario_1["failure"] != plain.task.failure_specs[0]
+    for env in (queued, plain):
+        _episode_end(env, hold)
+    np.testing.assert_array_equal(queued.task.X[0], plain.task.X[0])
+    assert queued.task.failure_specs[0] == plain.task.failure_specs[0]
+
+
+@pytest.mark.parametrize(
+    ("index", "options", "message"),
+    [
+        (2, None, "sub-env index 2: allowed is an integer in [0, 1]"),
+        (0, {"failure": {"type": "rudder_jam", "angle_deg": "x"}}, "options['failure']: angle_deg = 'x'"),
+        (0, {"initial": {"mach": 0.9}}, "options['initial']['mach'] = 0.9 must be a number in [0.2, 0.8]"),
+        (0, {"start": {}}, "unknown reset option(s) ['start']"),
+    ],
+)
+def test_bad_queued_options_are_refused_when_given_and_the_queue_kept(index, options, message):
+    venv = FaultAircraftVectorEnv(2)
+    venv.reset(seed=[1, 2])
+    kept = {"failure": {"type": "elevator_jam", "angle_deg": 4.0, "onset_s": 1.0}}
+    venv.queue_options(0, kept)
+    with pytest.raises(ValueError, match=re.escape(message)):
+        venv.queue_options(index, options)
+    venv.reset(options={"reset_mask": np.array([True, False])})  # a reset without options of its own
+    assert venv.task.failure_specs[0][0]["angle_deg"] == 4.0

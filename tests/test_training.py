@@ -1070,3 +1070,17 @@ def test_the_run_config_reads_every_schema_and_refuses_what_it_cannot_mean(tmp_p
         with pytest.raises(PolicyError, match=message):
             RunConfig.from_json(doc | change, "x/config.json")
     assert not RunConfig("ppo").finished and RunConfig("ppo", timesteps_done=5, interrupted=False).finished
+
+
+def test_scenario_replay_runs_through_train_py_and_reports_beside_each_score(tmp_path, capsys):
+    """``scenario_replay`` reaches the training env: eval.csv counts its episodes, the config
+    keeps the share (a resume continues with it), and a share outside [0, 1] is refused."""
+    run = _train(tmp_path / "a", "sac", steps=400, extra=["scenario_replay=1.0", "learning_starts=1000"])
+    rows = list(csv.DictReader((run / "eval.csv").open()))
+    last = {k: int(v) for k, v in rows[-1].items() if k.startswith("replay_")}
+    # 10 s episodes (200 steps), an untrained SAC flying them: two at least in 400 steps
+    assert last["replay_episodes"] >= 2 and last["replay_replayed"] <= last["replay_episodes"] - 2
+    assert last["replay_held"] == last["replay_lost_added"] - last["replay_replays_survived"]
+    assert json.loads((run / "config.json").read_text())["hyperparams"]["scenario_replay"] == 1.0
+    assert train.main(_train_args("sac", 64, 1, tmp_path / "b", ["scenario_replay=2"])) == 2
+    assert "scenario_replay = 2 for SAC: allowed is a probability in [0, 1]" in capsys.readouterr().err
