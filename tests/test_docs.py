@@ -1,16 +1,10 @@
 """The documentation's generated pages are what their sources give (``python docs/generate.py``)."""
 
-import importlib.util
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
+from script_loader import load_script
 
 
 def _generate():
-    spec = importlib.util.spec_from_file_location("generate", ROOT / "docs" / "generate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("docs/generate.py")
 
 
 def test_generated_pages_are_current():

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+from script_loader import ROOT, load_script
 
 import evaluate
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
@@ -361,14 +362,7 @@ def test_batched_evaluation_equals_the_per_episode_path(suite_name, n, episode_s
 
 
 def _leaderboard():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "scripts" / "leaderboard.py"
-    spec = importlib.util.spec_from_file_location("leaderboard", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("scripts/leaderboard.py")
 
 
 @pytest.mark.slow
@@ -503,16 +497,11 @@ def test_leaderboard_readme_table_is_one_row_per_family(tmp_path, monkeypatch):
 
 def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path, monkeypatch):
     import csv
-    import importlib.util
-    from pathlib import Path
 
     import matplotlib.pyplot as plt
 
-    root = Path(__file__).resolve().parents[1]
-    spec = importlib.util.spec_from_file_location("learning_curve", root / "scripts" / "learning_curve.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    runs = [root / "agents/zoo/tqc/s0", root / "agents/zoo/ppo/s0"]  # their eval.csv only
+    module = load_script("scripts/learning_curve.py")
+    runs = [ROOT / "agents/zoo/tqc/s0", ROOT / "agents/zoo/ppo/s0"]  # their eval.csv only
     out = tmp_path / "curve.png"
     argv = [*map(str, runs), "--metric", "survival", "--scenarios", "1", "--out", str(out)]
     assert module.main(argv) == 0
@@ -532,7 +521,7 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
             assert np.linalg.norm(np.subtract(to_rgb(folder), to_rgb(reference))) > 0.3, (folder, reference)
     plt.close("all")
     # a resumed leg names no exploration setting of its own (the resumed model's is what it used)
-    leg = root / "agents/zoo/ppo_residual_lqr_soft_stab_hard/s0"
+    leg = ROOT / "agents/zoo/ppo_residual_lqr_soft_stab_hard/s0"
     assert module.main([str(leg), "--scenarios", "1", "--out", str(out)]) == 0
     (curve,) = [line for line in plt.gcf().axes[0].get_lines() if len(line.get_xdata()) > 2]
     assert curve.get_label() == "PPO residual on lqr_soft_stab, resumed (seed 0)"
@@ -616,13 +605,7 @@ def test_ctrl_c_stops_a_parallel_evaluation_at_once_without_tracebacks():
 
 
 def test_time_to_agent_is_where_full_survival_begins_and_holds(tmp_path):
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "scripts" / "time_to_agent.py"
-    spec = importlib.util.spec_from_file_location("time_to_agent", path)
-    tta = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tta)
+    tta = load_script("scripts/time_to_agent.py")
     rows = "timesteps,score,survival,wall_s\n0,0,0,1\n50,9,1.0,60\n100,8,0.9,120\n150,9,1.0,180\n200,9,1.0,240\n"
     (tmp_path / "eval.csv").write_text(rows)
     assert tta.time_to_agent(tmp_path) == (150, 180.0)  # the first 100 % did not hold
@@ -631,13 +614,7 @@ def test_time_to_agent_is_where_full_survival_begins_and_holds(tmp_path):
 
 
 def test_by_failure_pools_a_groups_runs_per_failure_type():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "scripts" / "by_failure.py"
-    spec = importlib.util.spec_from_file_location("by_failure", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("scripts/by_failure.py")
 
     def ep(kind, survived, score):
         return {"failure_type": kind, "survived": survived, "score": score}
