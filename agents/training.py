@@ -70,10 +70,9 @@ HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 # coefficients of the training-only reward terms (agents/shaping.py)
 _REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty")
 # the run's own training-only settings, which a resume keeps, with their "off" values
-# (the reward terms: agents/shaping.py; the actor's options: agents/actor.py)
-# the actor's options (agents/actor.py), with their "off" values
+# (the reward terms: agents/shaping.py; the actor's options: agents/actor.py; which
+# episodes are drawn: agents/replay.py)
 _ACTOR_OPTIONS: dict[str, Any] = {"critic_warmup": 0, "caps": None, "correction_loss": 0.0}
-# which episodes are drawn (agents/replay.py)
 _SAMPLING_OPTIONS: dict[str, Any] = {"scenario_replay": 0.0}
 _KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPTIONS | _SAMPLING_OPTIONS
 # this project's own options (no SB3 algorithm takes them): in a YAML they live under

@@ -360,7 +360,10 @@ class FaultTask:
         """Reset options that pose aircraft i's episode again: its failure and its start. What
         else the episode drew (the aircraft of ``model_uncertainty``, turbulence, sensor noise)
         is drawn anew; in calm air on the nominal aircraft the episode is the same."""
-        cond = self.trims[i].condition
+        trim = self.trims[i]
+        if trim is None:
+            raise ValueError(f"aircraft {i} has not been reset: it has no episode to pose again")
+        cond = trim.condition
         return {
             "failure": copy.deepcopy(self.failure_specs[i]) or {"type": "none"},
             "initial": {"altitude_m": cond.altitude_m, "mach": cond.mach, "heading_deg": math.degrees(cond.psi)},
