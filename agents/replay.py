@@ -1,7 +1,7 @@
 """Scenario replay: the training episodes an agent lost are posed again (``scenario_replay``).
 
-The failures an agent still loses late in training are rare draws (a few in a thousand on the
-default task), so uniform sampling shows it each one about once per million steps. After each
+The failures an agent still loses late in training are rare draws, so uniform sampling
+seldom poses one of them again. After each
 episode it lost that was recoverable (its post-failure trim exists, ``info["recoverable"]``),
 the episode's scenario (failure and start, ``FaultAircraftVectorEnv.scenario``) joins a
 buffer. When a sub-env begins an episode, its next one is chosen: with probability ``prob``
