@@ -147,9 +147,7 @@ class FaultAircraftVectorEnv(VectorEnv):
         return self.task.scenario(self._index(i))
 
     def _index(self, i: Any) -> int:
-        if isinstance(i, bool) or not isinstance(i, int | np.integer) or not 0 <= i < self.num_envs:
-            raise ValueError(f"sub-env index {i!r}: allowed is an integer in [0, {self.num_envs - 1}]")
-        return int(i)
+        return check_count("sub-env index", i, 0, self.num_envs - 1)
 
     def _autoreset(self, which: np.ndarray) -> None:
         self.task.reset_many([(i, self._rngs[i], self._queued[i]) for i in which])

@@ -686,7 +686,8 @@ def test_a_queued_scenario_poses_an_episode_again_and_leaves_the_draws_as_they_w
 @pytest.mark.parametrize(
     ("index", "options", "message"),
     [
-        (2, None, "sub-env index 2: allowed is an integer in [0, 1]"),
+        (2, None, "sub-env index = 2: allowed is an integer in [0, 1]"),
+        (True, None, "sub-env index = True: allowed is an integer in [0, 1], got bool"),
         (0, {"failure": {"type": "rudder_jam", "angle_deg": "x"}}, "options['failure']: angle_deg = 'x'"),
         (0, {"initial": {"mach": 0.9}}, "options['initial']['mach'] = 0.9 must be a number in [0.2, 0.8]"),
         (0, {"start": {}}, "unknown reset option(s) ['start']"),
