@@ -202,7 +202,7 @@ class _PolicyOptions:
 def actor_options_class(cls: type) -> type:
     """``cls`` whose instances take the options above (instance attributes, saved with the
     model): ``critic_warmup`` and ``caps`` for SAC, TQC, TD3 and DDPG, ``caps`` and
-    ``correction_loss`` for PPO and A2C; ``caps`` alone for SBX's SAC. Models it saves load
+    ``correction_loss`` for PPO and A2C; ``caps`` alone for SBX's SAC and TQC. Models it saves load
     with ``cls`` itself."""
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
@@ -210,11 +210,12 @@ def actor_options_class(cls: type) -> type:
         if cls.__module__.startswith("sbx."):  # CAPS only, in JAX (agents/actor_sbx.py)
             import sbx
 
-            from .actor_sbx import SbxSacCaps
+            from .actor_sbx import SbxSacCaps, SbxTqcCaps
 
-            if cls is not sbx.SAC:  # the other SBX algorithms' compiled updates differ
-                raise TypeError(f"CAPS exists for SBX's SAC only, not {cls.__name__}")
-            options: type = SbxSacCaps
+            sbx_options = {sbx.SAC: SbxSacCaps, sbx.TQC: SbxTqcCaps}
+            if cls not in sbx_options:  # the other SBX algorithms' compiled updates differ
+                raise TypeError(f"CAPS exists for SBX's SAC and TQC only, not {cls.__name__}")
+            options: type = sbx_options[cls]
         else:
             options = _PolicyOptions if issubclass(cls, OnPolicyAlgorithm) else _ActorOptions
         _CLASSES[cls] = type(cls.__name__, (options, cls), {"__module__": __name__})

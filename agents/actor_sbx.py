@@ -1,21 +1,23 @@
-"""CAPS for SBX's SAC: the terms of agents/actor.py, in JAX, inside SBX's compiled update.
+"""CAPS for SBX's SAC and TQC: the terms of agents/actor.py, in JAX, inside SBX's compiled update.
 
 SBX makes all of a training call's gradient steps in one compiled loop, which hands the
 actor's update a batch of states but not the states after them, and CAPS's temporal term needs
 both. So each replayed batch carries its next states and the CAPS weights as extra columns of
 its observations, ``[s | s' | LT, LS, S]``: the critic's update is given the first block only,
-and the actor's update splits the rest off and adds the CAPS terms to SAC's actor loss, so
-that one Adam step follows their sum, as in SB3. The weights travel as data rather than as
-constants of the compiled code, so a resumed run that changes them compiles nothing new.
+and the actor's update splits the rest off and adds the CAPS terms to the algorithm's actor loss, so
+that one Adam step follows their sum, as in SB3. The two actor losses are SBX's own, with its
+random keys drawn as it draws them, so that zero weights train as SBX does. The weights travel
+as data rather than as constants of the compiled code, so a resumed run that changes them
+compiles nothing new.
 
-Models it saves load with ``sbx.SAC`` itself (``caps`` is a plain attribute of the model).
+Models it saves load with ``sbx.SAC`` or ``sbx.TQC`` itself (``caps`` is a plain attribute of the model).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["SbxSacCaps", "caps_terms"]
+__all__ = ["SbxSacCaps", "SbxTqcCaps", "caps_terms"]
 
 _N_WEIGHTS = 3  # LT, LS, S: the columns after the next states
 
@@ -60,9 +62,39 @@ def _update_actor_with_caps(actor_state, qf_state, ent_coef_state, obs, next_obs
     return actor_state.apply_gradients(grads=grads), qf_state, sac_loss, key, entropy
 
 
-class SbxSacCaps:
-    """The mix-in that gives SBX's SAC ``caps`` (``agents.actor.actor_options_class`` makes the
-    class)."""
+def _update_tqc_actor_with_caps(actor_state, qf1_state, qf2_state, ent_coef_state, obs, next_obs, weights, key):
+    """SBX's TQC actor update (``sbx.TQC.update_actor``: the mean of both critics' quantiles)
+    with the CAPS terms in its loss, returning what that one does."""
+    import jax
+    import jax.numpy as jnp
+
+    key, dropout_key_1, dropout_key_2, noise_key = jax.random.split(key, 4)  # SBX's keys
+    noise = jax.random.normal(jax.random.fold_in(noise_key, 1), obs.shape, obs.dtype)
+
+    def loss(params):
+        dist = actor_state.apply_fn(params, obs)
+        actions = dist.sample(seed=noise_key)
+        log_prob = dist.log_prob(actions).reshape(-1, 1)
+        qf1_pi = qf1_state.apply_fn(qf1_state.params, obs, actions, rngs={"dropout": dropout_key_1})
+        qf2_pi = qf1_state.apply_fn(qf2_state.params, obs, actions, rngs={"dropout": dropout_key_2})
+        qf_pi = jnp.concatenate((qf1_pi[..., None], qf2_pi[..., None]), axis=1).mean(axis=2).mean(axis=1, keepdims=True)
+        ent_coef = ent_coef_state.apply_fn({"params": ent_coef_state.params})
+        tqc_loss = (ent_coef * log_prob - qf_pi).mean()
+        caps = caps_terms(lambda s: actor_state.apply_fn(params, s).mode(), obs, next_obs, noise, weights)
+        return tqc_loss + caps, (tqc_loss, -log_prob.mean())
+
+    (_, (tqc_loss, entropy)), grads = jax.value_and_grad(loss, has_aux=True)(actor_state.params)
+    return actor_state.apply_gradients(grads=grads), (qf1_state, qf2_state), tqc_loss, key, entropy
+
+
+def _split_caps_columns(observations):
+    """``[s | s' | LT, LS, S]`` -> ``s, s', (LT, LS, S)`` (the module docstring)."""
+    n = (observations.shape[1] - _N_WEIGHTS) // 2
+    return observations[:, :n], observations[:, n : 2 * n], observations[0, 2 * n :]
+
+
+class _SbxCaps:
+    """What SBX's SAC and TQC mix-ins share: the replay batches with the CAPS columns."""
 
     caps: dict[str, float] | None = None  # CAPS weights (agents/actor.py)
 
@@ -89,6 +121,11 @@ class SbxSacCaps:
 
         buffer.sample, buffer._caps_columns = sample_with_caps_columns, True
 
+
+class SbxSacCaps(_SbxCaps):
+    """The mix-in that gives SBX's SAC ``caps`` (``agents.actor.actor_options_class`` makes the
+    class)."""
+
     @classmethod
     def update_critic(cls, actor_state, qf_state, ent_coef_state, observations, actions, next_observations, *rest):
         own = observations[:, : next_observations.shape[1]]
@@ -96,10 +133,30 @@ class SbxSacCaps:
 
     @classmethod
     def update_actor_and_temperature(cls, actor_state, qf_state, ent_coef_state, observations, target_entropy, key):
-        n = (observations.shape[1] - _N_WEIGHTS) // 2
-        obs, next_obs, weights = observations[:, :n], observations[:, n : 2 * n], observations[0, 2 * n :]
+        obs, next_obs, weights = _split_caps_columns(observations)
         actor_state, qf_state, actor_loss, key, entropy = _update_actor_with_caps(
             actor_state, qf_state, ent_coef_state, obs, next_obs, weights, key
         )
         ent_coef_state, ent_coef_loss = cls.update_temperature(target_entropy, ent_coef_state, entropy)  # type: ignore[attr-defined]
         return actor_state, qf_state, ent_coef_state, actor_loss, ent_coef_loss, key
+
+
+class SbxTqcCaps(_SbxCaps):
+    """The mix-in that gives SBX's TQC ``caps``; its critics' update is TQC's own, given the
+    first block of the observations."""
+
+    @classmethod
+    def update_critic(cls, n_target_quantiles, actor_state, qf1_state, qf2_state, ent_coef_state, observations, *rest):
+        own = observations[:, : rest[1].shape[1]]  # rest: actions, next observations, ...
+        return super().update_critic(n_target_quantiles, actor_state, qf1_state, qf2_state, ent_coef_state, own, *rest)  # type: ignore[misc]
+
+    @classmethod
+    def update_actor_and_temperature(
+        cls, actor_state, qf1_state, qf2_state, ent_coef_state, observations, target_entropy, key
+    ):
+        obs, next_obs, weights = _split_caps_columns(observations)
+        actor_state, qf_states, actor_loss, key, entropy = _update_tqc_actor_with_caps(
+            actor_state, qf1_state, qf2_state, ent_coef_state, obs, next_obs, weights, key
+        )
+        ent_coef_state, ent_coef_loss = cls.update_temperature(target_entropy, ent_coef_state, entropy)  # type: ignore[attr-defined]
+        return actor_state, qf_states, ent_coef_state, actor_loss, ent_coef_loss, key

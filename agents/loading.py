@@ -46,7 +46,7 @@ ALGOS = ("sac", "ppo", "td3", "tqc", "a2c", "ddpg")
 # SBX (JAX; ``pip install ".[sbx]"``), the same authors' faster implementation of the same API
 LIBS = ("sb3", "sbx")
 SBX_ALGOS = ("sac", "ppo", "td3", "tqc", "ddpg")  # the algorithms both libraries have
-SBX_CAPS_ALGOS = ("sac",)  # those whose SBX update takes CAPS (agents/actor_sbx.py)
+SBX_CAPS_ALGOS = ("sac", "tqc")  # those whose SBX update takes CAPS (agents/actor_sbx.py)
 # settings that change what an observation or action means: training and evaluation must agree
 # the error integrals in the observation are integrals of error / reward scale, so the first
 # three scales are part of what the observation means

@@ -348,7 +348,7 @@ _RESUMED = ("env_kwargs", "residual", "residual_scale", "normalize", "task")
 def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None) -> None:
     """``lib`` can train ``algo`` with hyperparameters ``hp`` (the YAML and overrides) and
     ``residual``, or a TrainError: what lives in this project's torch code and has no SBX twin
-    (critic warm-up, residual agents, CAPS for other than SAC: agents/actor_sbx.py) is refused,
+    (critic warm-up, residual agents, CAPS for other than SAC and TQC: agents/actor_sbx.py) is refused,
     never dropped."""
     if lib not in LIBS:
         raise TrainError(f"--lib {lib!r}: allowed {', '.join(LIBS)}")
@@ -364,7 +364,7 @@ def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None) -> 
     if sb3_only:
         raise TrainError(
             f"--lib sbx: {', '.join(sb3_only)} {'exists' if len(sb3_only) == 1 else 'exist'} for SB3 models only "
-            f"(agents/actor.py, agents/residual.py{'; caps also for SBX SAC' if 'caps' in listed else ''}); "
+            f"(agents/actor.py, agents/residual.py{'; caps also for SBX SAC and TQC' if 'caps' in listed else ''}); "
             "use --lib sb3, or turn "
             f"{'it' if len(sb3_only) == 1 else 'them'} off (e.g. --hyperparams caps=null critic_warmup=0)"
         )

@@ -10,10 +10,10 @@ and gradient steps/s per library, algorithm and thread count, with the SBX / SB3
 each repeat's pair.
 
 Both libraries are timed without CAPS and critic warm-up (``caps=null``; ``agents/actor.py``,
-for SBX's SAC ``agents/actor_sbx.py``): the like-for-like cost of the algorithm itself.
+for SBX's SAC and TQC ``agents/actor_sbx.py``): the like-for-like cost of the algorithm itself.
 ``--lib sb3,sb3-caps`` times what CAPS costs instead: SB3 without it against SB3 with the
 YAML's (``python benchmarks/bench_train.py --algo ppo --lib sb3,sb3-caps``), ``--lib
-sbx,sbx-caps`` the same for SBX's SAC, ``--lib sb3-caps,sbx-caps`` the two libraries on SAC's
+sbx,sbx-caps`` the same for SBX's SAC or TQC, ``--lib sb3-caps,sbx-caps`` the two libraries on SAC's
 defaults as train.py runs them, and ``--lib
 sb3-adam,sb3`` what the fused Adam, which train.py gives SB3 models, gains over SB3's own
 (``agents/training.py::with_fused_adam``).
@@ -152,7 +152,8 @@ def main(argv: list[str] | None = None) -> None:
             hp = load_hyperparams(algo, overrides)  # every key taken by every algorithm, checked before timing
             for lib in WITH_CAPS.keys() & set(libs):
                 if lib == "sbx-caps" and algo not in SBX_CAPS_ALGOS:
-                    raise TrainError(f"--lib sbx-caps --algo {algo}: CAPS exists for SBX's SAC only")
+                    having = " and ".join(a.upper() for a in SBX_CAPS_ALGOS)
+                    raise TrainError(f"--lib sbx-caps --algo {algo}: CAPS exists for SBX's {having} only")
                 if not hp.get("caps"):
                     raise TrainError(f"--lib {lib}: {algo}.yml (with --hyperparams) sets no caps to time")
             if sbx_libs and algo not in SBX_ALGOS:

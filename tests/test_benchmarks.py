@@ -22,10 +22,10 @@ def test_each_sb3_variant_times_the_optimizer_and_caps_it_names(lib, fused, caps
     assert got["fused_adam"] is fused and got["caps"] is caps and got["env_sps"] > 0 and got["grad_sps"] > 0
 
 
-def test_caps_for_sbx_is_refused_for_other_than_sac(capsys):
+def test_caps_for_sbx_is_refused_for_other_than_sac_and_tqc(capsys):
     with pytest.raises(SystemExit):
-        _bench_train().main(["--algo", "tqc", "--lib", "sbx,sbx-caps"])
-    assert "--lib sbx-caps --algo tqc: CAPS exists for SBX's SAC only" in capsys.readouterr().err
+        _bench_train().main(["--algo", "td3", "--lib", "sbx,sbx-caps"])
+    assert "--lib sbx-caps --algo td3: CAPS exists for SBX's SAC and TQC only" in capsys.readouterr().err
 
 
 def test_an_unknown_library_is_refused_naming_the_allowed_ones(capsys):

@@ -13,10 +13,10 @@ from fault_aircraft_env.env import FaultAircraftEnv
 
 
 def test_sb3_only_options_are_refused_with_sbx_naming_them(tmp_path, capsys):
-    # TQC's SBX twin has no CAPS, so the run would silently chatter
-    assert train.main(_train_args("tqc", 64, 1, tmp_path, ["caps={temporal: 5}", "--lib", "sbx"])) == 2
+    # TD3's SBX twin has no CAPS, so the run would silently chatter
+    assert train.main(_train_args("td3", 64, 1, tmp_path, ["caps={temporal: 5}", "--lib", "sbx"])) == 2
     err = capsys.readouterr().err
-    assert "--lib sbx: caps = {'temporal': 5} exists for SB3 models only" in err and "also for SBX SAC" in err
+    assert "--lib sbx: caps = {'temporal': 5} exists for SB3 models only" in err and "also for SBX SAC and TQC" in err
     assert "caps=null" in err
     assert train.main(_train_args("sac", 64, 1, tmp_path, ["caps=null", "--lib", "sbx", "--residual", "lqr"])) == 2
     assert "--residual lqr exists for SB3 models only" in capsys.readouterr().err
@@ -97,32 +97,37 @@ def test_sbx_caps_gradient_is_finite_where_the_commands_coincide():
     assert np.array_equal(np.asarray(jax.grad(loss)(w)), np.zeros((4, 2)))
 
 
-def _sbx_sac_params(caps, steps):
+def _sbx_params(algo, caps, steps):
     sbx = pytest.importorskip("sbx")
     import jax
 
     from agents.actor import actor_options_class
 
-    cls = sbx.SAC if caps is None else actor_options_class(sbx.SAC)
+    base = {"sac": sbx.SAC, "tqc": sbx.TQC}[algo]
+    cls = base if caps is None else actor_options_class(base)
     kwargs = {"learning_starts": 64, "gradient_steps": 2, "batch_size": 32, "policy_kwargs": {"net_arch": [16, 16]}}
     model = cls("MlpPolicy", FaultAircraftEnv(episode_s=10.0), seed=3, **kwargs)
     if caps is not None:
         model.caps = caps
     model.learn(steps)
-    leaves = jax.tree.leaves((model.policy.actor_state.params, model.policy.qf_state.params))
-    return [np.asarray(leaf) for leaf in leaves]
+    p = model.policy
+    critics = (p.qf_state.params,) if algo == "sac" else (p.qf1_state.params, p.qf2_state.params)
+    return [np.asarray(leaf) for leaf in jax.tree.leaves((p.actor_state.params, *critics))]
 
 
 @pytest.mark.slow
-def test_sbx_sac_with_caps_at_zero_weight_learns_as_sbx_sac_does():
-    """The CAPS actor update re-states SBX's (agents/actor_sbx.py), and the batches carry extra
+@pytest.mark.parametrize("algo", ["sac", "tqc"])
+def test_sbx_caps_at_zero_weight_learns_as_sbx_does(algo):
+    """The CAPS actor updates re-state SBX's (agents/actor_sbx.py), and the batches carry extra
     columns: at zero weights both must give SBX's parameters, to rounding (XLA compiles the
-    longer loss in another order; at the YAML's weights they differ by orders of magnitude
-    more). That nonzero weights change the actor is the smoothing test's to show."""
+    longer loss in another order), and at the YAML's weights differ by far more (so that the
+    weights reach the update at all)."""
     steps = 70  # 6 calls of 2 gradient steps: long enough to differ, short enough that rounding stays small
-    plain = _sbx_sac_params(None, steps)
-    zero = _sbx_sac_params({"temporal": 0.0, "spatial": 0.0}, steps)
+    plain = _sbx_params(algo, None, steps)
+    zero = _sbx_params(algo, {"temporal": 0.0, "spatial": 0.0}, steps)
     assert max(np.abs(a - b).max() for a, b in zip(plain, zero, strict=True)) < 1e-6
+    caps = _sbx_params(algo, {"temporal": 5.0, "spatial": 2.5}, steps)
+    assert max(np.abs(a - b).max() for a, b in zip(plain, caps, strict=True)) > 1e-4
 
 
 @pytest.mark.slow

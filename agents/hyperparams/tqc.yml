@@ -1,6 +1,6 @@
-# TQC (sb3-contrib) on FaultAircraft-v0: SAC's settings (see sac.yml for why each), without
-# CAPS, with truncated quantile critics: two critics of 25 quantiles, 2 dropped per critic
-# (the TQC paper's default for most tasks).
+# TQC (sb3-contrib; SBX's with --lib sbx) on FaultAircraft-v0: SAC's settings, CAPS included (see
+# sac.yml for why each), with truncated quantile critics: two critics of 25 quantiles, 2 dropped
+# per critic (the TQC paper's default for most tasks).
 FaultAircraft-v0:
   n_envs: 8
   n_timesteps: 1200000
@@ -20,3 +20,6 @@ FaultAircraft-v0:
   top_quantiles_to_drop_per_net: 2
   policy_kwargs: {net_arch: [64, 64], log_std_init: -3, n_critics: 2}
   n_steps: 3
+# this project's own options, which only train.py reads (sac.yml says why they sit apart)
+train_py_only:
+  caps: {temporal: 5.0, spatial: 2.5, sigma: 0.05}
