@@ -66,6 +66,15 @@ def _zoo_groups() -> dict[str, str]:
     return {name: f"agents/zoo/{name}/s*/model.zip" for name in zoo.load_manifest()["configs"]}
 
 
+def _unlisted_zoo_configs() -> list[str]:
+    """The documented configurations (``agents.zoo.CONFIGS``) the zoo's manifest lacks: the
+    leaderboard's rows come from the manifest, so these would be silently missing."""
+    from agents import zoo
+
+    listed = zoo.load_manifest()["configs"] if zoo.MANIFEST.is_file() else {}
+    return [name for name in zoo.CONFIGS if name not in listed]
+
+
 def _run_config(model: str | Path) -> RunConfig | None:
     """The config of the run that saved ``model`` (``RUN/model.zip`` or ``RUN/best/model.zip``)."""
     p = Path(model)
@@ -379,6 +388,13 @@ def main(argv: list[str] | None = None) -> int:
         text = args.readme.read_text(encoding="utf-8")
         if text.count(START) != 1 or text.count(END) != 1:
             ap.error(f"--readme {args.readme}: needs one {START} and one {END} line")
+    unlisted = _unlisted_zoo_configs()
+    if unlisted:
+        names = " ".join(unlisted)
+        ap.error(
+            f"zoo configurations {', '.join(unlisted)} are documented (agents.zoo.CONFIGS) but not in the "
+            f"manifest, so their rows would be missing: run python -m agents.zoo --select {names} first"
+        )
     matrices: dict[str, dict] = {}
     board = build(groups, args.workers, args.bootstrap_reps, suites, args.episodes, matrices)
     md = table(board)

@@ -365,6 +365,21 @@ def _leaderboard():
     return load_script("scripts/leaderboard.py")
 
 
+def test_leaderboard_refuses_a_documented_configuration_the_manifest_lacks(tmp_path, monkeypatch, capsys):
+    """Its rows come from the manifest: a configuration added to agents.zoo.CONFIGS without
+    ``--select`` once went missing from a 24-minute leaderboard, silently."""
+    from agents import zoo
+
+    lb = _leaderboard()
+    monkeypatch.setitem(zoo.CONFIGS, "sac_new", "a configuration not yet selected")
+    with pytest.raises(SystemExit) as exc:
+        lb.main(["--out", str(tmp_path / "lb")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "zoo configurations sac_new are documented" in err and "python -m agents.zoo --select sac_new first" in err
+    assert not (tmp_path / "lb").exists()
+
+
 @pytest.mark.slow
 def test_leaderboard_script_end_to_end(tmp_path, monkeypatch):
     """The script scores every entry with evaluate.py's numbers, the same statistics for every
