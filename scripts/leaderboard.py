@@ -102,13 +102,23 @@ def _cost(model_paths: list[str]) -> dict[str, Any]:
     }
 
 
+def _as_typed(spec: str) -> str:
+    """A policy spec as a reader types it at the repository's root: a glob inside the
+    repository relative to it, so that the recorded command runs in any clone."""
+    name, sep, path = spec.partition("=")
+    if sep and os.path.isabs(path) and Path(path).is_relative_to(ROOT):
+        return f"{name}={Path(path).relative_to(ROOT)}"
+    return spec
+
+
 def _score_suite(suite: str, entries: dict[str, str], workers: str, episodes: int | None) -> dict:
     policies = ",".join(entries.values())
+    typed = ",".join(_as_typed(spec) for spec in entries.values())
     # baseline "": the statistics are this script's, below
-    argv = ["--suite", suite, "--policy", policies, "--workers", str(workers), "--baseline", ""]
+    argv = ["--suite", suite, "--policy", typed, "--workers", str(workers), "--baseline", ""]
     if episodes is not None:
         argv += ["--episodes", str(episodes)]
-    command = "python evaluate.py " + shlex.join(argv)  # the same flights from the command line
+    command = "python evaluate.py " + shlex.join(argv)  # the same flights, from the repository's root
     result = evaluate(suite, policies, workers=workers, baseline="", episodes=episodes, command=command)
     return result.to_json()
 

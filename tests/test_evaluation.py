@@ -365,6 +365,14 @@ def _leaderboard():
     return load_script("scripts/leaderboard.py")
 
 
+def test_leaderboard_records_its_commands_as_typed_at_the_repository_root(tmp_path):
+    """The commands in leaderboard.json once named the zoo by this machine's absolute path."""
+    lb = _leaderboard()
+    assert lb._as_typed(f"sac={lb.ROOT}/agents/zoo/sac/s*/model.zip") == "sac=agents/zoo/sac/s*/model.zip"
+    assert lb._as_typed(f"mine={tmp_path}/s*/model.zip") == f"mine={tmp_path}/s*/model.zip"  # outside: as given
+    assert lb._as_typed("lqr") == "lqr"
+
+
 def test_leaderboard_refuses_a_documented_configuration_the_manifest_lacks(tmp_path, monkeypatch, capsys):
     """Its rows come from the manifest: a configuration added to agents.zoo.CONFIGS without
     ``--select`` once went missing from a 24-minute leaderboard, silently."""
