@@ -389,20 +389,13 @@ def test_leaderboard_refuses_a_documented_configuration_the_manifest_lacks(tmp_p
 
 
 @pytest.mark.slow
-def test_leaderboard_script_end_to_end(tmp_path, monkeypatch):
+def test_leaderboard_script_end_to_end(tmp_path, monkeypatch, tiny_ppo_runs):
     """The script scores every entry with evaluate.py's numbers, the same statistics for every
     row, from any folder (it once worked only from the repository's root), and one episode a
     suite has no interval to draw (which once crashed it after the flying)."""
-    import train
-
     lb = _leaderboard()
     monkeypatch.setattr(lb, "_zoo_groups", dict)  # a tiny fixture group, not the zoo
-    runs = tmp_path / "runs"
-    for seed in ("0", "1"):
-        args = ["--algo", "ppo", "--total-timesteps", "128", "--n-envs", "2", "--log-dir", str(runs), "--seed", seed]
-        args += ["--eval-freq", str(10**9), "--eval-scenarios", "1", "--no-progress"]
-        args += ["--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=1", "policy_kwargs={net_arch: [8, 8]}"]
-        assert train.main(args) == 0
+    runs = tiny_ppo_runs[0].parent  # two seeds of a tiny PPO
     out = tmp_path / "lb"
     monkeypatch.chdir(tmp_path)
     group = f"tiny={runs}/*/model.zip"

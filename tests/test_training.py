@@ -61,7 +61,7 @@ def _train(tmp_path, algo, steps=256, n_envs=None, extra=()):
 def test_each_algorithm_trains_saves_reloads_and_evaluates(tmp_path, algo):
     run = _train(tmp_path, algo)
     cfg = json.loads((run / "config.json").read_text())
-    assert cfg["algo"] == algo and cfg["seed"] == 0 and cfg["timesteps_done"] >= 256
+    assert cfg["algo"] == algo and cfg["seed"] == 0 and cfg["timesteps_done"] >= 256 and cfg["residual"] is None
     assert cfg["command"].startswith("python train.py --algo " + algo)
     # the YAML's own env settings (rl-zoo's env_kwargs key) lie under the command line's
     yaml_env = load_hyperparams(algo).get("env_kwargs", {})
@@ -115,39 +115,16 @@ def test_fused_adam_is_the_default_only_where_nothing_else_is_asked_for():
 @pytest.mark.slow
 @pytest.mark.parametrize("base", ["lqr", "indi", "mpc"])
 def test_untrained_residual_agent_equals_its_base_controller(tmp_path, base):
-    run = _train(
-        tmp_path,
-        "sac",
-        steps=64,
-        extra=["learning_starts=1000"],
-    )  # no gradient step yet
-    cfg = json.loads((run / "config.json").read_text())
-    assert cfg["residual"] is None
-    res = tmp_path / "res"
-    res.mkdir()
     # learning_starts above the budget: no gradient step, so the agent is still its zero start
-    assert train.main(_train_args("sac", 64, 1, res, ["learning_starts=1000", "--residual", base])) == 0
-    (run,) = list(res.iterdir())
+    assert train.main(_train_args("sac", 64, 1, tmp_path, ["learning_starts=1000", "--residual", base])) == 0
+    (run,) = list(tmp_path.iterdir())
+    assert json.loads((run / "config.json").read_text())["residual"] == base
     out = tmp_path / "e.json"
-    # --workers 2 from a process that has loaded torch: forked workers would hang (spawn is used)
-    assert (
-        evaluate.main(
-            [
-                "--policy",
-                f"{base},{run / 'model.zip'}",
-                "--suite",
-                "default",
-                "--episodes",
-                "2",
-                "--workers",
-                "2",
-                "--json",
-                str(out),
-                "--no-progress",
-            ]
-        )
-        == 0
-    )
+    # --workers 2 (once: spawning workers costs more than the flights) from a process that has
+    # loaded torch: forked workers would hang (spawn is used)
+    workers = "2" if base == "lqr" else "1"
+    argv = ["--policy", f"{base},{run / 'model.zip'}", "--suite", "default", "--episodes", "2", "--workers", workers]
+    assert evaluate.main([*argv, "--json", str(out), "--no-progress"]) == 0
     pol = json.loads(out.read_text())["policies"]
     flown = [e["score"] for e in pol[base]["episodes"]]
     agent = [e["score"] for e in pol[str(run / "model.zip")]["episodes"]]
