@@ -4,13 +4,14 @@ SBX makes all of a training call's gradient steps in one compiled loop, which ha
 actor's update a batch of states but not the states after them, and CAPS's temporal term needs
 both. So each replayed batch carries its next states and the CAPS weights as extra columns of
 its observations, ``[s | s' | LT, LS, S]``: the critic's update is given the first block only,
-and the actor's update splits the rest off and adds the CAPS terms to the algorithm's actor loss, so
-that one Adam step follows their sum, as in SB3. The two actor losses are SBX's own, with its
-random keys drawn as it draws them, so that zero weights train as SBX does. The weights travel
-as data rather than as constants of the compiled code, so a resumed run that changes them
-compiles nothing new.
+and the actor's update splits the rest off and adds the CAPS terms to the algorithm's actor
+loss, so that one Adam step follows their sum, as in SB3. The two actor losses are SBX's own,
+with its random keys drawn as it draws them, so that zero weights train as SBX does. The
+weights travel as data rather than as constants of the compiled code, so a resumed run that
+changes them compiles nothing new.
 
-Models it saves load with ``sbx.SAC`` or ``sbx.TQC`` itself (``caps`` is a plain attribute of the model).
+Models it saves load with ``sbx.SAC`` or ``sbx.TQC`` itself (``caps`` is a plain attribute of
+the model).
 """
 
 from __future__ import annotations
