@@ -40,27 +40,42 @@ def caps_terms(mu_fn: Any, obs: Any, next_obs: Any, noise: Any, weights: Any):
     return lt * mean_norm(mu - mu_next) + ls * mean_norm(mu - mu_near)
 
 
-def _update_actor_with_caps(actor_state, qf_state, ent_coef_state, obs, next_obs, weights, key):
-    """SBX's SAC actor update (``sbx.SAC.update_actor``) with the CAPS terms in its loss; it
-    returns what that one does, the actor loss being SAC's own part."""
+def _actor_step_with_caps(actor_state, ent_coef_state, q_pi, obs, next_obs, weights, noise_key):
+    """One actor step on SBX's loss ``mean(alpha log pi - Q)``, ``Q = q_pi(obs, actions)`` being
+    the algorithm's, plus the CAPS terms; the new actor state, SBX's part of the loss and the
+    entropy estimate."""
     import jax
-    import jax.numpy as jnp
 
-    key, dropout_key, noise_key = jax.random.split(key, 3)  # SBX's keys, so that zero weights train as SBX does
     noise = jax.random.normal(jax.random.fold_in(noise_key, 1), obs.shape, obs.dtype)
 
     def loss(params):
         dist = actor_state.apply_fn(params, obs)
         actions = dist.sample(seed=noise_key)
         log_prob = dist.log_prob(actions).reshape(-1, 1)
-        qf_pi = qf_state.apply_fn(qf_state.params, obs, actions, rngs={"dropout": dropout_key})
         ent_coef = ent_coef_state.apply_fn({"params": ent_coef_state.params})
-        sac_loss = (ent_coef * log_prob - jnp.min(qf_pi, axis=0)).mean()
+        own = (ent_coef * log_prob - q_pi(obs, actions)).mean()
         caps = caps_terms(lambda s: actor_state.apply_fn(params, s).mode(), obs, next_obs, noise, weights)
-        return sac_loss + caps, (sac_loss, -log_prob.mean())
+        return own + caps, (own, -log_prob.mean())
 
-    (_, (sac_loss, entropy)), grads = jax.value_and_grad(loss, has_aux=True)(actor_state.params)
-    return actor_state.apply_gradients(grads=grads), qf_state, sac_loss, key, entropy
+    (_, (own, entropy)), grads = jax.value_and_grad(loss, has_aux=True)(actor_state.params)
+    return actor_state.apply_gradients(grads=grads), own, entropy
+
+
+def _update_actor_with_caps(actor_state, qf_state, ent_coef_state, obs, next_obs, weights, key):
+    """SBX's SAC actor update (``sbx.SAC.update_actor``: the smaller critic) with the CAPS terms
+    in its loss; it returns what that one does, the actor loss being SAC's own part."""
+    import jax
+    import jax.numpy as jnp
+
+    key, dropout_key, noise_key = jax.random.split(key, 3)  # SBX's keys, so that zero weights train as SBX does
+
+    def q_pi(o, a):
+        return jnp.min(qf_state.apply_fn(qf_state.params, o, a, rngs={"dropout": dropout_key}), axis=0)
+
+    actor_state, sac_loss, entropy = _actor_step_with_caps(
+        actor_state, ent_coef_state, q_pi, obs, next_obs, weights, noise_key
+    )
+    return actor_state, qf_state, sac_loss, key, entropy
 
 
 def _update_tqc_actor_with_caps(actor_state, qf1_state, qf2_state, ent_coef_state, obs, next_obs, weights, key):
@@ -70,22 +85,16 @@ def _update_tqc_actor_with_caps(actor_state, qf1_state, qf2_state, ent_coef_stat
     import jax.numpy as jnp
 
     key, dropout_key_1, dropout_key_2, noise_key = jax.random.split(key, 4)  # SBX's keys
-    noise = jax.random.normal(jax.random.fold_in(noise_key, 1), obs.shape, obs.dtype)
 
-    def loss(params):
-        dist = actor_state.apply_fn(params, obs)
-        actions = dist.sample(seed=noise_key)
-        log_prob = dist.log_prob(actions).reshape(-1, 1)
-        qf1_pi = qf1_state.apply_fn(qf1_state.params, obs, actions, rngs={"dropout": dropout_key_1})
-        qf2_pi = qf1_state.apply_fn(qf2_state.params, obs, actions, rngs={"dropout": dropout_key_2})
-        qf_pi = jnp.concatenate((qf1_pi[..., None], qf2_pi[..., None]), axis=1).mean(axis=2).mean(axis=1, keepdims=True)
-        ent_coef = ent_coef_state.apply_fn({"params": ent_coef_state.params})
-        tqc_loss = (ent_coef * log_prob - qf_pi).mean()
-        caps = caps_terms(lambda s: actor_state.apply_fn(params, s).mode(), obs, next_obs, noise, weights)
-        return tqc_loss + caps, (tqc_loss, -log_prob.mean())
+    def q_pi(o, a):
+        q1 = qf1_state.apply_fn(qf1_state.params, o, a, rngs={"dropout": dropout_key_1})
+        q2 = qf1_state.apply_fn(qf2_state.params, o, a, rngs={"dropout": dropout_key_2})
+        return jnp.concatenate((q1[..., None], q2[..., None]), axis=1).mean(axis=2).mean(axis=1, keepdims=True)
 
-    (_, (tqc_loss, entropy)), grads = jax.value_and_grad(loss, has_aux=True)(actor_state.params)
-    return actor_state.apply_gradients(grads=grads), (qf1_state, qf2_state), tqc_loss, key, entropy
+    actor_state, tqc_loss, entropy = _actor_step_with_caps(
+        actor_state, ent_coef_state, q_pi, obs, next_obs, weights, noise_key
+    )
+    return actor_state, (qf1_state, qf2_state), tqc_loss, key, entropy
 
 
 def _split_caps_columns(observations):
