@@ -156,9 +156,21 @@ class SbxTqcCaps(_SbxCaps):
     first block of the observations."""
 
     @classmethod
-    def update_critic(cls, n_target_quantiles, actor_state, qf1_state, qf2_state, ent_coef_state, observations, *rest):
-        own = observations[:, : rest[1].shape[1]]  # rest: actions, next observations, ...
-        return super().update_critic(n_target_quantiles, actor_state, qf1_state, qf2_state, ent_coef_state, own, *rest)  # type: ignore[misc]
+    def update_critic(
+        cls,
+        n_target_quantiles,
+        actor_state,
+        qf1_state,
+        qf2_state,
+        ent_coef_state,
+        observations,
+        actions,
+        next_observations,
+        *rest,
+    ):
+        own = observations[:, : next_observations.shape[1]]
+        states = (actor_state, qf1_state, qf2_state, ent_coef_state)
+        return super().update_critic(n_target_quantiles, *states, own, actions, next_observations, *rest)  # type: ignore[misc]
 
     @classmethod
     def update_actor_and_temperature(
