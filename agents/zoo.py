@@ -13,8 +13,9 @@ zoo lives in the repository, not in the wheel.
 
 ``python -m agents.zoo --select`` flies every seed through its task's validation suite
 (``validation``, ``validation_hard`` or ``validation_damage``: never an evaluation suite) and
-chooses the best by score; ``python -m agents.zoo`` alone rewrites the manifest from the
-folders, the stored selection and ``docs/generated/leaderboard.json``.
+chooses the one that survives the most, then scores the most; ``python -m agents.zoo`` alone
+rewrites the manifest from the folders, the stored selection and
+``docs/generated/leaderboard.json``.
 """
 
 from __future__ import annotations
@@ -156,7 +157,8 @@ def build_manifest(
                 "validation": chosen.get(s.name),
             }
         scored = {s: v for s, v in chosen.items() if s in entry_seeds}
-        default = max(scored, key=lambda s: (scored[s]["score"], scored[s]["survival"])) if scored else seeds[0].name
+        # as a run's own final selection chooses (agents/selection.py): what survives most, then scores most
+        default = max(scored, key=lambda s: (scored[s]["survival"], scored[s]["score"])) if scored else seeds[0].name
         versions = sorted({c.package_version for c in cfgs.values()}, key=str)
         out[name] = {
             "description": description,
@@ -208,9 +210,9 @@ def select(
         task = _run_config(seeds[0]).task
         suite = VALIDATION_SUITES[task]
         given = (results or {}).get(name)
+        want = load_suite(suite)
         if given is not None:
             doc = json.loads(Path(given).read_text())
-            want = load_suite(suite)
             n = len(want["scenarios"])
             if doc.get("suite") != suite or doc.get("suite_version") != want["version"]:
                 raise PolicyError(f"{given}: results of {doc.get('suite')!r}, not {suite} v{want['version']}")
@@ -225,6 +227,7 @@ def select(
             summary = summaries[s.name]
             out[name][s.name] = {
                 "suite": suite,
+                "suite_version": want["version"],
                 "score": round(float(summary["score"]), 3),
                 "survival": round(float(summary["survival_rate"]), 4),
             }

@@ -30,7 +30,7 @@ def test_manifest_hashes_every_file_and_chooses_the_best_validated_seed(tiny_zoo
     }
     m = zoo.build_manifest(tiny_zoo, {"tiny": "a fixture"}, selection, leaderboard=None)
     entry = m["configs"]["tiny"]
-    assert entry["default_seed"] == "s1" and entry["selected_on"] == "validation"  # by score
+    assert entry["default_seed"] == "s0" and entry["selected_on"] == "validation"  # by survival, then score
     assert entry["algo"] == "ppo" and entry["lib"] == "sb3" and entry["task"] == "default"
     assert set(entry["seeds"]["s0"]["files"]) >= {"model.zip", "config.json", "normalization.json"}
     assert entry["seeds"]["s0"]["files"]["model.zip"] == zoo._sha256(tiny_zoo / "tiny/s0/model.zip")
@@ -38,7 +38,7 @@ def test_manifest_hashes_every_file_and_chooses_the_best_validated_seed(tiny_zoo
     (tiny_zoo / "manifest.json").write_text(json.dumps(m))
     # without a new selection the stored one is kept
     again = zoo.build_manifest(tiny_zoo, {"tiny": "a fixture"}, None, leaderboard=None)
-    assert again["configs"]["tiny"]["default_seed"] == "s1"
+    assert again["configs"]["tiny"]["default_seed"] == "s0"
 
 
 def test_zoo_name_loads_the_chosen_seed_and_refuses_a_changed_file(tiny_zoo, monkeypatch):
@@ -93,8 +93,8 @@ def test_select_reads_earlier_validation_results_and_refuses_other_suites(tiny_z
     sel = zoo.select(tiny_zoo, ["tiny"], results={"tiny": given})
     assert sel == {
         "tiny": {
-            "s0": {"suite": "validation", "score": 12.5, "survival": 0.5},
-            "s1": {"suite": "validation", "score": 30.0, "survival": 0.75},
+            "s0": {"suite": "validation", "suite_version": suite["version"], "score": 12.5, "survival": 0.5},
+            "s1": {"suite": "validation", "suite_version": suite["version"], "score": 30.0, "survival": 0.75},
         }
     }
     given.write_text(json.dumps(doc | {"suite": "default"}))
