@@ -4,7 +4,10 @@
 Flies every seed of the group through both suites with ``evaluate.py`` (or reads the results
 JSON of earlier runs with ``--validation-json`` and ``--test-json``) and prints each seed's
 score on both, the share of seed pairs that the two suites order alike, Kendall's tau, and the
-rank on the test suite of the seed the validation suite chooses.
+rank on the test suite of the seed the validation suite chooses. ``--by survival`` ranks by
+survival instead, and also counts how many of the models that lose no validation scenario
+lose no test scenario either: whether the validation suite can see the rare losses the final
+selection of ``best/`` (agents/selection.py) is there to avoid.
 """
 
 from __future__ import annotations
@@ -22,11 +25,16 @@ sys.path.insert(0, str(ROOT))
 from agents.evaluation import evaluate  # noqa: E402
 
 
-def _scores(path: Path, first: int | None = None) -> dict[str, float]:
+def _scores(path: Path, first: int | None = None, by: str = "score") -> dict[str, float]:
+    """Each policy's mean score, or its survival rate (``by="survival"``), over the first
+    ``first`` episodes (all without it)."""
     doc = json.loads(path.read_text())
-    if first is None:
-        return {name: float(p["summary"]["score"]) for name, p in doc["policies"].items()}
-    return {name: sum(float(e["score"]) for e in p["episodes"][:first]) / first for name, p in doc["policies"].items()}
+    out = {}
+    for name, p in doc["policies"].items():
+        episodes = p["episodes"][:first]
+        values = [float(e["survived"]) if by == "survival" else float(e["score"]) for e in episodes]
+        out[name] = sum(values) / len(values)
+    return out
 
 
 def _fly(suite: str, group: str, workers: str, keep: Path) -> None:
@@ -49,7 +57,12 @@ def agreement(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="seed_ranking.py", description=__doc__.splitlines()[0])
-    ap.add_argument("--group", help="NAME=GLOB of the seeds' model files (evaluate.py's form)")
+    ap.add_argument(
+        "--group",
+        action="append",
+        help="NAME=GLOB of the seeds' model files (evaluate.py's form); given again, the groups are pooled",
+    )
+    ap.add_argument("--by", choices=("score", "survival"), default="score", help="what ranks the seeds")
     ap.add_argument("--validation", default="validation_hard", help="the suite that chooses (default: validation_hard)")
     ap.add_argument("--test", default="hard", help="the suite that judges (default: hard)")
     ap.add_argument("--validation-json", type=Path, help="evaluate.py results of the validation suite, not flown again")
@@ -73,14 +86,14 @@ def main(argv: list[str] | None = None) -> int:
         for which in ("validation", "test"):
             if getattr(args, f"{which}_json") is None:
                 path = Path(tmp) / f"{which}.json"
-                _fly(getattr(args, which), args.group, args.workers, path)
+                _fly(getattr(args, which), ",".join(args.group), args.workers, path)
                 setattr(args, f"{which}_json", path)
         return _report(args, sizes)
 
 
 def _report(args, sizes: list[int]) -> int:
-    val = _scores(args.validation_json)
-    test = _scores(args.test_json)
+    val = _scores(args.validation_json, by=args.by)
+    test = _scores(args.test_json, by=args.by)
     if set(val) != set(test):
         raise SystemExit(f"seed_ranking.py: the two results hold different policies: {sorted(set(val) ^ set(test))}")
     print(f"{'seed':40s} {args.validation:>16s} {args.test:>10s}")
@@ -92,12 +105,19 @@ def _report(args, sizes: list[int]) -> int:
         f"the seed {args.validation} chooses ({r['chosen']}) ranks {r['chosen_rank_on_test']} of {len(val)} "
         f"on {args.test}"
     )
-    for n in sizes:
-        r = agreement(_scores(args.validation_json, n), test)
-        print(
-            f"first {n} of {args.validation}: pairs ordered alike {r['alike']} of {r['pairs']}; tau {r['tau']:.2f}; "
-            f"its choice ranks {r['chosen_rank_on_test']} of {len(val)} on {args.test}"
-        )
+    for n in [*sizes, None]:
+        part = val if n is None else _scores(args.validation_json, n, args.by)
+        label = f"all of {args.validation}" if n is None else f"first {n} of {args.validation}"
+        if n is not None:
+            r = agreement(part, test)
+            print(
+                f"{label}: pairs ordered alike {r['alike']} of {r['pairs']}; tau {r['tau']:.2f}; "
+                f"its choice ranks {r['chosen_rank_on_test']} of {len(val)} on {args.test}"
+            )
+        if args.by == "survival":
+            clean = [name for name, v in part.items() if v == 1.0]
+            held = sum(test[name] == 1.0 for name in clean)
+            print(f"{label}: {len(clean)} of {len(val)} lose none; of them {held} lose none of {args.test}")
     return 0
 
 

@@ -720,3 +720,27 @@ def test_the_group_table_names_its_baseline_or_says_there_is_none():
     assert "over )" not in table and "no --baseline" in table and "0.25" not in table
     header = table.splitlines()[0]
     assert header.startswith("configuration") and "IQM [95 % CI]" in header and header.endswith("no --baseline")
+
+
+def test_seed_ranking_by_survival_counts_the_models_validation_finds_clean(tmp_path, capsys):
+    ranking = load_script("scripts/seed_ranking.py")
+
+    def doc(survived):  # policy -> survived flags, one per scenario
+        return {
+            "policies": {
+                name: {"episodes": [{"survived": s, "score": 50.0 * s} for s in flags]}
+                for name, flags in survived.items()
+            }
+        }
+
+    # a and b lose nothing of the validation suite's four; c loses its fourth, which the first
+    # two scenarios do not see. On the test suite a is clean, b loses one, c loses one
+    val = {"a": [1, 1, 1, 1], "b": [1, 1, 1, 1], "c": [1, 1, 1, 0]}
+    test = {"a": [1, 1, 1], "b": [1, 0, 1], "c": [0, 1, 1]}
+    (tmp_path / "v.json").write_text(json.dumps(doc(val)))
+    (tmp_path / "t.json").write_text(json.dumps(doc(test)))
+    argv = ["--validation-json", str(tmp_path / "v.json"), "--test-json", str(tmp_path / "t.json")]
+    assert ranking.main([*argv, "--by", "survival", "--first", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "first 2 of validation_hard: 3 of 3 lose none; of them 1 lose none of hard" in out
+    assert "all of validation_hard: 2 of 3 lose none; of them 1 lose none of hard" in out
