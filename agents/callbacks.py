@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -28,7 +29,9 @@ class ValidationCallback(BaseCallback):
     the agent stands against the classical reference. The best model is saved with ``save_best(folder)``;
     ``eval.csv`` holds the curve, with the wall time since training started (``wall_s``,
     validation included) so that a time-to-agent can be read off it, and ``columns()``'s
-    figures beside each row when given."""
+    figures beside each row when given. With ``keep_last`` each scored model is also saved
+    as ``candidates/step_N/``, the latest ``keep_last`` of them kept, for the final selection
+    (:mod:`agents.selection`)."""
 
     def __init__(
         self,
@@ -42,6 +45,7 @@ class ValidationCallback(BaseCallback):
         verbose: int = 0,
         suite: str = "validation",
         columns: Callable[[], dict[str, Any]] | None = None,
+        keep_last: int = 0,
     ):
         super().__init__(verbose)
         self.run_dir = Path(run_dir)
@@ -53,6 +57,7 @@ class ValidationCallback(BaseCallback):
         self.env_kwargs = dict(env_kwargs)
         self.reference = reference
         self.columns = columns
+        self.keep_last = int(keep_last)
         self.rows: list[dict[str, Any]] = []
         self.best = -math.inf
         self._next = self.eval_freq
@@ -87,6 +92,15 @@ class ValidationCallback(BaseCallback):
         if not self.rows or self.rows[-1]["timesteps"] != self.num_timesteps:
             self.evaluate()
 
+    def _keep_candidate(self) -> None:
+        from .selection import CANDIDATES
+
+        folder = self.run_dir / CANDIDATES
+        self.save_best(folder / f"step_{self.num_timesteps}")
+        kept = sorted(folder.glob("step_*"), key=lambda p: int(p.name.removeprefix("step_")))
+        for old in kept[: -self.keep_last]:
+            shutil.rmtree(old)
+
     def evaluate(self) -> None:
         agent = self.make_agent()
         score, survival = self._score("agent", lambda _spec, env: agent.for_env(env))
@@ -107,6 +121,8 @@ class ValidationCallback(BaseCallback):
         if score > self.best:
             self.best = score
             self.save_best(self.run_dir / "best")
+        if self.keep_last:
+            self._keep_candidate()
         buf = io.StringIO()
         w = csv.DictWriter(buf, fieldnames=list(self.rows[0]))
         w.writeheader()

@@ -11,6 +11,10 @@ Schema versions:
 - 0 (packages 0.1-0.4, no ``schema`` key): ``eval_freq`` and ``eval_scenarios`` were not
   recorded; they are read from the stored command line (or its defaults).
 - 1: ``schema``, ``eval_freq`` and ``eval_scenarios`` recorded.
+- 2: ``select_last`` recorded (``train.py --select-last``: how many of the last validated
+  models competed for ``best/`` on the whole validation suite; 0, as before, for none), and
+  in a ``best/`` so chosen ``selection``: the suite, its version, the candidates and the
+  run's own steps, with the run's wall times beside it (the cost of the model is the run's).
 """
 
 from __future__ import annotations
@@ -30,12 +34,20 @@ from fault_aircraft_env.checks import is_real
 __all__ = ["FILE_NAME", "SCHEMA", "RunConfig"]
 
 FILE_NAME = "config.json"
-SCHEMA = 1
+SCHEMA = 2
 
 # train.py's defaults for what schema 0 did not record
 _EVAL_DEFAULTS = {"eval_freq": 50_000, "eval_scenarios": 10}
 # keys written only when they hold something: the SBX versions, and the outcome before the saves fill it
-_OMITTED_IF_NONE = ("sbx_version", "jax_version", "timesteps_done", "interrupted", "train_wall_s", "train_wall_total_s")
+_OMITTED_IF_NONE = (
+    "sbx_version",
+    "jax_version",
+    "timesteps_done",
+    "interrupted",
+    "train_wall_s",
+    "train_wall_total_s",
+    "selection",
+)
 
 
 @dataclass(frozen=True)
@@ -58,6 +70,7 @@ class RunConfig:
     validation_suite: str | None = None
     eval_freq: int = _EVAL_DEFAULTS["eval_freq"]
     eval_scenarios: int = _EVAL_DEFAULTS["eval_scenarios"]
+    select_last: int = 0
     command: str = ""
     package_version: str | None = None
     commit: str | None = None
@@ -75,6 +88,8 @@ class RunConfig:
     interrupted: bool | None = None
     train_wall_s: float | None = None
     train_wall_total_s: float | None = None
+    # best/ after the final selection (agents/selection.py): how it was chosen, and from how long a run
+    selection: dict[str, Any] | None = None
     schema: int = SCHEMA
 
     @property
@@ -126,7 +141,16 @@ class RunConfig:
         for key in ("env_kwargs", "hyperparams"):
             if not isinstance(doc.get(key, {}), dict):
                 raise PolicyError(f"run config {where!r}: {key} = {doc[key]!r} must be a JSON object")
-        for key, low in (("n_envs", 1), ("total_timesteps", 1), ("eval_freq", 1), ("eval_scenarios", 1), ("seed", 0)):
+        if not isinstance(doc.get("selection") or {}, dict):
+            raise PolicyError(f"run config {where!r}: selection = {doc['selection']!r} must be a JSON object or null")
+        for key, low in (
+            ("n_envs", 1),
+            ("total_timesteps", 1),
+            ("eval_freq", 1),
+            ("eval_scenarios", 1),
+            ("select_last", 0),
+            ("seed", 0),
+        ):
             v = doc.get(key, low)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise PolicyError(f"run config {where!r}: {key} = {v!r} must be an integer >= {low}")

@@ -33,6 +33,7 @@ from baselines import PolicyError
 from fault_aircraft_env.runners import ray_each, ray_init
 
 from .run_config import RunConfig
+from .selection import SELECT_LAST
 from .training import TrainError
 
 __all__ = ["RunSpec", "completed_run", "parse_seeds", "resumable_checkpoint", "run_sweep"]
@@ -55,6 +56,7 @@ class RunSpec:
     checkpoint_freq: int = 0
     task: str | None = None
     lib: str | None = None
+    select_last: int = SELECT_LAST
 
     def argv(self) -> list[str]:
         """The train.py arguments of this run, as recorded in its config's command."""
@@ -78,6 +80,8 @@ class RunSpec:
             out += ["--checkpoint-freq", str(self.checkpoint_freq)]
         if self.lib is not None:
             out += ["--lib", self.lib]
+        if self.select_last != SELECT_LAST:
+            out += ["--select-last", str(self.select_last)]
         return out
 
 
@@ -229,6 +233,7 @@ def _train_task(spec: RunSpec, log_dir: str, device: str, threads: int) -> str:
                 eval_freq=spec.eval_freq,
                 eval_scenarios=spec.eval_scenarios,
                 checkpoint_freq=spec.checkpoint_freq,
+                select_last=spec.select_last,
                 argv=[*spec.argv(), "--resume", str(path)],
                 lib=spec.lib,
             )
@@ -247,6 +252,7 @@ def _train_task(spec: RunSpec, log_dir: str, device: str, threads: int) -> str:
             eval_freq=spec.eval_freq,
             eval_scenarios=spec.eval_scenarios,
             checkpoint_freq=spec.checkpoint_freq,
+            select_last=spec.select_last,
             task=spec.task,
             argv=spec.argv(),
             lib=spec.lib,

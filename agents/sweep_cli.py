@@ -85,6 +85,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 args.checkpoint_freq,
                 args.task,
                 args.lib,
+                args.select_last,
             )
             for a in algos
             for s in seeds

@@ -14,6 +14,7 @@ from baselines import RESIDUAL_BASES
 from fault_aircraft_env.suites import TASKS
 
 from .loading import ALGOS, LIBS, SBX_ALGOS
+from .selection import SELECT_LAST
 
 __all__ = ["add_run_arguments", "build_parser", "main", "parse_env_kwargs"]
 
@@ -48,7 +49,7 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
         choices=LIBS,
         default=None,
         help="sb3: Stable-Baselines3 (torch); sbx: SBX (JAX, pip install '.[sbx]'), faster, for "
-        f"{', '.join(SBX_ALGOS)}, without critic warm-up or residual agents, with CAPS for SAC only (default: sb3, "
+        f"{', '.join(SBX_ALGOS)}, without critic warm-up or residual agents, with CAPS for SAC and TQC (default: sb3, "
         "or with "
         "--resume the run's own)",
     )
@@ -87,7 +88,18 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     )
     ap.add_argument("--eval-freq", type=_int_at_least(1), default=50_000, help="env steps between validation scores")
     ap.add_argument(
-        "--eval-scenarios", type=_int_at_least(1), default=10, help="validation scenarios per score (at most 30)"
+        "--eval-scenarios",
+        type=_int_at_least(1),
+        default=10,
+        help="validation scenarios per score (at most the smallest validation suite's count)",
+    )
+    ap.add_argument(
+        "--select-last",
+        type=_int_at_least(0),
+        default=SELECT_LAST,
+        help="at the end, the last K validated models and the best so far fly the whole validation suite, and "
+        "best/ becomes the one that survives the most, then scores the most (selection.csv; 0: best/ stays the "
+        "best score during training)",
     )
     ap.add_argument(
         "--checkpoint-freq", type=_int_at_least(0), default=0, help="env steps between checkpoints (0: none)"
@@ -182,6 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 eval_freq=args.eval_freq,
                 eval_scenarios=args.eval_scenarios,
                 checkpoint_freq=args.checkpoint_freq,
+                select_last=args.select_last,
                 task=args.task,
                 progress_bar=not args.no_progress and sys.stderr.isatty(),
                 argv=list(sys.argv[1:] if argv is None else argv),

@@ -6,8 +6,11 @@ Every run writes to its own folder ``LOG_DIR/ALGO_YYYYmmdd-HHMMSS_sSEED``:
   runs no code) and ``config.json``
   (algorithm, resolved hyperparameters, env settings, residual set-up, seed, command
   line, package versions): a model folder that ``evaluate.py --policy .../model.zip`` loads;
-- ``best/`` (the best model on the validation suite) and ``checkpoints/step_N/``, each a
-  model folder of the same form, and ``eval.csv`` (the learning curve);
+- ``best/`` (the best model on the validation suite: at the end, with ``select_last``, the
+  one of the last validated models that survives the most of the whole suite, then scores
+  the most, as ``selection.csv`` records; :mod:`agents.selection`) and
+  ``checkpoints/step_N/``, each a model folder of the same form, and ``eval.csv`` (the
+  learning curve);
 - ``tb/`` TensorBoard logs.
 
 Training seeds must lie below ``EVAL_SEED_MIN`` (1e9): the evaluation suites' seeds are
@@ -26,6 +29,7 @@ import json
 import math
 import platform
 import shlex
+import shutil
 import signal
 import sys
 import threading
@@ -49,6 +53,7 @@ from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_c
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
 from .run_config import RunConfig
+from .selection import CANDIDATES, SELECT_LAST, replace_best, select_best, select_pool
 
 __all__ = [
     "Interrupted",
@@ -556,6 +561,7 @@ def resolve_settings(
     argv: list[str] | None = None,
     verbose: int = 0,
     lib: str | None = None,
+    select_last: int = SELECT_LAST,
 ) -> RunSetup:
     """The run :func:`train` is asked for: the command line's settings over the YAML's, or a
     resumed run's own, each checked (a TrainError names the bad one). Makes nothing."""
@@ -568,6 +574,7 @@ def resolve_settings(
     _positive("--eval-freq", eval_freq)
     _positive("--eval-scenarios", eval_scenarios)
     _positive("--checkpoint-freq", checkpoint_freq, minimum=0)
+    _positive("--select-last", select_last, minimum=0)
     check_eval_scenarios(eval_scenarios)
     log_dir = Path(log_dir)
     for folder in (log_dir, *log_dir.parents):  # checked before the model is built, not at the first save
@@ -691,6 +698,7 @@ def resolve_settings(
         validation_suite=validation_suite,
         eval_freq=eval_freq,
         eval_scenarios=eval_scenarios,
+        select_last=select_last,
         command="python train.py " + shlex.join(argv if argv is not None else sys.argv[1:]),
         package_version=__version__,
         commit=git_commit(),
@@ -858,6 +866,7 @@ def make_callbacks(setup: RunSetup, model, vecnorm) -> list:
             suite=cfg.validation_suite,
             # what the replay did by then, beside each score (replay_episodes, ...)
             columns=None if replay is None else lambda: {f"replay_{k}": v for k, v in replay.stats().items()},
+            keep_last=cfg.select_last,
         )
     ]
     if setup.checkpoint_freq:
@@ -881,6 +890,7 @@ def run(setup: RunSetup, model, venv, vecnorm, callbacks: list) -> Path:
     cfg, run_dir = setup.config, setup.run_dir
     interrupted = False
     stopped_by = [signal.SIGINT]
+    winner, selection = None, None
 
     def _terminate(signum, frame):  # SIGTERM (a scheduler, kill) ends training like Ctrl-C
         stopped_by[0] = signal.SIGTERM
@@ -898,6 +908,7 @@ def run(setup: RunSetup, model, venv, vecnorm, callbacks: list) -> Path:
             reset_num_timesteps=setup.resume_path is None,
         )
         callbacks[0].finish()  # the learning curve always ends with the final model's score
+        winner, selection = _final_selection(setup)
     except (KeyboardInterrupt, SystemError) as exc:
         # a signal whose handler ran inside compiled code (numba calls back into Python to load a
         # cached kernel's constants) surfaces as a SystemError caused by the KeyboardInterrupt
@@ -922,6 +933,9 @@ def run(setup: RunSetup, model, venv, vecnorm, callbacks: list) -> Path:
         total = None if earlier is None else round(earlier + wall, 1)
         final = cfg.replace(interrupted=interrupted, train_wall_s=wall, train_wall_total_s=total)
         _save_folder(run_dir, model, vecnorm, final)
+        if winner is not None and selection is not None:
+            replace_best(run_dir, winner, selection, final.replace(timesteps_done=int(model.num_timesteps)))
+        shutil.rmtree(run_dir / CANDIDATES, ignore_errors=True)
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, previous)
@@ -929,6 +943,25 @@ def run(setup: RunSetup, model, venv, vecnorm, callbacks: list) -> Path:
     if interrupted:
         raise Interrupted(run_dir, int(stopped_by[0]))
     return run_dir
+
+
+def _final_selection(setup: RunSetup) -> tuple[Path | None, list[dict[str, Any]] | None]:
+    """With ``select_last``: the winner of the last validated models and the running best on
+    the whole validation suite, and the rows of ``selection.csv`` (agents/selection.py)."""
+    cfg, run_dir = setup.config, setup.run_dir
+    if not cfg.select_last:
+        return None, None
+    pool = select_pool(run_dir, run_dir / CANDIDATES, cfg.select_last)
+    winner, rows = select_best(pool, cfg.validation_suite or "validation", setup.validation_env_kwargs)
+    if setup.verbose or not sys.stdout.isatty():
+        chosen = next(r for r in rows if r["chosen"])
+        print(
+            f"[select] best/ is the model of {chosen['timesteps']} steps: survival "
+            f"{100 * chosen['survival']:.1f} %, score {chosen['score']:.1f} over {chosen['scenarios']} "
+            f"{chosen['suite']} scenarios ({len(rows)} candidates)",
+            flush=True,
+        )
+    return winner, rows
 
 
 def train(algo: str, **settings: Any) -> Path:

@@ -380,11 +380,15 @@ def _validation() -> dict[str, Any]:
     c = TaskConfig()
     return _drawn(
         "validation",
-        2,  # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
-        30,
+        # v3: 200 scenarios, so that the final selection of a run's model (train.py --select-last) sees
+        # failures as rare as the default suite's; the first 30 are v2's
+        # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
+        3,
+        200,
         777,
         VALIDATION_SEED_MIN,
-        "30 scenarios like 'default', with seeds of their own, scored during training.",
+        "200 scenarios like 'default', with seeds of their own: the first --eval-scenarios are scored during "
+        "training, all of them choose a run's final model and between seeds.",
         {},
         c.sampler(),
         {"altitude_m": c.altitude_range_m, "mach": c.mach_range, "heading_deg": c.heading_range_deg},

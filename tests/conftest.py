@@ -26,7 +26,8 @@ def _tiny_runs(root, algo, seeds, extra=()):
 
     for seed in seeds:
         args = ["--algo", algo, "--total-timesteps", "128", "--log-dir", str(root), "--seed", str(seed)]
-        args += ["--eval-freq", str(10**9), "--eval-scenarios", "1", "--no-progress", "--hyperparams", *extra]
+        args += ["--eval-freq", str(10**9), "--eval-scenarios", "1", "--select-last", "0", "--no-progress"]
+        args += ["--hyperparams", *extra]
         assert train.main(args) == 0
     return sorted(root.iterdir())
 

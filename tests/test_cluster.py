@@ -17,6 +17,7 @@ from agents.sweep import parse_seeds
 pytest.importorskip("ray")
 ROOT = Path(__file__).parents[1]
 TINY = ["--total-timesteps", "128", "--n-envs", "2", "--eval-freq", "1000000000", "--eval-scenarios", "1"]
+TINY += ["--select-last", "0"]
 TINY += ["--env-kwargs", '{"episode_s": 5.0}', "--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=1"]
 TINY += ["policy_kwargs={net_arch: [8, 8]}"]
 

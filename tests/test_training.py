@@ -38,6 +38,8 @@ def _train_args(algo, steps, n_envs, log_dir, extra=()):
         str(10**9),
         "--eval-scenarios",
         "1",
+        "--select-last",  # the final selection has a test of its own (test_selection.py)
+        "0",
         "--no-progress",
         "--env-kwargs",
         '{"episode_s": 10.0}',
@@ -166,7 +168,8 @@ def test_zero_init_gives_exactly_zero_deterministic_output():
         (["--algo", "ppo", "--n-envs", "0"], "0 is below 1"),
         (["--algo", "ppo", "--eval-scenarios", "-3"], "-3 is below 1"),
         (["--algo", "ppo", "--eval-scenarios", "0"], "0 is below 1"),
-        (["--algo", "ppo", "--eval-scenarios", "31"], "the validation suites have 30 scenarios"),
+        (["--algo", "ppo", "--eval-scenarios", "121"], "the validation suites have 120 scenarios"),
+        (["--algo", "ppo", "--select-last", "-1"], "-1 is below 0"),
         (
             ["--algo", "sac", "--hyperparams", "learning_rate=abc"],
             "learning_rate = 'abc' for SAC: allowed",
@@ -251,7 +254,8 @@ def test_a_resumed_off_policy_run_refills_its_buffer_before_learning(tmp_path):
 
     def resume(run, steps, out):
         args = ["--algo", "sac", "--resume", str(run), "--total-timesteps", str(steps), "--log-dir", str(out)]
-        return train.main([*args, "--eval-freq", str(10**9), "--eval-scenarios", "1", "--no-progress"])
+        args += ["--eval-freq", str(10**9), "--eval-scenarios", "1", "--select-last", "0", "--no-progress"]
+        return train.main(args)
 
     assert resume(first, 48, tmp_path / "b") == 0  # fewer than learning_starts
     (second,) = list((tmp_path / "b").iterdir())
@@ -935,7 +939,7 @@ def test_sweep_checks_the_seed_range_before_expanding_it():
         (["--cpus-per-run", "inf"], "--cpus-per-run inf: allowed is a finite number > 0"),
         (["--gpus-per-run", "nan"], "--gpus-per-run nan: allowed is a finite number >= 0"),
         (["--residual-scale", "5", "--residual", "lqr"], r"--residual-scale 5.0: allowed is a number in \(0, 1\]"),
-        (["--eval-scenarios", "31"], "--eval-scenarios 31: the validation suites have 30 scenarios"),
+        (["--eval-scenarios", "121"], "--eval-scenarios 121: the validation suites have 120 scenarios"),
         (["--seeds", "0-999999999999"], "is not below 1000000000"),
         (["--address", "127.0.0.1:1"], "cannot reach a Ray cluster at 127.0.0.1:1"),
     ],
@@ -1038,7 +1042,9 @@ def test_the_run_config_reads_every_schema_and_refuses_what_it_cannot_mean(tmp_p
     assert RunConfig.read(tmp_path) == old
     doc = old.to_json()
     for change, message in [
-        ({"schema": SCHEMA + 1}, r"schema = 2; this package reads schemas 0-1"),
+        ({"schema": SCHEMA + 1}, rf"schema = {SCHEMA + 1}; this package reads schemas 0-{SCHEMA}"),
+        ({"select_last": -1}, r"select_last = -1 must be an integer >= 0"),
+        ({"selection": [1]}, r"selection = \[1\] must be a JSON object or null"),
         ({"eval_scenario": 5}, r"unknown key\(s\) \['eval_scenario'\]"),
         ({"n_envs": 0}, r"n_envs = 0 must be an integer >= 1"),
         ({"residual": "pid"}, r"residual = 'pid'"),
@@ -1047,6 +1053,9 @@ def test_the_run_config_reads_every_schema_and_refuses_what_it_cannot_mean(tmp_p
         with pytest.raises(PolicyError, match=message):
             RunConfig.from_json(doc | change, "x/config.json")
     assert not RunConfig("ppo").finished and RunConfig("ppo", timesteps_done=5, interrupted=False).finished
+    # schema 1 had no final selection: best/ was the best score during training
+    one = {k: v for k, v in doc.items() if k != "select_last"} | {"schema": 1}
+    assert RunConfig.from_json(one).select_last == 0
 
 
 def test_scenario_replay_runs_through_train_py_and_reports_beside_each_score(tmp_path, capsys):
