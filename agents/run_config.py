@@ -97,6 +97,12 @@ class RunConfig:
         """The run's own final save, not stopped by a signal (a checkpoint or ``best/`` is not)."""
         return self.timesteps_done is not None and self.interrupted is False
 
+    @property
+    def run_timesteps(self) -> int | None:
+        """The steps of the run the model came from: a ``best/`` of the final selection was
+        chosen at fewer steps than its run trained, and costs the run's."""
+        return (self.selection or {}).get("run_timesteps") or self.timesteps_done
+
     def replace(self, **changes: Any) -> RunConfig:
         return dataclasses.replace(self, **changes)
 

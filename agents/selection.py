@@ -31,7 +31,7 @@ from fault_aircraft_env.atomic import atomic_write_text
 from fault_aircraft_env.evaluation import run_suite, score_policy
 from fault_aircraft_env.suites import load_suite
 
-from .run_config import RunConfig
+from .run_config import SCHEMA, RunConfig
 
 __all__ = [
     "CANDIDATES",
@@ -107,6 +107,7 @@ def replace_best(run_dir: Path, winner: Path, rows: list[dict[str, Any]], run: R
     if cfg is not None:
         chosen = next(r for r in rows if r["chosen"])
         cfg.replace(
+            schema=SCHEMA,  # rewritten by this package, in its form
             interrupted=run.interrupted,
             train_wall_s=run.train_wall_s,
             train_wall_total_s=run.train_wall_total_s,

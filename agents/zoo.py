@@ -171,7 +171,7 @@ def build_manifest(
             "package_version": versions[0] if len(versions) == 1 else versions,
             "commit": sorted({str(c.commit) for c in cfgs.values()}),
             "hyperparams_sha256": hashes.pop(),
-            "timesteps": max(int(c.timesteps_done or 0) for c in cfgs.values()),
+            "timesteps": max(int(c.run_timesteps or 0) for c in cfgs.values()),
             "default_seed": default,
             "selected_on": next(iter(scored.values()))["suite"] if scored else None,
             "seeds": entry_seeds,

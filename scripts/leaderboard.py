@@ -89,8 +89,7 @@ def _cost(model_paths: list[str]) -> dict[str, Any]:
     resumed before config.json kept a total). Runs often shared the machine, so a wall time is
     how a run went there, not a cost measured like a benchmark's."""
     cfgs = [_run_config(m) for m in model_paths]
-    # a best/ of the final selection costs its whole run's steps, not those of the model chosen
-    steps = [((c.selection or {}).get("run_timesteps") or c.timesteps_done) if c else None for c in cfgs]
+    steps = [c.run_timesteps if c else None for c in cfgs]  # a best/ costs its whole run's
     mean_steps = None if not steps or None in steps else sum(steps) / len(steps)
     versions = sorted({str((c.package_version if c else None) or "?") for c in cfgs})
     return {

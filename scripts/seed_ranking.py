@@ -98,7 +98,10 @@ def _report(args, sizes: list[int]) -> int:
         raise SystemExit(f"seed_ranking.py: the two results hold different policies: {sorted(set(val) ^ set(test))}")
     print(f"{'seed':40s} {args.validation:>16s} {args.test:>10s}")
     for name in sorted(val):
-        print(f"{name:40s} {val[name]:16.1f} {test[name]:10.1f}")
+        if args.by == "survival":
+            print(f"{name:40s} {100 * val[name]:14.1f} % {100 * test[name]:8.1f} %")
+        else:
+            print(f"{name:40s} {val[name]:16.1f} {test[name]:10.1f}")
     r = agreement(val, test)
     print(
         f"pairs ordered alike: {r['alike']} of {r['pairs']}; Kendall's tau {r['tau']:.2f}; "

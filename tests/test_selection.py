@@ -100,6 +100,7 @@ def test_train_py_selects_best_from_its_last_validated_models(tmp_path):
     # the chosen model carries its run's cost: the whole run's steps and wall time
     assert best.selection == {"suite": "validation", "suite_version": 3, "candidates": steps, "run_timesteps": 256}
     assert best.train_wall_s == RunConfig.read(run).train_wall_s > 0 and best.interrupted is False
+    assert best.run_timesteps == 256 and best.schema == 2
     assert not (run / "candidates").exists()
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["select_last"] == 2 and cfg["timesteps_done"] == 256
