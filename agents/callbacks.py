@@ -15,6 +15,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from fault_aircraft_env.atomic import atomic_write_text
 from fault_aircraft_env.evaluation import run_suite, score_policy
+from fault_aircraft_env.report import survival_text
 from fault_aircraft_env.suites import load_suite
 
 __all__ = ["ValidationCallback"]
@@ -130,7 +131,7 @@ class ValidationCallback(BaseCallback):
         atomic_write_text(self.run_dir / "eval.csv", buf.getvalue())
         if self.verbose:
             print(
-                f"[eval] {self.num_timesteps} steps: score {score:.1f} (survival {100 * survival:.0f} %), "
+                f"[eval] {self.num_timesteps} steps: score {score:.1f} (survival {survival_text(survival)}), "
                 f"{self.reference} {self.reference_score:.1f}",
                 flush=True,
             )

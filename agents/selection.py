@@ -29,6 +29,7 @@ from typing import Any
 from baselines import PolicyError
 from fault_aircraft_env.atomic import atomic_write_text
 from fault_aircraft_env.evaluation import run_suite, score_policy
+from fault_aircraft_env.report import survival_text
 from fault_aircraft_env.suites import load_suite
 
 from .run_config import SCHEMA, RunConfig
@@ -183,7 +184,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             mark = "*" if row["chosen"] else " "
             print(
                 f"{mark} {run_dir.name}/{row['candidate']}: {row['timesteps']} steps, survival "
-                f"{100 * row['survival']:.1f} %, score {row['score']:.1f}"
+                f"{survival_text(row['survival'])}, score {row['score']:.1f}"
             )
     return 0
 

@@ -48,6 +48,15 @@ def _fmt(v: float, digits: int = 1) -> str:
     return "-" if v is None or not math.isfinite(v) else f"{v:.{digits}f}"
 
 
+def survival_text(rate: float) -> str:
+    """A survival rate in whole percent, unless rounding would hide a crash (99.5 % is not
+    "100 %") or a survivor (0.4 % is not "0 %")."""
+    text = f"{100 * rate:.0f}"
+    if (text == "100" and rate < 1.0) or (text == "0" and rate > 0.0):
+        text = f"{100 * rate:.1f}"
+    return text + " %"
+
+
 _LABEL_WIDTH = 18  # the longest failure label ("vertical_tail_loss", "perturbed aircraft")
 
 
@@ -60,7 +69,7 @@ def _row(policy: str, label: str, agg: dict[str, Any], width: int = 14) -> str:
     )
     cells = [
         str(agg["episodes"]),
-        f"{100 * agg['survival_rate']:.0f} %",
+        survival_text(agg["survival_rate"]),
         sc,
         _fmt(agg["max_altitude_loss_m"]["mean"]),
         _fmt(agg["time_to_recover_s"]["mean"]),

@@ -44,6 +44,7 @@ sys.path.insert(0, str(ROOT))
 from agents.evaluation import evaluate  # noqa: E402
 from agents.run_config import RunConfig  # noqa: E402
 from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # noqa: E402
+from fault_aircraft_env.report import survival_text  # noqa: E402
 
 SUITES = ("thesis", "default", "hard", "damage")
 CLASSICAL = ("none", "trim", "lqr", "lqr_soft_stab", "sdre", "indi", "mpc")
@@ -227,14 +228,6 @@ def _config_facts(models: list[str]) -> dict[str, Any]:
     return {"algo": cfg.algo, "residual": cfg.residual, "task": cfg.task}
 
 
-def _survival(rate: float) -> str:
-    """Whole percent, unless rounding would hide a crash (99.7 % is not "100 %") or a survivor."""
-    text = f"{100 * rate:.0f}"
-    if (text == "100" and rate < 1.0) or (text == "0" and rate > 0.0):
-        text = f"{100 * rate:.1f}"
-    return text + " %"
-
-
 def _interval(ci) -> str:
     lo, hi = ci
     if lo is None or hi is None or not (math.isfinite(lo) and math.isfinite(hi)):
@@ -247,7 +240,7 @@ def _suite_cell(suite: str, c: dict[str, Any]) -> str:
         k = c["survived"]
         return f"{k:.0f}/{c['scenarios']}" if float(k).is_integer() else f"{k:.1f}/{c['scenarios']}"
     norm = "-" if c["normalized"] is None else f"{c['normalized']:.0f}{_interval(c['normalized_ci95'])}"
-    return f"{_survival(c['survival'])}, {norm}"
+    return f"{survival_text(c['survival'])}, {norm}"
 
 
 def _poi(c: dict[str, Any]) -> str:

@@ -440,10 +440,12 @@ def test_leaderboard_refuses_bad_input_before_flying(tmp_path):
         lb.main(["--group", "x=/nowhere/*.zip"])
 
 
-def test_leaderboard_survival_never_rounds_a_crash_away():
-    lb = _leaderboard()
-    got = [lb._survival(r) for r in (1.0, 0.997, 0.94, 0.005, 0.0)]
-    assert got == ["100 %", "99.7 %", "94 %", "0.5 %", "0 %"]  # 997 of 1000 survived: not "100 %"
+def test_survival_text_never_rounds_a_crash_away():
+    """The leaderboard's, evaluate.py's and training's survival figures: 199 of 200 is not "100 %"."""
+    from fault_aircraft_env.report import survival_text
+
+    got = [survival_text(r) for r in (1.0, 0.997, 0.995, 0.94, 0.005, 0.0)]
+    assert got == ["100 %", "99.7 %", "99.5 %", "94 %", "0.5 %", "0 %"]
 
 
 def test_leaderboard_wall_time_is_the_median_run_and_marks_an_unknown_first_leg():
