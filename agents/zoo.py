@@ -48,6 +48,7 @@ CONFIGS: dict[str, str] = {
     "sac": "SAC on the default task (agents/hyperparams/sac.yml: CAPS smoothing)",
     "sac_sbx": "SAC on the default task with SBX (JAX): sac.yml as it is, CAPS in JAX (agents/actor_sbx.py)",
     "sac_sbx_replay": "SAC on the default task with SBX: sac.yml with scenario_replay 0.25 (agents/replay.py)",
+    "sac_sbx_selected": "SAC on the default task with SBX: sac.yml as it is, each seed's best/ of the final selection",
     "tqc": "TQC on the default task with SBX: tqc.yml as it is (CAPS in JAX), 0.6M steps",
     "ppo_residual_lqr_soft_stab_hard": "residual PPO on lqr_soft_stab, hard task, 16M steps (8M resumed for 8M more)",
     "sac_residual_lqr_hard": "residual SAC on lqr at scale 0.3, hard task, 0.6M steps",
