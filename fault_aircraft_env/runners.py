@@ -63,9 +63,7 @@ def _worker_init(parent_pid: int) -> None:
     import signal
     import threading
 
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1)
+    _pin_blas()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def watch() -> None:
@@ -77,11 +75,22 @@ def _worker_init(parent_pid: int) -> None:
     threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
 
 
-def _pinned(fn, task):
-    """A unit of work in a Ray worker: BLAS and OpenMP on one thread, as the process workers."""
+def _pin_blas():
+    """BLAS and OpenMP pools on one thread, numpy's and scipy's loaded first: threadpoolctl limits
+    only the libraries loaded when it is called, and a worker whose main module did not import
+    them (one started under pytest, or by ``python -m``) ran scipy's BLAS on every core, its
+    sums split otherwise than the parent's (results differed in the last bits) and its cores
+    oversubscribed."""
+    import numpy  # noqa: F401
+    import scipy.linalg  # noqa: F401
     from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(1):
+    return threadpool_limits(1)
+
+
+def _pinned(fn, task):
+    """A unit of work in a Ray worker: BLAS and OpenMP on one thread, as the process workers."""
+    with _pin_blas():
         return fn(task)
 
 
