@@ -83,11 +83,11 @@ def _rows(run):
     return list(csv.DictReader((run / "selection.csv").open()))
 
 
-def test_train_py_selects_best_from_its_last_validated_models(tmp_path):
+def test_train_py_selects_best_and_the_cli_selects_again_from_checkpoints(tmp_path, capsys):
     # a score at 0, 64, ..., 256 (the end): the last two and the running best compete (the
     # options given last win over _train_args' --select-last 0 and --eval-freq)
-    args = _train_args("ppo", 256, 4, tmp_path, ["--select-last", "2", "--eval-freq", "64"])
-    assert train.main(args) == 0
+    extra = ["--select-last", "2", "--eval-freq", "64", "--checkpoint-freq", "128"]
+    assert train.main(_train_args("ppo", 256, 4, tmp_path, extra)) == 0
     (run,) = tmp_path.iterdir()
     rows = _rows(run)
     steps = [int(r["timesteps"]) for r in rows]
@@ -105,15 +105,10 @@ def test_train_py_selects_best_from_its_last_validated_models(tmp_path):
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["select_last"] == 2 and cfg["timesteps_done"] == 256
 
-
-def test_selection_cli_chooses_from_a_runs_checkpoints_and_refuses_bad_input(tmp_path, capsys):
-    args = _train_args("sac", 128, 1, tmp_path / "log", ["--checkpoint-freq", "64"])
-    assert train.main(args) == 0
-    (run,) = (tmp_path / "log").iterdir()
-    assert not (run / "selection.csv").exists()  # trained with --select-last 0
+    # the same choice made afterwards from the run's checkpoints (128, 256) and its best/
+    (run / "selection.csv").unlink()
     assert selection.main([str(run), "--last", "2"]) == 0
-    rows = _rows(run)
-    assert [int(r["timesteps"]) for r in rows][:2] == [64, 128]
+    assert [int(r["timesteps"]) for r in _rows(run)][:2] == [128, 256]
     assert "* " in capsys.readouterr().out
     with pytest.raises(SystemExit) as exc:
         selection.main([str(run), "--last", "0"])
