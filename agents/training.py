@@ -45,6 +45,7 @@ from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open
 from fault_aircraft_env.checks import is_real
 from fault_aircraft_env.provenance import git_commit
+from fault_aircraft_env.report import survival_text
 from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, load_suite
 from fault_aircraft_env.task import TaskConfig
 
@@ -951,13 +952,17 @@ def _final_selection(setup: RunSetup) -> tuple[Path | None, list[dict[str, Any]]
     cfg, run_dir = setup.config, setup.run_dir
     if not cfg.select_last:
         return None, None
-    pool = select_pool(run_dir, run_dir / CANDIDATES, cfg.select_last)
-    winner, rows = select_best(pool, cfg.validation_suite or "validation", setup.validation_env_kwargs)
+    try:
+        pool = select_pool(run_dir, run_dir / CANDIDATES, cfg.select_last)
+        winner, rows = select_best(pool, cfg.validation_suite or "validation", setup.validation_env_kwargs)
+    except Exception as exc:  # the trained model is saved whatever the selection does; best/ stays as it was
+        print(f"train.py: warning: the final selection failed, best/ is the best score during training: {exc!r}")
+        return None, None
     if setup.verbose or not sys.stdout.isatty():
         chosen = next(r for r in rows if r["chosen"])
         print(
             f"[select] best/ is the model of {chosen['timesteps']} steps: survival "
-            f"{100 * chosen['survival']:.1f} %, score {chosen['score']:.1f} over {chosen['scenarios']} "
+            f"{survival_text(chosen['survival'])}, score {chosen['score']:.1f} over {chosen['scenarios']} "
             f"{chosen['suite']} scenarios ({len(rows)} candidates)",
             flush=True,
         )

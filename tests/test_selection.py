@@ -120,3 +120,18 @@ def test_train_py_selects_best_and_the_cli_selects_again_from_checkpoints(tmp_pa
     with pytest.raises(SystemExit):
         selection.main([str(tmp_path)])
     assert "not a run folder (no config.json)" in capsys.readouterr().err
+
+
+def test_a_failing_selection_leaves_the_run_saved_and_best_as_it_was(tmp_path, monkeypatch, capsys):
+    from agents import training
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("a bug in the selection")
+
+    monkeypatch.setattr(training, "select_best", broken)
+    assert train.main(_train_args("ppo", 128, 4, tmp_path, ["--select-last", "2"])) == 0
+    (run,) = tmp_path.iterdir()
+    assert RunConfig.read(run).finished and (run / "model.zip").is_file()
+    assert RunConfig.read(run / "best").selection is None  # the running best, untouched
+    assert not (run / "selection.csv").exists() and not (run / "candidates").exists()
+    assert "the final selection failed" in capsys.readouterr().out
