@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import shutil
 import time
@@ -13,7 +11,7 @@ from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
 
-from fault_aircraft_env.atomic import atomic_write_text
+from fault_aircraft_env.atomic import atomic_write_csv
 from fault_aircraft_env.evaluation import run_suite, score_policy
 from fault_aircraft_env.report import survival_text
 from fault_aircraft_env.suites import load_suite
@@ -124,11 +122,7 @@ class ValidationCallback(BaseCallback):
             self.save_best(self.run_dir / "best")
         if self.keep_last:
             self._keep_candidate()
-        buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=list(self.rows[0]))
-        w.writeheader()
-        w.writerows(self.rows)
-        atomic_write_text(self.run_dir / "eval.csv", buf.getvalue())
+        atomic_write_csv(self.run_dir / "eval.csv", self.rows)
         if self.verbose:
             print(
                 f"[eval] {self.num_timesteps} steps: score {score:.1f} (survival {survival_text(survival)}), "

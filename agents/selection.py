@@ -18,8 +18,6 @@ selection, or run without it, can be given one.
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import shutil
 import sys
 from collections.abc import Sequence
@@ -27,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines import PolicyError
-from fault_aircraft_env.atomic import atomic_write_text
+from fault_aircraft_env.atomic import atomic_write_csv
 from fault_aircraft_env.evaluation import run_suite, score_policy
 from fault_aircraft_env.report import survival_text
 from fault_aircraft_env.suites import load_suite
@@ -123,11 +121,7 @@ def replace_best(run_dir: Path, winner: Path, rows: list[dict[str, Any]], run: R
         best.rename(old)
     new.rename(best)
     shutil.rmtree(old, ignore_errors=True)
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write_text(run_dir / SELECTION_FILE, buf.getvalue())
+    atomic_write_csv(run_dir / SELECTION_FILE, rows)
 
 
 def select_pool(run_dir: Path, folder: Path, last: int) -> list[Path]:
