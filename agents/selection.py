@@ -159,7 +159,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "validation suite of its task (the final selection train.py --select-last makes).",
     )
     ap.add_argument("run", type=Path, nargs="+", help="run folders (train.py's, with checkpoints/)")
-    ap.add_argument("--last", type=int, default=5, help="how many of the latest checkpoints compete (default 5)")
+    ap.add_argument(
+        "--last", type=int, default=SELECT_LAST, help=f"latest checkpoints that compete (default {SELECT_LAST})"
+    )
     args = ap.parse_args(argv)
     if args.last < 1:
         ap.error(f"--last {args.last}: allowed is an integer >= 1")
