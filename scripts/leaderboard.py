@@ -363,7 +363,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--readme", type=Path, default=None, help="rewrite the leaderboard block of this README")
     ap.add_argument("--group", action="append", default=[], metavar="NAME=GLOB", help="a multi-seed configuration")
     ap.add_argument("--workers", default="auto", help="evaluate.py --workers (default: auto)")
-    ap.add_argument("--bootstrap-reps", type=int, default=2000, help="bootstrap replicates (default: 2000)")
+    ap.add_argument(
+        "--bootstrap-reps",
+        type=int,
+        default=2000,
+        help="bootstrap replicates of the intervals and the profiles' bands (default: 2000)",
+    )
     ap.add_argument("--suites", default=",".join(SUITES), help=f"comma-separated (default: {','.join(SUITES)})")
     ap.add_argument("--episodes", type=int, default=None, help="only the first N scenarios of each suite")
     args = ap.parse_args(argv)
@@ -413,7 +418,8 @@ def main(argv: list[str] | None = None) -> int:
     for suite in ("hard", "damage"):
         if suite in matrices:
             names = readme_rows(board)
-            plot_performance_profiles(figures / f"profiles_{suite}.png", {n: matrices[suite][n] for n in names})
+            scores = {n: matrices[suite][n] for n in names}
+            plot_performance_profiles(figures / f"profiles_{suite}.png", scores, reps=args.bootstrap_reps)
             files[figures / f"profiles_{suite}.png"] = None
     if args.readme is not None:  # read again: the README may have been edited while the suites flew
         current = args.readme.read_text(encoding="utf-8")

@@ -117,13 +117,18 @@ def test_same_seed_same_json_and_workers_agree(tmp_path):
 
 @pytest.mark.slow
 def test_thesis_suite_survival_pattern(tmp_path):
-    d = _run(tmp_path, "--suite", "thesis", "--workers", "2", "--out", str(tmp_path / "o"), "--plots")
+    # the suite's pattern through evaluate.py; each controller's own flights of it are
+    # test_baselines.py's (SDRE's alone would be most of this test's time)
+    policies = "none,trim,lqr"
+    d = _run(
+        tmp_path, "--suite", "thesis", "--policy", policies, "--workers", "2", "--out", str(tmp_path / "o"), "--plots"
+    )
     surv = {p: {e["scenario"]: e["survived"] for e in r["episodes"]} for p, r in d["policies"].items()}
     for case in ("engine_out_left", "engine_out_right", "rudder_jam_2deg"):
         assert not surv["none"][case]
-        assert surv["trim"][case] and surv["lqr"][case] and surv["sdre"][case]
+        assert surv["trim"][case] and surv["lqr"][case]
     for case in ("elevator_jam_8deg", "elevator_jam_0deg"):
-        assert surv["lqr"][case] and surv["sdre"][case]
+        assert surv["lqr"][case]
     none_eo = next(e for e in d["policies"]["none"]["episodes"] if e["scenario"] == "engine_out_left")
     assert none_eo["termination"] == "ground_impact"
     files = os.listdir(tmp_path / "o")
@@ -395,12 +400,22 @@ def test_leaderboard_script_end_to_end(tmp_path, monkeypatch, tiny_ppo_runs):
     suite has no interval to draw (which once crashed it after the flying)."""
     lb = _leaderboard()
     monkeypatch.setattr(lb, "_zoo_groups", dict)  # a tiny fixture group, not the zoo
+    # the normalization's two anchors and one more: MPC's and SDRE's flights cost most of the
+    # suite's time and are the evaluator's tests' to check, not the table's
+    monkeypatch.setattr(lb, "CLASSICAL", ("none", "trim", "lqr"))
     runs = tiny_ppo_runs[0].parent  # two seeds of a tiny PPO
     out = tmp_path / "lb"
     monkeypatch.chdir(tmp_path)
     group = f"tiny={runs}/*/model.zip"
     argv = ["--out", str(out), "--suites", "thesis,hard", "--episodes", "2", "--workers", "1", "--group", group]
+    from fault_aircraft_env import report
+
+    reps, plot = [], report.plot_performance_profiles
+    monkeypatch.setattr(
+        report, "plot_performance_profiles", lambda *a, **k: reps.append(k.get("reps")) or plot(*a, **k)
+    )
     assert lb.main([*argv, "--bootstrap-reps", "50"]) == 0
+    assert reps == [50]  # the profiles' bands too (they once took 2000 whatever was asked)
     board = json.loads((out / "leaderboard.json").read_text())
     assert set(lb.CLASSICAL) | {"tiny"} == set(board["rows"])
     for suite in ("thesis", "hard"):  # the normalization's anchors, on every suite
