@@ -1,7 +1,16 @@
+import os
+from pathlib import Path
+
 import pytest
 
 from fault_aircraft_env.params import default_params
 from fault_aircraft_env.trim import trim_normal
+
+# JAX compiles every SBX model's updates afresh, though the tests' models share a few shapes:
+# its persistent cache, keyed by the computation and JAX's version, compiles each shape once.
+# Set before any test imports JAX; train.py's subprocesses inherit it.
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path(__file__).parents[1] / ".pytest_cache" / "jax"))
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
 
 
 def pytest_collection_modifyitems(items):
