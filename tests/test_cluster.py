@@ -22,6 +22,20 @@ TINY += ["--env-kwargs", '{"episode_s": 5.0}', "--hyperparams", "n_steps=64", "b
 TINY += ["policy_kwargs={net_arch: [8, 8]}"]
 
 
+@pytest.fixture(scope="module")
+def ray_running():
+    """One local Ray for this module's in-process tests, which join it as a user's running cluster
+    (each would start and stop its own for seconds); starting and stopping one is the Ctrl-C
+    test's, whose sweep runs in a process of its own."""
+    import ray
+
+    from fault_aircraft_env.runners import ray_init
+
+    assert ray_init(None)
+    yield
+    ray.shutdown()
+
+
 def test_seed_ranges_parse_and_bad_ones_are_refused():
     assert parse_seeds("0-4") == [0, 1, 2, 3, 4] and parse_seeds("0,2,5-6") == [0, 2, 5, 6] and parse_seeds("3") == [3]
     for bad in ("4-2", "x", "-1"):
@@ -30,7 +44,7 @@ def test_seed_ranges_parse_and_bad_ones_are_refused():
 
 
 @pytest.mark.slow
-def test_a_sweep_runs_on_ray_makes_ordinary_run_folders_and_resumes(tmp_path, capsys):
+def test_a_sweep_runs_on_ray_makes_ordinary_run_folders_and_resumes(tmp_path, capsys, ray_running):
     log = tmp_path / "runs"
     assert sweep.main(["--algo", "ppo", "--seeds", "0-1", "--log-dir", str(log), *TINY]) == 0
     runs = sorted(log.iterdir())
@@ -62,7 +76,7 @@ def test_bad_sweeps_fail_before_ray_starts(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_evaluation_on_ray_equals_one_process(tmp_path):
+def test_evaluation_on_ray_equals_one_process(tmp_path, ray_running):
     out = {}
     for name, extra in (("one", ["--workers", "1"]), ("ray", ["--backend", "ray"])):
         out[name] = tmp_path / f"{name}.json"
