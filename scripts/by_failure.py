@@ -10,7 +10,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from fault_aircraft_env.report import survival_text  # noqa: E402
 
 
 def by_type(doc: dict) -> dict[str, dict[str, tuple[float, float, int]]]:
@@ -44,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     print("| configuration | " + " | ".join(f"{t}: survival, score" for t in types) + " |")
     print("|" + "---|" * (1 + len(types)))
     for name, row in table.items():
-        cells = [f"{100 * row[t][0]:.0f} %, {row[t][1]:.1f}" if t in row else "-" for t in types]
+        cells = [f"{survival_text(row[t][0])}, {row[t][1]:.1f}" if t in row else "-" for t in types]
         print(f"| `{name}` | " + " | ".join(cells) + " |")
     return 0
 

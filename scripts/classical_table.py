@@ -24,6 +24,7 @@ from leaderboard import replace_block  # noqa: E402  (scripts/leaderboard.py, be
 
 from agents.evaluation import evaluate  # noqa: E402
 from fault_aircraft_env.atomic import atomic_write_text  # noqa: E402
+from fault_aircraft_env.report import survival_text  # noqa: E402
 from fault_aircraft_env.suites import SUITE_NAMES  # noqa: E402
 
 DEFAULT_POLICIES = "none,trim,lqr,lqr_soft_stab,sdre,indi,mpc"
@@ -44,13 +45,13 @@ def table(results: dict) -> str:
     for name, res in pols.items():
         s, bf, rec = res["summary"], res["by_failure"], res["by_recoverability"]
         lo, hi = s["score_ci95"]
-        cells = [f"`{name}`", f"{100 * s['survival_rate']:.0f} %, {s['score']:.1f} [{lo:.1f}, {hi:.1f}]"]
+        cells = [f"`{name}`", f"{survival_text(s['survival_rate'])}, {s['score']:.1f} [{lo:.1f}, {hi:.1f}]"]
         for g in groups:
             agg = bf.get(g)
             cells.append("-" if agg is None else f"{round(agg['survival_rate'] * agg['episodes'])} / {agg['episodes']}")
         if perturbed:
             pert = rec.get("perturbed aircraft")
-            cells.append("-" if pert is None else f"{100 * pert['survival_rate']:.0f} % of {pert['episodes']}")
+            cells.append("-" if pert is None else f"{survival_text(pert['survival_rate'])} of {pert['episodes']}")
         ends = collections.Counter({k: v for k, v in s["terminations"].items() if k != "time_limit"})
         cells.append(", ".join(f"{k} {v}" for k, v in ends.most_common()) or "-")
         lines.append("| " + " | ".join(cells) + " |")

@@ -15,6 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from fault_aircraft_env.evaluation import run_suite  # noqa: E402
+from fault_aircraft_env.report import survival_text  # noqa: E402
 from fault_aircraft_env.suites import load_suite  # noqa: E402
 
 VALIDATION = "validation,validation_hard,validation_damage"
@@ -51,5 +52,5 @@ def print_rows(specs: Sequence[str], suites: Sequence[str], results: dict) -> No
         for name in suites:
             rows = results[name][spec]
             surv, score = np.mean([r["survived"] for r in rows]), np.mean([r["score"] for r in rows])
-            cells.append(f"{name} {100 * surv:3.0f} % {score:5.1f}")
+            cells.append(f"{name} {survival_text(surv):>7} {score:5.1f}")
         print(f"{spec:60s} " + "  ".join(cells), flush=True)
