@@ -73,11 +73,11 @@ def test_each_algorithm_trains_saves_reloads_and_evaluates(tmp_path, algo):
     assert (run / "best" / "model.zip").is_file() and (run / "eval.csv").is_file()
     import torch
 
-    from agents.loading import algo_class
+    from agents.loading import algo_class, load_model
 
     # SB3's Adam fused into one kernel (agents/training.py::with_fused_adam), kept on reload;
     # A2C's RMSprop as SB3 has it
-    policy = algo_class(algo, "sb3").load(run / "model.zip", device="cpu").policy
+    policy = load_model(algo_class(algo, "sb3"), run / "model.zip", device="cpu").policy
     (opt_class,) = {type(m.optimizer) for m in policy.modules() if hasattr(m, "optimizer")}
     assert opt_class is (torch.optim.RMSprop if algo == "a2c" else torch.optim.Adam)
     assert all(
