@@ -11,11 +11,16 @@ from fault_aircraft_env.trim import trim_normal
 # Set before any test imports JAX; train.py's subprocesses inherit it.
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path(__file__).parents[1] / ".pytest_cache" / "jax"))
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
+# CI runs two test processes on two cores (pytest -n 2): torch's and BLAS's own thread pools of
+# two each would oversubscribe them, for tiny networks and matrices that gain nothing from them
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 def pytest_collection_modifyitems(items):
     """SBX's tests last: they start JAX's threads in this process, and a later test's fork
-    beside them could deadlock (os.fork warns so). The sort is stable: each part keeps its order."""
+    beside them could deadlock (os.fork warns so). The sort is stable: each part keeps its order.
+    With pytest-xdist's default ``--dist load`` each process is sent tests in this order, so
+    one that has run an SBX test is sent only SBX tests after it."""
     items.sort(key=lambda item: item.path.name == "test_sbx.py")
 
 
