@@ -2,6 +2,8 @@ import os
 from pathlib import Path
 
 import pytest
+import scipy.linalg  # noqa: F401  (loads scipy's BLAS, for threadpool_limits to find)
+from threadpoolctl import threadpool_limits
 
 from fault_aircraft_env.params import default_params
 from fault_aircraft_env.trim import trim_normal
@@ -12,8 +14,11 @@ from fault_aircraft_env.trim import trim_normal
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path(__file__).parents[1] / ".pytest_cache" / "jax"))
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
 # CI runs two test processes on two cores (pytest -n 2): torch's and BLAS's own thread pools of
-# two each would oversubscribe them, for tiny networks and matrices that gain nothing from them
+# two each would oversubscribe them, for tiny networks and matrices that gain nothing from them.
+# The variable reaches torch and the subprocesses; numpy's BLAS is loaded before this file (by
+# pytest's plugins), so it is limited where it runs.
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+threadpool_limits(1)
 
 
 def pytest_collection_modifyitems(items):
