@@ -2,10 +2,9 @@ import os
 from pathlib import Path
 
 import pytest
-import scipy.linalg  # noqa: F401  (loads scipy's BLAS, for threadpool_limits to find)
-from threadpoolctl import threadpool_limits
 
 from fault_aircraft_env.params import default_params
+from fault_aircraft_env.runners import _pin_blas
 from fault_aircraft_env.trim import trim_normal
 
 # JAX compiles every SBX model's updates afresh, though the tests' models share a few shapes:
@@ -16,9 +15,9 @@ os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
 # CI runs two test processes on two cores (pytest -n 2): torch's and BLAS's own thread pools of
 # two each would oversubscribe them, for tiny networks and matrices that gain nothing from them.
 # The variable reaches torch and the subprocesses; numpy's BLAS is loaded before this file (by
-# pytest's plugins), so it is limited where it runs.
+# pytest's plugins), so it is limited as the evaluation workers limit theirs.
 os.environ.setdefault("OMP_NUM_THREADS", "1")
-threadpool_limits(1)
+_pin_blas()
 
 
 def pytest_collection_modifyitems(items):
