@@ -761,3 +761,24 @@ def test_seed_ranking_by_survival_counts_the_models_validation_finds_clean(tmp_p
     out = capsys.readouterr().out
     assert "first 2 of validation_hard: 3 of 3 lose none; of them 1 lose none of hard" in out
     assert "all of validation_hard: 2 of 3 lose none; of them 1 lose none of hard" in out
+
+
+def test_offset_rejection_shifts_one_channel_within_the_box_and_refuses_bad_input(capsys):
+    mod = load_script("scripts/offset_rejection.py")
+
+    class Base:
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            return np.array([[0.0, 0.0, 0.9, -0.2, 0.0, 0.0]]), state
+
+    action, _ = mod.Offset(Base(), mod.CHANNELS.index("de"), 0.4).predict(np.zeros((1, 28)))
+    np.testing.assert_array_equal(action, [[0.0, 0.0, 1.0, -0.2, 0.0, 0.0]])  # 0.9 + 0.4, clipped
+    action, _ = mod.Offset(Base(), mod.CHANNELS.index("da"), -0.4).predict(np.zeros((1, 28)))
+    np.testing.assert_allclose(action, [[0.0, 0.0, 0.9, -0.6, 0.0, 0.0]])
+    for argv, message in (
+        (["--channels", "de,flap"], "channel 'flap': allowed dT1, dT2, de, da, dr, ih"),
+        (["--bases", "pid"], "base 'pid': allowed lqr, lqr_soft_stab, sdre, indi, mpc"),
+        (["--offset", "0"], "--offset 0.0: allowed a number in [-2, 0) or (0, 2]"),
+    ):
+        with pytest.raises(SystemExit):
+            mod.main(argv)
+        assert message in capsys.readouterr().err
