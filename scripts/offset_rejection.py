@@ -89,4 +89,8 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except KeyboardInterrupt:  # it writes nothing but its table: nothing is left half-done
+        print("offset_rejection.py: interrupted", file=sys.stderr)
+        raise SystemExit(130) from None
