@@ -23,9 +23,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from baselines import RESIDUAL_BASES, make_policy
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.report import survival_text
+from fault_aircraft_env.state import CONTROL_LABELS as CHANNELS
 from fault_aircraft_env.suites import load_suite
-
-CHANNELS = ("dT1", "dT2", "de", "da", "dr", "ih")
 
 
 class Offset:
@@ -75,17 +74,15 @@ def main(argv: list[str] | None = None) -> None:
         suite = load_suite(args.suite)
     except (ValueError, OSError) as exc:
         ap.error(f"{exc}")
-    specs = [spec for b in bases for spec in (b, *(f"{b}+{c}@{args.offset:g}" for c in channels))]
-    rows = run_suite(specs, suite, offset_policy, workers=args.workers, episodes=args.episodes)
+    specs = {(b, c): b if c == "-" else f"{b}+{c}@{args.offset:g}" for b in bases for c in ("-", *channels)}
+    rows = run_suite(list(specs.values()), suite, offset_policy, workers=args.workers, episodes=args.episodes)
     print(f"{args.suite}, first {args.episodes} scenarios, offset {args.offset:g} on one channel")
     print(f"{'base':<14} {'channel':>7} {'survival':>9} {'score':>7} {'change':>7}")
-    for b in bases:
+    for (b, c), spec in specs.items():
+        score = float(np.mean([r["score"] for r in rows[spec]]))
         alone = float(np.mean([r["score"] for r in rows[b]]))
-        for spec in (b, *(s for s in specs if s.startswith(b + "+"))):
-            score = float(np.mean([r["score"] for r in rows[spec]]))
-            channel = spec.partition("+")[2].partition("@")[0] or "-"
-            survival = survival_text(float(np.mean([r["survived"] for r in rows[spec]])))
-            print(f"{b:<14} {channel:>7} {survival:>9} {score:7.2f} {score - alone:+7.2f}")
+        survival = survival_text(float(np.mean([r["survived"] for r in rows[spec]])))
+        print(f"{b:<14} {c:>7} {survival:>9} {score:7.2f} {score - alone:+7.2f}")
 
 
 if __name__ == "__main__":
