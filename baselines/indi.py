@@ -50,7 +50,7 @@ from scipy.linalg import expm
 from fault_aircraft_env.atmosphere import G0, isa_kernel
 from fault_aircraft_env.linearize import linearize
 from fault_aircraft_env.simulate import actuator_positions
-from fault_aircraft_env.state import X
+from fault_aircraft_env.state import CONTROL_LABELS, X
 
 from .allocation import redistributed_pseudo_inverse
 from .base import ClassicalPolicy, Decoded, DecodedBatch, EpisodeContext
@@ -159,7 +159,7 @@ class INDIPolicy(ClassicalPolicy):
         self._z[i] = 0.0
 
     def on_detection(self, ctx: EpisodeContext, d: Decoded, diag: dict) -> None:
-        names = [("dT1", "dT2", "de", "da", "dr", "ih")[c] for c in np.flatnonzero(ctx.detected)]
+        names = [CONTROL_LABELS[c] for c in np.flatnonzero(ctx.detected)]
         diag["indi"] = f"allocating without {', '.join(names)}"
         jammed = np.flatnonzero(ctx.detected[2:]) + 2
         self._act[ctx.index, jammed] = d.positions[jammed]  # a jammed surface's model holds where it is seen

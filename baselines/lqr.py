@@ -26,6 +26,7 @@ import numpy as np
 from scipy.linalg import LinAlgError, expm, solve_discrete_are
 
 from fault_aircraft_env.linearize import linearize
+from fault_aircraft_env.state import CONTROL_LABELS
 from fault_aircraft_env.trim import TrimError, trim_for_failures
 
 from .base import ClassicalPolicy, Decoded, EpisodeContext, PolicyError
@@ -173,7 +174,7 @@ def design_lqr(params, trim, healthy, dt: float, lags: np.ndarray | None, allowe
     M[:N, N:] = Ba
     E = expm(M * dt)
     Ad, Bd = E[:N, :N], E[:N, N:]
-    names = [("dT1", "dT2", "de", "da", "dr", "ih")[j] for j in healthy]
+    names = [CONTROL_LABELS[j] for j in healthy]
     # controllability matrix [B, AB, ..., A^(N-1) B]
     blocks = [Bd]
     for _ in range(N - 1):
