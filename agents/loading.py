@@ -124,8 +124,8 @@ def _jsonable(v: Any) -> Any:
 
 class AgentPolicy:
     """A trained agent behind the ``predict`` protocol: normalises observations with the
-    training statistics and, for a residual agent, adds its scaled output to the base
-    controller's action."""
+    training statistics and, for a residual agent, combines its scaled output with the base
+    controller (``agents.residual.Composition``)."""
 
     oracle = False
 
@@ -137,6 +137,10 @@ class AgentPolicy:
         self.name = name
         self.notes = dict(notes or {})  # per-policy facts for the evaluator (e.g. env differences)
         self.diagnostics = getattr(base, "diagnostics", [])
+        if base is not None:
+            from .residual import Composition
+
+            self._composition = Composition(base, residual_scale)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         st = self.stats
@@ -154,16 +158,14 @@ class AgentPolicy:
             )
         single = obs.ndim == 1
         batch = obs.reshape(1, -1) if single else obs
-        b, _ = self.base.predict(batch, episode_start=episode_start)
-        seen = batch
-        if self.model.observation_space.shape[0] > batch.shape[1]:  # agents that see the base's action and state
-            from .residual import augmented_observation
-
-            seen = augmented_observation(batch, b, self.base)
+        starts = np.zeros(batch.shape[0], dtype=bool) if episode_start is None else episode_start
+        augmented = self._composition.observe(batch, np.asarray(starts, dtype=bool).reshape(batch.shape[0]))
+        # older residual agents saw the observation alone, not their base's action and state
+        seen = augmented if self.model.observation_space.shape[0] > batch.shape[1] else batch
         a, state = self.model.predict(
             self.normalize(seen), state=state, episode_start=episode_start, deterministic=True
         )
-        a = np.clip(b + self.residual_scale * a, -1.0, 1.0).astype(np.float32)
+        a = self._composition.act(a)
         return (a[0] if single else a), state
 
 

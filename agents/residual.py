@@ -11,6 +11,11 @@ initialised output layer push the correction away from zero. So:
   deterministic correction is 0 and the untrained agent *is* the base controller;
 - the exploration noise starts small (``residual_log_std``, default -3: std 0.05 of the
   already small ``scale``), and the YAML files use conservative learning rates.
+
+A base with ``reference_input`` (``indi_ref``) is corrected upstream instead: the agent acts
+first, on the observation, the base's state and the last action sent, and its scaled output
+offsets the base's references (``INDIReferencePolicy.set_correction``); the base then flies.
+:class:`Composition` holds both forms, for the training wrapper and the evaluated policy alike.
 """
 
 from __future__ import annotations
@@ -26,21 +31,68 @@ from baselines import make_policy
 from baselines.base import ClassicalPolicy
 from fault_aircraft_env.task import OBS_CLIP
 
-__all__ = ["RESIDUAL_EXTRA", "ResidualVecEnv", "augmented_observation", "zero_init_output"]
+__all__ = ["RESIDUAL_EXTRA", "Composition", "ResidualVecEnv", "augmented_observation", "zero_init_output"]
 
 
 RESIDUAL_EXTRA = 6 + ClassicalPolicy.N_CONTROLLER_STATE  # base action, then the base's own state
 
 
-def augmented_observation(obs: np.ndarray, base_action: np.ndarray, base) -> np.ndarray:
+def augmented_observation(obs: np.ndarray, base_action: np.ndarray, base_state: np.ndarray) -> np.ndarray:
     """What a residual agent sees: the env's observation, the base controller's action for it,
     and the base's state that the observation lacks (``ClassicalPolicy.controller_state``:
     its integrators and whether it has switched to the post-failure design)."""
-    return np.concatenate([obs, base_action, base.controller_state()], axis=1).astype(np.float32)
+    return np.concatenate([obs, base_action, base_state], axis=1).astype(np.float32)
+
+
+class Composition:
+    """A residual agent's correction and its base, combined for a batch of envs:
+    :meth:`observe` gives what the agent sees, :meth:`act` the env's action for the agent's output.
+
+    On commands (the default), the base acts on the observation first and the agent sees its
+    action: ``clip(base(obs) + scale * agent, -1, 1)``. On references (a base with
+    ``reference_input``), the base cannot act before the agent has: the agent sees the action
+    last sent and the base's state after its last decision (zeros where an episode starts), and
+    the base flies with its references offset by ``scale * agent``.
+    """
+
+    def __init__(self, base, scale: float):
+        self.base = base
+        self.scale = float(scale)
+        self.on_reference = bool(getattr(base, "reference_input", False))
+        self._base_action: np.ndarray | None = None
+        self._obs: np.ndarray | None = None
+        self._starts: np.ndarray | None = None
+        self._sent: np.ndarray | None = None  # the last actions, on references
+
+    def observe(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        n = obs.shape[0]
+        if not self.on_reference:
+            self._base_action, _ = self.base.predict(obs, episode_start=starts)
+            return augmented_observation(obs, self._base_action, self.base.controller_state())
+        starts = np.asarray(starts, dtype=bool).reshape(n)
+        state = self.base.controller_state()
+        if state.shape[0] != n:  # the base has not flown this batch yet
+            state = np.zeros((n, state.shape[1]), dtype=np.float32)
+        if self._sent is None or self._sent.shape[0] != n:
+            self._sent = np.zeros((n, 6), dtype=np.float32)
+        sent = self._sent.copy()
+        sent[starts] = 0.0
+        state[starts] = 0.0
+        self._obs, self._starts = obs, starts
+        return augmented_observation(obs, sent, state)
+
+    def act(self, agent_action: np.ndarray) -> np.ndarray:
+        correction = self.scale * np.clip(np.asarray(agent_action, dtype=np.float32), -1, 1)
+        if not self.on_reference:
+            return np.clip(self._base_action + correction, -1, 1).astype(np.float32)
+        self.base.set_correction(correction)
+        a, _ = self.base.predict(self._obs, episode_start=self._starts)
+        self._sent = np.asarray(a, dtype=np.float32).copy()
+        return self._sent.copy()
 
 
 class ResidualVecEnv(VecEnvWrapper):
-    """Adds the agent's scaled action to the base controller's. Wrap it directly around
+    """Combines the agent's scaled action with the base controller (:class:`Composition`). Wrap it directly around
     the raw env (below VecNormalize), so the base controller reads raw observations.
 
     The agent observes :func:`augmented_observation` (``N_OBS + RESIDUAL_EXTRA`` entries). The
@@ -60,12 +112,11 @@ class ResidualVecEnv(VecEnvWrapper):
         self.base_name = base
         self.base = make_policy(base, venv)
         self.scale = float(scale)
-        self._base_action: np.ndarray | None = None
+        self.composition = Composition(self.base, self.scale)
         self._extra: np.ndarray | None = None
 
     def _observe(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
-        self._base_action, _ = self.base.predict(obs, episode_start=starts)
-        out = augmented_observation(obs, self._base_action, self.base)
+        out = self.composition.observe(obs, starts)
         self._extra = out[:, obs.shape[1] :].copy()
         return out
 
@@ -73,8 +124,7 @@ class ResidualVecEnv(VecEnvWrapper):
         return self._observe(self.venv.reset(), np.ones(self.num_envs, dtype=bool))
 
     def step_async(self, actions: np.ndarray) -> None:
-        a = np.clip(self._base_action + self.scale * np.clip(np.asarray(actions, dtype=np.float32), -1, 1), -1, 1)
-        self.venv.step_async(a.astype(np.float32))
+        self.venv.step_async(self.composition.act(actions))
 
     def step_wait(self):
         obs, rewards, dones, infos = self.venv.step_wait()

@@ -11,6 +11,11 @@
   control of speed and altitude (Sieberling et al. 2010, Smeur et al. 2016);
 - ``mpc``: linear MPC at the current trim with travel and rate limits as constraints,
   switched at detection as ``lqr`` (Maciejowski and Jones 2003).
+
+``RESIDUAL_BASES`` lists what a residual agent can correct: those with an integrator state,
+and ``indi_ref``, INDI whose references (body-rate demands, pitch and bank set points, total
+throttle) the agent corrects instead of its commands. ``indi_ref`` is a base only: alone it is
+``indi``, so it is no policy of its own.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from __future__ import annotations
 from typing import Any
 
 from .base import ClassicalPolicy, PolicyError
-from .indi import INDIPolicy
+from .indi import INDIPolicy, INDIReferencePolicy
 from .lqr import LQRPolicy, SoftStabilizerLQRPolicy
 from .mpc import MPCPolicy
 from .open_loop import HoldTrimPolicy, OpenLoopTrimPolicy
@@ -34,15 +39,20 @@ POLICIES: dict[str, type[ClassicalPolicy]] = {
     "mpc": MPCPolicy,
 }
 
-#: the policies a residual agent can learn a correction to (they keep an error-integrator state)
-RESIDUAL_BASES = ("lqr", "lqr_soft_stab", "sdre", "indi", "mpc")
+#: residual bases that are no policy of their own: their agent corrects their references
+REFERENCE_BASES: dict[str, type[ClassicalPolicy]] = {"indi_ref": INDIReferencePolicy}
 
-__all__ = ["POLICIES", "RESIDUAL_BASES", "ClassicalPolicy", "PolicyError", "make_policy"]
+#: the policies a residual agent can learn a correction to (they keep an error-integrator state)
+RESIDUAL_BASES = ("lqr", "lqr_soft_stab", "sdre", "indi", "mpc", *REFERENCE_BASES)
+
+__all__ = ["POLICIES", "REFERENCE_BASES", "RESIDUAL_BASES", "ClassicalPolicy", "PolicyError", "make_policy"]
 
 
 def make_policy(name: str, env: Any, **kwargs: Any) -> ClassicalPolicy:
     """The classical policy ``name`` for ``env`` (a FaultAircraft-v0 env, batched env or
-    SB3 adapter); ``kwargs`` go to its constructor."""
-    if name not in POLICIES:
+    SB3 adapter), or the residual base ``name`` of :data:`REFERENCE_BASES`; ``kwargs`` go to
+    its constructor."""
+    cls = POLICIES.get(name) or REFERENCE_BASES.get(name)
+    if cls is None:
         raise PolicyError(f"unknown policy {name!r}; available: {', '.join(sorted(POLICIES))}")
-    return POLICIES[name].for_env(env, **kwargs)
+    return cls.for_env(env, **kwargs)

@@ -55,7 +55,14 @@ from fault_aircraft_env.state import CONTROL_LABELS, X
 from .allocation import redistributed_pseudo_inverse
 from .base import ClassicalPolicy, Decoded, DecodedBatch, EpisodeContext
 
-__all__ = ["GAINS", "INDIPolicy", "second_order_filter"]
+__all__ = [
+    "GAINS",
+    "REFERENCE_AUTHORITY",
+    "REFERENCE_LABELS",
+    "INDIPolicy",
+    "INDIReferencePolicy",
+    "second_order_filter",
+]
 
 #: the constants of the design (rad, s, SI); see the module docstring for their roles
 GAINS: dict[str, float] = {
@@ -90,6 +97,13 @@ GAINS: dict[str, float] = {
 _ALLOWED = np.array([math.radians(3.0), math.radians(5.0), math.radians(5.0), math.radians(1.0), 0.1])
 _MOMENT = (2, 3, 4, 5)  # de, da, dr, ih: the surfaces INDI allocates (then the differential throttle)
 _N_FILT = 10  # p, q, r, the six effector positions, V
+#: what a unit correction moves each of INDI's references by (``INDIReferencePolicy``): the
+#: body-rate demands p, q, r (rad/s), the bank demand (rad), and TECS's flight-path (rad) and
+#: acceleration (m/s^2) demands. Only references no integrator acts behind: an offset on the
+#: pitch demand or the throttles is what TECS's integrators exist to remove. Sized so that a
+#: full correction is a deliberate manoeuvre, not a new law
+REFERENCE_AUTHORITY = np.array([0.2, 0.1, 0.1, math.radians(10.0), math.radians(3.0), 0.5])
+REFERENCE_LABELS = ("p_cmd", "q_cmd", "r_cmd", "phi_cmd", "gamma_cmd", "vdot_cmd")
 
 
 def second_order_filter(omega: float, zeta: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -128,6 +142,20 @@ class INDIPolicy(ClassicalPolicy):
         gain = np.ones(6) if config.ideal_actuators else 1.0 - np.exp(-self.dt / self.table[:, 3])
         # the command that moves an effector that far through its lag: the allocation's per-step bound
         self._reach = self._step / gain
+        self._pending_ref: np.ndarray | None = None  # offsets for the next decision only
+
+    def set_reference(self, offsets: np.ndarray) -> None:
+        """Offset the references of the next decision, (n, 6) in SI units and radians, in the
+        order of ``REFERENCE_LABELS``: added to the body-rate demands, and to the bank,
+        flight-path and acceleration demands after their limits. They apply to one decision,
+        then lapse, so that a caller that stops setting them gets INDI as it is."""
+        off = np.asarray(offsets, dtype=np.float64)
+        if off.ndim != 2 or off.shape[1] != len(REFERENCE_LABELS) or not np.isfinite(off).all():
+            raise ValueError(
+                f"INDI reference offsets must be a finite (n_envs, {len(REFERENCE_LABELS)}) array "
+                f"({', '.join(REFERENCE_LABELS)}); got shape {off.shape}"
+            )
+        self._pending_ref = off.copy()
 
     def _resize(self, n: int) -> None:
         super()._resize(n)
@@ -178,6 +206,11 @@ class INDIPolicy(ClassicalPolicy):
         g = self.gains
         n = D.x.shape[0]
         dt = self.dt
+        ref, self._pending_ref = self._pending_ref, None
+        if ref is None:
+            ref = np.zeros((n, len(REFERENCE_LABELS)))
+        elif ref.shape[0] != n:
+            raise ValueError(f"INDI reference offsets for {ref.shape[0]} envs, observations for {n}")
         # synchronised filters: rates, effector positions and airspeed, with their derivatives
         s = np.concatenate([D.x[:, 3:6], self._act, D.V[:, None]], axis=1)
         y, yd = self._y, self._yd
@@ -199,10 +232,10 @@ class INDIPolicy(ClassicalPolicy):
 
         # total-energy control: throttles hold the energy rate, pitch its distribution
         hdot_c = np.clip(-g["k_h"] * D.h_err, -g["hdot_max"], g["hdot_max"])
-        gamma_c = np.arcsin(np.clip(hdot_c / V, -1.0, 1.0))
+        gamma_c = np.arcsin(np.clip(hdot_c / V, -1.0, 1.0)) + ref[:, 4]
         # the airspeed error through the slow airspeed filter: a gust's airspeed is not an energy to trade
         V_err_f = y_new[:, 9] - (D.V - D.V_err)
-        vdot_c = np.clip(-g["k_v"] * V_err_f, -g["vdot_max"], g["vdot_max"])
+        vdot_c = np.clip(-g["k_v"] * V_err_f, -g["vdot_max"], g["vdot_max"]) + ref[:, 5]
         e_tot = (gamma_c + vdot_c / G0) - (gamma + V_dot / G0)
         w = g["speed_weight"]  # 0: pitch flies the flight path alone, 1: classical TECS (PX4's SPDWEIGHT)
         e_dist = (2.0 - w) * (gamma_c - gamma) - w * (vdot_c - V_dot) / G0
@@ -216,7 +249,7 @@ class INDIPolicy(ClassicalPolicy):
 
         # heading to bank (PI), then attitude to body-rate demands (coordinated-turn kinematics)
         z[:, 0] = np.clip(z[:, 0] + D.psi_err * dt, -math.radians(20.0) * 10.0, math.radians(20.0) * 10.0)
-        phi_c = np.clip(-g["k_psi"] * D.psi_err - g["ki_psi"] * z[:, 0], -g["phi_max"], g["phi_max"])
+        phi_c = np.clip(-g["k_psi"] * D.psi_err - g["ki_psi"] * z[:, 0], -g["phi_max"], g["phi_max"]) + ref[:, 3]
         phi_dot_c = g["k_phi"] * (phi_c - phi)
         theta_dot_c = slow * g["k_theta"] * (theta_c - theta)
         psi_dot_c = G0 * np.tan(phi) / V
@@ -232,6 +265,7 @@ class INDIPolicy(ClassicalPolicy):
             ],
             axis=1,
         )
+        omega_c = omega_c + ref[:, :3]
         k_rate = np.repeat(self._k_rate[None, :], n, axis=0)
         k_rate[elev_lost, 1] = g["k_rate_q_slow"]
         nu = k_rate * (omega_c - x[:, 3:6])
@@ -306,3 +340,20 @@ class INDIPolicy(ClassicalPolicy):
         for c in np.flatnonzero(det[2:]) + 2:  # a jammed surface: command where it is
             cmd[c] = pos[c]
         return cmd
+
+
+class INDIReferencePolicy(INDIPolicy):
+    """``indi_ref``: INDI as the base of a residual agent that corrects its references
+    (``set_correction``) rather than its effector commands. INDI takes increments from its own
+    actuator model and cancels every angular acceleration it did not ask for, so it rejects a
+    slow correction added to its commands as an actuator disturbance
+    (``scripts/offset_rejection.py``); a correction of what it is asked to fly passes through its
+    loop instead. A residual base only: with no correction it is ``indi``."""
+
+    name = "indi_ref"
+    reference_input = True
+
+    def set_correction(self, correction: np.ndarray) -> None:
+        """The agent's scaled correction, (n, 6) in [-1, 1] per unit of
+        :data:`REFERENCE_AUTHORITY`, for the next decision."""
+        self.set_reference(np.asarray(correction, dtype=np.float64) * REFERENCE_AUTHORITY)

@@ -408,3 +408,54 @@ def test_lqr_soft_stab_flies_hard_suite_elevator_jams_that_lqr_loses():
     rows = run_suite(["lqr", "lqr_soft_stab"], suite, make_policy)
     assert [r["termination"] for r in rows["lqr"]] == ["stall", "stall"]
     assert [r["survived"] for r in rows["lqr_soft_stab"]] == [True, True]
+
+
+class _Corrected:
+    """``indi_ref`` with one constant correction on every decision."""
+
+    def __init__(self, env, correction):
+        self.pol = make_policy("indi_ref", env)
+        self.correction = np.asarray(correction, dtype=float)[None, :]
+
+    def predict(self, obs, episode_start=None, deterministic=True):
+        self.pol.set_correction(self.correction)
+        return self.pol.predict(obs, episode_start=episode_start)
+
+
+def test_indi_ref_offsets_each_reference_it_names_and_is_indi_without_them():
+    """A constant unit correction on one reference, 10 s of calm flight: the bank, height and
+    airspeed move the way it asks (10 deg of bank; 3 deg of flight path and 0.5 m/s^2 over the
+    10 s), never past it, and at least 40 % of the bank (the heading loop leans against it)
+    and a quarter of the others (the lags of the loops between); with no correction
+    ``indi_ref`` flies as ``indi`` to the bit."""
+    from baselines.indi import REFERENCE_AUTHORITY, REFERENCE_LABELS
+
+    env = FaultAircraftEnv(episode_s=10.0)
+    opts = {"failure": {"type": "none"}, "initial": THESIS_INIT}
+    plain = fly(env, make_policy("indi", env), opts)
+    np.testing.assert_array_equal(fly(env, _Corrected(env, np.zeros(6)), opts)["u"], plain["u"])
+    end = plain["t"][-1]
+
+    def moved(channel: str) -> dict:
+        h = fly(env, _Corrected(env, np.eye(6)[REFERENCE_LABELS.index(channel)]), opts)
+        assert "termination" not in h["info"]
+        return h
+
+    phi = moved("phi_cmd")["x"][-1, 6] - plain["x"][-1, 6]
+    assert 0.4 * REFERENCE_AUTHORITY[3] < phi <= REFERENCE_AUTHORITY[3]
+    climb = moved("gamma_cmd")["x"][-1, 11] - plain["x"][-1, 11]  # metres gained over the run
+    V = plain["airspeed"][-1]
+    assert 0.25 * V * math.sin(REFERENCE_AUTHORITY[4]) * end < climb < V * math.sin(REFERENCE_AUTHORITY[4]) * end
+    dV = moved("vdot_cmd")["airspeed"][-1] - plain["airspeed"][-1]
+    assert 0.25 * REFERENCE_AUTHORITY[5] * end < dV < REFERENCE_AUTHORITY[5] * end
+    with pytest.raises(ValueError, match=r"\(n_envs, 6\).*got shape \(6,\)"):
+        make_policy("indi_ref", env).set_correction(np.zeros(6))
+
+
+def test_indi_ref_is_a_residual_base_and_no_policy_of_its_own():
+    from agents.policies import make_policy as make_any
+    from baselines import RESIDUAL_BASES
+
+    assert "indi_ref" in RESIDUAL_BASES and "indi_ref" not in POLICIES
+    with pytest.raises(PolicyError, match="unknown policy 'indi_ref'"):
+        make_any("indi_ref", FaultAircraftEnv())

@@ -115,8 +115,8 @@ def test_fused_adam_is_the_default_only_where_nothing_else_is_asked_for():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("base", ["lqr", "indi", "mpc"])
-def test_untrained_residual_agent_equals_its_base_controller(tmp_path, base):
+@pytest.mark.parametrize(("base", "alone"), [("lqr", "lqr"), ("indi", "indi"), ("mpc", "mpc"), ("indi_ref", "indi")])
+def test_untrained_residual_agent_equals_its_base_controller(tmp_path, base, alone):
     # learning_starts above the budget: no gradient step, so the agent is still its zero start
     assert train.main(_train_args("sac", 64, 1, tmp_path, ["learning_starts=1000", "--residual", base])) == 0
     (run,) = list(tmp_path.iterdir())
@@ -125,10 +125,10 @@ def test_untrained_residual_agent_equals_its_base_controller(tmp_path, base):
     # --workers 2 (once: spawning workers costs more than the flights) from a process that has
     # loaded torch: forked workers would hang (spawn is used)
     workers = "2" if base == "lqr" else "1"
-    argv = ["--policy", f"{base},{run / 'model.zip'}", "--suite", "default", "--episodes", "2", "--workers", workers]
+    argv = ["--policy", f"{alone},{run / 'model.zip'}", "--suite", "default", "--episodes", "2", "--workers", workers]
     assert evaluate.main([*argv, "--json", str(out), "--no-progress"]) == 0
     pol = json.loads(out.read_text())["policies"]
-    flown = [e["score"] for e in pol[base]["episodes"]]
+    flown = [e["score"] for e in pol[alone]["episodes"]]
     agent = [e["score"] for e in pol[str(run / "model.zip")]["episodes"]]
     assert agent == flown  # zero-initialised output: exactly the base controller
     from stable_baselines3 import SAC
