@@ -192,6 +192,7 @@ class ClassicalPolicy:
     #: True for a residual base whose agent corrects its references (``set_correction``), not
     #: its commands (``agents.residual.Composition``)
     reference_input = False
+    reference_labels: tuple[str, ...] = ()  # the references a correction offsets, in order
 
     def __init__(self, config: TaskConfig, params: AircraftParams):
         self.config = config

@@ -352,6 +352,7 @@ class INDIReferencePolicy(INDIPolicy):
 
     name = "indi_ref"
     reference_input = True
+    reference_labels = REFERENCE_LABELS
 
     def set_correction(self, correction: np.ndarray) -> None:
         """The agent's scaled correction, (n, 6) in [-1, 1] per unit of

@@ -774,9 +774,24 @@ def test_offset_rejection_shifts_one_channel_within_the_box_and_refuses_bad_inpu
     np.testing.assert_array_equal(action, [[0.0, 0.0, 1.0, -0.2, 0.0, 0.0]])  # 0.9 + 0.4, clipped
     action, _ = mod.Offset(Base(), mod.CHANNELS.index("da"), -0.4).predict(np.zeros((1, 28)))
     np.testing.assert_allclose(action, [[0.0, 0.0, 0.9, -0.6, 0.0, 0.0]])
+
+    class Referenced(Base):
+        reference_input = True
+
+        def set_correction(self, correction):
+            self.correction = correction
+
+    ref = Referenced()
+    action, _ = mod.Offset(ref, 3, 0.4).predict(np.zeros((2, 28)))  # the reference's, not the command's
+    np.testing.assert_array_equal(action, [[0.0, 0.0, 0.9, -0.2, 0.0, 0.0]])
+    np.testing.assert_array_equal(ref.correction, [[0.0, 0.0, 0.0, 0.4, 0.0, 0.0]] * 2)
+    from fault_aircraft_env.env import FaultAircraftEnv
+
+    assert mod.offset_policy("indi_ref+phi_cmd@0.4", FaultAircraftEnv()).shift.tolist() == [0, 0, 0, 0.4, 0, 0]
     for argv, message in (
         (["--channels", "de,flap"], "channel 'flap': allowed dT1, dT2, de, da, dr, ih"),
-        (["--bases", "pid"], "base 'pid': allowed lqr, lqr_soft_stab, sdre, indi, mpc"),
+        (["--reference-channels", "theta_cmd"], "reference channel 'theta_cmd': allowed p_cmd, q_cmd, r_cmd, phi"),
+        (["--bases", "pid"], "base 'pid': allowed lqr, lqr_soft_stab, sdre, indi, mpc, indi_ref"),
         (["--offset", "0"], "--offset 0.0: allowed a number in [-2, 0) or (0, 2]"),
     ):
         with pytest.raises(SystemExit):
