@@ -92,8 +92,9 @@ class Composition:
 
 
 class ResidualVecEnv(VecEnvWrapper):
-    """Combines the agent's scaled action with the base controller (:class:`Composition`). Wrap it directly around
-    the raw env (below VecNormalize), so the base controller reads raw observations.
+    """Combines the agent's scaled action with the base controller (:class:`Composition`).
+    Wrap it directly around the raw env (below VecNormalize), so the base controller reads raw
+    observations.
 
     The agent observes :func:`augmented_observation` (``N_OBS + RESIDUAL_EXTRA`` entries). The
     base acts once per step on the raw observation, as it would alone, so an agent whose

@@ -13,8 +13,8 @@
   switched at detection as ``lqr`` (Maciejowski and Jones 2003).
 
 ``RESIDUAL_BASES`` lists what a residual agent can correct: those with an integrator state,
-and ``indi_ref``, INDI whose references (body-rate demands, pitch and bank set points, total
-throttle) the agent corrects instead of its commands. ``indi_ref`` is a base only: alone it is
+and ``indi_ref``, INDI whose references (body-rate, bank, flight-path and acceleration
+demands) the agent corrects instead of its commands. ``indi_ref`` is a base only: alone it is
 ``indi``, so it is no policy of its own.
 """
 

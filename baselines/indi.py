@@ -150,11 +150,13 @@ class INDIPolicy(ClassicalPolicy):
         flight-path and acceleration demands after their limits. They apply to one decision,
         then lapse, so that a caller that stops setting them gets INDI as it is."""
         off = np.asarray(offsets, dtype=np.float64)
-        if off.ndim != 2 or off.shape[1] != len(REFERENCE_LABELS) or not np.isfinite(off).all():
+        if off.ndim != 2 or off.shape[1] != len(REFERENCE_LABELS):
             raise ValueError(
-                f"INDI reference offsets must be a finite (n_envs, {len(REFERENCE_LABELS)}) array "
+                f"INDI reference offsets must be an (n_envs, {len(REFERENCE_LABELS)}) array "
                 f"({', '.join(REFERENCE_LABELS)}); got shape {off.shape}"
             )
+        if not np.isfinite(off).all():
+            raise ValueError(f"INDI reference offsets must be finite; got {off[~np.isfinite(off)][:3].tolist()}")
         self._pending_ref = off.copy()
 
     def _resize(self, n: int) -> None:

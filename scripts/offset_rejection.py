@@ -41,8 +41,7 @@ class Offset:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         if getattr(self.base, "reference_input", False):
-            n = np.asarray(observation).reshape(-1, np.shape(observation)[-1]).shape[0]
-            self.base.set_correction(np.tile(self.shift, (n, 1)))
+            self.base.set_correction(np.tile(self.shift, (np.atleast_2d(observation).shape[0], 1)))
             return self.base.predict(observation, state, episode_start, deterministic)
         action, state = self.base.predict(observation, state, episode_start, deterministic)
         return np.clip(action + self.shift, -1.0, 1.0), state

@@ -450,6 +450,8 @@ def test_indi_ref_offsets_each_reference_it_names_and_is_indi_without_them():
     assert 0.25 * REFERENCE_AUTHORITY[5] * end < dV < REFERENCE_AUTHORITY[5] * end
     with pytest.raises(ValueError, match=r"\(n_envs, 6\).*got shape \(6,\)"):
         make_policy("indi_ref", env).set_correction(np.zeros(6))
+    with pytest.raises(ValueError, match=r"must be finite; got \[nan\]"):
+        make_policy("indi_ref", env).set_correction(np.array([[0, 0, 0, np.nan, 0, 0]]))
 
 
 def test_indi_ref_is_a_residual_base_and_no_policy_of_its_own():

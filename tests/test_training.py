@@ -1070,3 +1070,41 @@ def test_scenario_replay_runs_through_train_py_and_reports_beside_each_score(tmp
     assert json.loads((run / "config.json").read_text())["hyperparams"]["scenario_replay"] == 1.0
     assert train.main(_train_args("sac", 64, 1, tmp_path / "b", ["scenario_replay=2"])) == 2
     assert "scenario_replay = 2 for SAC: allowed is a probability in [0, 1]" in capsys.readouterr().err
+
+
+def test_a_correction_on_references_reaches_the_base_before_it_flies_and_is_seen_after():
+    """On references the agent acts first: its output times the scale is the base's correction
+    for this decision, the env gets the base's action, and the agent's next observation shows
+    that action (zeros where an episode starts) with the base's state after the decision."""
+    from agents.residual import Composition
+
+    class Base:
+        reference_input = True
+
+        def __init__(self):
+            self.calls = []
+
+        def set_correction(self, correction):
+            self.calls.append(("correct", correction.copy()))
+
+        def predict(self, obs, episode_start=None):
+            self.calls.append(("fly", np.asarray(episode_start).copy()))
+            return np.full((obs.shape[0], 6), 0.5, dtype=np.float32), None
+
+        def controller_state(self):
+            return np.full((2, 4), 0.25, dtype=np.float32)
+
+    base = Base()
+    comp = Composition(base, 0.1)
+    obs = np.zeros((2, 28), dtype=np.float32)
+    seen = comp.observe(obs, np.array([True, True]))
+    np.testing.assert_array_equal(seen[:, 28:], 0.0)  # nothing sent yet, no state of this episode
+    a = comp.act(np.array([[1.0, -2.0, 0, 0, 0, 0]] * 2))
+    (what, correction), (flown, starts) = base.calls
+    assert (what, flown) == ("correct", "fly") and starts.tolist() == [True, True]
+    np.testing.assert_allclose(correction, [[0.1, -0.1, 0, 0, 0, 0]] * 2, rtol=1e-6)  # scaled, clipped to 1
+    np.testing.assert_array_equal(a, 0.5)
+    seen = comp.observe(obs, np.array([False, True]))
+    np.testing.assert_array_equal(seen[0, 28:34], 0.5)
+    np.testing.assert_array_equal(seen[0, 34:], 0.25)
+    np.testing.assert_array_equal(seen[1, 28:], 0.0)  # env 1 starts a new episode
