@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from baselines import POLICIES, PolicyError
+from baselines import POLICIES, REFERENCE_BASES, PolicyError
 from baselines import make_policy as make_classical
 
 __all__ = ["check_policy_spec", "make_policy"]
@@ -30,8 +30,11 @@ def check_policy_spec(spec: str, algo: str | None = None) -> None:
 
         load_agent(path, algo=algo, check_only=True)
         return
+    alone = (
+        " (a residual base only, for train.py --residual: uncorrected it is indi)" if spec in REFERENCE_BASES else ""
+    )
     raise PolicyError(
-        f"unknown policy {spec!r}; available: {', '.join(sorted(POLICIES))}, zoo:NAME (a shipped agent), "
+        f"unknown policy {spec!r}{alone}; available: {', '.join(sorted(POLICIES))}, zoo:NAME (a shipped agent), "
         "or a path to a trained SB3 model .zip"
     )
 
