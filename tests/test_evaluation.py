@@ -665,6 +665,37 @@ def test_by_failure_pools_a_groups_runs_per_failure_type():
     assert table["lqr"]["icing"] == (1.0, 70.0, 1) and set(table) == {"a", "lqr"}
 
 
+def test_versus_baseline_finds_what_each_policy_loses_and_saves_and_who_survives_the_baselines_losses(tmp_path, capsys):
+    mod = load_script("scripts/versus_baseline.py")
+
+    def eps(*rows):
+        return {"episodes": [{"scenario": s, "survived": ok, "score": sc} for s, ok, sc in rows]}
+
+    doc = {
+        "policies": {
+            "indi": eps(("a", True, 70.0), ("b", False, 0.0), ("c", False, 0.0), ("d", True, 60.0)),
+            "x": eps(("a", True, 71.0), ("b", True, 50.0), ("c", False, 0.0), ("d", True, 57.0)),
+            "y": eps(("a", False, 0.0), ("b", False, 0.0), ("c", False, 0.0), ("d", True, 62.0)),
+        }
+    }
+    out = mod.compare(doc, "indi")
+    assert out["policies"]["x"] == ([], ["b"], -1.0)  # the median of +1 and -3
+    assert out["policies"]["y"] == (["a"], [], 2.0)
+    assert out["baseline_lost"] == {"b": ["x"], "c": []}
+    assert out["union"] == 0.75
+    (tmp_path / "r.json").write_text(json.dumps(doc))
+    assert mod.main([str(tmp_path / "r.json"), "--baseline", "indi"]) == 0
+    assert "survival of all policies together: 75 %" in capsys.readouterr().out
+    (tmp_path / "bad.json").write_text("{")
+    for argv, message in (
+        ([str(tmp_path / "r.json"), "--baseline", "lqr"], "--baseline 'lqr': not in"),
+        ([str(tmp_path / "bad.json"), "--baseline", "indi"], "not an evaluate.py --json file"),
+    ):
+        with pytest.raises(SystemExit):
+            mod.main(argv)
+        assert message in capsys.readouterr().err
+
+
 def test_one_process_progress_moves_within_a_batch_and_adds_up():
     """With one worker a batch holds up to BATCH_CHUNK_ONE_WORKER episodes; its progress is
     reported as its steps go (a bar stood still for 200 episodes at a time), in whole

@@ -1,0 +1,77 @@
+"""Each policy against one baseline, episode by episode: ``python scripts/versus_baseline.py
+RESULTS.json --baseline indi`` (an ``evaluate.py --json`` file).
+
+The IQM and the probability of improvement say how a configuration compares on the whole;
+this says where. Per policy flown (each run of a group on its own): the scenarios it loses
+that the baseline survives and those it saves that the baseline loses, and the median score
+difference from the baseline on the scenarios both survive. Then each scenario the baseline
+loses, with the policies that survive it, and the survival of all of them together: what a
+configuration must reach to survive more than every policy in the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from fault_aircraft_env.report import survival_text  # noqa: E402
+
+
+def compare(doc: dict, baseline: str) -> dict:
+    """``{"policies": {name: (lost, saved, median difference or None)}, "baseline_lost":
+    {scenario: [policies surviving it]}, "union": survival of all policies together}``."""
+    flown = {name: {e["scenario"]: e for e in p["episodes"]} for name, p in doc["policies"].items()}
+    base = flown[baseline]
+    rows = {}
+    for name, eps in flown.items():
+        if name == baseline:
+            continue
+        both = [
+            eps[s]["score"] - b["score"] for s, b in base.items() if s in eps and b["survived"] and eps[s]["survived"]
+        ]
+        lost = sorted(s for s, b in base.items() if s in eps and b["survived"] and not eps[s]["survived"])
+        saved = sorted(s for s, b in base.items() if s in eps and not b["survived"] and eps[s]["survived"])
+        rows[name] = (lost, saved, statistics.median(both) if both else None)
+    baseline_lost = {
+        s: [name for name, eps in flown.items() if s in eps and eps[s]["survived"]]
+        for s, b in sorted(base.items())
+        if not b["survived"]
+    }
+    union = sum(any(eps.get(s, {}).get("survived", False) for eps in flown.values()) for s in base) / len(base)
+    return {"policies": rows, "baseline_lost": baseline_lost, "union": union}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="versus_baseline.py", description=__doc__.splitlines()[0])
+    ap.add_argument("results", type=Path, help="an evaluate.py --json file")
+    ap.add_argument("--baseline", required=True, help="a policy in the file (as evaluate.py names it)")
+    args = ap.parse_args(argv)
+    if not args.results.is_file():
+        ap.error(f"{args.results}: no such file")
+    try:
+        doc = json.loads(args.results.read_text())
+        policies = doc["policies"]
+    except (ValueError, KeyError, TypeError):
+        ap.error(f"{args.results}: not an evaluate.py --json file")
+    if args.baseline not in policies:
+        ap.error(f"--baseline {args.baseline!r}: not in {args.results}; it has {', '.join(policies)}")
+    out = compare(doc, args.baseline)
+    print(f"against {args.baseline}: lost / saved scenarios, median score difference where both survive")
+    for name, (lost, saved, median) in out["policies"].items():
+        diff = "-" if median is None else f"{median:+.2f}"
+        print(f"  {name}: lost {len(lost)} {lost}, saved {len(saved)} {saved}, median {diff}")
+    print(f"scenarios {args.baseline} loses, and who survives them:")
+    for s, who in out["baseline_lost"].items():
+        print(f"  {s}: {', '.join(who) or 'none'}")
+    print(f"survival of all policies together: {survival_text(out['union'])}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
