@@ -49,6 +49,7 @@ from .failures import DAMAGE_TYPES
 from .runners import run_in_pool, run_on_ray
 from .statistics import aggregate, score_policy
 from .task import TaskConfig
+from .task_config import DRAW_ONLY_KEYS
 
 __all__ = ["METRICS", "RECOVERY_BAND", "aggregate", "episode_metrics", "failure_label", "run_suite", "score_policy"]
 
@@ -327,9 +328,13 @@ def _run_batch(task: tuple, on_step: Callable[[int, int], None] | None = None) -
 
 def _policy_notes(policy, i: int = 0) -> dict[str, Any]:
     """What a policy reports about env i's episode (its ``diagnostics[i]``) and about
-    itself (its ``notes``, e.g. how the env differs from the one it was trained in)."""
+    itself (its ``notes``, e.g. how the env differs from the one it was trained in; not in
+    what only draws failures and starts, which every suite scenario gives)."""
     diag = getattr(policy, "diagnostics", None)
-    return (dict(diag[i]) if diag else {}) | dict(getattr(policy, "notes", {}))
+    notes = (dict(diag[i]) if diag else {}) | dict(getattr(policy, "notes", {}))
+    differs = {k: v for k, v in notes.get("env_differs_from_training", {}).items() if k not in DRAW_ONLY_KEYS}
+    notes.pop("env_differs_from_training", None)
+    return notes | ({"env_differs_from_training": differs} if differs else {})
 
 
 BATCH_CHUNK = 50  # scenarios per batch among workers: large enough to amortise a step, small enough to share out

@@ -58,6 +58,22 @@ def _check_envelope_start(config: TaskConfig, params: AircraftParams) -> None:
         )
 
 
+#: settings that shape only what an episode draws when its options give no failure
+#: (``failure``) or no start (``initial``); a suite's scenarios give both, so a difference in
+#: them between training and a suite changes nothing the suite flies
+DRAW_ONLY_KEYS = (
+    "failure_types",
+    "failure_probabilities",
+    "onset_range_s",
+    "thrust_remaining_range",
+    "jam_range_deg",
+    "combined_probability",
+    "altitude_range_m",
+    "mach_range",
+    "heading_range_deg",
+)
+
+
 @dataclasses.dataclass(frozen=True)
 class TaskConfig:
     """Everything that defines the task: the keywords of ``gymnasium.make("FaultAircraft-v0", ...)``,

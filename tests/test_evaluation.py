@@ -665,6 +665,30 @@ def test_by_failure_pools_a_groups_runs_per_failure_type():
     assert table["lqr"]["icing"] == (1.0, 70.0, 1) and set(table) == {"a", "lqr"}
 
 
+def test_an_episodes_notes_leave_out_training_settings_that_only_drew_failures_and_starts():
+    """A suite scenario gives its failure and start, so training on other failure types or
+    ranges is no difference in what it flew; sensor noise is one."""
+    from fault_aircraft_env.evaluation import _policy_notes
+
+    class Agent:
+        diagnostics = [{"indi": "allocating without dr"}]
+        notes = {
+            "env_differs_from_training": {
+                "failure_types": {"trained": ["icing"], "evaluated": ["engine_out"]},
+                "mach_range": {"trained": [0.35, 0.65], "evaluated": [0.3, 0.5]},
+                "sensor_noise": {"trained": 0.01, "evaluated": 0.0},
+            }
+        }
+
+    notes = _policy_notes(Agent(), 0)
+    assert notes == {
+        "indi": "allocating without dr",
+        "env_differs_from_training": {"sensor_noise": {"trained": 0.01, "evaluated": 0.0}},
+    }
+    Agent.notes = {"env_differs_from_training": {"jam_range_deg": {"trained": {}, "evaluated": None}}}
+    assert "env_differs_from_training" not in _policy_notes(Agent(), 0)
+
+
 def test_versus_baseline_finds_what_each_policy_loses_and_saves_and_who_survives_the_baselines_losses(tmp_path, capsys):
     mod = load_script("scripts/versus_baseline.py")
 
