@@ -47,6 +47,12 @@ def build_parser() -> argparse.ArgumentParser:
         help='one ad-hoc scenario instead of a suite, e.g. \'{"type": "rudder_jam", "angle_deg": -4, '
         '"onset_s": 10}\' (at 4000 m, Mach 0.5)',
     )
+    ap.add_argument(
+        "--without-failures",
+        action="store_true",
+        help="fly every scenario with its failures and damage taken out, start, turbulence, noise and seed kept: "
+        "what is lost then is lost to the start or the turbulence, not to the failure",
+    )
     ap.add_argument("--episodes", type=int, default=None, help="only the first N scenarios of the suite")
     ap.add_argument(
         "--seed",
@@ -144,7 +150,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             check_ray_address(args.address or os.environ.get("RAY_ADDRESS"))
         for s in specs:
             check_policy_spec(s, args.algo)
-        suite = resolve_suite(args.suite, args.failure, args.seed)
+        suite = resolve_suite(args.suite, args.failure, args.seed, args.without_failures)
     except (PolicyError, SuiteError, FailureError, ParamsError, ValueError) as exc:
         print(f"{ap.prog}: error: {exc}", file=sys.stderr)
         return 2

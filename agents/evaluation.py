@@ -43,6 +43,7 @@ from .policies import check_policy_spec, make_policy
 __all__ = ["CLASSICAL", "EvaluationResult", "auto_workers", "evaluate", "parse_policies", "resolve_suite"]
 
 CLASSICAL = "none,trim,lqr,sdre"
+WITHOUT_FAILURES_SUFFIX = "_without_failures"
 # rough cost per aircraft-step, s, on this project's 2-core machines: the batched policies are
 # cheap; SDRE solves a Riccati equation per aircraft and step
 STEP_COST_S = {"sdre": 3e-4}
@@ -81,15 +82,35 @@ def parse_policies(policies: str | Sequence[str] | Mapping[str, Sequence[str]]) 
     return groups
 
 
-def resolve_suite(suite: str | Path | Mapping[str, Any], failure: Any = None, seed: int | None = None) -> dict:
+def resolve_suite(
+    suite: str | Path | Mapping[str, Any],
+    failure: Any = None,
+    seed: int | None = None,
+    without_failures: bool = False,
+) -> dict:
     """The suite to fly: a suite's name or JSON file, a loaded suite, or (``failure``: a failure
     object or list, or its JSON text) one ad-hoc scenario from the thesis start. ``seed``
-    re-seeds scenario i with ``seed + i`` (turbulence and noise; failures and starts kept)."""
+    re-seeds scenario i with ``seed + i`` (turbulence and noise; failures and starts kept).
+
+    ``without_failures``: every scenario with its failures and damage taken out, its start,
+    settings and seed kept (the env draws every random number whether or not a failure is
+    given, so the gusts and sensor noise are the same). It is the control experiment for a
+    suite's losses: a scenario lost without its failure is lost to its start or its
+    turbulence, not to the failure. The suite is renamed so that its results cannot pass for
+    the suite's own."""
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_LIMIT):
         raise ValueError(f"--seed {seed!r}: seeds are integers in [0, 2**32)")
     if failure is not None:
+        if without_failures:
+            raise ValueError("--failure and --without-failures contradict each other; give one")
         return _adhoc_suite(failure, seed)
     doc = json.loads(json.dumps(suite)) if isinstance(suite, Mapping) else load_suite(str(suite))
+    if without_failures:
+        doc["name"] = f"{doc['name']}{WITHOUT_FAILURES_SUFFIX}"
+        for sc in doc["scenarios"]:
+            sc["failure"] = {"type": "none"}
+            sc["recoverable"] = True
+            sc.pop("unrecoverable_reason", None)
     if seed is not None:
         n = len(doc["scenarios"])
         if seed + n > SEED_LIMIT:
@@ -231,6 +252,7 @@ def evaluate(
     episodes: int | None = None,
     seed: int | None = None,
     failure: Any = None,
+    without_failures: bool = False,
     workers: int | str = 1,
     backend: str = "process",
     address: str | None = None,
@@ -243,7 +265,7 @@ def evaluate(
 ) -> EvaluationResult:
     """Fly every policy through the suite's scenarios (the first ``episodes``) and score them.
 
-    ``suite`` and ``failure``/``seed``: see :func:`resolve_suite`; ``policies``: see
+    ``suite``, ``failure``/``seed`` and ``without_failures``: see :func:`resolve_suite`; ``policies``: see
     :func:`parse_policies`. ``baseline``: the policy the groups are compared with (default
     ``lqr`` when it is among them; ``""`` for none, which skips the pairwise bootstrap).
     ``workers``: processes (an integer or its text), or ``"auto"`` (one per core for long runs); ``backend="ray"`` runs
@@ -273,7 +295,7 @@ def evaluate(
     specs = list(dict.fromkeys(m for members in groups.values() for m in members))
     for s in specs:
         check_policy_spec(s, algo)
-    doc = resolve_suite(suite, failure, seed)
+    doc = resolve_suite(suite, failure, seed, without_failures)
     n_sc = len(doc["scenarios"][:episodes])
     if workers == "auto":
         from fault_aircraft_env.task import TaskConfig

@@ -158,6 +158,10 @@ def test_thesis_suite_survival_pattern(tmp_path):
             "span_fraction = 0.9: allowed is a number in [0, 0.5]",
         ),
         (["--failure", '{"type": "icing", "eta": NaN}'], "eta = nan: allowed is a number in [0, 0.3]"),
+        (
+            ["--failure", '{"type": "rudder_jam", "angle_deg": 2}', "--without-failures"],
+            "--failure and --without-failures contradict each other",
+        ),
         # a dead Ray address once hung for minutes (issue 32)
         (["--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach a Ray cluster at 127.0.0.1:1"),
     ],
@@ -852,3 +856,28 @@ def test_offset_rejection_shifts_one_channel_within_the_box_and_refuses_bad_inpu
         with pytest.raises(SystemExit):
             mod.main(argv)
         assert message in capsys.readouterr().err
+
+
+def test_a_suite_without_its_failures_keeps_its_flight_and_loses_what_is_not_the_failures():
+    """--without-failures takes out every failure and keeps the rest of each scenario: the
+    env draws the same gusts and noise whether or not a failure is given, so a scenario lost
+    before its failure's onset is lost at the same step, with the same score, without it.
+    hard-005 is one: its start in severe turbulence stalls within a third of a second."""
+    from agents.evaluation import evaluate, resolve_suite
+
+    hard = load_suite("hard")
+    bare = resolve_suite("hard", without_failures=True)
+    assert bare["name"] == "hard_without_failures" and bare["version"] == hard["version"]
+    assert load_suite("hard")["scenarios"] == hard["scenarios"]  # the shipped suite is untouched
+    for sc, orig in zip(bare["scenarios"], hard["scenarios"], strict=True):
+        assert sc["failure"] == {"type": "none"} and sc["recoverable"]
+        labels = ("failure", "recoverable", "unrecoverable_reason")  # the failure's, gone with it
+        assert {k: v for k, v in sc.items() if k not in labels} == {k: v for k, v in orig.items() if k not in labels}
+    one = {**hard, "scenarios": [sc for sc in hard["scenarios"] if sc["id"] == "hard-005"]}
+    onset = min(f["onset_s"] for f in one["scenarios"][0]["failure"])
+    rows = [evaluate(one, "indi", without_failures=w).episodes["indi"][0] for w in (False, True)]
+    assert rows[0]["termination"] == rows[1]["termination"] == "stall"
+    assert rows[0]["steps"] * 0.05 < 0.5 < onset
+    assert rows[1]["failure_type"] == "none" != rows[0]["failure_type"]
+    same = ("steps", "return", "ise_airspeed", "peak_nz", "peak_sideslip_deg")
+    assert {k: rows[0][k] for k in same} == {k: rows[1][k] for k in same}
