@@ -9,6 +9,7 @@
 - ``sdre``: SDRE with redistributed pseudo-inverse control allocation (thesis chapter 6);
 - ``indi``: incremental nonlinear dynamic inversion on the body rates with total-energy
   control of speed and altitude (Sieberling et al. 2010, Smeur et al. 2016);
+- ``indi_prot``: ``indi`` with an angle-of-attack limiter (envelope protection);
 - ``mpc``: linear MPC at the current trim with travel and rate limits as constraints,
   switched at detection as ``lqr`` (Maciejowski and Jones 2003).
 
@@ -23,7 +24,7 @@ from __future__ import annotations
 from typing import Any
 
 from .base import ClassicalPolicy, PolicyError
-from .indi import INDIPolicy, INDIReferencePolicy
+from .indi import INDIPolicy, INDIProtectedPolicy, INDIReferencePolicy
 from .lqr import LQRPolicy, SoftStabilizerLQRPolicy
 from .mpc import MPCPolicy
 from .open_loop import HoldTrimPolicy, OpenLoopTrimPolicy
@@ -36,6 +37,7 @@ POLICIES: dict[str, type[ClassicalPolicy]] = {
     "lqr_soft_stab": SoftStabilizerLQRPolicy,
     "sdre": SDREPolicy,
     "indi": INDIPolicy,
+    "indi_prot": INDIProtectedPolicy,
     "mpc": MPCPolicy,
 }
 
@@ -43,7 +45,7 @@ POLICIES: dict[str, type[ClassicalPolicy]] = {
 REFERENCE_BASES: dict[str, type[ClassicalPolicy]] = {"indi_ref": INDIReferencePolicy}
 
 #: the policies a residual agent can learn a correction to (they keep an error-integrator state)
-RESIDUAL_BASES = ("lqr", "lqr_soft_stab", "sdre", "indi", "mpc", *REFERENCE_BASES)
+RESIDUAL_BASES = ("lqr", "lqr_soft_stab", "sdre", "indi", "indi_prot", "mpc", *REFERENCE_BASES)
 
 __all__ = ["POLICIES", "REFERENCE_BASES", "RESIDUAL_BASES", "ClassicalPolicy", "PolicyError", "make_policy"]
 

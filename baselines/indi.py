@@ -36,6 +36,11 @@ with w = 1 (classical TECS) the pitch traded each gust's airspeed for altitude a
 the aircraft in severe turbulence. Every quantity comes from the observation; no gain depends
 on the failure but the pitch and yaw loops' after an elevator or aileron jam.
 
+``indi_prot`` adds an angle-of-attack limiter (``INDIProtectedPolicy``): in severe
+turbulence at the slow starts of the hard envelope, holding altitude and airspeed through the
+gusts pitched ``indi`` into the stall where the aircraft left at trim kept its margin
+(``evaluate.py --without-failures``), so near the stall it gives up the tracking instead.
+
 The filter and gain constants (``GAINS``) were tuned on the validation suites only
 (``python scripts/tune_indi.py`` prints the grid).
 """
@@ -57,9 +62,11 @@ from .base import ClassicalPolicy, Decoded, DecodedBatch, EpisodeContext
 
 __all__ = [
     "GAINS",
+    "PROTECTION",
     "REFERENCE_AUTHORITY",
     "REFERENCE_LABELS",
     "INDIPolicy",
+    "INDIProtectedPolicy",
     "INDIReferencePolicy",
     "second_order_filter",
 ]
@@ -91,7 +98,14 @@ GAINS: dict[str, float] = {
     "theta_range": math.radians(10.0),  # pitch demand within the trim's +- this
     "slow_pitch": 0.3,  # the pitch and energy-distribution gains times this once the stabilizer alone flies pitch
     "k_rate_q_slow": 2.5,  # 1/s, the pitch-rate gain then
+    # alpha protection (``indi_prot``): the pitch-rate demand at most k_alpha (alpha_prot -
+    # alpha), nose down beyond it; infinite, off, in ``indi``
+    "alpha_prot": math.inf,  # rad, measured angle of attack where the limiter takes over
+    "k_alpha": 2.0,  # 1/s
 }
+#: ``indi_prot``'s overrides of :data:`GAINS`, chosen on the validation suites
+#: (``python scripts/tune_indi.py --grid protection``, docs/baselines.md)
+PROTECTION: dict[str, float] = {"alpha_prot": math.radians(9.0), "k_alpha": 2.0}
 # allocation weights: Bryson's allowed motion of each moment effector (de, da, dr, ih, the
 # differential throttle), as the LQR's; the pseudo-inverse uses the cheap ones first
 _ALLOWED = np.array([math.radians(3.0), math.radians(5.0), math.radians(5.0), math.radians(1.0), 0.1])
@@ -242,6 +256,7 @@ class INDIPolicy(ClassicalPolicy):
         w = g["speed_weight"]  # 0: pitch flies the flight path alone, 1: classical TECS (PX4's SPDWEIGHT)
         e_dist = (2.0 - w) * (gamma_c - gamma) - w * (vdot_c - V_dot) / G0
         z = self._z
+        z_dist = z[:, 2].copy()
         z[:, 1] = np.clip(z[:, 1] + e_tot * dt, -2.0, 2.0)
         z[:, 2] = np.clip(z[:, 2] + slow * e_dist * dt, -2.0, 2.0)
         total = self._trim_u[:, 0] + self._trim_u[:, 1] + g["k_tp"] * e_tot + g["k_ti"] * z[:, 1]
@@ -254,6 +269,13 @@ class INDIPolicy(ClassicalPolicy):
         phi_c = np.clip(-g["k_psi"] * D.psi_err - g["ki_psi"] * z[:, 0], -g["phi_max"], g["phi_max"]) + ref[:, 3]
         phi_dot_c = g["k_phi"] * (phi_c - phi)
         theta_dot_c = slow * g["k_theta"] * (theta_c - theta)
+        # alpha protection: the limiter's pitch-rate bound wins over the energy loop's demand, and
+        # the distribution integrator holds meanwhile, so that the altitude it gives up does
+        # not wind up into a pitch-up when the gust passes
+        bound = g["k_alpha"] * (g["alpha_prot"] - D.alpha)
+        limited = bound < theta_dot_c
+        z[limited, 2] = z_dist[limited]
+        theta_dot_c = np.where(limited, bound, theta_dot_c)
         psi_dot_c = G0 * np.tan(phi) / V
         # without the aileron, bank through yaw: yawing toward the bank demand makes a sideslip
         # whose dihedral effect (Clb < 0) rolls the aircraft that way
@@ -342,6 +364,21 @@ class INDIPolicy(ClassicalPolicy):
         for c in np.flatnonzero(det[2:]) + 2:  # a jammed surface: command where it is
             cmd[c] = pos[c]
         return cmd
+
+
+class INDIProtectedPolicy(INDIPolicy):
+    """``indi_prot``: ``indi`` with an angle-of-attack limiter, the envelope protection of a
+    fly-by-wire normal law. The pitch-rate demand of the attitude loop is bounded by
+    ``k_alpha (alpha_prot - alpha)`` on the measured alpha (:data:`PROTECTION`), so that near
+    the stall the aircraft gives up altitude and airspeed tracking rather than the stall
+    margin; TECS's distribution integrator holds while the bound acts. Below the protection
+    angle it is ``indi`` to the bit. ``gains`` overrides :data:`GAINS` and
+    :data:`PROTECTION`."""
+
+    name = "indi_prot"
+
+    def __init__(self, config, params, gains: dict[str, float] | None = None):
+        super().__init__(config, params, PROTECTION | dict(gains or {}))
 
 
 class INDIReferencePolicy(INDIPolicy):

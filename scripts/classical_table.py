@@ -27,7 +27,7 @@ from fault_aircraft_env.atomic import atomic_write_text  # noqa: E402
 from fault_aircraft_env.report import survival_text  # noqa: E402
 from fault_aircraft_env.suites import SUITE_NAMES  # noqa: E402
 
-DEFAULT_POLICIES = "none,trim,lqr,lqr_soft_stab,sdre,indi,mpc"
+DEFAULT_POLICIES = "none,trim,lqr,lqr_soft_stab,sdre,indi,indi_prot,mpc"
 
 
 def markers(suite: str) -> tuple[str, str]:

@@ -47,8 +47,8 @@ from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # n
 from fault_aircraft_env.report import survival_text  # noqa: E402
 
 SUITES = ("thesis", "default", "hard", "damage")
-CLASSICAL = ("none", "trim", "lqr", "lqr_soft_stab", "sdre", "indi", "mpc")
-README_CLASSICAL = ("none", "trim", "lqr", "indi", "mpc")  # the short table's; the docs' has all
+CLASSICAL = ("none", "trim", "lqr", "lqr_soft_stab", "sdre", "indi", "indi_prot", "mpc")
+README_CLASSICAL = ("none", "trim", "lqr", "indi", "indi_prot", "mpc")  # the short table's; the docs' has all
 START, END = "<!-- leaderboard:start -->", "<!-- leaderboard:end -->"
 REFERENCE = "lqr"
 

@@ -4,12 +4,15 @@ Each gain set (a JSON object of ``baselines.indi.GAINS`` overrides; ``{}`` is th
 design) flies the validation suites, never a suite the docs report, and one line per set
 prints survival and score on each. ``--grid`` takes a JSON list of sets; the default grid
 is the one the shipped gains were chosen from, varying one group of constants at a time
-around them. ``lqr_soft_stab`` is scored alongside as the reference.
+around them. ``lqr_soft_stab`` is scored alongside as the reference. ``--grid protection``
+is the grid ``indi_prot``'s angle-of-attack limiter (``baselines.indi.PROTECTION``) was
+chosen from, on the shipped gains.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -36,6 +39,10 @@ DEFAULT_GRID = [
     {"k_rate_q": 4.0},
 ]
 
+PROTECTION_GRID = [{}] + [
+    {"alpha_prot": math.radians(a), "k_alpha": k} for a in (8.0, 9.0, 10.0, 11.0) for k in (1.0, 2.0, 4.0)
+]
+
 
 def _make(spec: str, env):
     """``indi:{json gains}`` or any classical policy's name (module level: worker processes pickle it)."""
@@ -49,7 +56,7 @@ def _spec(setting: dict) -> str:
 
 
 def main(argv=None) -> int:
-    return tuning.main(__doc__.splitlines()[0], DEFAULT_GRID, _make, _spec, argv)
+    return tuning.main(__doc__.splitlines()[0], DEFAULT_GRID, _make, _spec, argv, {"protection": PROTECTION_GRID})
 
 
 if __name__ == "__main__":

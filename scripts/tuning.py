@@ -21,17 +21,30 @@ from fault_aircraft_env.suites import load_suite  # noqa: E402
 VALIDATION = "validation,validation_hard,validation_damage"
 
 
-def main(description: str, default_grid: list[dict], make: Callable, to_spec: Callable[[dict], str], argv=None) -> int:
+def main(
+    description: str,
+    default_grid: list[dict],
+    make: Callable,
+    to_spec: Callable[[dict], str],
+    argv=None,
+    named_grids: dict[str, list[dict]] | None = None,
+) -> int:
     """Parse ``--grid``, ``--suites`` and ``--workers``; fly ``lqr_soft_stab`` and each setting
     of the grid (``to_spec(setting)``, built by ``make(spec, env)``, a module-level function
-    that worker processes pickle), and print a line each."""
+    that worker processes pickle), and print a line each. ``named_grids``: grids ``--grid``
+    may name instead of giving them as JSON."""
+    named = named_grids or {}
     ap = argparse.ArgumentParser(description=description)
-    ap.add_argument("--grid", default=None, help="JSON list of setting objects (default: the script's grid)")
+    ap.add_argument(
+        "--grid",
+        default=None,
+        help="JSON list of setting objects" + "".join(f", or {n}" for n in named) + " (default: the script's grid)",
+    )
     ap.add_argument("--suites", default=VALIDATION, help=f"validation suites only (default: {VALIDATION})")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
     try:
-        grid = default_grid if args.grid is None else json.loads(args.grid)
+        grid = default_grid if args.grid is None else named.get(args.grid) or json.loads(args.grid)
     except json.JSONDecodeError as exc:
         ap.error(f"--grid {args.grid!r} is not valid JSON: {exc}")
     if not isinstance(grid, list) or not all(isinstance(g, dict) for g in grid):

@@ -274,8 +274,8 @@ def test_riccati_warm_start_and_lyapunov_match_the_schur_solvers():
 
 def test_registry_and_bad_input():
     env = FaultAircraftEnv()
-    assert set(POLICIES) == {"none", "trim", "lqr", "lqr_soft_stab", "sdre", "indi", "mpc"}
-    known = "indi, lqr, lqr_soft_stab, mpc, none, sdre, trim"
+    assert set(POLICIES) == {"none", "trim", "lqr", "lqr_soft_stab", "sdre", "indi", "indi_prot", "mpc"}
+    known = "indi, indi_prot, lqr, lqr_soft_stab, mpc, none, sdre, trim"
     with pytest.raises(PolicyError, match=f"unknown policy 'pid'; available: {known}"):
         make_policy("pid", env)
     for bad in (0.5, float("nan"), "30"):
@@ -461,3 +461,25 @@ def test_indi_ref_is_a_residual_base_and_no_policy_of_its_own():
     assert "indi_ref" in RESIDUAL_BASES and "indi_ref" not in POLICIES
     with pytest.raises(PolicyError, match=r"unknown policy 'indi_ref' \(a residual base only"):
         make_any("indi_ref", FaultAircraftEnv())
+
+
+def test_indi_prot_is_indi_below_its_protection_angle_and_keeps_the_stall_margin_in_gusts():
+    """Away from its protection angle the limiter never binds: after the thesis' engine loss
+    (alpha about 4 deg) ``indi_prot`` commands what ``indi`` does, to the bit. In severe
+    turbulence at a slow start (hard-014 without its failure: Mach 0.36 at 2500 m, the start's
+    alpha near the 10 deg the suites allow) ``indi`` holds its altitude into a stall; the
+    limiter gives the altitude up instead and the aircraft flies the 90 s."""
+    from agents.evaluation import evaluate
+    from fault_aircraft_env.suites import load_suite
+
+    env = FaultAircraftEnv(episode_s=30.0)
+    opts = {"failure": {"type": "engine_out", "engine": 1, "onset_s": 5.0}, "initial": THESIS_INIT}
+    plain = fly(env, make_policy("indi", env), opts)
+    assert np.degrees(plain["alpha"]).max() < 6.0
+    np.testing.assert_array_equal(fly(env, make_policy("indi_prot", env), opts)["u"], plain["u"])
+
+    hard = load_suite("hard")
+    one = {**hard, "scenarios": [sc for sc in hard["scenarios"] if sc["id"] == "hard-014"]}
+    rows = evaluate(one, "indi,indi_prot", without_failures=True, baseline="").episodes
+    assert rows["indi"][0]["termination"] == "stall"
+    assert rows["indi_prot"][0]["survived"] and rows["indi_prot"][0]["steps"] == 1800

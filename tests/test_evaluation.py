@@ -139,7 +139,10 @@ def test_thesis_suite_survival_pattern(tmp_path):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--policy", "pid"], "unknown policy 'pid'; available: indi, lqr, lqr_soft_stab, mpc, none, sdre, trim"),
+        (
+            ["--policy", "pid"],
+            "unknown policy 'pid'; available: indi, indi_prot, lqr, lqr_soft_stab, mpc, none, sdre, trim",
+        ),
         (["--policy", "runs/missing/model.zip"], "does not exist"),
         (["--failure", '{"type": "rudder_jam", "angle_deg": }'], "--failure is not valid JSON"),
         (["--failure", '{"type": "gremlins"}'], "failure type 'gremlins' is unknown"),
@@ -850,7 +853,7 @@ def test_offset_rejection_shifts_one_channel_within_the_box_and_refuses_bad_inpu
     for argv, message in (
         (["--channels", "de,flap"], "channel 'flap': allowed dT1, dT2, de, da, dr, ih"),
         (["--reference-channels", "theta_cmd"], "reference channel 'theta_cmd': allowed p_cmd, q_cmd, r_cmd, phi"),
-        (["--bases", "pid"], "base 'pid': allowed lqr, lqr_soft_stab, sdre, indi, mpc, indi_ref"),
+        (["--bases", "pid"], "base 'pid': allowed lqr, lqr_soft_stab, sdre, indi, indi_prot, mpc, indi_ref"),
         (["--offset", "0"], "--offset 0.0: allowed a number in [-2, 0) or (0, 2]"),
     ):
         with pytest.raises(SystemExit):
