@@ -483,3 +483,18 @@ def test_indi_prot_is_indi_below_its_protection_angle_and_keeps_the_stall_margin
     rows = evaluate(one, "indi,indi_prot", without_failures=True, baseline="").episodes
     assert rows["indi"][0]["termination"] == "stall"
     assert rows["indi_prot"][0]["survived"] and rows["indi_prot"][0]["steps"] == 1800
+
+
+def test_indi_prot_constants_are_a_setting_of_the_grid_they_were_chosen_from(capsys):
+    """docs/baselines.md says ``tune_indi.py --grid protection`` is the grid the limiter's
+    constants come from: they must be one of its settings, and the script refuses to tune on
+    a suite the docs report."""
+    from script_loader import load_script
+
+    from baselines.indi import PROTECTION
+
+    tune = load_script("scripts/tune_indi.py")
+    assert PROTECTION in tune.PROTECTION_GRID and {} in tune.PROTECTION_GRID
+    with pytest.raises(SystemExit):
+        tune.main(["--grid", "protection", "--suites", "hard"])
+    assert "'hard' is not a validation suite" in capsys.readouterr().err
