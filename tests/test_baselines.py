@@ -466,9 +466,9 @@ def test_indi_ref_is_a_residual_base_and_no_policy_of_its_own():
 def test_indi_prot_is_indi_below_its_protection_angle_and_keeps_the_stall_margin_in_gusts():
     """Away from its protection angle the limiter never binds: after the thesis' engine loss
     (alpha about 4 deg) ``indi_prot`` commands what ``indi`` does, to the bit. In severe
-    turbulence at a slow start (hard-014 without its failure: Mach 0.36 at 2500 m, the start's
-    alpha near the 10 deg the suites allow) ``indi`` holds its altitude into a stall; the
-    limiter gives the altitude up instead and the aircraft flies the 90 s."""
+    turbulence at a slow start (hard-014 without its failure: Mach 0.36 at 2500 m) ``indi``
+    holds its altitude into a stall; the limiter gives the altitude up instead and the
+    aircraft flies the 90 s."""
     from agents.evaluation import evaluate
     from fault_aircraft_env.suites import load_suite
 
