@@ -30,9 +30,11 @@ def check_policy_spec(spec: str, algo: str | None = None) -> None:
 
         load_agent(path, algo=algo, check_only=True)
         return
-    alone = (
-        " (a residual base only, for train.py --residual: uncorrected it is indi)" if spec in REFERENCE_BASES else ""
-    )
+    alone = ""
+    if spec in REFERENCE_BASES:  # named by the class it extends, so the message follows the registry
+        bases = REFERENCE_BASES[spec].__bases__
+        plain = next((name for name, cls in POLICIES.items() if cls in bases), None)
+        alone = " (a residual base only, for train.py --residual" + (f": uncorrected it is {plain})" if plain else ")")
     raise PolicyError(
         f"unknown policy {spec!r}{alone}; available: {', '.join(sorted(POLICIES))}, zoo:NAME (a shipped agent), "
         "or a path to a trained SB3 model .zip"

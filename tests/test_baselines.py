@@ -459,7 +459,8 @@ def test_indi_ref_is_a_residual_base_and_no_policy_of_its_own():
     from baselines import RESIDUAL_BASES
 
     assert "indi_ref" in RESIDUAL_BASES and "indi_ref" not in POLICIES
-    with pytest.raises(PolicyError, match=r"unknown policy 'indi_ref' \(a residual base only"):
+    alone = r"unknown policy 'indi_ref' \(a residual base only, for train.py --residual: uncorrected it is indi\)"
+    with pytest.raises(PolicyError, match=alone):
         make_any("indi_ref", FaultAircraftEnv())
 
 
