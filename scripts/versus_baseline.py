@@ -6,7 +6,12 @@ this says where. Per policy flown (each run of a group on its own): the scenario
 that the baseline survives and those it saves that the baseline loses, and the median score
 difference from the baseline on the scenarios both survive. Then each scenario the baseline
 loses, with the policies that survive it, and the survival of all of them together: what a
-configuration must reach to survive more than every policy in the file.
+configuration must reach to survive more than every policy in the file. Last, the room above
+the baseline: on each scenario the best score of the other policies (a crash scoring 0), its
+mean against the baseline's, the scenarios where it is higher (and higher by more than
+``MARGIN`` points), and its probability of improvement on the baseline, ties counting half.
+That best is an oracle, one policy per scenario chosen after the fact; what it does not
+reach, no single configuration of these policies' kinds reaches either.
 """
 
 from __future__ import annotations
@@ -21,6 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from fault_aircraft_env.report import survival_text  # noqa: E402
+
+MARGIN = 1.0  # score points of 100: the least gain counted as room, so that near-ties do not count as room
 
 
 def compare(doc: dict, baseline: str) -> dict:
@@ -44,7 +51,32 @@ def compare(doc: dict, baseline: str) -> dict:
         if not b["survived"]
     }
     union = sum(any(eps.get(s, {}).get("survived", False) for eps in flown.values()) for s in base) / len(base)
-    return {"policies": rows, "baseline_lost": baseline_lost, "union": union}
+    return {"policies": rows, "baseline_lost": baseline_lost, "union": union, "room": _room(flown, baseline)}
+
+
+def _room(flown: dict[str, dict[str, dict]], baseline: str) -> dict | None:
+    """The per-scenario best of the policies other than ``baseline`` against it, on the
+    scenarios every policy flew; None when there is no other policy."""
+    others = [eps for name, eps in flown.items() if name != baseline]
+    common = [s for s in flown[baseline] if all(s in eps for eps in others)]
+    if not others or not common:
+        return None
+
+    def score(e: dict) -> float:
+        return float(e["score"]) if e["survived"] else 0.0
+
+    base = [score(flown[baseline][s]) for s in common]
+    best = [max(score(eps[s]) for eps in others) for s in common]
+    diff = [b - a for a, b in zip(base, best, strict=True)]
+    n = len(common)
+    return {
+        "scenarios": n,
+        "best_mean": statistics.fmean(best),
+        "baseline_mean": statistics.fmean(base),
+        "above": sum(d > 0 for d in diff),
+        "above_margin": sum(d > MARGIN for d in diff),
+        "p_better": (sum(d > 0 for d in diff) + 0.5 * sum(d == 0 for d in diff)) / n,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -70,6 +102,13 @@ def main(argv: list[str] | None = None) -> int:
     for s, who in out["baseline_lost"].items():
         print(f"  {s}: {', '.join(who) or 'none'}")
     print(f"survival of all policies together: {survival_text(out['union'])}")
+    room = out["room"]
+    if room is not None:
+        print(
+            f"the best of the others on each of {room['scenarios']} scenarios: mean {room['best_mean']:.1f} against "
+            f"{room['baseline_mean']:.1f}, above {args.baseline} on {room['above']} (by more than {MARGIN:g} on "
+            f"{room['above_margin']}), P(better than {args.baseline}) {room['p_better']:.2f}"
+        )
     return 0
 
 

@@ -714,9 +714,20 @@ def test_versus_baseline_finds_what_each_policy_loses_and_saves_and_who_survives
     assert out["policies"]["y"] == (["a"], [], 2.0)
     assert out["baseline_lost"] == {"b": ["x"], "c": []}
     assert out["union"] == 0.75
+    # the best of x and y per scenario, crashes 0: 71, 50, 0, 62 against 70, 0, 0, 60
+    assert out["room"] == {
+        "scenarios": 4,
+        "best_mean": 45.75,
+        "baseline_mean": 32.5,
+        "above": 3,
+        "above_margin": 2,  # a, by exactly 1, is not above the margin
+        "p_better": 0.875,  # c ties, counting half
+    }
     (tmp_path / "r.json").write_text(json.dumps(doc))
     assert mod.main([str(tmp_path / "r.json"), "--baseline", "indi"]) == 0
-    assert "survival of all policies together: 75 %" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "survival of all policies together: 75 %" in printed
+    assert "mean 45.8 against 32.5, above indi on 3 (by more than 1 on 2), P(better than indi) 0.88" in printed
     (tmp_path / "bad.json").write_text("{")
     for argv, message in (
         ([str(tmp_path / "r.json"), "--baseline", "lqr"], "--baseline 'lqr': not in"),
