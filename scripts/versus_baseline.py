@@ -1,5 +1,5 @@
 """Each policy against one baseline, episode by episode: ``python scripts/versus_baseline.py
-RESULTS.json --baseline indi`` (an ``evaluate.py --json`` file).
+RESULTS.json [MORE.json ...] --baseline indi`` (``evaluate.py --json`` files of one suite).
 
 The IQM and the probability of improvement say how a configuration compares on the whole;
 this says where. Per policy flown (each run of a group on its own): the scenarios it loses
@@ -81,19 +81,34 @@ def _room(flown: dict[str, dict[str, dict]], baseline: str) -> dict | None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="versus_baseline.py", description=__doc__.splitlines()[0])
-    ap.add_argument("results", type=Path, help="an evaluate.py --json file")
-    ap.add_argument("--baseline", required=True, help="a policy in the file (as evaluate.py names it)")
+    ap.add_argument(
+        "results",
+        type=Path,
+        nargs="+",
+        help="evaluate.py --json files of one suite; a policy in several is taken from the first",
+    )
+    ap.add_argument("--baseline", required=True, help="a policy in the files (as evaluate.py names it)")
     args = ap.parse_args(argv)
-    if not args.results.is_file():
-        ap.error(f"{args.results}: no such file")
-    try:
-        doc = json.loads(args.results.read_text())
-        policies = doc["policies"]
-    except (ValueError, KeyError, TypeError):
-        ap.error(f"{args.results}: not an evaluate.py --json file")
+    policies: dict = {}
+    suite = None
+    for path in args.results:
+        if not path.is_file():
+            ap.error(f"{path}: no such file")
+        try:
+            doc = json.loads(path.read_text())
+            flown = doc["policies"]
+            key = (doc.get("suite"), doc.get("suite_version"))
+        except (ValueError, KeyError, TypeError, AttributeError):
+            ap.error(f"{path}: not an evaluate.py --json file")
+        if suite is not None and key != suite:
+            ap.error(f"{path}: suite {key[0]} v{key[1]}, not {suite[0]} v{suite[1]} as {args.results[0]}")
+        suite = key
+        for name, p in flown.items():
+            policies.setdefault(name, p)
     if args.baseline not in policies:
-        ap.error(f"--baseline {args.baseline!r}: not in {args.results}; it has {', '.join(policies)}")
-    out = compare(doc, args.baseline)
+        names = " ".join(map(str, args.results))
+        ap.error(f"--baseline {args.baseline!r}: not in {names}; they have {', '.join(policies)}")
+    out = compare({"policies": policies}, args.baseline)
     print(f"against {args.baseline}: lost / saved scenarios, median score difference where both survive")
     for name, (lost, saved, median) in out["policies"].items():
         diff = "-" if median is None else f"{median:+.2f}"
