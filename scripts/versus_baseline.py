@@ -10,8 +10,8 @@ configuration must reach to survive more than every policy in the file. Last, th
 the baseline: on each scenario the best score of the other policies (a crash scoring 0), its
 mean against the baseline's, the scenarios where it is higher (and higher by more than
 ``MARGIN`` points), and its probability of improvement on the baseline, ties counting half.
-That best is an oracle, one policy per scenario chosen after the fact; what it does not
-reach, no single configuration of these policies' kinds reaches either.
+That best is an oracle, one policy per scenario chosen after the fact: it bounds what any one
+policy in the files reaches, not what another might.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 
 from fault_aircraft_env.report import survival_text  # noqa: E402
 
-MARGIN = 1.0  # score points of 100: the least gain counted as room, so that near-ties do not count as room
+MARGIN = 1.0  # score points of 100: the least gain counted as clear, so that near-ties are told apart
 
 
 def compare(doc: dict, baseline: str) -> dict:
