@@ -723,11 +723,6 @@ def test_versus_baseline_finds_what_each_policy_loses_and_saves_and_who_survives
         "above_margin": 2,  # a, by exactly 1, is not above the margin
         "p_better": 0.875,  # c ties, counting half
     }
-    (tmp_path / "r.json").write_text(json.dumps(doc))
-    assert mod.main([str(tmp_path / "r.json"), "--baseline", "indi"]) == 0
-    printed = capsys.readouterr().out
-    assert "survival of all policies together: 75 %" in printed
-    assert "mean 45.8 against 32.5, above indi on 3 (by more than 1 on 2), P(better than indi) 0.88" in printed
     # the same policies from two files of one suite print the same; a file of another suite is refused
     doc |= {"suite": "hard", "suite_version": 3}
     first = doc | {"policies": {k: doc["policies"][k] for k in ("indi", "x")}}
@@ -738,6 +733,8 @@ def test_versus_baseline_finds_what_each_policy_loses_and_saves_and_who_survives
     (tmp_path / "other.json").write_text(json.dumps(second | {"suite": "hard_without_failures"}))
     assert mod.main([str(tmp_path / "r.json"), "--baseline", "indi"]) == 0
     whole = capsys.readouterr().out
+    assert "survival of all policies together: 75 %" in whole
+    assert "mean 45.8 against 32.5, above indi on 3 (by more than 1 on 2), P(better than indi) 0.88" in whole
     assert mod.main([str(tmp_path / "r1.json"), str(tmp_path / "r2.json"), "--baseline", "indi"]) == 0
     assert capsys.readouterr().out == whole
     (tmp_path / "bad.json").write_text("{")
