@@ -129,7 +129,9 @@ class AgentPolicy:
 
     oracle = False
 
-    def __init__(self, model, stats=None, base=None, residual_scale: float = 0.0, name: str = "agent", notes=None):
+    def __init__(
+        self, model, stats=None, base=None, residual_scale: float = 0.0, name: str = "agent", notes=None, band=0.0
+    ):
         self.model = model
         self.stats = stats  # normalization.NormStats, or None
         self.base = base
@@ -140,7 +142,7 @@ class AgentPolicy:
         if base is not None:
             from .residual import Composition
 
-            self._composition = Composition(base, residual_scale)
+            self._composition = Composition(base, residual_scale, band)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         st = self.stats
@@ -235,11 +237,18 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
             if diff:
                 notes["env_differs_from_training"] = diff
     base = None
-    scale = 0.0
+    scale = band = 0.0
     if cfg and cfg.residual:
         base = make_policy(cfg.residual, env)
         scale = float(cfg.residual_scale if cfg.residual_scale is not None else 0.1)
-    return AgentPolicy(model, stats, base, scale, name=f"{name}:{path}", notes=notes)
+        from .residual import check_deadband
+
+        band = cfg.hyperparams.get("residual_deadband", 0.0)  # runs before it had none
+        try:
+            band = check_deadband(band)
+        except ValueError as exc:
+            raise PolicyError(f"run config of {str(path)!r}: {exc}") from None
+    return AgentPolicy(model, stats, base, scale, name=f"{name}:{path}", notes=notes, band=band)
 
 
 def _check_env(path: Path, cfg: RunConfig | None, model, env) -> None:

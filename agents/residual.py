@@ -12,6 +12,14 @@ initialised output layer push the correction away from zero. So:
 - the exploration noise starts small (``residual_log_std``, default -3: std 0.05 of the
   already small ``scale``), and the YAML files use conservative learning rates.
 
+A deadband (``residual_deadband = d``, off by default) soft-thresholds the agent's output
+before it is scaled, per channel: ``sign(a) max(|a| - d, 0) / (1 - d)``. An output within
+``d`` of zero sends no correction at all, so that where the agent has learned nothing
+confident the base flies alone, to the bit, rather than beside a small correction; beyond it
+the full authority stays reachable. Soft thresholding is the proximal step of an L1 penalty:
+the correction loss (``agents/actor.py``) keeps the mean small, the deadband makes small exactly
+zero.
+
 A base with ``reference_input`` (``indi_ref``) is corrected upstream instead: the agent acts
 first, on the observation, the base's state and the last action sent, and its scaled output
 offsets the base's references (``INDIReferencePolicy.set_correction``); the base then flies.
@@ -31,7 +39,15 @@ from baselines import make_policy
 from baselines.base import ClassicalPolicy
 from fault_aircraft_env.task import OBS_CLIP
 
-__all__ = ["RESIDUAL_EXTRA", "Composition", "ResidualVecEnv", "augmented_observation", "zero_init_output"]
+__all__ = [
+    "RESIDUAL_EXTRA",
+    "Composition",
+    "ResidualVecEnv",
+    "augmented_observation",
+    "check_deadband",
+    "deadband",
+    "zero_init_output",
+]
 
 
 RESIDUAL_EXTRA = 6 + ClassicalPolicy.N_CONTROLLER_STATE  # base action, then the base's own state
@@ -44,6 +60,22 @@ def augmented_observation(obs: np.ndarray, base_action: np.ndarray, base_state: 
     return np.concatenate([obs, base_action, base_state], axis=1).astype(np.float32)
 
 
+def check_deadband(d: float) -> float:
+    """``d`` as a float, or a ValueError naming it and what is allowed."""
+    if isinstance(d, bool) or not isinstance(d, (int, float)) or not 0.0 <= d < 1.0:
+        raise ValueError(f"residual_deadband = {d!r}: allowed is a number in [0, 1) (0: off)")
+    return float(d)
+
+
+def deadband(a: np.ndarray, d: float) -> np.ndarray:
+    """The agent's output soft-thresholded at ``d`` and rescaled onto [-1, 1]: exactly 0 where
+    ``|a| <= d``, ``a`` itself at ``d = 0`` and at the ends of the range."""
+    a = np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0)
+    if d == 0.0:
+        return a
+    return (np.sign(a) * np.maximum(np.abs(a) - d, 0.0) / (1.0 - d)).astype(np.float32)
+
+
 class Composition:
     """A residual agent's correction and its base, combined for a batch of envs:
     :meth:`observe` gives what the agent sees, :meth:`act` the env's action for the agent's output.
@@ -52,12 +84,14 @@ class Composition:
     action: ``clip(base(obs) + scale * agent, -1, 1)``. On references (a base with
     ``reference_input``), the base cannot act before the agent has: the agent sees the action
     last sent and the base's state after its last decision (zeros where an episode starts), and
-    the base flies with its references offset by ``scale * agent``.
+    the base flies with its references offset by ``scale * agent``. Either way the agent's
+    output passes :func:`deadband` first (``band``, 0: off).
     """
 
-    def __init__(self, base, scale: float):
+    def __init__(self, base, scale: float, band: float = 0.0):
         self.base = base
         self.scale = float(scale)
+        self.band = check_deadband(band)
         self.on_reference = bool(getattr(base, "reference_input", False))
         self._base_action: np.ndarray | None = None
         self._obs: np.ndarray | None = None
@@ -82,7 +116,7 @@ class Composition:
         return augmented_observation(obs, sent, state)
 
     def act(self, agent_action: np.ndarray) -> np.ndarray:
-        correction = self.scale * np.clip(np.asarray(agent_action, dtype=np.float32), -1, 1)
+        correction = self.scale * deadband(agent_action, self.band)
         if not self.on_reference:
             return np.clip(self._base_action + correction, -1, 1).astype(np.float32)
         self.base.set_correction(correction)
@@ -103,7 +137,7 @@ class ResidualVecEnv(VecEnvWrapper):
     next episode); SB3 uses it only to bootstrap values at the time limit.
     """
 
-    def __init__(self, venv, base: str, scale: float):
+    def __init__(self, venv, base: str, scale: float, band: float = 0.0):
         if not 0.0 < scale <= 1.0:
             raise ValueError(f"residual scale = {scale!r} must be in (0, 1]")
         space = venv.observation_space
@@ -113,7 +147,7 @@ class ResidualVecEnv(VecEnvWrapper):
         self.base_name = base
         self.base = make_policy(base, venv)
         self.scale = float(scale)
-        self.composition = Composition(self.base, self.scale)
+        self.composition = Composition(self.base, self.scale, band)
         self._extra: np.ndarray | None = None
 
     def _observe(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:

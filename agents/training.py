@@ -80,7 +80,12 @@ _REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty")
 # episodes are drawn: agents/replay.py)
 _ACTOR_OPTIONS: dict[str, Any] = {"critic_warmup": 0, "caps": None, "correction_loss": 0.0}
 _SAMPLING_OPTIONS: dict[str, Any] = {"scenario_replay": 0.0}
-_KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPTIONS | _SAMPLING_OPTIONS
+# how a residual agent's output becomes its correction (agents/residual.py); the evaluated
+# agent reads it from the run's config.json, so a resume cannot change it either
+_RESIDUAL_OPTIONS: dict[str, Any] = {"residual_deadband": 0.0}
+_KEPT_ON_RESUME: dict[str, Any] = (
+    dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPTIONS | _SAMPLING_OPTIONS | _RESIDUAL_OPTIONS
+)
 # this project's own options (no SB3 algorithm takes them): in a YAML they live under
 # PROJECT_SECTION, apart from the env id's section, which rl-zoo3 passes to the algorithm whole
 _PROJECT_KEYS = {"residual_log_std", *_KEPT_ON_RESUME}
@@ -226,6 +231,7 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     **dict.fromkeys(_REWARD_TERMS, (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)")),
     "critic_warmup": (lambda v: _int(v) and v >= 0, "an integer >= 0 (gradient steps; 0: off)"),
     "correction_loss": (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)"),
+    "residual_deadband": (lambda v: _num(v) and 0 <= v < 1, "a number in [0, 1) (0: off)"),
     "scenario_replay": (
         lambda v: _num(v) and 0 <= v <= 1,
         "a probability in [0, 1]: the share of episodes that replay a lost scenario (0: off)",
@@ -298,7 +304,13 @@ def _schedule(value: Any) -> Any:
 
 
 def _make_env(
-    n_envs: int, env_kwargs: dict[str, Any], seed: int, residual: str | None, scale: float, replay: float = 0.0
+    n_envs: int,
+    env_kwargs: dict[str, Any],
+    seed: int,
+    residual: str | None,
+    scale: float,
+    replay: float = 0.0,
+    band: float = 0.0,
 ):
     from stable_baselines3.common.vec_env import VecMonitor
 
@@ -309,7 +321,7 @@ def _make_env(
     venv = make_sb3_vec_env(n_envs, env_kwargs)
     venv.seed(seed)
     if residual:
-        venv = ResidualVecEnv(venv, residual, scale)
+        venv = ResidualVecEnv(venv, residual, scale, band)
     if replay > 0.0:  # its own generator, from the run's seed: the env's draws stay as they were
         venv = ScenarioReplayVecEnv(venv, replay, seed)
     return VecMonitor(venv)
@@ -327,15 +339,15 @@ def _save_folder(folder: Path, model, vecnorm, config: RunConfig) -> None:
 class _LiveAgent:
     """The model being trained, as a ``predict`` policy for the validation callback."""
 
-    def __init__(self, model, vecnorm, residual: str | None, scale: float):
-        self.model, self.vecnorm, self.residual, self.scale = model, vecnorm, residual, scale
+    def __init__(self, model, vecnorm, residual: str | None, scale: float, band: float = 0.0):
+        self.model, self.vecnorm, self.residual, self.scale, self.band = model, vecnorm, residual, scale, band
 
     def for_env(self, env) -> AgentPolicy:
         from baselines import make_policy
 
         stats = None if self.vecnorm is None else NormStats.from_vecnormalize(self.vecnorm)
         base = make_policy(self.residual, env) if self.residual else None
-        return AgentPolicy(self.model, stats, base, self.scale)
+        return AgentPolicy(self.model, stats, base, self.scale, band=self.band)
 
 
 def _check_seed(seed: Any) -> int:
@@ -533,6 +545,7 @@ class RunSetup:
     rate_penalty: float
     residual_penalty: float
     scenario_replay: float
+    residual_deadband: float
     actor_options: dict[str, Any]
     resume_path: Path | None
     resume_cfg: RunConfig | None
@@ -648,11 +661,17 @@ def resolve_settings(
     rate_penalty = float(hp.pop("action_rate_penalty", 0.0))
     residual_penalty = float(hp.pop("residual_penalty", 0.0))
     scenario_replay = float(hp.pop("scenario_replay", 0.0))
+    residual_deadband = float(hp.pop("residual_deadband", 0.0))
     actor_options = {key: hp.pop(key, off) for key, off in _ACTOR_OPTIONS.items()}  # checked on load
-    for key, value in (("residual_penalty", residual_penalty), ("correction_loss", actor_options["correction_loss"])):
+    own_terms = (
+        ("residual_penalty", residual_penalty, "penalises"),
+        ("correction_loss", actor_options["correction_loss"], "penalises"),
+        ("residual_deadband", residual_deadband, "thresholds"),
+    )
+    for key, value, does in own_terms:
         if value and not residual:
             raise TrainError(
-                f"{key} = {value!r} without --residual: it penalises a residual agent's correction "
+                f"{key} = {value!r} without --residual: it {does} a residual agent's correction "
                 f"(give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
             )
     if actor_options["correction_loss"] and algo in _OFF_POLICY:
@@ -727,6 +746,7 @@ def resolve_settings(
         rate_penalty=rate_penalty,
         residual_penalty=residual_penalty,
         scenario_replay=scenario_replay,
+        residual_deadband=residual_deadband,
         actor_options=actor_options,
         resume_path=resume_path,
         resume_cfg=resume_cfg,
@@ -746,7 +766,13 @@ def build_env(setup: RunSetup):
     cfg = setup.config
     set_random_seed(cfg.seed)
     venv = _make_env(
-        cfg.n_envs, cfg.env_kwargs, cfg.seed, cfg.residual, cfg.residual_scale or 0.1, setup.scenario_replay
+        cfg.n_envs,
+        cfg.env_kwargs,
+        cfg.seed,
+        cfg.residual,
+        cfg.residual_scale or 0.1,
+        setup.scenario_replay,
+        setup.residual_deadband,
     )
     if setup.shaping > 0.0:  # outside the VecMonitor: the logged returns stay the env's own
         from .shaping import PotentialShapingVecEnv
@@ -859,7 +885,7 @@ def make_callbacks(setup: RunSetup, model, vecnorm) -> list:
             run_dir,
             cfg.eval_freq,
             cfg.eval_scenarios,
-            lambda: _LiveAgent(model, vecnorm, cfg.residual, cfg.residual_scale or 0.1),
+            lambda: _LiveAgent(model, vecnorm, cfg.residual, cfg.residual_scale or 0.1, setup.residual_deadband),
             lambda folder: _save_folder(folder, model, vecnorm, cfg),
             setup.validation_env_kwargs,
             # off a terminal (nohup, a cluster's log) there is no progress bar: a line per score instead

@@ -15,8 +15,9 @@
 
 ``RESIDUAL_BASES`` lists what a residual agent can correct: those with an integrator state,
 and ``indi_ref``, INDI whose references (body-rate, bank, flight-path and acceleration
-demands) the agent corrects instead of its commands. ``indi_ref`` is a base only: alone it is
-``indi``, so it is no policy of its own.
+demands) the agent corrects instead of its commands, and ``indi_prot_ref``, the same for
+``indi_prot``. They are bases only: alone they are ``indi`` and ``indi_prot``, so they are no
+policies of their own.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from __future__ import annotations
 from typing import Any
 
 from .base import ClassicalPolicy, PolicyError
-from .indi import INDIPolicy, INDIProtectedPolicy, INDIReferencePolicy
+from .indi import INDIPolicy, INDIProtectedPolicy, INDIProtectedReferencePolicy, INDIReferencePolicy
 from .lqr import LQRPolicy, SoftStabilizerLQRPolicy
 from .mpc import MPCPolicy
 from .open_loop import HoldTrimPolicy, OpenLoopTrimPolicy
@@ -42,7 +43,10 @@ POLICIES: dict[str, type[ClassicalPolicy]] = {
 }
 
 #: residual bases that are no policy of their own: their agent corrects their references
-REFERENCE_BASES: dict[str, type[ClassicalPolicy]] = {"indi_ref": INDIReferencePolicy}
+REFERENCE_BASES: dict[str, type[ClassicalPolicy]] = {
+    "indi_ref": INDIReferencePolicy,
+    "indi_prot_ref": INDIProtectedReferencePolicy,
+}
 
 #: the policies a residual agent can learn a correction to (they keep an error-integrator state)
 RESIDUAL_BASES = ("lqr", "lqr_soft_stab", "sdre", "indi", "indi_prot", "mpc", *REFERENCE_BASES)

@@ -67,6 +67,7 @@ __all__ = [
     "REFERENCE_LABELS",
     "INDIPolicy",
     "INDIProtectedPolicy",
+    "INDIProtectedReferencePolicy",
     "INDIReferencePolicy",
     "second_order_filter",
 ]
@@ -397,3 +398,13 @@ class INDIReferencePolicy(INDIPolicy):
         """The agent's scaled correction, (n, 6) in [-1, 1] per unit of
         :data:`REFERENCE_AUTHORITY`, for the next decision."""
         self.set_reference(np.asarray(correction, dtype=np.float64) * REFERENCE_AUTHORITY)
+
+
+class INDIProtectedReferencePolicy(INDIReferencePolicy, INDIProtectedPolicy):
+    """``indi_prot_ref``: ``indi_prot`` as the base of a residual agent that corrects its
+    references, as ``indi_ref`` corrects ``indi``'s. The body-rate offsets enter after the
+    alpha limiter's bound, so a correction can lift the limiter where it costs tracking (and
+    take the stall margin with it). A residual base only: with no correction it is
+    ``indi_prot``."""
+
+    name = "indi_prot_ref"
