@@ -411,10 +411,11 @@ def test_lqr_soft_stab_flies_hard_suite_elevator_jams_that_lqr_loses():
 
 
 class _Corrected:
-    """``indi_ref`` with one constant correction on every decision."""
+    """``indi_ref`` (or another reference base, ``pol``) with one constant correction on every
+    decision."""
 
-    def __init__(self, env, correction):
-        self.pol = make_policy("indi_ref", env)
+    def __init__(self, env, correction, pol=None):
+        self.pol = make_policy("indi_ref", env) if pol is None else pol
         self.correction = np.asarray(correction, dtype=float)[None, :]
 
     def predict(self, obs, episode_start=None, deterministic=True):
@@ -454,14 +455,37 @@ def test_indi_ref_offsets_each_reference_it_names_and_is_indi_without_them():
         make_policy("indi_ref", env).set_correction(np.array([[0, 0, 0, np.nan, 0, 0]]))
 
 
-def test_indi_ref_is_a_residual_base_and_no_policy_of_its_own():
+@pytest.mark.parametrize(("base", "plain"), [("indi_ref", "indi"), ("indi_prot_ref", "indi_prot")])
+def test_a_reference_base_is_a_residual_base_and_no_policy_of_its_own(base, plain):
     from agents.policies import make_policy as make_any
     from baselines import RESIDUAL_BASES
 
-    assert "indi_ref" in RESIDUAL_BASES and "indi_ref" not in POLICIES
-    alone = r"unknown policy 'indi_ref' \(a residual base only, for train.py --residual: uncorrected it is indi\)"
+    assert base in RESIDUAL_BASES and base not in POLICIES
+    alone = rf"unknown policy '{base}' \(a residual base only, for train.py --residual: uncorrected it is {plain}\)"
     with pytest.raises(PolicyError, match=alone):
-        make_any("indi_ref", FaultAircraftEnv())
+        make_any(base, FaultAircraftEnv())
+
+
+def test_indi_prot_ref_is_indi_prot_uncorrected_and_a_pitch_rate_correction_passes_the_limiter():
+    """A calm start trimmed above the protection angle (hard-068's, Mach 0.364 at 4870 m,
+    alpha 9.8 deg): ``indi_prot`` gives up altitude to bring alpha under 9 deg (more than 30 m
+    in 20 s) while ``indi`` holds it; ``indi_prot_ref`` with no correction flies as
+    ``indi_prot`` to the bit, and a constant pitch-rate correction of half its authority,
+    which enters after the limiter's bound, holds the altitude within 5 m, as ``indi`` does."""
+    from baselines.indi import REFERENCE_LABELS
+
+    env = FaultAircraftEnv(episode_s=20.0)
+    opts = {"failure": {"type": "none"}, "initial": {"altitude_m": 4870.0, "mach": 0.364, "heading_deg": 0.0}}
+    prot = fly(env, make_policy("indi_prot", env), opts)
+    assert math.degrees(prot["alpha"][0]) > 9.5 and prot["x"][-1, 11] < 4870.0 - 30.0
+    assert abs(fly(env, make_policy("indi", env), opts)["x"][-1, 11] - 4870.0) < 5.0
+
+    def corrected(correction):
+        return _Corrected(env, correction, make_policy("indi_prot_ref", env))
+
+    np.testing.assert_array_equal(fly(env, corrected(np.zeros(6)), opts)["u"], prot["u"])
+    up = fly(env, corrected(0.5 * np.eye(6)[REFERENCE_LABELS.index("q_cmd")]), opts)
+    assert "termination" not in up["info"] and abs(up["x"][-1, 11] - 4870.0) < 5.0
 
 
 def test_indi_prot_is_indi_below_its_protection_angle_and_keeps_the_stall_margin_in_gusts():

@@ -1108,3 +1108,70 @@ def test_a_correction_on_references_reaches_the_base_before_it_flies_and_is_seen
     np.testing.assert_array_equal(seen[0, 28:34], 0.5)
     np.testing.assert_array_equal(seen[0, 34:], 0.25)
     np.testing.assert_array_equal(seen[1, 28:], 0.0)  # env 1 starts a new episode
+
+
+def test_the_deadband_sends_nothing_within_it_and_keeps_the_full_authority_beyond():
+    """Closed form: ``sign(a) max(|a| - d, 0) / (1 - d)``: exactly 0 for ``|a| <= d``,
+    continuous at ``d``, +-1 at the ends, the clipped output itself at ``d = 0``, and a
+    correction on references that a deadband zeroes reaches the base as zeros."""
+    from agents.residual import Composition, check_deadband, deadband
+
+    a = np.array([[-2.0, -1.0, -0.3, -0.1, 0.05, 0.1, 0.3, 0.55, 1.0, 3.0]], dtype=np.float32)
+    expected = [-1.0, -1.0, -2 / 9, 0.0, 0.0, 0.0, 2 / 9, 0.5, 1.0, 1.0]
+    np.testing.assert_allclose(deadband(a, 0.1)[0], expected, atol=1e-6)
+    np.testing.assert_array_equal(deadband(a, 0.0), np.clip(a, -1, 1))
+    assert deadband(a, 0.1).dtype == np.float32
+    for bad in (-0.1, 1.0, True, "0.1", float("nan")):
+        with pytest.raises(ValueError, match=r"residual_deadband = .*: allowed is a number in \[0, 1\)"):
+            check_deadband(bad)
+
+    class Base:
+        reference_input = True
+
+        def set_correction(self, correction):
+            self.correction = correction.copy()
+
+        def predict(self, obs, episode_start=None):
+            return np.zeros((obs.shape[0], 6), dtype=np.float32), None
+
+        def controller_state(self):
+            return np.zeros((obs.shape[0], 4), dtype=np.float32)
+
+    base, obs = Base(), np.zeros((1, 28), dtype=np.float32)
+    comp = Composition(base, 0.5, 0.1)
+    comp.observe(obs, np.array([True]))
+    comp.act(np.array([[0.09, -0.1, 0.0, 0.0, 0.55, -1.0]]))
+    np.testing.assert_allclose(base.correction, [[0.0, 0.0, 0.0, 0.0, 0.25, -0.5]], atol=1e-7)
+    with pytest.raises(ValueError, match=r"residual_deadband = 1.5"):
+        Composition(base, 0.5, 1.5)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["residual_deadband=0.1"], "residual_deadband = 0.1 without --residual: it thresholds"),
+        (["residual_deadband=1", "--residual", "lqr"], "residual_deadband = 1 for PPO: allowed is a number in [0, 1)"),
+    ],
+)
+def test_the_deadband_is_refused_without_a_correction_or_outside_its_range(tmp_path, extra, message, capsys):
+    assert train.main(_train_args("ppo", 64, 1, tmp_path / "log", extra)) == 2
+    assert message in capsys.readouterr().err and not (tmp_path / "log").exists()
+
+
+def test_a_loaded_residual_agent_takes_its_deadband_from_the_runs_config(tmp_path):
+    """What the run trained with is what it is scored with; a hand-edited config naming a bad
+    deadband is refused at load, naming the file."""
+    from agents.loading import load_agent
+    from baselines import PolicyError
+    from fault_aircraft_env.env import FaultAircraftEnv
+
+    run = tmp_path / "run"
+    assert train.main(_train_args("ppo", 64, 1, run, ["residual_deadband=0.2", "--residual", "lqr"])) == 0
+    (folder,) = list(run.iterdir())
+    env = FaultAircraftEnv()
+    assert load_agent(folder / "model.zip", env=env)._composition.band == 0.2
+    cfg = json.loads((folder / "config.json").read_text())
+    cfg["hyperparams"]["residual_deadband"] = 2
+    (folder / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(PolicyError, match=r"run config of .*model.zip.*residual_deadband = 2: allowed"):
+        load_agent(folder / "model.zip", env=env)
