@@ -4,7 +4,11 @@ RESULTS.json [MORE.json ...] --baseline indi`` (``evaluate.py --json`` files of 
 The IQM and the probability of improvement say how a configuration compares on the whole;
 this says where. Per policy flown (each run of a group on its own): the scenarios it loses
 that the baseline survives and those it saves that the baseline loses, and the median score
-difference from the baseline on the scenarios both survive. Then each scenario the baseline
+difference from the baseline on the scenarios both survive; and, a crash scoring 0, the
+scenarios where it scores more than ``MARGIN`` points above the baseline, more than that
+below, and exactly the same (a residual agent whose correction is zero there flies as its
+base to the bit): P(better) counts ties half, so these tell a tracking gain from a near-copy.
+Then each scenario the baseline
 loses, with the policies that survive it, and the survival of all of them together: what a
 configuration must reach to survive more than every policy in the file. Last, the room above
 the baseline: on each scenario the best score of the other policies (a crash scoring 0), its
@@ -31,11 +35,12 @@ MARGIN = 1.0  # score points of 100: the least gain counted as clear, so that ne
 
 
 def compare(doc: dict, baseline: str) -> dict:
-    """``{"policies": {name: (lost, saved, median difference or None)}, "baseline_lost":
-    {scenario: [policies surviving it]}, "union": survival of all policies together}``."""
+    """``{"policies": {name: (lost, saved, median difference or None)}, "margins": {name:
+    {"above", "below", "equal"}: scenario counts}, "baseline_lost": {scenario: [policies
+    surviving it]}, "union": survival of all policies together, "room": _room(...)}``."""
     flown = {name: {e["scenario"]: e for e in p["episodes"]} for name, p in doc["policies"].items()}
     base = flown[baseline]
-    rows = {}
+    rows, margins = {}, {}
     for name, eps in flown.items():
         if name == baseline:
             continue
@@ -45,13 +50,29 @@ def compare(doc: dict, baseline: str) -> dict:
         lost = sorted(s for s, b in base.items() if s in eps and b["survived"] and not eps[s]["survived"])
         saved = sorted(s for s, b in base.items() if s in eps and not b["survived"] and eps[s]["survived"])
         rows[name] = (lost, saved, statistics.median(both) if both else None)
+        diff = [_score(eps[s]) - _score(b) for s, b in base.items() if s in eps]
+        margins[name] = {
+            "above": sum(d > MARGIN for d in diff),
+            "below": sum(d < -MARGIN for d in diff),
+            "equal": sum(d == 0 for d in diff),
+        }
     baseline_lost = {
         s: [name for name, eps in flown.items() if s in eps and eps[s]["survived"]]
         for s, b in sorted(base.items())
         if not b["survived"]
     }
     union = sum(any(eps.get(s, {}).get("survived", False) for eps in flown.values()) for s in base) / len(base)
-    return {"policies": rows, "baseline_lost": baseline_lost, "union": union, "room": _room(flown, baseline)}
+    return {
+        "policies": rows,
+        "margins": margins,
+        "baseline_lost": baseline_lost,
+        "union": union,
+        "room": _room(flown, baseline),
+    }
+
+
+def _score(e: dict) -> float:
+    return float(e["score"]) if e["survived"] else 0.0
 
 
 def _room(flown: dict[str, dict[str, dict]], baseline: str) -> dict | None:
@@ -61,12 +82,8 @@ def _room(flown: dict[str, dict[str, dict]], baseline: str) -> dict | None:
     common = [s for s in flown[baseline] if all(s in eps for eps in others)]
     if not others or not common:
         return None
-
-    def score(e: dict) -> float:
-        return float(e["score"]) if e["survived"] else 0.0
-
-    base = [score(flown[baseline][s]) for s in common]
-    best = [max(score(eps[s]) for eps in others) for s in common]
+    base = [_score(flown[baseline][s]) for s in common]
+    best = [max(_score(eps[s]) for eps in others) for s in common]
     diff = [b - a for a, b in zip(base, best, strict=True)]
     n = len(common)
     return {
@@ -109,10 +126,17 @@ def main(argv: list[str] | None = None) -> int:
         names = " ".join(map(str, args.results))
         ap.error(f"--baseline {args.baseline!r}: not in {names}; they have {', '.join(policies)}")
     out = compare({"policies": policies}, args.baseline)
-    print(f"against {args.baseline}: lost / saved scenarios, median score difference where both survive")
+    print(
+        f"against {args.baseline}: lost / saved scenarios, median score difference where both survive; "
+        f"scenarios more than {MARGIN:g} above / below it, and equal (a crash scoring 0)"
+    )
     for name, (lost, saved, median) in out["policies"].items():
         diff = "-" if median is None else f"{median:+.2f}"
-        print(f"  {name}: lost {len(lost)} {lost}, saved {len(saved)} {saved}, median {diff}")
+        m = out["margins"][name]
+        print(
+            f"  {name}: lost {len(lost)} {lost}, saved {len(saved)} {saved}, median {diff}; "
+            f"above {m['above']}, below {m['below']}, equal {m['equal']}"
+        )
     print(f"scenarios {args.baseline} loses, and who survives them:")
     for s, who in out["baseline_lost"].items():
         print(f"  {s}: {', '.join(who) or 'none'}")

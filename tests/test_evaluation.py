@@ -712,6 +712,8 @@ def test_versus_baseline_finds_what_each_policy_loses_and_saves_and_who_survives
     out = mod.compare(doc, "indi")
     assert out["policies"]["x"] == ([], ["b"], -1.0)  # the median of +1 and -3
     assert out["policies"]["y"] == (["a"], [], 2.0)
+    # crashes 0: x is +1 (not above the margin), +50, 0 and -3; y -70, 0, 0 and +2
+    assert out["margins"] == {"x": {"above": 1, "below": 1, "equal": 1}, "y": {"above": 1, "below": 1, "equal": 2}}
     assert out["baseline_lost"] == {"b": ["x"], "c": []}
     assert out["union"] == 0.75
     # the best of x and y per scenario, crashes 0: 71, 50, 0, 62 against 70, 0, 0, 60
@@ -734,6 +736,7 @@ def test_versus_baseline_finds_what_each_policy_loses_and_saves_and_who_survives
     assert mod.main([str(tmp_path / "r.json"), "--baseline", "indi"]) == 0
     whole = capsys.readouterr().out
     assert "survival of all policies together: 75 %" in whole
+    assert "  x: lost 0 [], saved 1 ['b'], median -1.00; above 1, below 1, equal 1\n" in whole
     assert "mean 45.8 against 32.5, above indi on 3 (by more than 1 on 2), P(better than indi) 0.88" in whole
     assert mod.main([str(tmp_path / "r1.json"), str(tmp_path / "r2.json"), "--baseline", "indi"]) == 0
     assert capsys.readouterr().out == whole
