@@ -537,9 +537,13 @@ def test_the_correction_loss_keeps_a_residual_ppos_mean_correction_nearer_zero(t
     [
         (["correction_loss=1"], "correction_loss = 1 without --residual"),
         (["correction_loss=-1", "--residual", "lqr"], "correction_loss = -1 for PPO: allowed is a number >= 0"),
+        (["residual_deadband=0.1"], "residual_deadband = 0.1 without --residual: it thresholds"),
+        (["residual_deadband=1", "--residual", "lqr"], "residual_deadband = 1 for PPO: allowed is a number in [0, 1)"),
     ],
 )
-def test_the_correction_loss_is_refused_where_it_has_no_correction_to_act_on(tmp_path, extra, message, capsys):
+def test_the_correction_loss_and_deadband_are_refused_where_they_have_no_correction_or_are_out_of_range(
+    tmp_path, extra, message, capsys
+):
     assert train.main(_train_args("ppo", 64, 1, tmp_path / "log", extra)) == 2
     assert message in capsys.readouterr().err and not (tmp_path / "log").exists()
 
@@ -1144,18 +1148,6 @@ def test_the_deadband_sends_nothing_within_it_and_keeps_the_full_authority_beyon
     np.testing.assert_allclose(base.correction, [[0.0, 0.0, 0.0, 0.0, 0.25, -0.5]], atol=1e-7)
     with pytest.raises(ValueError, match=r"residual_deadband = 1.5"):
         Composition(base, 0.5, 1.5)
-
-
-@pytest.mark.parametrize(
-    ("extra", "message"),
-    [
-        (["residual_deadband=0.1"], "residual_deadband = 0.1 without --residual: it thresholds"),
-        (["residual_deadband=1", "--residual", "lqr"], "residual_deadband = 1 for PPO: allowed is a number in [0, 1)"),
-    ],
-)
-def test_the_deadband_is_refused_without_a_correction_or_outside_its_range(tmp_path, extra, message, capsys):
-    assert train.main(_train_args("ppo", 64, 1, tmp_path / "log", extra)) == 2
-    assert message in capsys.readouterr().err and not (tmp_path / "log").exists()
 
 
 def test_a_loaded_residual_agent_takes_its_deadband_from_the_runs_config(tmp_path):
