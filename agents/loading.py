@@ -130,7 +130,14 @@ class AgentPolicy:
     oracle = False
 
     def __init__(
-        self, model, stats=None, base=None, residual_scale: float = 0.0, name: str = "agent", notes=None, band=0.0
+        self,
+        model,
+        stats=None,
+        base=None,
+        residual_scale: float = 0.0,
+        name: str = "agent",
+        notes=None,
+        band: float = 0.0,  # the run's residual_deadband (agents/residual.py)
     ):
         self.model = model
         self.stats = stats  # normalization.NormStats, or None
