@@ -10,10 +10,10 @@ below, and exactly the same (a residual agent whose correction is zero there fli
 base to the bit): P(better) counts ties half, so these tell a tracking gain from a near-copy.
 Then each scenario the baseline loses, with the policies that survive it, and the survival of
 all of them together: what a configuration must reach to survive more than every policy in
-the file. Last, the room above
-the baseline: on each scenario the best score of the other policies (a crash scoring 0), its
-mean against the baseline's, the scenarios where it is higher (and higher by more than
-``MARGIN`` points), and its probability of improvement on the baseline, ties counting half.
+the file. Last, the room above the baseline: on each scenario the best score of the other
+policies (a crash scoring 0), its mean against the baseline's, the scenarios where it is
+higher (and higher by more than ``MARGIN`` points), and its probability of improvement on
+the baseline, ties counting half.
 That best is an oracle, one policy per scenario chosen after the fact: it bounds what any one
 policy in the files reaches, not what another might.
 """

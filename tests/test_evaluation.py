@@ -877,7 +877,10 @@ def test_offset_rejection_shifts_one_channel_within_the_box_and_refuses_bad_inpu
     for argv, message in (
         (["--channels", "de,flap"], "channel 'flap': allowed dT1, dT2, de, da, dr, ih"),
         (["--reference-channels", "theta_cmd"], "reference channel 'theta_cmd': allowed p_cmd, q_cmd, r_cmd, phi"),
-        (["--bases", "pid"], "base 'pid': allowed lqr, lqr_soft_stab, sdre, indi, indi_prot, mpc, indi_ref, indi_prot"),
+        (
+            ["--bases", "pid"],
+            "base 'pid': allowed lqr, lqr_soft_stab, sdre, indi, indi_prot, mpc, indi_ref, indi_prot_ref",
+        ),
         (["--offset", "0"], "--offset 0.0: allowed a number in [-2, 0) or (0, 2]"),
     ):
         with pytest.raises(SystemExit):
