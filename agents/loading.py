@@ -29,12 +29,14 @@ from .run_config import RunConfig
 
 __all__ = [
     "ALGOS",
+    "DEFAULT_LIBS",
     "LIBS",
     "SBX_ALGOS",
     "SBX_CAPS_ALGOS",
     "SEMANTIC_ENV_KEYS",
     "AgentPolicy",
     "algo_class",
+    "default_lib",
     "env_differences",
     "load_agent",
     "load_model",
@@ -43,10 +45,15 @@ __all__ = [
 
 ALGOS = ("sac", "ppo", "td3", "tqc", "a2c", "ddpg")
 # the learning libraries: Stable-Baselines3 (torch; sb3-contrib for TQC), the project's stack, and
-# SBX (JAX; ``pip install ".[sbx]"``), the same authors' faster implementation of the same API
+# SBX (JAX; in the ``rl`` extra), the same authors' faster implementation of the same API
 LIBS = ("sb3", "sbx")
 SBX_ALGOS = ("sac", "ppo", "td3", "tqc", "ddpg")  # the algorithms both libraries have
 SBX_CAPS_ALGOS = ("sac", "tqc")  # those whose SBX update takes CAPS (agents/actor_sbx.py)
+# the library an algorithm trains with unless --lib says otherwise: SBX for the two whose
+# agents it trains as SB3 does in a fraction of the wall time (docs/learned_agents.md, "A
+# faster learner"), SB3 for the others; what SBX lacks (residual agents, critic warm-up) asks
+# for --lib sb3
+DEFAULT_LIBS = {"sac": "sbx", "tqc": "sbx"}
 # settings that change what an observation or action means: training and evaluation must agree
 # the error integrals in the observation are integrals of error / reward scale, so the first
 # three scales are part of what the observation means
@@ -59,6 +66,11 @@ SEMANTIC_ENV_KEYS = (
     "airspeed_scale_m_s",
     "heading_scale_deg",
 )
+
+
+def default_lib(algo: str) -> str:
+    """The library ``algo`` trains with when none is asked for (``DEFAULT_LIBS``, else SB3)."""
+    return DEFAULT_LIBS.get(algo, "sb3")
 
 
 def algo_class(name: str, lib: str = "sb3"):
@@ -74,7 +86,7 @@ def algo_class(name: str, lib: str = "sb3"):
         try:
             import sbx
         except ImportError as exc:
-            raise PolicyError(f"--lib sbx needs SBX: pip install -c constraints.txt -e '.[sbx]' ({exc})") from exc
+            raise PolicyError(f"SBX models need SBX: pip install -c constraints.txt -e '.[rl]' ({exc})") from exc
         return getattr(sbx, name.upper())
     if name == "tqc":
         from sb3_contrib import TQC

@@ -32,6 +32,7 @@ from typing import Any
 from baselines import PolicyError
 from fault_aircraft_env.runners import ray_each, ray_init
 
+from .loading import default_lib
 from .run_config import RunConfig
 from .selection import SELECT_LAST
 from .training import TrainError
@@ -152,7 +153,7 @@ def _matches(cfg: RunConfig, spec: RunSpec) -> bool:
         and _residual_scale(cfg.residual, cfg.residual_scale) == _residual_scale(spec.residual, spec.residual_scale)
         and run_settings(cfg.hyperparams) == run_settings(load_hyperparams(spec.algo, dict(spec.hyperparams or {})))
         and (spec.n_envs is None or cfg.n_envs == spec.n_envs)
-        and cfg.lib == (spec.lib or "sb3")
+        and cfg.lib == (spec.lib or default_lib(spec.algo))
     )
 
 

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from baselines import RESIDUAL_BASES
 from fault_aircraft_env.suites import TASKS
 
-from .loading import ALGOS, LIBS, SBX_ALGOS
+from .loading import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS
 from .selection import SELECT_LAST
 
 __all__ = ["add_run_arguments", "build_parser", "main", "parse_env_kwargs"]
@@ -48,10 +48,9 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
         "--lib",
         choices=LIBS,
         default=None,
-        help="sb3: Stable-Baselines3 (torch); sbx: SBX (JAX, pip install '.[sbx]'), faster, for "
-        f"{', '.join(SBX_ALGOS)}, without critic warm-up or residual agents, with CAPS for SAC and TQC (default: sb3, "
-        "or with "
-        "--resume the run's own)",
+        help="sb3: Stable-Baselines3 (torch); sbx: SBX (JAX), faster, for "
+        f"{', '.join(SBX_ALGOS)}, without critic warm-up or residual agents, with CAPS for SAC and TQC (default: "
+        f"sbx for {' and '.join(a.upper() for a in DEFAULT_LIBS)}, sb3 for the others, or with --resume the run's own)",
     )
     ap.add_argument(
         "--task",
@@ -136,7 +135,7 @@ def _yaml_defaults() -> str:
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="train.py",
-        description="Train an SB3 agent on FaultAircraft-v0. Each run gets its own folder "
+        description="Train an SB3 or SBX agent on FaultAircraft-v0. Each run gets its own folder "
         "LOG_DIR/ALGO_DATE-TIME_sSEED with model.zip, normalization.json, config.json (command, seed, "
         "settings, versions), best/ (best on the validation suite), eval.csv and TensorBoard logs.",
         epilog=f"Step counts and batched envs default to agents/hyperparams/ALGO.yml: {_yaml_defaults()}. "
@@ -145,7 +144,9 @@ def build_parser() -> argparse.ArgumentParser:
         "objects, and unpickling runs code.",
         formatter_class=HelpFormatter,
     )
-    ap.add_argument("--algo", required=True, choices=ALGOS, help="the SB3 (or sb3-contrib) algorithm")
+    ap.add_argument(
+        "--algo", required=True, choices=ALGOS, help="the algorithm (SB3's, sb3-contrib's or SBX's: see --lib)"
+    )
     ap.add_argument(
         "--seed",
         type=int,

@@ -24,6 +24,7 @@ import contextlib
 import copy
 import dataclasses
 import datetime as dt
+import importlib.util
 import inspect
 import json
 import math
@@ -50,7 +51,7 @@ from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, l
 from fault_aircraft_env.task import TaskConfig
 
 from .actor import CAPS_KEYS
-from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_class, load_model
+from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_class, default_lib, load_model
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
 from .run_config import RunConfig
@@ -363,17 +364,23 @@ def _check_seed(seed: Any) -> int:
 _RESUMED = ("env_kwargs", "residual", "residual_scale", "normalize", "task")
 
 
-def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None) -> None:
+def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None, defaulted: bool = False) -> None:
     """``lib`` can train ``algo`` with hyperparameters ``hp`` (the YAML and overrides) and
     ``residual``, or a TrainError: what lives in this project's torch code and has no SBX twin
     (critic warm-up, residual agents, CAPS for other than SAC and TQC: agents/actor_sbx.py) is refused,
-    never dropped."""
+    never dropped. ``defaulted``: no --lib was given, and ``lib`` is the algorithm's default."""
     if lib not in LIBS:
         raise TrainError(f"--lib {lib!r}: allowed {', '.join(LIBS)}")
     if lib != "sbx":
         return
     if algo not in SBX_ALGOS:
         raise TrainError(f"--lib sbx --algo {algo}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
+    why = f"{algo.upper()} trains with SBX unless --lib sb3 is given; " if defaulted else "--lib sbx: "
+    if importlib.util.find_spec("sbx") is None:
+        raise TrainError(
+            f"{why}SBX is not installed: pip install -c constraints.txt -e '.[rl]'"
+            + (", or pass --lib sb3" if defaulted else "")
+        )
     sbx_has = {"caps"} if algo in SBX_CAPS_ALGOS else set()
     listed = [k for k in _ACTOR_OPTIONS if hp.get(k) and k not in sbx_has]
     sb3_only = [f"{k} = {hp[k]!r}" for k in listed]
@@ -381,7 +388,7 @@ def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None) -> 
         sb3_only.append(f"--residual {residual}")
     if sb3_only:
         raise TrainError(
-            f"--lib sbx: {', '.join(sb3_only)} {'exists' if len(sb3_only) == 1 else 'exist'} for SB3 models only "
+            f"{why}{', '.join(sb3_only)} {'exists' if len(sb3_only) == 1 else 'exist'} for SB3 models only "
             f"(agents/actor.py, agents/residual.py{'; caps also for SBX SAC and TQC' if 'caps' in listed else ''}); "
             "use --lib sb3, or turn "
             f"{'it' if len(sb3_only) == 1 else 'them'} off (e.g. --hyperparams caps=null critic_warmup=0)"
@@ -605,8 +612,9 @@ def resolve_settings(
     run_lib = resume_cfg.lib if resume_cfg is not None else None
     if lib is not None and run_lib is not None and lib != run_lib:
         raise TrainError(f"--resume {str(resume_path)!r} is a {run_lib} run; --lib {lib} cannot continue it")
-    lib = lib or run_lib or "sb3"
-    check_lib(lib, algo, hp, residual if resume_cfg is None else resume_cfg.residual)
+    defaulted = lib is None and run_lib is None
+    lib = lib or run_lib or default_lib(algo)
+    check_lib(lib, algo, hp, residual if resume_cfg is None else resume_cfg.residual, defaulted=defaulted)
     if seed is None:  # a resumed run keeps its seed unless --seed says otherwise
         seed = _check_seed(resume_cfg.seed if resume_cfg is not None else 0)
     if task is not None and task not in TASKS:

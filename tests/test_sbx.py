@@ -28,6 +28,21 @@ def test_sb3_only_options_are_refused_with_sbx_naming_them(tmp_path, capsys):
     assert not list(tmp_path.iterdir())  # refused before any folder was made
 
 
+def test_sac_and_tqc_train_with_sbx_unless_told_and_what_sbx_lacks_names_the_way_out(tmp_path, capsys):
+    from agents.training import resolve_settings
+
+    def lib(algo, **kw):
+        return resolve_settings(algo, log_dir=tmp_path, **kw).config.lib
+
+    assert [lib(a) for a in ("sac", "tqc", "ppo", "td3", "a2c", "ddpg")] == ["sbx", "sbx", *["sb3"] * 4]
+    assert lib("sac", lib="sb3") == "sb3" and lib("td3", lib="sbx") == "sbx"
+    args = [a for a in _train_args("sac", 64, 1, tmp_path, ["--residual", "lqr"]) if a not in ("--lib", "sb3")]
+    assert train.main(args) == 2
+    err = capsys.readouterr().err
+    assert "SAC trains with SBX unless --lib sb3 is given; --residual lqr exists for SB3 models only" in err
+    assert not list(tmp_path.iterdir())
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", ["sac", "ppo"])
 def test_an_sbx_run_trains_reloads_evaluates_and_resumes_only_as_sbx(tmp_path, algo, capsys):

@@ -41,6 +41,8 @@ def _train_args(algo, steps, n_envs, log_dir, extra=()):
         "--select-last",  # the final selection has a test of its own (test_selection.py)
         "0",
         "--no-progress",
+        "--lib",  # SB3 for every algorithm, as these tests read its models; SBX's are in test_sbx.py
+        "sb3",
         "--env-kwargs",
         '{"episode_s": 10.0}',
         "--hyperparams",
@@ -966,7 +968,9 @@ def test_a_sweep_skips_only_a_finished_run_with_every_setting_the_same(tmp_path)
     from agents.sweep import RunSpec, completed_run
     from fault_aircraft_env.suites import TASKS
 
-    spec = RunSpec("sac", 3, total_timesteps=1000, residual="lqr", residual_scale=0.3, hyperparams={"gamma": 0.98})
+    spec = RunSpec(
+        "sac", 3, total_timesteps=1000, residual="lqr", residual_scale=0.3, hyperparams={"gamma": 0.98}, lib="sb3"
+    )
     run = tmp_path / "sac_res-lqr_s3"
     run.mkdir()
     (run / "model.zip").write_bytes(b"PK")
