@@ -57,6 +57,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from fault_aircraft_env.suites import EVAL_SEED_MIN
     from fault_aircraft_env.task import TaskConfig
 
+    from .loading import default_lib
     from .sweep import RunSpec, parse_seeds, run_sweep
     from .training import TrainError, check_eval_scenarios, check_lib, load_hyperparams, parse_overrides
 
@@ -69,7 +70,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             TaskConfig.from_kwargs(env_kwargs)
         overrides = parse_overrides(args.hyperparams)
         for a in algos:  # every run's hyperparameters are checked before the first one starts
-            check_lib(args.lib or "sb3", a, load_hyperparams(a, overrides), args.residual)
+            lib = args.lib or default_lib(a)
+            check_lib(lib, a, load_hyperparams(a, overrides), args.residual, defaulted=args.lib is None)
         specs = [
             RunSpec(
                 a,

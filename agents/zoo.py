@@ -45,7 +45,7 @@ PREFIX = "zoo:"
 CONFIGS: dict[str, str] = {
     "ppo": "PPO on the default task (agents/hyperparams/ppo.yml: CAPS smoothing)",
     "ppo_no_caps": "PPO on the default task, ppo.yml as it was before CAPS (package 0.2.0)",
-    "sac": "SAC on the default task (agents/hyperparams/sac.yml: CAPS smoothing)",
+    "sac": "SAC on the default task with SB3 (torch, --lib sb3; agents/hyperparams/sac.yml: CAPS smoothing)",
     "sac_sbx": "SAC on the default task with SBX (JAX): sac.yml as it is, CAPS in JAX (agents/actor_sbx.py)",
     "sac_sbx_replay": "SAC on the default task with SBX: sac.yml with scenario_replay 0.25 (agents/replay.py)",
     "sac_sbx_selected": "SAC on the default task with SBX: sac.yml as it is, each seed's best/ of the final selection",

@@ -177,6 +177,9 @@ def test_a_sweep_takes_the_library_and_refuses_what_it_cannot_train_before_ray_s
     assert "--lib sbx: caps = " in capsys.readouterr().err and not log.exists()
     assert sweep.main(["--algo", "a2c,ppo", "--lib", "sbx", "--seeds", "0", "--log-dir", str(log)]) == 2
     assert "SBX has no A2C" in capsys.readouterr().err
+    # each algorithm's own default: PPO's residual runs, SAC's (SBX by default) is refused, naming --lib sb3
+    assert sweep.main(["--algo", "ppo,sac", "--residual", "lqr", "--seeds", "0", "--log-dir", str(log)]) == 2
+    assert "SAC trains with SBX unless --lib sb3 is given; --residual lqr" in capsys.readouterr().err
     spec = RunSpec("ppo", 0, total_timesteps=128, lib="sbx")
     assert spec.argv()[-2:] == ["--lib", "sbx"]
     from agents.run_config import RunConfig
