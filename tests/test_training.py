@@ -345,12 +345,18 @@ def test_ctrl_c_or_sigterm_saves_a_final_checkpoint(tmp_path, signame, code):
         text=True,
         preexec_fn=_default_sigint,
     )
-    deadline = time.time() + 120
-    while not list(tmp_path.glob("*/tb/*/events*")) and time.time() < deadline:  # learning has begun
+    # generous limits that only stop a hang: a busy CI machine once took more than two minutes
+    # to begin, and a signal sent before learning tests something else
+    deadline = time.time() + 600
+    while not list(tmp_path.glob("*/tb/*/events*")):  # learning has begun
+        if time.time() > deadline or proc.poll() is not None:
+            proc.kill()
+            err = proc.communicate()[1]
+            pytest.fail(f"train.py did not begin learning (exit {proc.returncode}): {err}")
         time.sleep(0.5)
     time.sleep(2.0)
     proc.send_signal(getattr(signal, signame))
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=300)
     assert proc.returncode == code, err
     (run,) = list(tmp_path.iterdir())
     cfg = json.loads((run / "config.json").read_text())
