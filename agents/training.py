@@ -375,10 +375,10 @@ def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None, def
         return
     if algo not in SBX_ALGOS:
         raise TrainError(f"--lib sbx --algo {algo}: SBX has no {algo.upper()}; choose from {', '.join(SBX_ALGOS)}")
-    why = f"{algo.upper()} trains with SBX unless --lib sb3 is given; " if defaulted else "--lib sbx: "
+    prefix = f"{algo.upper()} trains with SBX unless --lib sb3 is given; " if defaulted else "--lib sbx: "
     if importlib.util.find_spec("sbx") is None:
         raise TrainError(
-            f"{why}SBX is not installed: pip install -c constraints.txt -e '.[rl]'"
+            f"{prefix}SBX is not installed: pip install -c constraints.txt -e '.[rl]'"
             + (", or pass --lib sb3" if defaulted else "")
         )
     sbx_has = {"caps"} if algo in SBX_CAPS_ALGOS else set()
@@ -388,7 +388,7 @@ def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None, def
         sb3_only.append(f"--residual {residual}")
     if sb3_only:
         raise TrainError(
-            f"{why}{', '.join(sb3_only)} {'exists' if len(sb3_only) == 1 else 'exist'} for SB3 models only "
+            f"{prefix}{', '.join(sb3_only)} {'exists' if len(sb3_only) == 1 else 'exist'} for SB3 models only "
             f"(agents/actor.py, agents/residual.py{'; caps also for SBX SAC and TQC' if 'caps' in listed else ''}); "
             "use --lib sb3, or turn "
             f"{'it' if len(sb3_only) == 1 else 'them'} off (e.g. --hyperparams caps=null critic_warmup=0)"
