@@ -36,8 +36,7 @@ def test_sac_and_tqc_train_with_sbx_unless_told_and_what_sbx_lacks_names_the_way
 
     assert [lib(a) for a in ("sac", "tqc", "ppo", "td3", "a2c", "ddpg")] == ["sbx", "sbx", *["sb3"] * 4]
     assert lib("sac", lib="sb3") == "sb3" and lib("td3", lib="sbx") == "sbx"
-    args = [a for a in _train_args("sac", 64, 1, tmp_path, ["--residual", "lqr"]) if a not in ("--lib", "sb3")]
-    assert train.main(args) == 2
+    assert train.main(_train_args("sac", 64, 1, tmp_path, ["--residual", "lqr"], lib=None)) == 2
     err = capsys.readouterr().err
     assert "SAC trains with SBX unless --lib sb3 is given; --residual lqr exists for SB3 models only" in err
     assert not list(tmp_path.iterdir())

@@ -24,7 +24,9 @@ TINY = {
 NETS = {"ppo": "policy_kwargs={net_arch: [16, 16]}", "a2c": "policy_kwargs={net_arch: [16, 16]}"}
 
 
-def _train_args(algo, steps, n_envs, log_dir, extra=()):
+def _train_args(algo, steps, n_envs, log_dir, extra=(), lib="sb3"):
+    """train.py's arguments for a tiny run; ``lib`` None leaves the library to the default.
+    SB3 unless told: most tests here read SB3 models (SBX's are in test_sbx.py)."""
     return [
         "--algo",
         algo,
@@ -41,8 +43,7 @@ def _train_args(algo, steps, n_envs, log_dir, extra=()):
         "--select-last",  # the final selection has a test of its own (test_selection.py)
         "0",
         "--no-progress",
-        "--lib",  # SB3 for every algorithm, as these tests read its models; SBX's are in test_sbx.py
-        "sb3",
+        *(["--lib", lib] if lib else []),
         "--env-kwargs",
         '{"episode_s": 10.0}',
         "--hyperparams",
