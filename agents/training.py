@@ -387,11 +387,19 @@ def check_lib(lib: str, algo: str, hp: dict[str, Any], residual: str | None, def
     if residual:
         sb3_only.append(f"--residual {residual}")
     if sb3_only:
+        # the way out names exactly what was refused: the off value of each option, and the flag to drop
+        ways_off = []
+        if listed:
+            ways_off.append(
+                "--hyperparams "
+                + " ".join(f"{k}={'null' if _ACTOR_OPTIONS[k] is None else _ACTOR_OPTIONS[k]}" for k in listed)
+            )
+        if residual:
+            ways_off.append("no --residual")
         raise TrainError(
             f"{prefix}{', '.join(sb3_only)} {'exists' if len(sb3_only) == 1 else 'exist'} for SB3 models only "
             f"(agents/actor.py, agents/residual.py{'; caps also for SBX SAC and TQC' if 'caps' in listed else ''}); "
-            "use --lib sb3, or turn "
-            f"{'it' if len(sb3_only) == 1 else 'them'} off (e.g. --hyperparams caps=null critic_warmup=0)"
+            f"use --lib sb3, or {' and '.join(ways_off)}"
         )
 
 

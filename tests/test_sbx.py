@@ -17,12 +17,16 @@ def test_sb3_only_options_are_refused_with_sbx_naming_them(tmp_path, capsys):
     assert train.main(_train_args("td3", 64, 1, tmp_path, ["caps={temporal: 5}", "--lib", "sbx"])) == 2
     err = capsys.readouterr().err
     assert "--lib sbx: caps = {'temporal': 5} exists for SB3 models only" in err and "also for SBX SAC and TQC" in err
-    assert "caps=null" in err
+    assert err.rstrip().endswith("use --lib sb3, or --hyperparams caps=null")  # the way out names only what was refused
     assert train.main(_train_args("sac", 64, 1, tmp_path, ["caps=null", "--lib", "sbx", "--residual", "lqr"])) == 2
-    assert "--residual lqr exists for SB3 models only" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--residual lqr exists for SB3 models only" in err
+    assert err.rstrip().endswith("use --lib sb3, or no --residual")
     both = ["caps=null", "critic_warmup=10", "--lib", "sbx", "--residual", "lqr"]
     assert train.main(_train_args("sac", 64, 1, tmp_path, both)) == 2
-    assert "critic_warmup = 10, --residual lqr exist for SB3 models only" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "critic_warmup = 10, --residual lqr exist for SB3 models only" in err
+    assert err.rstrip().endswith("use --lib sb3, or --hyperparams critic_warmup=0 and no --residual")
     assert train.main(_train_args("a2c", 64, 4, tmp_path, ["--lib", "sbx"])) == 2
     assert "SBX has no A2C" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())  # refused before any folder was made
