@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from baselines import POLICIES, REFERENCE_BASES, PolicyError
+from baselines import POLICIES, REFERENCE_BASES, PolicyError, uncorrected
 from baselines import make_policy as make_classical
 
 __all__ = ["check_policy_spec", "make_policy"]
@@ -31,9 +31,8 @@ def check_policy_spec(spec: str, algo: str | None = None) -> None:
         load_agent(path, algo=algo, check_only=True)
         return
     alone = ""
-    if spec in REFERENCE_BASES:  # named by the class it extends, so the message follows the registry
-        bases = REFERENCE_BASES[spec].__bases__
-        plain = next((name for name, cls in POLICIES.items() if cls in bases), None)
+    if spec in REFERENCE_BASES:
+        plain = uncorrected(spec)
         alone = " (a residual base only, for train.py --residual" + (f": uncorrected it is {plain})" if plain else ")")
     raise PolicyError(
         f"unknown policy {spec!r}{alone}; available: {', '.join(sorted(POLICIES))}, zoo:NAME (a shipped agent), "

@@ -51,7 +51,27 @@ REFERENCE_BASES: dict[str, type[ClassicalPolicy]] = {
 #: the policies a residual agent can learn a correction to (they keep an error-integrator state)
 RESIDUAL_BASES = ("lqr", "lqr_soft_stab", "sdre", "indi", "indi_prot", "mpc", *REFERENCE_BASES)
 
-__all__ = ["POLICIES", "REFERENCE_BASES", "RESIDUAL_BASES", "ClassicalPolicy", "PolicyError", "make_policy"]
+__all__ = [
+    "POLICIES",
+    "REFERENCE_BASES",
+    "RESIDUAL_BASES",
+    "ClassicalPolicy",
+    "PolicyError",
+    "make_policy",
+    "uncorrected",
+]
+
+
+def uncorrected(base: str) -> str | None:
+    """The policy of :data:`POLICIES` that residual base ``base`` is with no correction: itself,
+    or for a reference base the policy its class extends (``indi_prot_ref``: ``indi_prot``);
+    None if there is none."""
+    if base in POLICIES:
+        return base
+    if base in REFERENCE_BASES:  # named by the class it extends, so this follows the registry
+        parents = REFERENCE_BASES[base].__bases__
+        return next((name for name, cls in POLICIES.items() if cls in parents), None)
+    return None
 
 
 def make_policy(name: str, env: Any, **kwargs: Any) -> ClassicalPolicy:

@@ -23,6 +23,7 @@ import matplotlib.pyplot as plt
 from agents.policies import make_policy
 from agents.run_config import RunConfig
 from agents.training import validation_setup
+from baselines import uncorrected
 from fault_aircraft_env.atomic import atomic_save
 from fault_aircraft_env.evaluation import run_suite, score_policy
 from fault_aircraft_env.suites import load_suite
@@ -109,9 +110,10 @@ def main(argv=None) -> int:
 
 def _reference_lines(configs: list[RunConfig]) -> list[tuple[str, str]]:
     """(policy, matplotlib colour + line style) of the horizontal lines: LQR and SDRE, and the
-    base of any residual run that is neither (``lqr_soft_stab``), so that a residual agent's
-    curve can be read against the controller it corrects."""
-    bases = sorted({c.residual for c in configs if c.residual} - {"lqr", "sdre"})
+    base of any residual run that is neither (``lqr_soft_stab``; a reference base's policy
+    uncorrected, ``indi_prot`` for ``indi_prot_ref``), so that a residual agent's curve can be
+    read against the controller it corrects."""
+    bases = sorted({uncorrected(c.residual) or c.residual for c in configs if c.residual} - {"lqr", "sdre"})
     return [("lqr", "k--"), ("sdre", "r:")] + [(b, f"{'gmc'[i % 3]}-.") for i, b in enumerate(bases)]
 
 

@@ -592,6 +592,9 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
         RunConfig("ppo", residual=r, residual_scale=r and 0.1) for r in ("lqr_soft_stab", "lqr", "lqr_soft_stab", None)
     ]
     assert [name for name, _ in module._reference_lines(configs)] == ["lqr", "sdre", "lqr_soft_stab"]
+    # a reference base is no policy of its own: its line is the policy it is uncorrected
+    configs = [RunConfig("ppo", residual=r, residual_scale=1.0) for r in ("indi_prot_ref", "indi_prot", "indi_ref")]
+    assert [name for name, _ in module._reference_lines(configs)] == ["lqr", "sdre", "indi", "indi_prot"]
 
 
 # --- defects found from outside (issue 32) ------------------------------------------------------
