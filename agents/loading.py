@@ -260,7 +260,7 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
     if cfg and cfg.residual:
         base = make_policy(cfg.residual, env)
         scale = float(cfg.residual_scale if cfg.residual_scale is not None else 0.1)
-        from .residual import check_deadband
+        from .deadband import check_deadband
 
         band = cfg.hyperparams.get("residual_deadband", 0.0)  # runs before it had none
         try:

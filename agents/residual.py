@@ -39,6 +39,8 @@ from baselines import make_policy
 from baselines.base import ClassicalPolicy
 from fault_aircraft_env.task import OBS_CLIP
 
+from .deadband import check_deadband, deadband
+
 __all__ = [
     "RESIDUAL_EXTRA",
     "Composition",
@@ -58,22 +60,6 @@ def augmented_observation(obs: np.ndarray, base_action: np.ndarray, base_state: 
     and the base's state that the observation lacks (``ClassicalPolicy.controller_state``:
     its integrators and whether it has switched to the post-failure design)."""
     return np.concatenate([obs, base_action, base_state], axis=1).astype(np.float32)
-
-
-def check_deadband(d: float) -> float:
-    """``d`` as a float, or a ValueError naming it and what is allowed."""
-    if isinstance(d, bool) or not isinstance(d, (int, float)) or not 0.0 <= d < 1.0:
-        raise ValueError(f"residual_deadband = {d!r}: allowed is a number in [0, 1) (0: off)")
-    return float(d)
-
-
-def deadband(a: np.ndarray, d: float) -> np.ndarray:
-    """The agent's output soft-thresholded at ``d`` and rescaled onto [-1, 1]: exactly 0 where
-    ``|a| <= d``, ``a`` itself at ``d = 0`` and at the ends of the range."""
-    a = np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0)
-    if d == 0.0:
-        return a
-    return (np.sign(a) * np.maximum(np.abs(a) - d, 0.0) / (1.0 - d)).astype(np.float32)
 
 
 class Composition:

@@ -51,6 +51,7 @@ from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, l
 from fault_aircraft_env.task import TaskConfig
 
 from .actor import CAPS_KEYS
+from .deadband import DEADBAND_ALLOWED, is_deadband
 from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_class, default_lib, load_model
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
@@ -232,7 +233,7 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     **dict.fromkeys(_REWARD_TERMS, (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)")),
     "critic_warmup": (lambda v: _int(v) and v >= 0, "an integer >= 0 (gradient steps; 0: off)"),
     "correction_loss": (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)"),
-    "residual_deadband": (lambda v: _num(v) and 0 <= v < 1, "a number in [0, 1) (0: off)"),
+    "residual_deadband": (is_deadband, DEADBAND_ALLOWED),
     "scenario_replay": (
         lambda v: _num(v) and 0 <= v <= 1,
         "a probability in [0, 1]: the share of episodes that replay a lost scenario (0: off)",
