@@ -31,13 +31,13 @@ from fault_aircraft_env import ENV_ID
 from fault_aircraft_env.atomic import atomic_write_json
 from fault_aircraft_env.checks import is_real
 
-__all__ = ["FILE_NAME", "SCHEMA", "RunConfig"]
+__all__ = ["EVAL_DEFAULTS", "FILE_NAME", "SCHEMA", "RunConfig"]
 
 FILE_NAME = "config.json"
 SCHEMA = 2
 
-# train.py's defaults for what schema 0 did not record
-_EVAL_DEFAULTS = {"eval_freq": 50_000, "eval_scenarios": 10}
+# train.py's validation defaults (agents/train_cli.py), also for what schema 0 did not record
+EVAL_DEFAULTS = {"eval_freq": 50_000, "eval_scenarios": 10}
 # keys written only when they hold something: the SBX versions, and the outcome before the saves fill it
 _OMITTED_IF_NONE = (
     "sbx_version",
@@ -68,8 +68,8 @@ class RunConfig:
     residual_scale: float | None = None
     task: str = "default"
     validation_suite: str | None = None
-    eval_freq: int = _EVAL_DEFAULTS["eval_freq"]
-    eval_scenarios: int = _EVAL_DEFAULTS["eval_scenarios"]
+    eval_freq: int = EVAL_DEFAULTS["eval_freq"]
+    eval_scenarios: int = EVAL_DEFAULTS["eval_scenarios"]
     select_last: int = 0
     command: str = ""
     package_version: str | None = None
@@ -199,7 +199,7 @@ def _eval_settings_from_command(command: str) -> dict[str, int]:
         words = shlex.split(command)
     except ValueError:
         words = []
-    out = dict(_EVAL_DEFAULTS)
+    out = dict(EVAL_DEFAULTS)
     for key in out:
         flag = "--" + key.replace("_", "-")
         if flag in words[:-1]:

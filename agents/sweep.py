@@ -33,7 +33,7 @@ from baselines import PolicyError
 from fault_aircraft_env.runners import ray_each, ray_init
 
 from .loading import default_lib
-from .run_config import RunConfig
+from .run_config import EVAL_DEFAULTS, RunConfig
 from .selection import SELECT_LAST
 from .training import TrainError
 
@@ -52,8 +52,8 @@ class RunSpec:
     hyperparams: dict[str, Any] | None = None
     residual: str | None = None
     residual_scale: float | None = None
-    eval_freq: int = 50_000
-    eval_scenarios: int = 10
+    eval_freq: int = EVAL_DEFAULTS["eval_freq"]
+    eval_scenarios: int = EVAL_DEFAULTS["eval_scenarios"]
     checkpoint_freq: int = 0
     task: str | None = None
     lib: str | None = None

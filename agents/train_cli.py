@@ -14,6 +14,7 @@ from baselines import RESIDUAL_BASES
 from fault_aircraft_env.suites import TASKS
 
 from .loading import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS
+from .run_config import EVAL_DEFAULTS
 from .selection import SELECT_LAST
 
 __all__ = ["add_run_arguments", "build_parser", "main", "parse_env_kwargs"]
@@ -42,8 +43,9 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
-def add_run_arguments(ap: argparse.ArgumentParser) -> None:
-    """The arguments that define a run, shared by train.py and sweep.py."""
+def add_run_arguments(ap: argparse.ArgumentParser, resumable: bool = False) -> None:
+    """The arguments that define a run, shared by train.py and sweep.py; ``resumable``: the
+    parser has ``--resume`` (train.py's), whose run keeps its own validation settings."""
     ap.add_argument(
         "--lib",
         choices=LIBS,
@@ -85,20 +87,33 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument(
         "--residual-scale", type=float, default=None, help="scale of the correction, in (0, 1] (default 0.1)"
     )
-    ap.add_argument("--eval-freq", type=_int_at_least(1), default=50_000, help="env steps between validation scores")
+
+    # train.py's None: the default, or a resumed run's own (agents/training.resolve_settings)
+    def validation_default(value: int) -> tuple[int | None, str]:
+        return (None, f" (default: {value}, or with --resume the run's own)") if resumable else (value, "")
+
+    (freq, freq_end), (count, count_end), (last, last_end) = map(
+        validation_default, (EVAL_DEFAULTS["eval_freq"], EVAL_DEFAULTS["eval_scenarios"], SELECT_LAST)
+    )
+    ap.add_argument(
+        "--eval-freq",
+        type=_int_at_least(1),
+        default=freq,
+        help="env steps between validation scores" + freq_end,
+    )
     ap.add_argument(
         "--eval-scenarios",
         type=_int_at_least(1),
-        default=10,
-        help="validation scenarios per score (at most the smallest validation suite's count)",
+        default=count,
+        help="validation scenarios per score (at most the smallest validation suite's count)" + count_end,
     )
     ap.add_argument(
         "--select-last",
         type=_int_at_least(0),
-        default=SELECT_LAST,
+        default=last,
         help="at the end, the last K validated models and the best so far fly the whole validation suite, and "
         "best/ becomes the one that survives the most, then scores the most (selection.csv; 0: best/ stays the "
-        "best score during training)",
+        "best score during training)" + last_end,
     )
     ap.add_argument(
         "--checkpoint-freq", type=_int_at_least(0), default=0, help="env steps between checkpoints (0: none)"
@@ -153,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="training seed, in [0, 1e9) (evaluation seeds are above); default 0, or with --resume the run's own",
     )
-    add_run_arguments(ap)
+    add_run_arguments(ap, resumable=True)
     ap.add_argument("--device", default="cpu", help="torch device (cpu, cuda, auto)")
     ap.add_argument(
         "--threads",

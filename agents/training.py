@@ -55,7 +55,7 @@ from .deadband import DEADBAND_ALLOWED, is_deadband
 from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_class, default_lib, load_model
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
-from .run_config import RunConfig
+from .run_config import EVAL_DEFAULTS, RunConfig
 from .selection import CANDIDATES, SELECT_LAST, replace_best, select_best, select_pool
 
 __all__ = [
@@ -583,29 +583,35 @@ def resolve_settings(
     resume: str | None = None,
     residual: str | None = None,
     residual_scale: float | None = None,
-    eval_freq: int = 50_000,
-    eval_scenarios: int = 10,
+    eval_freq: int | None = None,
+    eval_scenarios: int | None = None,
     checkpoint_freq: int = 0,
     task: str | None = None,
     progress_bar: bool = False,
     argv: list[str] | None = None,
     verbose: int = 0,
     lib: str | None = None,
-    select_last: int = SELECT_LAST,
+    select_last: int | None = None,
 ) -> RunSetup:
     """The run :func:`train` is asked for: the command line's settings over the YAML's, or a
-    resumed run's own, each checked (a TrainError names the bad one). Makes nothing."""
+    resumed run's own, each checked (a TrainError names the bad one). Makes nothing.
+    ``eval_freq``, ``eval_scenarios`` and ``select_last`` left as None are ``EVAL_DEFAULTS`` and
+    ``SELECT_LAST``, or a resumed run's own: its validation goes on as it was, and its
+    ``eval.csv`` keeps scores of one suite size."""
     if seed is not None:
         _check_seed(seed)
     if total_timesteps is not None:
         _positive("--total-timesteps", total_timesteps)
     if n_envs is not None:
         _positive("--n-envs", n_envs)
-    _positive("--eval-freq", eval_freq)
-    _positive("--eval-scenarios", eval_scenarios)
+    for flag, value, minimum in (("--eval-freq", eval_freq, 1), ("--eval-scenarios", eval_scenarios, 1)):
+        if value is not None:
+            _positive(flag, value, minimum=minimum)
     _positive("--checkpoint-freq", checkpoint_freq, minimum=0)
-    _positive("--select-last", select_last, minimum=0)
-    check_eval_scenarios(eval_scenarios)
+    if select_last is not None:
+        _positive("--select-last", select_last, minimum=0)
+    if eval_scenarios is not None:
+        check_eval_scenarios(eval_scenarios)
     log_dir = Path(log_dir)
     for folder in (log_dir, *log_dir.parents):  # checked before the model is built, not at the first save
         if folder.exists():
@@ -626,6 +632,13 @@ def resolve_settings(
     check_lib(lib, algo, hp, residual if resume_cfg is None else resume_cfg.residual, defaulted=defaulted)
     if seed is None:  # a resumed run keeps its seed unless --seed says otherwise
         seed = _check_seed(resume_cfg.seed if resume_cfg is not None else 0)
+    # and its validation, unless the command line says otherwise
+    if eval_freq is None:
+        eval_freq = resume_cfg.eval_freq if resume_cfg is not None else EVAL_DEFAULTS["eval_freq"]
+    if eval_scenarios is None:
+        eval_scenarios = resume_cfg.eval_scenarios if resume_cfg is not None else EVAL_DEFAULTS["eval_scenarios"]
+    if select_last is None:
+        select_last = resume_cfg.select_last if resume_cfg is not None else SELECT_LAST
     if task is not None and task not in TASKS:
         raise TrainError(f"--task {task!r}: allowed {', '.join(TASKS)}")
     settings = {"env_kwargs": env_kwargs, "residual": residual, "residual_scale": residual_scale, "task": task}

@@ -328,6 +328,27 @@ def test_resume_continues_the_step_count_with_the_runs_seed(tmp_path):
     assert train.main(args) == 0
     (fourth,) = list((tmp_path / "d").iterdir())
     assert json.loads((fourth / "config.json").read_text())["n_envs"] == first_cfg["n_envs"] == 4
+    # and its validation: a resume without the flags validated every 50k steps on 10 scenarios
+    # (the defaults) whatever the run had done, and mixed suite sizes in one eval.csv
+    from agents.training import resolve_settings
+
+    def validation(**given):
+        cfg = resolve_settings("ppo", resume=str(first), log_dir=tmp_path / "e", **given).config
+        return cfg.eval_freq, cfg.eval_scenarios, cfg.select_last
+
+    assert (
+        validation()
+        == (first_cfg["eval_freq"], first_cfg["eval_scenarios"], first_cfg["select_last"])
+        == (
+            10**9,
+            1,
+            0,
+        )
+    )
+    assert validation(eval_freq=128, eval_scenarios=2, select_last=3) == (128, 2, 3)  # given values win
+    assert cfg["eval_freq"] == 128
+    assert resolve_settings("ppo", log_dir=tmp_path / "e").config.eval_freq == 50_000  # a fresh run's default
+    assert not (tmp_path / "e").exists()
 
 
 @pytest.mark.slow
