@@ -604,14 +604,14 @@ def resolve_settings(
         _positive("--total-timesteps", total_timesteps)
     if n_envs is not None:
         _positive("--n-envs", n_envs)
-    for flag, value, minimum in (("--eval-freq", eval_freq, 1), ("--eval-scenarios", eval_scenarios, 1)):
-        if value is not None:
-            _positive(flag, value, minimum=minimum)
+    if eval_freq is not None:
+        _positive("--eval-freq", eval_freq)
+    if eval_scenarios is not None:
+        _positive("--eval-scenarios", eval_scenarios)
+        check_eval_scenarios(eval_scenarios)
     _positive("--checkpoint-freq", checkpoint_freq, minimum=0)
     if select_last is not None:
         _positive("--select-last", select_last, minimum=0)
-    if eval_scenarios is not None:
-        check_eval_scenarios(eval_scenarios)
     log_dir = Path(log_dir)
     for folder in (log_dir, *log_dir.parents):  # checked before the model is built, not at the first save
         if folder.exists():
