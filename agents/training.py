@@ -608,7 +608,6 @@ def resolve_settings(
         _positive("--eval-freq", eval_freq)
     if eval_scenarios is not None:
         _positive("--eval-scenarios", eval_scenarios)
-        check_eval_scenarios(eval_scenarios)
     _positive("--checkpoint-freq", checkpoint_freq, minimum=0)
     if select_last is not None:
         _positive("--select-last", select_last, minimum=0)
@@ -639,6 +638,7 @@ def resolve_settings(
         eval_scenarios = resume_cfg.eval_scenarios if resume_cfg is not None else EVAL_DEFAULTS["eval_scenarios"]
     if select_last is None:
         select_last = resume_cfg.select_last if resume_cfg is not None else SELECT_LAST
+    check_eval_scenarios(eval_scenarios)  # a resumed run's own too: the suites may have shrunk since
     if task is not None and task not in TASKS:
         raise TrainError(f"--task {task!r}: allowed {', '.join(TASKS)}")
     settings = {"env_kwargs": env_kwargs, "residual": residual, "residual_scale": residual_scale, "task": task}

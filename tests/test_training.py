@@ -336,15 +336,8 @@ def test_resume_continues_the_step_count_with_the_runs_seed(tmp_path):
         cfg = resolve_settings("ppo", resume=str(first), log_dir=tmp_path / "e", **given).config
         return cfg.eval_freq, cfg.eval_scenarios, cfg.select_last
 
-    assert (
-        validation()
-        == (first_cfg["eval_freq"], first_cfg["eval_scenarios"], first_cfg["select_last"])
-        == (
-            10**9,
-            1,
-            0,
-        )
-    )
+    own = (first_cfg["eval_freq"], first_cfg["eval_scenarios"], first_cfg["select_last"])
+    assert validation() == own == (10**9, 1, 0)
     assert validation(eval_freq=128, eval_scenarios=2, select_last=3) == (128, 2, 3)  # given values win
     assert cfg["eval_freq"] == 128
     assert resolve_settings("ppo", log_dir=tmp_path / "e").config.eval_freq == 50_000  # a fresh run's default
