@@ -150,6 +150,7 @@ class AgentPolicy:
         name: str = "agent",
         notes=None,
         band: float = 0.0,  # the run's residual_deadband (agents/residual.py)
+        gate: Any = None,  # the run's residual_gate (agents/gate.py)
     ):
         self.model = model
         self.stats = stats  # normalization.NormStats, or None
@@ -161,7 +162,7 @@ class AgentPolicy:
         if base is not None:
             from .residual import Composition
 
-            self._composition = Composition(base, residual_scale, band)
+            self._composition = Composition(base, residual_scale, band, gate)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         st = self.stats
@@ -257,17 +258,21 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
                 notes["env_differs_from_training"] = diff
     base = None
     scale = band = 0.0
+    gate = None
     if cfg and cfg.residual:
         base = make_policy(cfg.residual, env)
         scale = float(cfg.residual_scale if cfg.residual_scale is not None else 0.1)
         from .deadband import check_deadband
+        from .gate import check_gate
 
-        band = cfg.hyperparams.get("residual_deadband", 0.0)  # runs before it had none
+        # runs made before these settings existed have neither
+        band, gate = cfg.hyperparams.get("residual_deadband", 0.0), cfg.hyperparams.get("residual_gate")
         try:
             band = check_deadband(band)
+            check_gate(gate)
         except ValueError as exc:
             raise PolicyError(f"run config of {str(path)!r}: {exc}") from None
-    return AgentPolicy(model, stats, base, scale, name=f"{name}:{path}", notes=notes, band=band)
+    return AgentPolicy(model, stats, base, scale, name=f"{name}:{path}", notes=notes, band=band, gate=gate)
 
 
 def _check_env(path: Path, cfg: RunConfig | None, model, env) -> None:

@@ -18,7 +18,9 @@ before it is scaled, per channel: ``sign(a) max(|a| - d, 0) / (1 - d)``. An outp
 confident the base flies alone, to the bit, rather than beside a small correction; beyond it
 the full authority stays reachable. Soft thresholding is the proximal step of an L1 penalty:
 the correction loss (``agents/actor.py``) keeps the mean small, the deadband makes small exactly
-zero.
+zero. A gate (``residual_gate``, off by default; ``agents/gate.py``) weights the correction by
+how near the aircraft is to the edges of its envelope, so that it acts only where the base's
+failures happen and the base flies alone everywhere else.
 
 A base with ``reference_input`` (``indi_ref``) is corrected upstream instead: the agent acts
 first, on the observation, the base's state and the last action sent, and its scaled output
@@ -40,6 +42,7 @@ from baselines.base import ClassicalPolicy
 from fault_aircraft_env.task import OBS_CLIP
 
 from .deadband import check_deadband, deadband
+from .gate import EnvelopeGate, check_gate
 
 __all__ = [
     "RESIDUAL_EXTRA",
@@ -71,13 +74,16 @@ class Composition:
     ``reference_input``), the base cannot act before the agent has: the agent sees the action
     last sent and the base's state after its last decision (zeros where an episode starts), and
     the base flies with its references offset by ``scale * agent``. Either way the agent's
-    output passes :func:`deadband` first (``band``, 0: off).
+    output passes :func:`deadband` first (``band``, 0: off), and the correction is weighted by
+    the envelope gate on the observation it answers (``gate``, a ``residual_gate`` spec; None: off).
     """
 
-    def __init__(self, base, scale: float, band: float = 0.0):
+    def __init__(self, base, scale: float, band: float = 0.0, gate: Any = None):
         self.base = base
         self.scale = float(scale)
         self.band = check_deadband(band)
+        self.gate = None if check_gate(gate) is None else EnvelopeGate(gate, base.dt)
+        self._weight: np.ndarray | None = None  # the gate's, for the observation last seen
         self.on_reference = bool(getattr(base, "reference_input", False))
         self._base_action: np.ndarray | None = None
         self._obs: np.ndarray | None = None
@@ -86,10 +92,12 @@ class Composition:
 
     def observe(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
         n = obs.shape[0]
+        starts = np.asarray(starts, dtype=bool).reshape(n)
+        if self.gate is not None:
+            self._weight = self.gate.weight(obs, starts)[:, None]
         if not self.on_reference:
             self._base_action, _ = self.base.predict(obs, episode_start=starts)
             return augmented_observation(obs, self._base_action, self.base.controller_state())
-        starts = np.asarray(starts, dtype=bool).reshape(n)
         state = self.base.controller_state()
         if state.shape[0] != n:  # the base has not flown this batch yet
             state = np.zeros((n, state.shape[1]), dtype=np.float32)
@@ -103,6 +111,8 @@ class Composition:
 
     def act(self, agent_action: np.ndarray) -> np.ndarray:
         correction = self.scale * deadband(agent_action, self.band)
+        if self._weight is not None:
+            correction = correction * self._weight
         if not self.on_reference:
             return np.clip(self._base_action + correction, -1, 1).astype(np.float32)
         self.base.set_correction(correction)
@@ -123,7 +133,7 @@ class ResidualVecEnv(VecEnvWrapper):
     next episode); SB3 uses it only to bootstrap values at the time limit.
     """
 
-    def __init__(self, venv, base: str, scale: float, band: float = 0.0):
+    def __init__(self, venv, base: str, scale: float, band: float = 0.0, gate: Any = None):
         if not 0.0 < scale <= 1.0:
             raise ValueError(f"residual scale = {scale!r} must be in (0, 1]")
         space = venv.observation_space
@@ -133,7 +143,7 @@ class ResidualVecEnv(VecEnvWrapper):
         self.base_name = base
         self.base = make_policy(base, venv)
         self.scale = float(scale)
-        self.composition = Composition(self.base, self.scale, band)
+        self.composition = Composition(self.base, self.scale, band, gate)
         self._extra: np.ndarray | None = None
 
     def _observe(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:

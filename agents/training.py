@@ -52,6 +52,7 @@ from fault_aircraft_env.task import TaskConfig
 
 from .actor import CAPS_KEYS
 from .deadband import DEADBAND_ALLOWED, is_deadband
+from .gate import GATE_ALLOWED, is_gate
 from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_class, default_lib, load_model
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
@@ -84,7 +85,7 @@ _ACTOR_OPTIONS: dict[str, Any] = {"critic_warmup": 0, "caps": None, "correction_
 _SAMPLING_OPTIONS: dict[str, Any] = {"scenario_replay": 0.0}
 # how a residual agent's output becomes its correction (agents/residual.py); the evaluated
 # agent reads it from the run's config.json, so a resume cannot change it either
-_RESIDUAL_OPTIONS: dict[str, Any] = {"residual_deadband": 0.0}
+_RESIDUAL_OPTIONS: dict[str, Any] = {"residual_deadband": 0.0, "residual_gate": None}
 _KEPT_ON_RESUME: dict[str, Any] = (
     dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPTIONS | _SAMPLING_OPTIONS | _RESIDUAL_OPTIONS
 )
@@ -234,6 +235,7 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     "critic_warmup": (lambda v: _int(v) and v >= 0, "an integer >= 0 (gradient steps; 0: off)"),
     "correction_loss": (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)"),
     "residual_deadband": (is_deadband, DEADBAND_ALLOWED),
+    "residual_gate": (is_gate, GATE_ALLOWED),
     "scenario_replay": (
         lambda v: _num(v) and 0 <= v <= 1,
         "a probability in [0, 1]: the share of episodes that replay a lost scenario (0: off)",
@@ -313,6 +315,7 @@ def _make_env(
     scale: float,
     replay: float = 0.0,
     band: float = 0.0,
+    gate: Any = None,
 ):
     from stable_baselines3.common.vec_env import VecMonitor
 
@@ -323,7 +326,7 @@ def _make_env(
     venv = make_sb3_vec_env(n_envs, env_kwargs)
     venv.seed(seed)
     if residual:
-        venv = ResidualVecEnv(venv, residual, scale, band)
+        venv = ResidualVecEnv(venv, residual, scale, band, gate)
     if replay > 0.0:  # its own generator, from the run's seed: the env's draws stay as they were
         venv = ScenarioReplayVecEnv(venv, replay, seed)
     return VecMonitor(venv)
@@ -341,15 +344,16 @@ def _save_folder(folder: Path, model, vecnorm, config: RunConfig) -> None:
 class _LiveAgent:
     """The model being trained, as a ``predict`` policy for the validation callback."""
 
-    def __init__(self, model, vecnorm, residual: str | None, scale: float, band: float = 0.0):
-        self.model, self.vecnorm, self.residual, self.scale, self.band = model, vecnorm, residual, scale, band
+    def __init__(self, model, vecnorm, residual: str | None, scale: float, band: float = 0.0, gate: Any = None):
+        self.model, self.vecnorm, self.residual, self.scale = model, vecnorm, residual, scale
+        self.band, self.gate = band, gate
 
     def for_env(self, env) -> AgentPolicy:
         from baselines import make_policy
 
         stats = None if self.vecnorm is None else NormStats.from_vecnormalize(self.vecnorm)
         base = make_policy(self.residual, env) if self.residual else None
-        return AgentPolicy(self.model, stats, base, self.scale, band=self.band)
+        return AgentPolicy(self.model, stats, base, self.scale, band=self.band, gate=self.gate)
 
 
 def _check_seed(seed: Any) -> int:
@@ -562,6 +566,7 @@ class RunSetup:
     residual_penalty: float
     scenario_replay: float
     residual_deadband: float
+    residual_gate: dict[str, Any] | None
     actor_options: dict[str, Any]
     resume_path: Path | None
     resume_cfg: RunConfig | None
@@ -692,11 +697,13 @@ def resolve_settings(
     residual_penalty = float(hp.pop("residual_penalty", 0.0))
     scenario_replay = float(hp.pop("scenario_replay", 0.0))
     residual_deadband = float(hp.pop("residual_deadband", 0.0))
+    residual_gate = hp.pop("residual_gate", None)
     actor_options = {key: hp.pop(key, off) for key, off in _ACTOR_OPTIONS.items()}  # checked on load
     own_terms = (
         ("residual_penalty", residual_penalty, "penalises"),
         ("correction_loss", actor_options["correction_loss"], "penalises"),
         ("residual_deadband", residual_deadband, "thresholds"),
+        ("residual_gate", residual_gate, "gates"),
     )
     for key, value, does in own_terms:
         if value and not residual:
@@ -777,6 +784,7 @@ def resolve_settings(
         residual_penalty=residual_penalty,
         scenario_replay=scenario_replay,
         residual_deadband=residual_deadband,
+        residual_gate=residual_gate,
         actor_options=actor_options,
         resume_path=resume_path,
         resume_cfg=resume_cfg,
@@ -803,6 +811,7 @@ def build_env(setup: RunSetup):
         cfg.residual_scale or 0.1,
         setup.scenario_replay,
         setup.residual_deadband,
+        setup.residual_gate,
     )
     if setup.shaping > 0.0:  # outside the VecMonitor: the logged returns stay the env's own
         from .shaping import PotentialShapingVecEnv
@@ -915,7 +924,9 @@ def make_callbacks(setup: RunSetup, model, vecnorm) -> list:
             run_dir,
             cfg.eval_freq,
             cfg.eval_scenarios,
-            lambda: _LiveAgent(model, vecnorm, cfg.residual, cfg.residual_scale or 0.1, setup.residual_deadband),
+            lambda: _LiveAgent(
+                model, vecnorm, cfg.residual, cfg.residual_scale or 0.1, setup.residual_deadband, setup.residual_gate
+            ),
             lambda folder: _save_folder(folder, model, vecnorm, cfg),
             setup.validation_env_kwargs,
             # off a terminal (nohup, a cluster's log) there is no progress bar: a line per score instead

@@ -562,9 +562,14 @@ def test_the_correction_loss_keeps_a_residual_ppos_mean_correction_nearer_zero(t
         (["correction_loss=-1", "--residual", "lqr"], "correction_loss = -1 for PPO: allowed is a number >= 0"),
         (["residual_deadband=0.1"], "residual_deadband = 0.1 without --residual: it thresholds"),
         (["residual_deadband=1", "--residual", "lqr"], "residual_deadband = 1 for PPO: allowed is a number in [0, 1)"),
+        (["residual_gate={bank_deg: [25, 45]}"], "residual_gate = {'bank_deg': [25, 45]} without --residual: it gates"),
+        (
+            ["residual_gate={alpha_deg: [10, 8]}", "--residual", "lqr"],
+            "residual_gate = {'alpha_deg': [10, 8]} for PPO: allowed is null (off), or a mapping",
+        ),
     ],
 )
-def test_the_correction_loss_and_deadband_are_refused_where_they_have_no_correction_or_are_out_of_range(
+def test_the_correction_loss_deadband_and_gate_are_refused_where_they_have_no_correction_or_are_out_of_range(
     tmp_path, extra, message, capsys
 ):
     assert train.main(_train_args("ppo", 64, 1, tmp_path / "log", extra)) == 2
@@ -1175,20 +1180,89 @@ def test_the_deadband_sends_nothing_within_it_and_keeps_the_full_authority_beyon
         Composition(base, 0.5, 1.5)
 
 
-def test_a_loaded_residual_agent_takes_its_deadband_from_the_runs_config(tmp_path):
+def test_the_envelope_gate_weights_the_correction_by_the_nearest_edge_and_closes_slowly():
+    """Closed form: ``clip(max_k (|v_k| - on_k) / (full_k - on_k), 0, 1)`` on the raw
+    observation (alpha signed), held against a decay of ``exp(-dt / release_s)`` per step and
+    closed where an episode starts; a correction the gate closes reaches the base as zeros, so
+    the base flies alone there."""
+    import math
+
+    from agents.gate import RELEASE_S, EnvelopeGate, check_gate
+    from agents.residual import Composition
+    from fault_aircraft_env.task import N_OBS, OBS_LABELS
+
+    ia, ib, iq = (OBS_LABELS.index(k) for k in ("alpha", "phi", "q"))
+    obs = np.zeros((5, N_OBS), dtype=np.float32)
+    # alpha 9 deg (half open), -9 deg (closed: alpha is gated on its stall side), bank -35 deg
+    # (half), bank 50 deg (open), pitch rate given but not gated
+    obs[0, ia], obs[1, ia] = math.radians(9.0) / 0.1, math.radians(-9.0) / 0.1
+    obs[2, ib], obs[3, ib], obs[4, iq] = math.radians(-35.0) / 0.5, math.radians(50.0) / 0.5, 1.0
+    gate = EnvelopeGate({"alpha_deg": [8, 10], "bank_deg": [25, 45]}, dt=0.05)
+    starts = np.ones(5, dtype=bool)
+    np.testing.assert_allclose(gate.weight(obs, starts), [0.5, 0.0, 0.5, 1.0, 0.0], atol=1e-5)
+    calm = np.zeros_like(obs)
+    decay = math.exp(-0.05 / RELEASE_S)
+    np.testing.assert_allclose(gate.weight(calm, ~starts), [0.5 * decay, 0, 0.5 * decay, decay, 0], rtol=1e-5)
+    np.testing.assert_array_equal(gate.weight(calm, starts), np.zeros(5))
+    instant = EnvelopeGate({"alpha_deg": [8, 10], "release_s": 0}, dt=0.05)
+    instant.weight(obs, starts)
+    np.testing.assert_array_equal(instant.weight(calm, ~starts), np.zeros(5))
+    for bad in (
+        {},
+        {"release_s": 5},
+        {"alpha_deg": [8, 8]},
+        {"alpha_deg": [-1, 8]},
+        {"alpha_deg": [8, 91]},
+        {"alpha_deg": [8, float("nan")]},
+        {"alpha_deg": [8, True]},
+        {"alpha_deg": (8,)},
+        {"nz": [1, 2]},
+        {"bank_deg": [25, 45], "release_s": -1},
+        [8, 10],
+    ):
+        with pytest.raises(ValueError, match=r"residual_gate = .*: allowed is null \(off\), or a mapping"):
+            check_gate(bad)
+
+    class Base:
+        reference_input = True
+        dt = 0.05
+
+        def set_correction(self, correction):
+            self.correction = correction.copy()
+
+        def predict(self, obs, episode_start=None):
+            return np.zeros((obs.shape[0], 6), dtype=np.float32), None
+
+        def controller_state(self):
+            return np.zeros((obs.shape[0], 4), dtype=np.float32)
+
+    base = Base()
+    comp = Composition(base, 0.5, 0.0, {"alpha_deg": [8, 10], "bank_deg": [25, 45]})
+    comp.observe(obs, starts)
+    comp.act(np.full((5, 6), 0.8, dtype=np.float32))
+    np.testing.assert_allclose(base.correction, np.outer([0.5, 0.0, 0.5, 1.0, 0.0], np.full(6, 0.4)), atol=1e-6)
+    assert (base.correction[[1, 4]] == 0.0).all()
+
+
+def test_a_loaded_residual_agent_takes_its_deadband_and_gate_from_the_runs_config(tmp_path):
     """What the run trained with is what it is scored with; a hand-edited config naming a bad
-    deadband is refused at load, naming the file."""
+    deadband or gate is refused at load, naming the file."""
     from agents.loading import load_agent
     from baselines import PolicyError
     from fault_aircraft_env.env import FaultAircraftEnv
 
     run = tmp_path / "run"
-    assert train.main(_train_args("ppo", 64, 1, run, ["residual_deadband=0.2", "--residual", "lqr"])) == 0
+    extra = ["residual_deadband=0.2", "residual_gate={bank_deg: [25, 45], release_s: 2}", "--residual", "lqr"]
+    assert train.main(_train_args("ppo", 64, 1, run, extra)) == 0
     (folder,) = list(run.iterdir())
     env = FaultAircraftEnv()
-    assert load_agent(folder / "model.zip", env=env)._composition.band == 0.2
+    composition = load_agent(folder / "model.zip", env=env)._composition
+    assert composition.band == 0.2
+    assert composition.gate.spec == {"bank_deg": (25.0, 45.0)} and composition.gate.release_s == 2.0
     cfg = json.loads((folder / "config.json").read_text())
-    cfg["hyperparams"]["residual_deadband"] = 2
-    (folder / "config.json").write_text(json.dumps(cfg))
-    with pytest.raises(PolicyError, match=r"run config of .*model.zip.*residual_deadband = 2: allowed"):
-        load_agent(folder / "model.zip", env=env)
+    for key, bad in (("residual_deadband", 2), ("residual_gate", {"bank_deg": [45, 25]})):
+        edited = json.loads(json.dumps(cfg))
+        edited["hyperparams"][key] = bad
+        (folder / "config.json").write_text(json.dumps(edited))
+        with pytest.raises(PolicyError, match=rf"run config of .*model.zip.*{key} = .*: allowed"):
+            load_agent(folder / "model.zip", env=env)
