@@ -15,9 +15,10 @@ pitch rate by magnitude). The correction sent is ``w`` times the agent's. Inside
 the base flies alone, to the bit; beyond a variable's ``full`` the whole correction acts.
 
 The gate opens at once and closes slowly: ``w`` is the larger of that value and the last
-step's ``w`` decayed with the time constant ``release_s`` (default :data:`RELEASE_S`). A
-gust's angle of attack lasts a fraction of a second, and a correction that switched with it
-would chatter; a recovery the correction started is not handed back to the base mid-way.
+step's ``w`` less ``dt / release_s`` (default :data:`RELEASE_S`), so a fully open gate closes
+over ``release_s`` seconds, and closes to exactly 0. A gust's angle of attack lasts a
+fraction of a second, and a correction that switched with it would chatter; a recovery the
+correction started is not handed back to the base mid-way.
 """
 
 from __future__ import annotations
@@ -81,7 +82,7 @@ class EnvelopeGate:
         self.release_s = float(spec.get("release_s", RELEASE_S))
         ranges = {key: pair for key, pair in spec.items() if key != "release_s"}
         self.spec = {key: (float(on), float(full)) for key, (on, full) in ranges.items()}
-        self._decay = math.exp(-dt / self.release_s) if self.release_s > 0.0 else 0.0
+        self._release = dt / self.release_s if self.release_s > 0.0 else 1.0  # per step
         self._last: np.ndarray | None = None
         self._index = np.array([GATE_VARIABLES[k][0] for k in self.spec])
         self._magnitude = np.array([GATE_VARIABLES[k][1] for k in self.spec])
@@ -98,7 +99,7 @@ class EnvelopeGate:
         last = self._last
         if last is None or last.shape != w.shape:
             last = np.zeros_like(w)
-        held = np.where(np.asarray(starts, dtype=bool), 0.0, last * self._decay)
+        held = np.where(np.asarray(starts, dtype=bool), 0.0, np.maximum(last - self._release, 0.0))
         self._last = np.maximum(w, held)
         return self._last.astype(np.float32)
 

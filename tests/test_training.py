@@ -1182,8 +1182,8 @@ def test_the_deadband_sends_nothing_within_it_and_keeps_the_full_authority_beyon
 
 def test_the_envelope_gate_weights_the_correction_by_the_nearest_edge_and_closes_slowly():
     """Closed form: ``clip(max_k (|v_k| - on_k) / (full_k - on_k), 0, 1)`` on the raw
-    observation (alpha signed), held against a decay of ``exp(-dt / release_s)`` per step and
-    closed where an episode starts; a correction the gate closes reaches the base as zeros, so
+    observation (alpha signed), held against a fall of ``dt / release_s`` per step to exactly
+    0, and closed where an episode starts; a correction the gate closes reaches the base as zeros, so
     the base flies alone there."""
     import math
 
@@ -1201,8 +1201,13 @@ def test_the_envelope_gate_weights_the_correction_by_the_nearest_edge_and_closes
     starts = np.ones(5, dtype=bool)
     np.testing.assert_allclose(gate.weight(obs, starts), [0.5, 0.0, 0.5, 1.0, 0.0], atol=1e-5)
     calm = np.zeros_like(obs)
-    decay = math.exp(-0.05 / RELEASE_S)
-    np.testing.assert_allclose(gate.weight(calm, ~starts), [0.5 * decay, 0, 0.5 * decay, decay, 0], rtol=1e-5)
+    fall = 0.05 / RELEASE_S
+    np.testing.assert_allclose(gate.weight(calm, ~starts), [0.5 - fall, 0, 0.5 - fall, 1 - fall, 0], rtol=1e-5)
+    for _ in range(int(0.5 / fall) - 2):
+        held = gate.weight(calm, ~starts)
+    np.testing.assert_allclose(held, [fall, 0, fall, 0.5 + fall, 0], rtol=1e-4)
+    gate.weight(calm, ~starts)  # the half-open ones' last fall, within rounding of 0.5 / fall steps
+    np.testing.assert_array_equal(gate.weight(calm, ~starts)[[0, 1, 2, 4]], np.zeros(4))  # closed, exactly
     np.testing.assert_array_equal(gate.weight(calm, starts), np.zeros(5))
     instant = EnvelopeGate({"alpha_deg": [8, 10], "release_s": 0}, dt=0.05)
     instant.weight(obs, starts)
