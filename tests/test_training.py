@@ -1249,6 +1249,48 @@ def test_the_envelope_gate_weights_the_correction_by_the_nearest_edge_and_closes
     assert (base.correction[[1, 4]] == 0.0).all()
 
 
+def test_a_residual_the_gate_keeps_closed_flies_as_its_base_to_the_bit():
+    """On ``indi_prot_ref``, an agent asking for nine tenths of every correction flies as
+    ``indi_prot`` to the bit while the gate stays closed (a calm start below 8 deg of alpha and
+    25 deg of bank), and not so with the gate opened from 0 deg: the gate, not a zero output,
+    is what keeps the base alone."""
+    from agents.residual import Composition
+    from baselines import make_policy
+    from fault_aircraft_env.env import FaultAircraftEnv
+
+    options = {"failure": {"type": "engine_out", "engine": 1, "onset_s": 1.0}, "initial": {"mach": 0.5}}
+
+    def fly(gate):
+        env = FaultAircraftEnv(episode_s=6.0)
+        obs, _ = env.reset(seed=3, options=options)
+        if gate is None:
+            policy, comp = make_policy("indi_prot", env), None
+        else:
+            comp = Composition(make_policy("indi_prot_ref", env), 1.0, 0.0, gate)
+        states, weights, start = [], [], True
+        for _ in range(env.config.episode_steps):
+            starts = np.array([start])
+            if comp is None:
+                action, _ = policy.predict(obs, episode_start=starts)
+            else:
+                comp.observe(obs[None], starts)
+                weights.append(float(comp._weight[0, 0]))
+                action = comp.act(np.full((1, 6), 0.9, dtype=np.float32))[0]
+            obs, _, terminated, truncated, info = env.step(action)
+            states.append(info["state"].copy())
+            start = False
+            if terminated or truncated:
+                break
+        return np.array(states), np.array(weights)
+
+    alone, _ = fly(None)
+    closed, w_closed = fly({"alpha_deg": [8, 10], "bank_deg": [25, 45]})
+    opened, w_open = fly({"alpha_deg": [0, 1]})
+    assert len(alone) == 120 and w_closed.max() == 0.0 and w_open.min() > 0.0
+    np.testing.assert_array_equal(closed, alone)
+    assert np.abs(opened - alone).max() > 1e-3
+
+
 def test_a_loaded_residual_agent_takes_its_deadband_and_gate_from_the_runs_config(tmp_path):
     """What the run trained with is what it is scored with; a hand-edited config naming a bad
     deadband or gate is refused at load, naming the file."""
