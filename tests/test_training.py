@@ -1144,6 +1144,26 @@ def test_a_correction_on_references_reaches_the_base_before_it_flies_and_is_seen
     np.testing.assert_array_equal(seen[1, 28:], 0.0)  # env 1 starts a new episode
 
 
+class _ReferenceBase:
+    """A residual base on references that flies nothing and keeps the correction it was given."""
+
+    reference_input = True
+    dt = 0.05
+
+    def __init__(self):
+        self.n = 0
+
+    def set_correction(self, correction):
+        self.correction = correction.copy()
+
+    def predict(self, obs, episode_start=None):
+        self.n = obs.shape[0]
+        return np.zeros((self.n, 6), dtype=np.float32), None
+
+    def controller_state(self):
+        return np.zeros((self.n, 4), dtype=np.float32)
+
+
 def test_the_deadband_sends_nothing_within_it_and_keeps_the_full_authority_beyond():
     """Closed form: ``sign(a) max(|a| - d, 0) / (1 - d)``: exactly 0 for ``|a| <= d``,
     continuous at ``d``, +-1 at the ends, the clipped output itself at ``d = 0``, and a
@@ -1159,19 +1179,7 @@ def test_the_deadband_sends_nothing_within_it_and_keeps_the_full_authority_beyon
         with pytest.raises(ValueError, match=r"residual_deadband = .*: allowed is a number in \[0, 1\)"):
             check_deadband(bad)
 
-    class Base:
-        reference_input = True
-
-        def set_correction(self, correction):
-            self.correction = correction.copy()
-
-        def predict(self, obs, episode_start=None):
-            return np.zeros((obs.shape[0], 6), dtype=np.float32), None
-
-        def controller_state(self):
-            return np.zeros((obs.shape[0], 4), dtype=np.float32)
-
-    base, obs = Base(), np.zeros((1, 28), dtype=np.float32)
+    base, obs = _ReferenceBase(), np.zeros((1, 28), dtype=np.float32)
     comp = Composition(base, 0.5, 0.1)
     comp.observe(obs, np.array([True]))
     comp.act(np.array([[0.09, -0.1, 0.0, 0.0, 0.55, -1.0]]))
@@ -1228,20 +1236,7 @@ def test_the_envelope_gate_weights_the_correction_by_the_nearest_edge_and_closes
         with pytest.raises(ValueError, match=r"residual_gate = .*: allowed is null \(off\), or a mapping"):
             check_gate(bad)
 
-    class Base:
-        reference_input = True
-        dt = 0.05
-
-        def set_correction(self, correction):
-            self.correction = correction.copy()
-
-        def predict(self, obs, episode_start=None):
-            return np.zeros((obs.shape[0], 6), dtype=np.float32), None
-
-        def controller_state(self):
-            return np.zeros((obs.shape[0], 4), dtype=np.float32)
-
-    base = Base()
+    base = _ReferenceBase()
     comp = Composition(base, 0.5, 0.0, {"alpha_deg": [8, 10], "bank_deg": [25, 45]})
     comp.observe(obs, starts)
     comp.act(np.full((5, 6), 0.8, dtype=np.float32))
