@@ -82,7 +82,7 @@ class Composition:
         self.base = base
         self.scale = float(scale)
         self.band = check_deadband(band)
-        self.gate = None if check_gate(gate) is None else EnvelopeGate(gate, base.dt)
+        self.gate = None if gate is None else EnvelopeGate(check_gate(gate), base.dt)
         self._weight: np.ndarray | None = None  # the gate's, for the observation last seen
         self.on_reference = bool(getattr(base, "reference_input", False))
         self._base_action: np.ndarray | None = None
