@@ -55,6 +55,10 @@ CONFIGS: dict[str, str] = {
     "ppo_residual_lqr_soft_stab_damage": "residual PPO on lqr_soft_stab, damage task, 4M steps",
     "ppo_residual_indi_hard": "residual PPO on indi, hard task, 4M steps",
     "ppo_residual_indi_hard_cl": "residual PPO on indi, hard task, 4M steps, correction_loss 0.01",
+    "ppo_residual_indi_prot_ref_sde_hard": (
+        "residual PPO on indi_prot's references, hard task, 2M steps, gSDE held per rollout, "
+        "residual_deadband 0.1, correction_loss 0.003"
+    ),
 }
 
 
