@@ -6,12 +6,15 @@ else: a correction learned to be zero elsewhere is zero only as far as the learn
 there, and the exploration noise needed to find the rare correction that saves a scenario
 is paid on every step. The gate lets the correction through only near the edges of the flight
 envelope, where the base's failures happen: a weight ``w`` in [0, 1] per aircraft and step,
-from the measured angle of attack, bank and pitch rate (the observation's, noise included),
+from the measured angle of attack, bank, pitch rate and roll rate (the observation's, noise
+included),
 
     w = clip(max_k (|v_k| - on_k) / (full_k - on_k), 0, 1),
 
-over the variables the gate names (the angle of attack signed, on its stall side; bank and
-pitch rate by magnitude). The correction sent is ``w`` times the agent's. Inside every ``on``
+over the variables the gate names (the angle of attack signed, on its stall side; the others by
+magnitude). The rates see what precedes a loss that starts far from the envelope's edges: the
+pitch-up right after an elevator jam, a roll oscillation that grows for tens of seconds before
+the bank reaches its limit. The correction sent is ``w`` times the agent's. Inside every ``on``
 the base flies alone, to the bit; beyond a variable's ``full`` the whole correction acts.
 
 The gate opens at once and closes slowly: ``w`` is the larger of that value and the last
@@ -39,6 +42,7 @@ GATE_VARIABLES: dict[str, tuple[int, bool]] = {
     "alpha_deg": (OBS_LABELS.index("alpha"), False),
     "bank_deg": (OBS_LABELS.index("phi"), True),
     "pitch_rate_deg_s": (OBS_LABELS.index("q"), True),
+    "roll_rate_deg_s": (OBS_LABELS.index("p"), True),
 }
 _MAX_DEG = 90.0
 RELEASE_S = 5.0  # s
