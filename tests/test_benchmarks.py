@@ -32,3 +32,27 @@ def test_an_unknown_library_is_refused_naming_the_allowed_ones(capsys):
     with pytest.raises(SystemExit):
         _bench_train().main(["--lib", "sb3,moon"])
     assert "--lib 'moon': allowed sb3, sbx, sb3-caps, sbx-caps, sb3-adam" in capsys.readouterr().err
+
+
+def test_the_cold_start_bench_names_each_stage_and_refuses_no_runs(capsys, monkeypatch):
+    """The probe's timings map to the stages in the order a first run meets them, a failed probe
+    says why, and ``--runs 0`` is refused naming the value (the probe itself is not run: on a
+    clean clone its cold process would compile every kernel again)."""
+    import subprocess
+
+    bench = SimpleNamespace(**runpy.run_path(str(ROOT / "benchmarks" / "bench_cold_start.py")))
+    seen = {}
+
+    def fake(cmd, env, **kw):
+        seen["cache"] = env.get("NUMBA_CACHE_DIR")
+        return subprocess.CompletedProcess(cmd, 0, stdout="numba says\n[0.5, 12, 13, 0, 5]\n", stderr="")
+
+    monkeypatch.setattr(bench.subprocess, "run", fake)
+    got = bench.stages("/tmp/empty")
+    assert list(got) == list(bench.STAGES) and got["gym.make"] == 12 and seen["cache"] == "/tmp/empty"
+    monkeypatch.setattr(bench.subprocess, "run", lambda cmd, **kw: subprocess.CompletedProcess(cmd, 1, "", "boom"))
+    with pytest.raises(RuntimeError, match="the probe failed \\(exit 1\\):\nboom"):
+        bench.stages(None)
+    with pytest.raises(SystemExit):
+        bench.main(["--runs", "0"])
+    assert "--runs 0: allowed is an integer >= 1" in capsys.readouterr().err
