@@ -3,10 +3,10 @@
 A fresh clone or install has no numba cache, so its first run compiles the kernels (and says
 so). Each run here is a new process, and times in order: the import, ``gymnasium.make`` (the
 trim: its kernels), the first step, the batched env's first step, and the first action of
-``lqr`` and ``sdre`` (their linearizations). A cold run starts on an empty ``NUMBA_CACHE_DIR``; the reference, in the
-same sitting, is the same process again on the cache that run left (what every later run
-costs). Cold and warm runs alternate, and each stage prints min / median / max over the runs.
-Quote medians: these machines are shared.
+``lqr`` and ``sdre`` (their linearizations). A cold run starts on an empty
+``NUMBA_CACHE_DIR``; the reference, in the same sitting, is the same process again on the
+cache that run left (what every later run costs). Cold and warm runs alternate, and each stage
+prints min / median / max over the runs. Quote medians: these machines are shared.
 """
 
 from __future__ import annotations

@@ -1223,7 +1223,8 @@ def test_the_envelope_gate_weights_the_correction_by_the_nearest_edge_and_closes
     # the rates, by magnitude: pitch rate 6.5 deg/s (half open), roll rate -12.5 (half), 20 (open),
     # a pitch rate of -4 (closed), and bank 50 deg, which this gate does not read
     ip, rates = OBS_LABELS.index("p"), np.zeros((5, N_OBS), dtype=np.float32)
-    rates[0, iq], rates[3, iq], rates[4, ib] = math.radians(6.5) / 0.5, math.radians(-4.0) / 0.5, 1.0
+    rates[0, iq], rates[3, iq] = math.radians(6.5) / 0.5, math.radians(-4.0) / 0.5
+    rates[4, ib] = math.radians(50.0) / 0.5
     rates[1, ip], rates[2, ip] = math.radians(-12.5) / 0.5, math.radians(20.0) / 0.5
     by_rate = EnvelopeGate({"pitch_rate_deg_s": [5, 8], "roll_rate_deg_s": [10, 15]}, dt=0.05)
     np.testing.assert_allclose(by_rate.weight(rates, starts), [0.5, 0.5, 1.0, 0.0, 0.0], atol=1e-5)
