@@ -62,7 +62,10 @@ def stages(cache_dir: str | None) -> dict[str, float]:
 
 
 def _runs(text: str) -> int:
-    n = int(text)
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
     if n < 1:
         raise argparse.ArgumentTypeError(f"--runs {text}: allowed is an integer >= 1")
     return n

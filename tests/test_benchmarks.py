@@ -34,10 +34,11 @@ def test_an_unknown_library_is_refused_naming_the_allowed_ones(capsys):
     assert "--lib 'moon': allowed sb3, sbx, sb3-caps, sbx-caps, sb3-adam" in capsys.readouterr().err
 
 
-def test_the_cold_start_bench_names_each_stage_and_refuses_no_runs(capsys, monkeypatch):
+def test_the_cold_start_bench_names_each_stage_and_refuses_bad_runs(capsys, monkeypatch):
     """The probe's timings map to the stages in the order a first run meets them, a failed probe
-    says why, and ``--runs 0`` is refused naming the value (the probe itself is not run: on a
-    clean clone its cold process would compile every kernel again)."""
+    says why, and a ``--runs`` that is no positive integer is refused naming the value (the
+    probe itself is not run: on a clean clone its cold process would compile every kernel
+    again)."""
     import subprocess
 
     bench = SimpleNamespace(**runpy.run_path(str(ROOT / "benchmarks" / "bench_cold_start.py")))
@@ -53,6 +54,7 @@ def test_the_cold_start_bench_names_each_stage_and_refuses_no_runs(capsys, monke
     monkeypatch.setattr(bench.subprocess, "run", lambda cmd, **kw: subprocess.CompletedProcess(cmd, 1, "", "boom"))
     with pytest.raises(RuntimeError, match="the probe failed \\(exit 1\\):\nboom"):
         bench.stages(None)
-    with pytest.raises(SystemExit):
-        bench.main(["--runs", "0"])
-    assert "--runs 0: allowed is an integer >= 1" in capsys.readouterr().err
+    for bad in ("0", "x"):
+        with pytest.raises(SystemExit):
+            bench.main(["--runs", bad])
+        assert f"--runs {bad}: allowed is an integer >= 1" in capsys.readouterr().err
