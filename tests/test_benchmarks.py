@@ -1,16 +1,12 @@
-"""benchmarks/bench_train.py: its variants build what they say, and bad input is refused."""
-
-import runpy
-from pathlib import Path
-from types import SimpleNamespace
+"""The benchmark scripts: bench_train.py's variants build what they say, bench_cold_start.py names its
+stages, and bad input is refused."""
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
+from script_loader import load_script
 
 
 def _bench_train():
-    return SimpleNamespace(**runpy.run_path(str(ROOT / "benchmarks" / "bench_train.py")))
+    return load_script("benchmarks/bench_train.py")
 
 
 @pytest.mark.parametrize(
@@ -41,7 +37,7 @@ def test_the_cold_start_bench_names_each_stage_and_refuses_bad_runs(capsys, monk
     again)."""
     import subprocess
 
-    bench = SimpleNamespace(**runpy.run_path(str(ROOT / "benchmarks" / "bench_cold_start.py")))
+    bench = load_script("benchmarks/bench_cold_start.py")
     seen = {}
 
     def fake(cmd, env, **kw):
