@@ -12,6 +12,12 @@ Seed ranges keep training and evaluation apart:
 - the validation suites that training's evaluation callback scores (``validation`` for the
   default task, ``validation_hard`` for ``--task hard``, ``validation_damage`` for
   ``--task damage``) use [2e9, 3e9).
+
+A held-out draw (:func:`draw_suite`, ``python -m fault_aircraft_env.suites --draw hard
+--master-seed S --scenarios N --out FILE``) draws a suite as ``default``, ``hard`` or
+``damage`` is drawn, from another master seed, with evaluation seeds from ``HELD_OUT_SEED0``
+on (above every shipped evaluation suite's): a policy tuned on the hundred shipped scenarios
+can be scored on scenarios nobody tuned on.
 """
 
 from __future__ import annotations
@@ -34,7 +40,9 @@ from .task import TaskConfig
 from .trim import FlightCondition, TrimError, recoverable_after, trim_normal
 
 __all__ = [
+    "DRAWABLE",
     "EVAL_SEED_MIN",
+    "HELD_OUT_SEED0",
     "SEED_LIMIT",
     "SUITE_NAMES",
     "TASKS",
@@ -42,6 +50,7 @@ __all__ = [
     "VALIDATION_SUITES",
     "SuiteError",
     "build_suite",
+    "draw_suite",
     "load_suite",
     "recoverable",
 ]
@@ -420,6 +429,56 @@ _BUILDERS = {
 }
 
 
+#: the evaluation suites a held-out draw can copy, and the cell count a damage draw comes in
+#: (every damage type with every companion, in calm air and in turbulence)
+DRAWABLE = ("default", "hard", "damage")
+DAMAGE_CELLS = len(DAMAGE_TYPES) * len(DAMAGE_COMPANIONS) * 2
+#: a held-out draw's scenario seeds start here: evaluation seeds, above the shipped evaluation
+#: suites' (which start at EVAL_SEED_MIN + 1000, + 5000 and + 8000), far below the validation seeds
+HELD_OUT_SEED0 = EVAL_SEED_MIN + 100_000
+HELD_OUT_MAX = 10_000
+
+
+def _check_draw(like: Any, n: Any, master_seed: Any) -> None:
+    if like not in DRAWABLE:
+        raise SuiteError(f"draw like {like!r}: allowed is one of {', '.join(DRAWABLE)}")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= HELD_OUT_MAX:
+        raise SuiteError(f"scenarios = {n!r}: allowed is an integer in [1, {HELD_OUT_MAX}]")
+    if like == "damage" and n % DAMAGE_CELLS:
+        raise SuiteError(
+            f"scenarios = {n}: a damage draw comes in whole rounds of its {DAMAGE_CELLS} cells "
+            f"(every damage type with every companion, calm and turbulent); allowed: a multiple of {DAMAGE_CELLS}"
+        )
+    if isinstance(master_seed, bool) or not isinstance(master_seed, int) or master_seed < 0:
+        raise SuiteError(f"master seed = {master_seed!r}: allowed is a non-negative integer")
+    shipped = {s["master_seed"]: name for name in SUITE_NAMES if "master_seed" in (s := load_suite(name))}
+    if master_seed in shipped:
+        raise SuiteError(
+            f"master seed = {master_seed} is the master seed of the shipped suite {shipped[master_seed]!r}; "
+            f"a held-out draw needs another (shipped: {', '.join(str(k) for k in sorted(shipped))})"
+        )
+
+
+def draw_suite(like: str, n: int, master_seed: int) -> dict[str, Any]:
+    """A held-out suite of ``n`` scenarios drawn as the shipped suite ``like`` is (its
+    failures, starts, turbulence, sensors and episode length, labelled by the same trim
+    solver), from ``master_seed`` instead of the shipped one, with seeds from
+    ``HELD_OUT_SEED0``. Its name says what it copies and from which master seed; its version is
+    the copied suite's, since the generator and the physics are that version's. A SuiteError
+    names a bad argument before anything is drawn."""
+    _check_draw(like, n, master_seed)
+    name = f"{like}_draw{master_seed}"
+    what = f"{n} scenarios drawn as '{like}' is, from master seed {master_seed}, with seeds of their own"
+    version = int(load_suite(like)["version"])
+    if like == "hard":
+        return _drawn_hard(name, version, n, master_seed, HELD_OUT_SEED0, what + "; 90 s episodes.")
+    if like == "damage":
+        return _drawn_damage(name, version, n // DAMAGE_CELLS, master_seed, HELD_OUT_SEED0, what + "; 90 s episodes.")
+    c = TaskConfig()
+    ranges = {"altitude_m": c.altitude_range_m, "mach": c.mach_range, "heading_deg": c.heading_range_deg}
+    return _drawn(name, version, n, master_seed, HELD_OUT_SEED0, what + ".", {}, c.sampler(), ranges)
+
+
 def build_suite(name: str) -> dict[str, Any]:
     """Generate a shipped suite from its master seed."""
     if name not in _BUILDERS:
@@ -505,16 +564,47 @@ def load_suite(name_or_path: str | Path) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m fault_aircraft_env.suites", description="(Re)generate the suites.")
+    ap = argparse.ArgumentParser(
+        prog="python -m fault_aircraft_env.suites",
+        description="(Re)generate the shipped suites, or draw a held-out one (--draw).",
+    )
     ap.add_argument("--write", action="store_true", help="write data/suites/*.json")
-    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "data" / "suites")
+    ap.add_argument("--draw", metavar="LIKE", help=f"draw a held-out suite as this one is: {', '.join(DRAWABLE)}")
+    ap.add_argument("--master-seed", type=int, help="--draw: the draw's master seed (not a shipped suite's)")
+    ap.add_argument("--scenarios", type=int, default=100, help="--draw: how many scenarios (default 100)")
+    ap.add_argument(
+        "--out", type=Path, help="--write: the folder (default: the package's data/suites); --draw: the JSON file"
+    )
     args = ap.parse_args(argv)
+    if args.draw is not None:
+        return _draw_main(ap, args)
+    if args.master_seed is not None:
+        ap.error("--master-seed belongs to --draw")
+    out = Path(__file__).parent / "data" / "suites" if args.out is None else args.out
     for name in SUITE_NAMES:
         suite = build_suite(name)
         n_bad = sum(not sc["recoverable"] for sc in suite["scenarios"])
         print(f"{name:10s} v{suite['version']}  {len(suite['scenarios']):4d} scenarios, {n_bad} unrecoverable")
         if args.write:
-            atomic_write_json(args.out / f"{name}.json", suite)
+            atomic_write_json(out / f"{name}.json", suite)
+    return 0
+
+
+def _draw_main(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    if args.write:
+        ap.error("--draw writes one file (--out); --write regenerates the shipped suites")
+    if args.master_seed is None or args.out is None:
+        ap.error("--draw needs --master-seed S and --out FILE")
+    if args.out.is_dir() or not args.out.parent.is_dir():
+        ap.error(f"--out {str(args.out)!r}: allowed is a file path in an existing folder")
+    try:
+        suite = draw_suite(args.draw, args.scenarios, args.master_seed)
+    except SuiteError as exc:
+        ap.error(str(exc))
+    atomic_write_json(args.out, suite)
+    n_bad = sum(not sc["recoverable"] for sc in suite["scenarios"])
+    n = len(suite["scenarios"])
+    print(f"{suite['name']} v{suite['version']}: {n} scenarios, {n_bad} unrecoverable -> {args.out}")
     return 0
 
 

@@ -14,13 +14,20 @@ from fault_aircraft_env.atomic import atomic_open, atomic_write_json
 from fault_aircraft_env.evaluation import episode_metrics
 from fault_aircraft_env.suites import (
     EVAL_SEED_MIN,
+    HARD_FAILURES,
+    HARD_START,
+    HARD_TURBULENCE,
+    HELD_OUT_SEED0,
     SEED_MAX,
     SUITE_NAMES,
     VALIDATION_SEED_MIN,
     VALIDATION_SUITES,
+    SuiteError,
     build_suite,
+    draw_suite,
     load_suite,
 )
+from fault_aircraft_env.suites import main as suites_main
 
 SCALES = (50.0, 5.0, math.radians(10), math.radians(10), math.radians(2))
 
@@ -91,6 +98,73 @@ def test_shipped_suites_are_what_the_generator_makes_and_seeds_are_disjoint():
     assert 0 < labels.count(False) < 100  # both groups exist and are reported separately
     thesis = load_suite("thesis")
     assert thesis["env_kwargs"]["episode_s"] - 10.0 >= 90.0
+
+
+def test_a_held_out_draw_is_drawn_as_its_suite_is_with_evaluation_seeds_nobody_else_uses(tmp_path):
+    shipped = {sc["seed"] for name in SUITE_NAMES for sc in load_suite(name)["scenarios"]}
+    out = tmp_path / "held.json"
+    assert suites_main(["--draw", "hard", "--master-seed", "5", "--scenarios", "60", "--out", str(out)]) == 0
+    suite = load_suite(out)  # the file passes the checks every suite file does
+    assert suite == json.loads(json.dumps(draw_suite("hard", 60, 5)))  # the same draw from the same seed
+    assert suite["name"] == "hard_draw5" and suite["version"] == load_suite("hard")["version"]
+    assert suite["env_kwargs"] == load_suite("hard")["env_kwargs"]
+    seeds = [sc["seed"] for sc in suite["scenarios"]]
+    assert seeds == list(range(HELD_OUT_SEED0, HELD_OUT_SEED0 + 60))
+    assert EVAL_SEED_MIN <= min(seeds) and max(seeds) < VALIDATION_SEED_MIN and not set(seeds) & shipped
+    lo_h, hi_h = HARD_START["altitude_range_m"]
+    lo_m, hi_m = HARD_START["mach_range"]
+    kinds = set()
+    for sc in suite["scenarios"]:
+        assert lo_h <= sc["initial"]["altitude_m"] <= hi_h and lo_m <= sc["initial"]["mach"] <= hi_m
+        assert sc["env_kwargs"]["turbulence"] in HARD_TURBULENCE
+        parts = sc["failure"] if isinstance(sc["failure"], list) else [sc["failure"]]
+        for f in parts:
+            kinds.add(f["type"])
+            if "angle_deg" in f:
+                lo, hi = HARD_FAILURES["jam_range_deg"][f["type"][: -len("_jam")]]
+                assert lo <= f["angle_deg"] <= hi
+    assert kinds == set(HARD_FAILURES["failure_types"])  # 60 draws reach every failure type
+    other = draw_suite("hard", 60, 6)
+    assert [sc["initial"] for sc in other["scenarios"]] != [sc["initial"] for sc in suite["scenarios"]]
+    damage = draw_suite("damage", 40, 5)  # one round of the damage suite's cells
+    assert len(damage["scenarios"]) == 40 and damage["version"] == load_suite("damage")["version"]
+    assert {sc["seed"] for sc in damage["scenarios"]} <= set(range(HELD_OUT_SEED0, HELD_OUT_SEED0 + 40))
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (("hardd", 10, 5), "draw like 'hardd': allowed is one of default, hard, damage"),
+        (("hard", 0, 5), "scenarios = 0: allowed is an integer in [1, 10000]"),
+        (("hard", 10.0, 5), "scenarios = 10.0: allowed is an integer"),
+        (("damage", 50, 5), "scenarios = 50: a damage draw comes in whole rounds of its 40 cells"),
+        (("hard", 10, -1), "master seed = -1: allowed is a non-negative integer"),
+        (("hard", 10, True), "master seed = True: allowed is a non-negative integer"),
+        (("hard", 10, 20261213), "master seed = 20261213 is the master seed of the shipped suite 'hard'"),
+    ],
+)
+def test_a_bad_held_out_draw_is_refused_naming_the_value_and_what_is_allowed(args, message):
+    with pytest.raises(SuiteError) as exc:
+        draw_suite(*args)
+    assert message in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    "argv, msg",
+    [
+        (["--draw", "hard", "--master-seed", "5"], "--draw needs --master-seed S and --out FILE"),
+        (["--draw", "hard", "--master-seed", "5", "--out", "NOWHERE/x.json"], "allowed is a file path in an existing"),
+        (["--draw", "hard", "--master-seed", "777", "--out", "x.json"], "is the master seed of the shipped suite"),
+        (["--master-seed", "5"], "--master-seed belongs to --draw"),
+        (["--draw", "hard", "--master-seed", "5", "--out", "x.json", "--write"], "--draw writes one file"),
+    ],
+)
+def test_the_draw_command_refuses_bad_input_with_exit_2_and_writes_nothing(tmp_path, monkeypatch, capsys, argv, msg):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        suites_main(argv)
+    assert exc.value.code == 2 and msg in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
 
 
 def _run(tmp_path, *args):
