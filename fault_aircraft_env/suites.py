@@ -433,8 +433,8 @@ _BUILDERS = {
 #: (every damage type with every companion, in calm air and in turbulence)
 DRAWABLE = ("default", "hard", "damage")
 DAMAGE_CELLS = len(DAMAGE_TYPES) * len(DAMAGE_COMPANIONS) * 2
-#: a held-out draw's scenario seeds start here: evaluation seeds, above the shipped evaluation
-#: suites' (which start at EVAL_SEED_MIN + 1000, + 5000 and + 8000), far below the validation seeds
+#: a held-out draw's scenario seeds start here: evaluation seeds, above every shipped evaluation
+#: suite's (a test checks it), far below the validation seeds
 HELD_OUT_SEED0 = EVAL_SEED_MIN + 100_000
 HELD_OUT_MAX = 10_000
 
@@ -464,8 +464,10 @@ def draw_suite(like: str, n: int, master_seed: int) -> dict[str, Any]:
     failures, starts, turbulence, sensors and episode length, labelled by the same trim
     solver), from ``master_seed`` instead of the shipped one, with seeds from
     ``HELD_OUT_SEED0``. Its name says what it copies and from which master seed; its version is
-    the copied suite's, since the generator and the physics are that version's. A SuiteError
-    names a bad argument before anything is drawn."""
+    the copied suite's, since the generator and the physics are that version's. A damage draw
+    comes in rounds of ``DAMAGE_CELLS``; from three rounds on, its last round flies a perturbed
+    aircraft, as the damage suite's third does. A SuiteError names a bad argument before
+    anything is drawn."""
     _check_draw(like, n, master_seed)
     name = f"{like}_draw{master_seed}"
     what = f"{n} scenarios drawn as '{like}' is, from master seed {master_seed}, with seeds of their own"
