@@ -195,8 +195,7 @@ def _rounded(spec: dict[str, Any] | list[dict[str, Any]]) -> Any:
 
 
 def _default() -> dict[str, Any]:
-    c = TaskConfig()
-    return _drawn(
+    return _drawn_default(
         "default",
         2,  # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
         200,
@@ -204,10 +203,14 @@ def _default() -> dict[str, Any]:
         EVAL_SEED_MIN + 1000,
         "200 scenarios over FaultAircraft-v0's default randomization (engine out, rudder jam, elevator jam; "
         "3500-4500 m, Mach 0.45-0.55, any heading; onset 5-15 s; 60 s episodes).",
-        {},
-        c.sampler(),
-        {"altitude_m": c.altitude_range_m, "mach": c.mach_range, "heading_deg": c.heading_range_deg},
     )
+
+
+def _drawn_default(name: str, version: int, n: int, master_seed: int, seed0: int, description: str) -> dict[str, Any]:
+    """Scenarios drawn as the default task draws its episodes (``TaskConfig()``'s ranges and sampler)."""
+    c = TaskConfig()
+    ranges = {"altitude_m": c.altitude_range_m, "mach": c.mach_range, "heading_deg": c.heading_range_deg}
+    return _drawn(name, version, n, master_seed, seed0, description, {}, c.sampler(), ranges)
 
 
 # the hard conditions, one definition for the hard suite's generator and the hard training task
@@ -386,8 +389,7 @@ def _validation_damage() -> dict[str, Any]:
 
 
 def _validation() -> dict[str, Any]:
-    c = TaskConfig()
-    return _drawn(
+    return _drawn_default(
         "validation",
         # v3: 200 scenarios, so that the final selection of a run's model (train.py --select-last) sees
         # failures as rare as the default suite's; the first 30 are v2's
@@ -398,9 +400,6 @@ def _validation() -> dict[str, Any]:
         VALIDATION_SEED_MIN,
         "200 scenarios like 'default', with seeds of their own: the first --eval-scenarios are scored during "
         "training, all of them choose a run's final model and between seeds.",
-        {},
-        c.sampler(),
-        {"altitude_m": c.altitude_range_m, "mach": c.mach_range, "heading_deg": c.heading_range_deg},
     )
 
 
@@ -476,9 +475,7 @@ def draw_suite(like: str, n: int, master_seed: int) -> dict[str, Any]:
         return _drawn_hard(name, version, n, master_seed, HELD_OUT_SEED0, what + "; 90 s episodes.")
     if like == "damage":
         return _drawn_damage(name, version, n // DAMAGE_CELLS, master_seed, HELD_OUT_SEED0, what + "; 90 s episodes.")
-    c = TaskConfig()
-    ranges = {"altitude_m": c.altitude_range_m, "mach": c.mach_range, "heading_deg": c.heading_range_deg}
-    return _drawn(name, version, n, master_seed, HELD_OUT_SEED0, what + ".", {}, c.sampler(), ranges)
+    return _drawn_default(name, version, n, master_seed, HELD_OUT_SEED0, what + ".")
 
 
 def build_suite(name: str) -> dict[str, Any]:
