@@ -828,6 +828,45 @@ def test_versus_baseline_finds_what_each_policy_loses_and_saves_and_who_survives
         assert message in capsys.readouterr().err
 
 
+def test_losses_lists_each_loss_with_how_soon_after_onset_it_ended_and_counts_them_by_type(tmp_path, capsys):
+    mod = load_script("scripts/losses.py")
+    jam = {"type": "elevator_jam", "angle_deg": -4.5, "onset_s": 10.0}
+    pair = [{"type": "rudder_jam", "angle_deg": 6.0, "onset_s": 8.0}, {"type": "engine_out", "onset_s": 8.0}]
+    steps = round(11.0 / mod.DT)  # an episode that ends 1 s after the jam
+    keys = ("scenario", "failure", "recoverable", "survived", "steps", "termination")
+    rows = (
+        ("a", jam, True, False, steps, "stall"),
+        ("b", pair, False, False, round(18.0 / mod.DT), "attitude"),
+        ("c", jam, True, True, 1800, None),
+    )
+    episodes = [dict(zip(keys, row, strict=True)) for row in rows]
+    lost = mod.losses(episodes)
+    assert [r["scenario"] for r in lost] == ["a", "b"]
+    assert lost[0]["after_onset_s"] == pytest.approx(1.0) and lost[1]["after_onset_s"] == pytest.approx(10.0)
+    assert lost[1]["failure"] == "rudder_jam(6)+engine_out" and lost[1]["types"] == ["engine_out", "rudder_jam"]
+    assert mod.summary(lost, 2.5) == [
+        "2 losses",
+        "  elevator_jam: 1 (1 ended within 2.5 s of the onset)",
+        "  engine_out: 1 (0 ended within 2.5 s of the onset)",
+        "  rudder_jam: 1 (0 ended within 2.5 s of the onset)",
+        "  labelled unrecoverable: 1",
+        "  ended by: stall 1, attitude 1",
+    ]
+    assert mod.summary(lost, 12.0)[2] == "  engine_out: 1 (1 ended within 12 s of the onset)"
+    (tmp_path / "r.json").write_text(json.dumps({"policies": {"indi": {"episodes": episodes}}}))
+    assert mod.main([str(tmp_path / "r.json")]) == 0
+    assert "  a  elevator_jam(-4.5)  recoverable  ended 1.0 s after onset by stall\n" in capsys.readouterr().out
+    (tmp_path / "bad.json").write_text("{")
+    for argv, message in (
+        ([str(tmp_path / "r.json"), "--policy", "lqr"], "--policy lqr: not in the file; it has indi"),
+        ([str(tmp_path / "r.json"), "--within", "0"], "--within 0.0: allowed is a positive number"),
+        ([str(tmp_path / "bad.json")], "not an evaluate.py --json file"),
+    ):
+        with pytest.raises(SystemExit):
+            mod.main(argv)
+        assert message in capsys.readouterr().err
+
+
 def test_one_process_progress_moves_within_a_batch_and_adds_up():
     """With one worker a batch holds up to BATCH_CHUNK_ONE_WORKER episodes; its progress is
     reported as its steps go (a bar stood still for 200 episodes at a time), in whole
