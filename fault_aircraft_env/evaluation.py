@@ -51,7 +51,16 @@ from .statistics import aggregate, score_policy
 from .task import TaskConfig
 from .task_config import DRAW_ONLY_KEYS
 
-__all__ = ["METRICS", "RECOVERY_BAND", "aggregate", "episode_metrics", "failure_label", "run_suite", "score_policy"]
+__all__ = [
+    "METRICS",
+    "RECOVERY_BAND",
+    "aggregate",
+    "episode_metrics",
+    "failure_label",
+    "failure_parts",
+    "run_suite",
+    "score_policy",
+]
 
 RECOVERY_BAND = {"altitude_m": 20.0, "airspeed_m_s": 2.0, "heading_deg": 2.0, "bank_deg": 5.0, "sideslip_deg": 2.0}
 METRICS = (
@@ -79,10 +88,16 @@ METRICS = (
 )
 
 
+def failure_parts(failure: Any) -> list[dict[str, Any]]:
+    """A scenario's or episode record's failure spec as a list of its parts: a combined failure
+    is a list already, a single one becomes a list of one."""
+    return failure if isinstance(failure, list) else [failure]
+
+
 def failure_label(failure: Any) -> str:
     """'none', the failure type, or 'combined' for several failures; a damage's type when the
     failures hold damage, alone or with a detected failure (the damage suite's grouping)."""
-    specs = failure if isinstance(failure, list) else [failure]
+    specs = failure_parts(failure)
     kinds = [f.get("type", "none") for f in specs if f.get("type", "none") != "none"]
     damage = [k for k in kinds if k in DAMAGE_TYPES]
     if damage:

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_save
-from .evaluation import METRICS
+from .evaluation import METRICS, failure_parts
 
 __all__ = ["csv_text", "format_table", "json_safe", "plot_histories", "plot_summary"]
 
@@ -142,11 +142,7 @@ def plot_histories(out_dir: Path, episodes: dict[str, list[dict]], max_scenarios
             for ax, (label, fn) in zip(axes.flat, panels, strict=True):
                 ax.plot(h["t"], fn(h), lw=1.1, label=f"{p} ({r['termination']})")
                 ax.set_ylabel(label, fontsize=8)
-        onset = [
-            f["onset_s"]
-            for f in (rows[0]["failure"] if isinstance(rows[0]["failure"], list) else [rows[0]["failure"]])
-            if "onset_s" in f
-        ]
+        onset = [f["onset_s"] for f in failure_parts(rows[0]["failure"]) if "onset_s" in f]
         for ax in axes.flat:
             ax.grid(True, alpha=0.3)
             if onset:

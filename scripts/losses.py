@@ -21,14 +21,11 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from fault_aircraft_env.evaluation import failure_parts  # noqa: E402
 from fault_aircraft_env.task import TaskConfig  # noqa: E402
 
 # the decision period of the env's defaults, which every shipped suite and held-out draw keeps
 DT = TaskConfig().dt
-
-
-def _parts(failure: Any) -> list[dict[str, Any]]:
-    return failure if isinstance(failure, list) else [failure]
 
 
 def _label(f: dict[str, Any]) -> str:
@@ -44,7 +41,7 @@ def losses(episodes: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     for e in episodes:
         if e["survived"]:
             continue
-        parts = [f for f in _parts(e["failure"]) if f.get("type", "none") != "none"]
+        parts = [f for f in failure_parts(e["failure"]) if f.get("type", "none") != "none"]
         onsets = [float(f["onset_s"]) for f in parts if "onset_s" in f]
         end = e["steps"] * DT
         out.append(
