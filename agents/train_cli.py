@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 
 from baselines import RESIDUAL_BASES
-from fault_aircraft_env.suites import TASKS
+from fault_aircraft_env.suites import TRAINING_TASKS
 
 from .loading import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS
 from .run_config import EVAL_DEFAULTS
@@ -57,11 +57,12 @@ def add_run_arguments(ap: argparse.ArgumentParser, resumable: bool = False) -> N
     ap.add_argument(
         "--task",
         default=None,
-        choices=list(TASKS),
+        choices=list(TRAINING_TASKS),
         help="the conditions episodes are drawn from: default (the env's defaults), hard (as the hard suite: "
         "turbulence light to severe, sensor noise and bias, jams of every surface, partial and combined failures, "
         "1500-8000 m, Mach 0.35-0.65, 90 s) or damage (as the damage suite: undetected damage alone or with an "
-        "engine loss or jam, over the hard envelope, on an aircraft drawn with 10 %% model uncertainty), from "
+        "engine loss or jam, over the hard envelope, on an aircraft drawn with 10 %% model uncertainty), or mixed "
+        "(half the batch on default's episodes, half on hard's, scored on hard's validation), from "
         "training seeds only; --env-kwargs go on top (default: default)",
     )
     ap.add_argument(

@@ -47,7 +47,7 @@ from fault_aircraft_env.atomic import atomic_open
 from fault_aircraft_env.checks import is_real
 from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.report import survival_text
-from fault_aircraft_env.suites import EVAL_SEED_MIN, TASKS, VALIDATION_SUITES, load_suite
+from fault_aircraft_env.suites import EVAL_SEED_MIN, MIXED_TASKS, TASKS, TRAINING_TASKS, VALIDATION_SUITES, load_suite
 from fault_aircraft_env.task import TaskConfig
 
 from .actor import CAPS_KEYS
@@ -69,8 +69,10 @@ __all__ = [
     "load_hyperparams",
     "make_callbacks",
     "parse_overrides",
+    "part_env_kwargs",
     "resolve_settings",
     "run",
+    "task_parts",
     "train",
     "validation_setup",
 ]
@@ -309,7 +311,7 @@ def _schedule(value: Any) -> Any:
 
 def _make_env(
     n_envs: int,
-    env_kwargs: dict[str, Any],
+    env_kwargs: dict[str, Any] | list[dict[str, Any]],
     seed: int,
     residual: str | None,
     scale: float,
@@ -317,17 +319,28 @@ def _make_env(
     band: float = 0.0,
     gate: Any = None,
 ):
+    """The training env; ``env_kwargs`` a list (a mixed task's parts, :func:`part_env_kwargs`)
+    splits the ``n_envs`` sub-envs evenly between them, seeded straight through."""
     from stable_baselines3.common.vec_env import VecMonitor
 
     from .replay import ScenarioReplayVecEnv
     from .residual import ResidualVecEnv
-    from .vec_env import make_sb3_vec_env
+    from .vec_env import ConcatVecEnv, make_sb3_vec_env
 
-    venv = make_sb3_vec_env(n_envs, env_kwargs)
-    venv.seed(seed)
-    if residual:
-        venv = ResidualVecEnv(venv, residual, scale, band, gate)
+    kwargs = env_kwargs if isinstance(env_kwargs, list) else [env_kwargs]
+    if n_envs % len(kwargs):
+        raise ValueError(f"{n_envs} envs do not split evenly between {len(kwargs)} parts")
+    size = n_envs // len(kwargs)
+    parts = []
+    for k, kw in enumerate(kwargs):
+        part = make_sb3_vec_env(size, kw)
+        part.seed(seed + k * size)
+        # a base per part: it reads its part's settings (the sensor noise its jam re-identification allows for)
+        parts.append(ResidualVecEnv(part, residual, scale, band, gate) if residual else part)
+    venv = parts[0] if len(parts) == 1 else ConcatVecEnv(parts)
     if replay > 0.0:  # its own generator, from the run's seed: the env's draws stay as they were
+        if len(parts) > 1:
+            raise ValueError("scenario replay poses scenarios again on one batch; a mixed task has several")
         venv = ScenarioReplayVecEnv(venv, replay, seed)
     return VecMonitor(venv)
 
@@ -505,15 +518,35 @@ def _positive(name: str, v: Any, minimum: int = 1) -> int:
     return v
 
 
+def task_parts(task: str | None) -> tuple[str, ...]:
+    """The tasks of ``suites.TASKS`` a training task draws its episodes from: itself, or a
+    mixed task's parts (``suites.MIXED_TASKS``), the scored one last."""
+    task = task or "default"
+    return MIXED_TASKS.get(task, (task,))
+
+
 def validation_setup(task: str | None, env_kwargs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     """The suite that scores training on ``task`` and the env settings flown over its scenarios.
 
     Validation flies scenarios drawn as the task's (with their own turbulence, failures and
-    starts), so only what the YAML or the command line set on top of the task overrides them."""
+    starts), so only what the YAML or the command line set on top of the task overrides them.
+    A mixed task is scored on its last part, whose settings its runs record."""
     task = task or "default"
-    task_json = json.loads(json.dumps(TASKS[task]))  # as a run's config.json keeps it
+    task_json = json.loads(json.dumps(TASKS[task_parts(task)[-1]]))  # as a run's config.json keeps it
     extra = {k: v for k, v in env_kwargs.items() if k not in task_json or v != task_json[k]}
     return VALIDATION_SUITES[task], extra
+
+
+def part_env_kwargs(task: str | None, env_kwargs: dict[str, Any]) -> list[dict[str, Any]]:
+    """The env settings of each part of ``task`` for a run that records ``env_kwargs``: for a
+    plain task those settings; for a mixed one each part's conditions with what the YAML or
+    the command line set on top of the scored part (a setting given equal to that part's own
+    is its alone)."""
+    parts = task_parts(task)
+    if len(parts) == 1:
+        return [dict(env_kwargs)]
+    _, extra = validation_setup(task, env_kwargs)
+    return [json.loads(json.dumps(TASKS[p])) | extra for p in parts]
 
 
 def _numba_threads() -> int:
@@ -644,8 +677,8 @@ def resolve_settings(
     if select_last is None:
         select_last = resume_cfg.select_last if resume_cfg is not None else SELECT_LAST
     check_eval_scenarios(eval_scenarios)  # a resumed run's own too: the suites may have shrunk since
-    if task is not None and task not in TASKS:
-        raise TrainError(f"--task {task!r}: allowed {', '.join(TASKS)}")
+    if task is not None and task not in TRAINING_TASKS:
+        raise TrainError(f"--task {task!r}: allowed {', '.join(TRAINING_TASKS)}")
     settings = {"env_kwargs": env_kwargs, "residual": residual, "residual_scale": residual_scale, "task": task}
     resumed_terms: dict[str, Any] = {}
     if resume_cfg is not None:
@@ -666,7 +699,8 @@ def resolve_settings(
     # a resumed run keeps exactly the settings it recorded
     yaml_env = dict(hp.pop("env_kwargs", None) or {})
     task = settings["task"] or "default"
-    fresh = json.loads(json.dumps(TASKS[task])) | yaml_env  # the task, then the algorithm's own, as JSON keeps them
+    # the task (a mixed one's scored part), then the algorithm's own, as JSON keeps them
+    fresh = json.loads(json.dumps(TASKS[task_parts(task)[-1]])) | yaml_env
     env_kwargs = (fresh if resume_cfg is None else {}) | dict(settings["env_kwargs"] or {})
     residual = settings["residual"]
     if settings["residual_scale"] is not None and not residual:
@@ -676,6 +710,8 @@ def resolve_settings(
         )
     residual_scale = 0.1 if settings["residual_scale"] is None else settings["residual_scale"]
     task_config = TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
+    for kw in part_env_kwargs(task, env_kwargs)[:-1]:  # a mixed task's other parts too
+        TaskConfig.from_kwargs(kw)
     validation_suite, validation_env_kwargs = validation_setup(task, env_kwargs)
     if residual not in (None, *RESIDUAL_BASES):
         raise TrainError(f"--residual {residual!r}: choose one of {', '.join(RESIDUAL_BASES)}")
@@ -696,6 +732,17 @@ def resolve_settings(
     rate_penalty = float(hp.pop("action_rate_penalty", 0.0))
     residual_penalty = float(hp.pop("residual_penalty", 0.0))
     scenario_replay = float(hp.pop("scenario_replay", 0.0))
+    parts = task_parts(task)
+    if len(parts) > 1 and n_envs % len(parts):
+        raise TrainError(
+            f"--task {task} splits the batch evenly between {' and '.join(parts)}: n_envs = {n_envs} is not a "
+            f"multiple of {len(parts)} (give --n-envs)"
+        )
+    if len(parts) > 1 and scenario_replay:
+        raise TrainError(
+            f"scenario_replay = {scenario_replay!r} with --task {task}: replay poses lost scenarios again within "
+            "one task; leave it out or train on one task"
+        )
     residual_deadband = float(hp.pop("residual_deadband", 0.0))
     residual_gate = hp.pop("residual_gate", None)
     actor_options = {key: hp.pop(key, off) for key, off in _ACTOR_OPTIONS.items()}  # checked on load
@@ -805,7 +852,7 @@ def build_env(setup: RunSetup):
     set_random_seed(cfg.seed)
     venv = _make_env(
         cfg.n_envs,
-        cfg.env_kwargs,
+        part_env_kwargs(cfg.task, cfg.env_kwargs),
         cfg.seed,
         cfg.residual,
         cfg.residual_scale or 0.1,
