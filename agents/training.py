@@ -736,7 +736,7 @@ def resolve_settings(
     if len(parts) > 1 and n_envs % len(parts):
         raise TrainError(
             f"--task {task} splits the batch evenly between {' and '.join(parts)}: n_envs = {n_envs} is not a "
-            f"multiple of {len(parts)} (give --n-envs)"
+            f"multiple of {len(parts)} (give --n-envs a multiple)"
         )
     if len(parts) > 1 and scenario_replay:
         raise TrainError(

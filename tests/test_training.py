@@ -738,6 +738,71 @@ def test_the_hard_task_draws_as_the_hard_suite_and_is_recorded(tmp_path):
     assert t.REF[:, 0].min() < 2500 and t.REF[:, 0].max() > 7000
 
 
+def test_the_mixed_task_flies_the_default_and_hard_batches_side_by_side():
+    """``--task mixed``'s env is a default batch and a hard batch of half the size each, seeded
+    straight through: bit for bit the two flown alone, each part with its own base."""
+    from agents.training import _make_env, part_env_kwargs
+    from agents.vec_env import make_sb3_vec_env
+    from fault_aircraft_env.suites import TASKS
+
+    hard = json.loads(json.dumps(TASKS["hard"])) | {"episode_s": 20.0}
+    parts = part_env_kwargs("mixed", hard)
+    assert parts == [{"episode_s": 20.0}, hard]  # what was set on top of hard goes to both
+    mixed = _make_env(8, parts, 3, None, 0.1)
+    alone = [make_sb3_vec_env(4, kw) for kw in parts]
+    alone[0].seed(3)
+    alone[1].seed(7)
+    obs = mixed.reset()
+    np.testing.assert_array_equal(obs, np.concatenate([a.reset() for a in alone]))
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        act = rng.uniform(-1, 1, (8, mixed.action_space.shape[0])).astype(np.float32)
+        obs, rew, done, _ = mixed.step(act)
+        steps = [a.step(act[4 * k : 4 * k + 4]) for k, a in enumerate(alone)]
+        np.testing.assert_array_equal(obs, np.concatenate([s[0] for s in steps]))
+        np.testing.assert_array_equal(rew, np.concatenate([s[1] for s in steps]))
+        np.testing.assert_array_equal(done, np.concatenate([s[2] for s in steps]))
+    configs = mixed.get_attr("config", [3, 4])
+    assert (configs[0].episode_steps, configs[1].episode_steps) == (400, 400)
+    assert (configs[0].turbulence_levels, configs[1].turbulence_levels) == (None, TASKS["hard"]["turbulence"])
+    residual = _make_env(4, parts, 0, "indi_prot_ref", 1.0).venv.parts
+    noise = [p.base.config.sensor_noise for p in residual]
+    assert noise == [0.0, TASKS["hard"]["sensor_noise"]]
+
+
+def test_the_mixed_task_refuses_what_it_cannot_split(tmp_path):
+    from agents.training import resolve_settings
+
+    with pytest.raises(TrainError, match=r"--task mixed splits the batch evenly .* n_envs = 7 is not a multiple of 2"):
+        resolve_settings("ppo", task="mixed", n_envs=7, log_dir=tmp_path)
+    with pytest.raises(TrainError, match=r"scenario_replay = 0.25 with --task mixed"):
+        resolve_settings("ppo", task="mixed", n_envs=8, hyperparams={"scenario_replay": 0.25}, log_dir=tmp_path)
+    with pytest.raises(TrainError, match=r"--task 'mix': allowed default, hard, damage, mixed"):
+        resolve_settings("ppo", task="mix", log_dir=tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_a_mixed_run_records_its_scored_task_and_resumes_as_mixed(tmp_path):
+    from agents.training import part_env_kwargs
+    from fault_aircraft_env.suites import TASKS
+
+    assert train.main(_train_args("ppo", 256, 4, tmp_path / "a", ["--task", "mixed"])) == 0
+    (run,) = list((tmp_path / "a").iterdir())
+    cfg = json.loads((run / "config.json").read_text())
+    hard = json.loads(json.dumps(TASKS["hard"]))
+    assert (cfg["task"], cfg["validation_suite"]) == ("mixed", "validation_hard")
+    assert cfg["env_kwargs"] == hard | {"episode_s": 10.0}
+    assert part_env_kwargs(cfg["task"], cfg["env_kwargs"])[0] == {"episode_s": 10.0}
+    args = _train_args("ppo", 256, 4, tmp_path / "b", ["--resume", str(run)])
+    at = args.index("--env-kwargs")
+    del args[at : at + 2]  # the run's own
+    assert train.main(args) == 0
+    (again,) = list((tmp_path / "b").iterdir())
+    cfg2 = json.loads((again / "config.json").read_text())
+    assert (cfg2["task"], cfg2["env_kwargs"], cfg2["timesteps_done"]) == ("mixed", cfg["env_kwargs"], 512)
+
+
 def _default_sigint() -> None:
     """In the child: Ctrl-C's default action, whatever the test runner inherited (a shell
     starts background jobs with SIGINT ignored, and Python keeps an ignored SIGINT)."""
