@@ -58,6 +58,8 @@ def main(argv=None) -> int:
             return 2
         configs.append(cfg)
         label = cfg.algo.upper() + (f" residual on {cfg.residual}" if cfg.residual else "")
+        if cfg.task and cfg.task != "default":  # runs that differ by their task alone read apart
+            label += f", {cfg.task} task"
         hp = cfg.hyperparams
         if cfg.resumed_from:  # its exploration is the resumed model's, not a setting of this leg
             label += ", resumed"
@@ -103,7 +105,8 @@ def main(argv=None) -> int:
     else:
         ax.legend(loc="lower right", fontsize="small", framealpha=0.9)
     fig.tight_layout()
-    atomic_save(args.out, lambda fh: fig.savefig(fh, format="png", dpi=110))
+    # tight: a long label under the axes is kept whole, not cut at the figure's edge
+    atomic_save(args.out, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches="tight"))
     print(f"wrote {args.out}")
     return 0
 

@@ -634,11 +634,12 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
         for reference in "krgmc":
             assert np.linalg.norm(np.subtract(to_rgb(folder), to_rgb(reference))) > 0.3, (folder, reference)
     plt.close("all")
-    # a resumed leg names no exploration setting of its own (the resumed model's is what it used)
+    # a resumed leg names no exploration setting of its own (the resumed model's is what it used);
+    # a task other than the default is named
     leg = ROOT / "agents/zoo/ppo_residual_lqr_soft_stab_hard/s0"
     assert module.main([str(leg), "--scenarios", "1", "--out", str(out)]) == 0
     (curve,) = [line for line in plt.gcf().axes[0].get_lines() if len(line.get_xdata()) > 2]
-    assert curve.get_label() == "PPO residual on lqr_soft_stab, resumed (seed 0)"
+    assert curve.get_label() == "PPO residual on lqr_soft_stab, hard task, resumed (seed 0)"
     plt.close("all")
     # runs validated on different numbers of scenarios: LQR and SDRE lines for each number
     import shutil
