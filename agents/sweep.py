@@ -132,9 +132,7 @@ def _residual_scale(residual: str | None, scale: float | None) -> float | None:
 
 
 def _matches(cfg: RunConfig, spec: RunSpec) -> bool:
-    from fault_aircraft_env.suites import TASKS
-
-    from .training import load_hyperparams, run_settings, task_parts
+    from .training import load_hyperparams, run_settings, task_settings
 
     want_steps = _want_steps(spec)
     steps_ok = cfg.total_timesteps == want_steps or (
@@ -142,8 +140,8 @@ def _matches(cfg: RunConfig, spec: RunSpec) -> bool:
     )
     yaml_env = dict(load_hyperparams(spec.algo).get("env_kwargs", {}) or {})
     task = spec.task or "default"
-    # as config.json holds it (a mixed task's: its scored part's)
-    env = json.loads(json.dumps(TASKS[task_parts(task)[-1]] | yaml_env | dict(spec.env_kwargs or {})))
+    # as config.json holds it
+    env = json.loads(json.dumps(task_settings(task) | yaml_env | dict(spec.env_kwargs or {})))
     return (
         cfg.algo == spec.algo
         and cfg.seed == spec.seed

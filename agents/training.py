@@ -73,6 +73,7 @@ __all__ = [
     "resolve_settings",
     "run",
     "task_parts",
+    "task_settings",
     "train",
     "validation_setup",
 ]
@@ -339,8 +340,6 @@ def _make_env(
         parts.append(ResidualVecEnv(part, residual, scale, band, gate) if residual else part)
     venv = parts[0] if len(parts) == 1 else ConcatVecEnv(parts)
     if replay > 0.0:  # its own generator, from the run's seed: the env's draws stay as they were
-        if len(parts) > 1:
-            raise ValueError("scenario replay poses scenarios again on one batch; a mixed task has several")
         venv = ScenarioReplayVecEnv(venv, replay, seed)
     return VecMonitor(venv)
 
@@ -525,6 +524,12 @@ def task_parts(task: str | None) -> tuple[str, ...]:
     return MIXED_TASKS.get(task, (task,))
 
 
+def task_settings(task: str | None) -> dict[str, Any]:
+    """The env settings of ``task`` (a mixed task's: its scored part's), as a run's config.json
+    keeps them: a JSON copy, so the task's tuples read as the recorded lists and stay the task's."""
+    return json.loads(json.dumps(TASKS[task_parts(task)[-1]]))
+
+
 def validation_setup(task: str | None, env_kwargs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     """The suite that scores training on ``task`` and the env settings flown over its scenarios.
 
@@ -532,7 +537,7 @@ def validation_setup(task: str | None, env_kwargs: dict[str, Any]) -> tuple[str,
     starts), so only what the YAML or the command line set on top of the task overrides them.
     A mixed task is scored on its last part, whose settings its runs record."""
     task = task or "default"
-    task_json = json.loads(json.dumps(TASKS[task_parts(task)[-1]]))  # as a run's config.json keeps it
+    task_json = task_settings(task)
     extra = {k: v for k, v in env_kwargs.items() if k not in task_json or v != task_json[k]}
     return VALIDATION_SUITES[task], extra
 
@@ -546,7 +551,7 @@ def part_env_kwargs(task: str | None, env_kwargs: dict[str, Any]) -> list[dict[s
     if len(parts) == 1:
         return [dict(env_kwargs)]
     _, extra = validation_setup(task, env_kwargs)
-    return [json.loads(json.dumps(TASKS[p])) | extra for p in parts]
+    return [task_settings(p) | extra for p in parts]
 
 
 def _numba_threads() -> int:
@@ -699,8 +704,7 @@ def resolve_settings(
     # a resumed run keeps exactly the settings it recorded
     yaml_env = dict(hp.pop("env_kwargs", None) or {})
     task = settings["task"] or "default"
-    # the task (a mixed one's scored part), then the algorithm's own, as JSON keeps them
-    fresh = json.loads(json.dumps(TASKS[task_parts(task)[-1]])) | yaml_env
+    fresh = task_settings(task) | yaml_env  # the task, then the algorithm's own
     env_kwargs = (fresh if resume_cfg is None else {}) | dict(settings["env_kwargs"] or {})
     residual = settings["residual"]
     if settings["residual_scale"] is not None and not residual:
