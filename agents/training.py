@@ -545,8 +545,8 @@ def validation_setup(task: str | None, env_kwargs: dict[str, Any]) -> tuple[str,
 def part_env_kwargs(task: str | None, env_kwargs: dict[str, Any]) -> list[dict[str, Any]]:
     """The env settings of each part of ``task`` for a run that records ``env_kwargs``: for a
     plain task those settings; for a mixed one each part's conditions with what the YAML or
-    the command line set on top of the scored part (a setting given equal to that part's own
-    is its alone)."""
+    the command line set on top of the scored part (a setting given equal to the scored
+    part's own value cannot be told from it in the record, so it stays that part's)."""
     parts = task_parts(task)
     if len(parts) == 1:
         return [dict(env_kwargs)]
