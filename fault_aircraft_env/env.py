@@ -151,9 +151,12 @@ class FaultAircraftEnv(gym.Env):
     "altitude_loss" (more than ``max_altitude_loss_m`` = 1000 m below the reference;
     None disables it) and "nonfinite" (the state blew up). ``envelope_limits=False``
     keeps only ground impact, altitude loss and blow-ups (the thesis runs fly to the
-    ground). The episode is truncated after ``episode_s`` by the env itself: the id is
-    registered without a ``TimeLimit``, so ``gym.make("FaultAircraft-v0", episode_s=90)`` runs
-    90 s, and ``env.spec.max_episode_steps`` reports the episode's steps.
+    ground); ``envelope_margin`` (a fraction, at most 0.5) moves every limit but ground
+    impact that part of the way towards level flight (alpha 0, 1 g, wings and pitch level,
+    the middle of the speed range, no altitude loss), for training with room to spare.
+    The episode is truncated after ``episode_s`` by the env itself: the id is registered
+    without a ``TimeLimit``, so ``gym.make("FaultAircraft-v0", episode_s=90)`` runs 90 s,
+    and ``env.spec.max_episode_steps`` reports the episode's steps.
 
     **Info** (``info_mode="full"``, the default; ``"flat"`` gives the numeric keys only, the
     nested ones flattened, for batched clients that stack every key such as torchrl:

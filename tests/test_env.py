@@ -13,6 +13,7 @@ from gymnasium.utils.env_checker import check_env
 import fault_aircraft_env
 from fault_aircraft_env.env import FaultAircraftEnv
 from fault_aircraft_env.failures import SPEC_KEYS, FailureError
+from fault_aircraft_env.state import X
 from fault_aircraft_env.task import O_FDI, O_POS
 from fault_aircraft_env.vector_env import FaultAircraftVectorEnv
 
@@ -172,6 +173,54 @@ def _until_termination(action, options, steps=2400, **kw):
 )
 def test_each_termination_reason_can_be_provoked(action, options, kw, reason):
     assert _until_termination(action, options, **kw)[0] == reason
+
+
+def _crossing(action, options, **kw):
+    """The info of the step an episode ends on, and of the one before it."""
+    env = FaultAircraftEnv(**kw)
+    _, info = env.reset(seed=0, options=options)
+    for _ in range(2400):
+        before = info
+        _, _, te, _, info = env.step(np.asarray(action, np.float32))
+        if te:
+            return before, info
+    raise AssertionError("the episode did not end")
+
+
+@pytest.mark.parametrize(
+    ("action", "options", "reason", "value", "limit"),
+    [  # each limit moved the margin's fraction of its distance towards level flight
+        (
+            [0, 0, 0, 0.3, 0, 0],
+            NO_FAILURE,
+            "attitude",
+            lambda i: abs(i["state"][X.phi]),
+            lambda m: (1 - m) * math.pi / 3,
+        ),
+        (
+            [0, 0, -0.3, 0, 0, 0],
+            {**NO_FAILURE, "initial": {"mach": 0.7, "altitude_m": 3000.0}},
+            "load_factor",
+            lambda i: i["nz"],
+            lambda m: 1 + (1 - m) * 1.5,
+        ),
+        (
+            [1, 1, 0, 0, 0, 0],
+            {**NO_FAILURE, "initial": {"mach": 0.7, "altitude_m": 3000.0}},
+            "overspeed",
+            lambda i: i["airspeed"],  # from 230 m/s, inside both limits
+            lambda m: 155 + (1 - m) * 95,
+        ),
+        ([0, 0, -1, 0, 0, 0], NO_FAILURE, "stall", lambda i: i["alpha"], lambda m: (1 - m) * math.radians(14)),
+    ],
+)
+def test_envelope_margin_ends_the_episode_where_it_moves_the_limit(action, options, reason, value, limit):
+    for margin in (0.0, 0.2):
+        before, end = _crossing(action, options, envelope_margin=margin)
+        assert end["termination"] == reason
+        assert value(before) <= limit(margin) < value(end), margin
+    with pytest.raises(ValueError, match=r"envelope_margin = 0.6 must be a fraction in \[0, 0.5\]"):
+        FaultAircraftEnv(envelope_margin=0.6)
 
 
 def test_underspeed_and_nonfinite_terminations():
