@@ -78,7 +78,12 @@ def summary(lost: Sequence[dict[str, Any]], within_s: float) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python scripts/losses.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("results", type=Path, help="an evaluate.py --json file")
-    ap.add_argument("--policy", action="append", help="a policy of the file (repeatable; default: every one)")
+    ap.add_argument(
+        "--policy",
+        action="append",
+        help="a policy of the file, or a NAME=GLOB configuration's NAME for each of its runs "
+        "(repeatable; default: every policy)",
+    )
     ap.add_argument("--within", type=float, default=2.5, help="seconds after the onset that count as soon (2.5)")
     args = ap.parse_args(argv)
     if not args.within > 0:
@@ -88,10 +93,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         policies = doc["policies"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         ap.error(f"{str(args.results)!r} is not an evaluate.py --json file: {exc}")
-    names = args.policy or list(policies)
-    unknown = [n for n in names if n not in policies]
+    groups = {k: v["members"] for k, v in (doc.get("configurations") or {}).items()}
+    unknown = [n for n in args.policy or () if n not in policies and n not in groups]
     if unknown:
-        ap.error(f"--policy {', '.join(unknown)}: not in the file; it has {', '.join(policies)}")
+        known = ", ".join([*policies, *(f"{g} (a configuration)" for g in groups)])
+        ap.error(f"--policy {', '.join(unknown)}: not in the file; it has {known}")
+    names = [m for n in args.policy or list(policies) for m in (groups[n] if n not in policies else [n])]
     for name in names:
         lost = losses(policies[name]["episodes"])
         print(f"{name}:")

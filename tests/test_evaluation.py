@@ -857,9 +857,17 @@ def test_losses_lists_each_loss_with_how_soon_after_onset_it_ended_and_counts_th
     (tmp_path / "r.json").write_text(json.dumps({"policies": {"indi": {"episodes": episodes}}}))
     assert mod.main([str(tmp_path / "r.json")]) == 0
     assert "  a  elevator_jam(-4.5)  recoverable  ended 1.0 s after onset by stall\n" in capsys.readouterr().out
+    # a configuration's name stands for each of its runs
+    two = {"policies": {"r/s1": {"episodes": episodes}, "r/s2": {"episodes": episodes[2:]}, "lqr": {"episodes": []}}}
+    two["configurations"] = {"r": {"members": ["r/s1", "r/s2"]}}
+    (tmp_path / "g.json").write_text(json.dumps(two))
+    assert mod.main([str(tmp_path / "g.json"), "--policy", "r"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("r/s1:\n") and "r/s2:\n0 losses\n" in out and "lqr:" not in out
     (tmp_path / "bad.json").write_text("{")
     for argv, message in (
         ([str(tmp_path / "r.json"), "--policy", "lqr"], "--policy lqr: not in the file; it has indi"),
+        ([str(tmp_path / "g.json"), "--policy", "x"], "it has r/s1, r/s2, lqr, r (a configuration)"),
         ([str(tmp_path / "r.json"), "--within", "0"], "--within 0.0: allowed is a positive number"),
         ([str(tmp_path / "bad.json")], "not an evaluate.py --json file"),
     ):
