@@ -174,7 +174,8 @@ class TaskConfig:
         1 g, the bank and pitch limits towards 0, the speed limits towards their midpoint
         and ``max_altitude_loss_m`` towards 0. For training with a safety margin
         (constraint tightening): an agent that learns to keep it survives the true limits
-        with room to spare.
+        with room to spare. A margin that puts a limit inside the trimmed cruise (the stall
+        angle, at slow starts) ends those episodes on their first step.
     """
 
     aircraft: str | None = None
@@ -443,5 +444,7 @@ _NUMBER_FIELDS = (
 _OPTIONAL_NUMBER_FIELDS = ("substep_s", "crash_penalty", "max_altitude_loss_m")
 MAX_SUBSTEP_S = 0.05
 MAX_EPISODE_S = 3600.0  # an hour: a longer episode's histories no longer fit the evaluator's memory
-MAX_ENVELOPE_MARGIN = 0.5  # half-way to level flight: beyond it the speed limits would cross
+# half-way to level flight; already there the stall limit (7 deg) lies below the trimmed
+# cruise of the hard task's slowest starts (6-10 deg), whose episodes then end at once
+MAX_ENVELOPE_MARGIN = 0.5
 MAX_MODEL_UNCERTAINTY = 0.3  # beyond it, clipped 2-sigma draws could flip a derivative's sign
