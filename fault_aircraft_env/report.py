@@ -44,6 +44,12 @@ def json_safe(obj: Any) -> Any:
     return obj
 
 
+def configuration_members(doc: dict[str, Any]) -> dict[str, list[str]]:
+    """Each ``NAME=GLOB`` configuration of an ``evaluate.py --json`` document and the
+    policies (runs) it pools; empty for a file that flew none."""
+    return {name: list(c["members"]) for name, c in (doc.get("configurations") or {}).items()}
+
+
 def _fmt(v: float, digits: int = 1) -> str:
     return "-" if v is None or not math.isfinite(v) else f"{v:.{digits}f}"
 

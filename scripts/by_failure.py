@@ -16,12 +16,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from fault_aircraft_env.report import survival_text  # noqa: E402
+from fault_aircraft_env.report import configuration_members, survival_text  # noqa: E402
 
 
 def by_type(doc: dict) -> dict[str, dict[str, tuple[float, float, int]]]:
     """configuration -> failure type -> (survival, mean score, episodes)."""
-    groups = {name: c["members"] for name, c in (doc.get("configurations") or {}).items()}
+    groups = configuration_members(doc)
     grouped = {m for members in groups.values() for m in members}
     for name in doc["policies"]:
         if name not in grouped and name not in groups:

@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from fault_aircraft_env.evaluation import failure_parts  # noqa: E402
+from fault_aircraft_env.report import configuration_members  # noqa: E402
 from fault_aircraft_env.task import TaskConfig  # noqa: E402
 
 # the decision period of the env's defaults, which every shipped suite and held-out draw keeps
@@ -93,7 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         policies = doc["policies"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         ap.error(f"{str(args.results)!r} is not an evaluate.py --json file: {exc}")
-    groups = {k: v["members"] for k, v in (doc.get("configurations") or {}).items()}
+    groups = configuration_members(doc)
     unknown = [n for n in args.policy or () if n not in policies and n not in groups]
     if unknown:
         known = ", ".join([*policies, *(f"{g} (a configuration)" for g in groups)])
