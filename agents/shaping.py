@@ -50,6 +50,24 @@ the mean, so the penalty likely shrinks the noise more than the correction (docs
 it did not reach the aim). It is the ``residual_penalty``
 hyperparameter (0: off), for residual agents only, recorded in the run's config; it too
 never enters scores, validation or the logged returns.
+
+A plain agent's action is, in the env's default ``trim_offset`` mode, each effector's offset
+from the episode's initial trim, and the env's reward charges no offset that leaves the
+flight as it is. The six effectors are redundant in cruise (elevator against stabilizer, one
+throttle against the other with aileron and rudder holding the difference), so SAC learns
+cruise configurations far from the trim, and a jam's step is then taken from there: the
+seeds that lost small nose-up elevator jams at the load-factor limit had flown the elevator
+well trailing-edge down of the trim's deflection, held by a nose-up stabilizer, where the
+seeds and classical policies that survived them held it near the trim
+(docs/learned_agents.md). The trim-offset penalty
+
+    -c * mean_k |clip(a_t,k, -1, 1)|
+
+(the residual penalty's cost, on a plain agent's action) charges every offset, as an LQR's
+control weight does, and is meant to keep the agent at the trim wherever leaving it gains
+nothing. It is the
+``trim_offset_penalty`` hyperparameter (0: off), for plain agents in ``trim_offset`` mode,
+recorded in the run's config; it never enters scores, validation or the logged returns.
 """
 
 from __future__ import annotations
@@ -59,7 +77,7 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from fault_aircraft_env.task import O_H_ERR, O_PSI_ERR, O_V_ERR, TaskConfig
 
-__all__ = ["ActionRatePenaltyVecEnv", "PotentialShapingVecEnv", "ResidualPenaltyVecEnv"]
+__all__ = ["ActionRatePenaltyVecEnv", "PotentialShapingVecEnv", "ResidualPenaltyVecEnv", "TrimOffsetPenaltyVecEnv"]
 
 
 class PotentialShapingVecEnv(VecEnvWrapper):
@@ -172,3 +190,11 @@ class ResidualPenaltyVecEnv(_ActionCostVecEnv):
 
     def cost(self, actions: np.ndarray) -> np.ndarray:
         return np.abs(np.clip(actions, -1.0, 1.0)).reshape(self.num_envs, -1).mean(axis=1)
+
+
+class TrimOffsetPenaltyVecEnv(ResidualPenaltyVecEnv):
+    """The same cost on a plain agent's action, which in the env's ``trim_offset`` mode is
+    each effector's offset from the trim the episode started in (see the module docstring).
+    ``coef`` >= 0."""
+
+    name = "trim_offset_penalty"

@@ -80,7 +80,7 @@ __all__ = [
 
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 # coefficients of the training-only reward terms (agents/shaping.py)
-_REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty")
+_REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty", "trim_offset_penalty")
 # the run's own training-only settings, which a resume keeps, with their "off" values
 # (the reward terms: agents/shaping.py; the actor's options: agents/actor.py; which
 # episodes are drawn: agents/replay.py)
@@ -602,6 +602,7 @@ class RunSetup:
     shaping: float
     rate_penalty: float
     residual_penalty: float
+    trim_offset_penalty: float
     scenario_replay: float
     residual_deadband: float
     residual_gate: dict[str, Any] | None
@@ -735,6 +736,7 @@ def resolve_settings(
     shaping = float(hp.pop("potential_shaping", 0.0))
     rate_penalty = float(hp.pop("action_rate_penalty", 0.0))
     residual_penalty = float(hp.pop("residual_penalty", 0.0))
+    trim_offset_penalty = float(hp.pop("trim_offset_penalty", 0.0))
     scenario_replay = float(hp.pop("scenario_replay", 0.0))
     parts = task_parts(task)
     if len(parts) > 1 and n_envs % len(parts):
@@ -762,6 +764,16 @@ def resolve_settings(
                 f"{key} = {value!r} without --residual: it {does} a residual agent's correction "
                 f"(give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
             )
+    if trim_offset_penalty and residual:
+        raise TrainError(
+            f"trim_offset_penalty = {trim_offset_penalty!r} with --residual {residual}: a residual agent's "
+            "action is a correction to its base, not an offset from the trim (use residual_penalty, or leave it out)"
+        )
+    if trim_offset_penalty and task_config.action_mode != "trim_offset":
+        raise TrainError(
+            f"trim_offset_penalty = {trim_offset_penalty!r} with action_mode = {task_config.action_mode!r}: it "
+            "charges the action as an offset from the trim, which it is only with action_mode = 'trim_offset'"
+        )
     if actor_options["correction_loss"] and algo in _OFF_POLICY:
         raise TrainError(
             f"correction_loss = {actor_options['correction_loss']!r} for {algo.upper()}: it is an option of "
@@ -833,6 +845,7 @@ def resolve_settings(
         shaping=shaping,
         rate_penalty=rate_penalty,
         residual_penalty=residual_penalty,
+        trim_offset_penalty=trim_offset_penalty,
         scenario_replay=scenario_replay,
         residual_deadband=residual_deadband,
         residual_gate=residual_gate,
@@ -877,6 +890,10 @@ def build_env(setup: RunSetup):
         from .shaping import ResidualPenaltyVecEnv
 
         venv = ResidualPenaltyVecEnv(venv, setup.residual_penalty)
+    if setup.trim_offset_penalty > 0.0:  # also outside the VecMonitor
+        from .shaping import TrimOffsetPenaltyVecEnv
+
+        venv = TrimOffsetPenaltyVecEnv(venv, setup.trim_offset_penalty)
     if not cfg.normalize:
         return venv, None
     from stable_baselines3.common.vec_env import VecNormalize

@@ -210,6 +210,21 @@ def test_zero_init_gives_exactly_zero_deterministic_output():
             ["--algo", "sac", "--residual", "lqr", "--hyperparams", "residual_penalty=-0.1"],
             "residual_penalty = -0.1 for SAC: allowed is a number >= 0 (0: off)",
         ),
+        (
+            ["--algo", "sac", "--hyperparams", "trim_offset_penalty=-0.1"],
+            "trim_offset_penalty = -0.1 for SAC: allowed is a number >= 0 (0: off)",
+        ),
+        (
+            ["--algo", "ppo", "--residual", "lqr", "--hyperparams", "trim_offset_penalty=0.1"],
+            "trim_offset_penalty = 0.1 with --residual lqr: a residual agent's action is a correction",
+        ),
+        (
+            [
+                *("--algo", "sac", "--env-kwargs", '{"action_mode": "absolute"}'),
+                *("--hyperparams", "trim_offset_penalty=0.1"),
+            ],
+            "trim_offset_penalty = 0.1 with action_mode = 'absolute'",
+        ),
         (["--algo", "ppo", "--hyperparams", "critic_warmup=5"], "critic_warmup = 5 for PPO: it is an option"),
         (["--algo", "sac", "--hyperparams", "critic_warmup=0.5"], "critic_warmup = 0.5 for SAC: allowed is an integer"),
         (["--algo", "ppo", "--hyperparams", "caps={temporal: -1}"], "caps = {'temporal': -1} for PPO: allowed is null"),
@@ -933,6 +948,30 @@ def test_residual_penalty_subtracts_the_mean_clipped_correction_and_leaves_the_f
     assert n_done == 2  # both envs ended once and went on
     with pytest.raises(ValueError, match="residual_penalty = -1"):
         ResidualPenaltyVecEnv(plain, -1)
+
+
+def test_trim_offset_penalty_subtracts_the_mean_clipped_action_and_leaves_the_flight_alone():
+    """Two plain envs flown with the same random actions, some past -1..1: each reward of the
+    penalised one is the other's minus c * mean_k |clip(a_t,k, -1, 1)| (the action being the
+    offset from the trim in the default mode), observations and dones agree, autoresets included."""
+    from agents.shaping import TrimOffsetPenaltyVecEnv
+    from agents.vec_env import make_sb3_vec_env
+
+    kw = {"episode_s": 0.5}
+    c = 0.2
+    plain, penalised = make_sb3_vec_env(2, kw), make_sb3_vec_env(2, kw)
+    for v in (plain, penalised):
+        v.seed(5)
+    penalised = TrimOffsetPenaltyVecEnv(penalised, c)
+    np.testing.assert_array_equal(penalised.reset(), plain.reset())
+    rng = np.random.default_rng(2)
+    n_done = 0
+    for a, cut, d in _twin_steps(plain, penalised, rng.uniform(-1.5, 1.5, (15, 2, 6))):
+        np.testing.assert_allclose(cut, c * np.abs(np.clip(a, -1, 1)).mean(axis=1), rtol=1e-6, atol=1e-6)
+        n_done += int(d.sum())
+    assert n_done == 2
+    with pytest.raises(ValueError, match="trim_offset_penalty = -1"):
+        TrimOffsetPenaltyVecEnv(plain, -1)
 
 
 def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs():
