@@ -31,7 +31,11 @@ Metrics per episode (errors against the pre-failure references; angles in degree
 - ``time_to_recover_s``: time after onset from which all of ``|h err| <= 20 m``,
   ``|V err| <= 2 m/s``, ``|heading err| <= 2 deg``, ``|bank| <= 5 deg``, ``|sideslip| <= 2 deg`` hold
   to the end (NaN if never, or if the episode crashed);
-- ``peak_sideslip_deg``, ``peak_bank_deg``, ``peak_nz``, ``min_nz``.
+- ``peak_sideslip_deg``, ``peak_bank_deg``, ``peak_nz``, ``min_nz``;
+- ``onset_elevator_offset_deg``: the elevator's deflection at the first failure's onset less
+  its deflection at the start (the trim; positive trailing-edge down): an elevator jam's step
+  is the jam angle less the deflection at the onset, so the cruise configuration a policy
+  chose sets how hard a jam hits (NaN without a failure, or if the flight ended before it).
 """
 
 from __future__ import annotations
@@ -85,6 +89,7 @@ METRICS = (
     "peak_bank_deg",
     "peak_nz",
     "min_nz",
+    "onset_elevator_offset_deg",
 )
 
 
@@ -152,7 +157,11 @@ def episode_metrics(
         "peak_bank_deg": deg(float(np.abs(phi).max())),
         "peak_nz": float(nz.max()),
         "min_nz": float(nz.min()),
+        "onset_elevator_offset_deg": math.nan,
     }
+    if onset_s is not None and t.size * dt >= onset_s:  # the flight reached the onset
+        j = min(int(round(onset_s / dt, 9)), pos.shape[0] - 1)  # pos[j]: the position at t = j dt <= onset
+        out["onset_elevator_offset_deg"] = deg(float(pos[j, 2] - pos[0, 2]))
     b = RECOVERY_BAND
     inside = (
         (np.abs(h) <= b["altitude_m"])

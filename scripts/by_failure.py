@@ -3,7 +3,9 @@
 
 ``evaluate.py`` prints its per-type rows for every policy it flew, a group's members one by
 one; this prints one row per configuration (a ``NAME=GLOB`` group pooled over its runs, or a
-single policy) and one column per failure type.
+single policy) and one column per failure type. ``--metric NAME`` prints the mean of one of
+the episodes' metrics instead (``fault_aircraft_env.evaluation.METRICS``; over the episodes
+where it is defined), with its 5th and 95th percentiles.
 """
 
 from __future__ import annotations
@@ -16,36 +18,73 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
+
+from fault_aircraft_env.evaluation import METRICS  # noqa: E402
 from fault_aircraft_env.report import configuration_members, survival_text  # noqa: E402
 
 
-def by_type(doc: dict) -> dict[str, dict[str, tuple[float, float, int]]]:
-    """configuration -> failure type -> (survival, mean score, episodes)."""
+def _episodes_by_type(doc: dict) -> dict[str, dict[str, list[dict]]]:
+    """configuration -> failure type -> its episodes, over all its runs."""
     groups = configuration_members(doc)
     grouped = {m for members in groups.values() for m in members}
     for name in doc["policies"]:
         if name not in grouped and name not in groups:
             groups[name] = [name]
-    out: dict[str, dict[str, tuple[float, float, int]]] = {}
+    out: dict[str, dict[str, list[dict]]] = {}
     for name, members in groups.items():
         cells: dict[str, list[dict]] = {}
         for m in members:
             for e in doc["policies"][m]["episodes"]:
                 cells.setdefault(str(e["failure_type"]), []).append(e)
-        out[name] = {
+        out[name] = dict(sorted(cells.items()))
+    return out
+
+
+def by_type(doc: dict) -> dict[str, dict[str, tuple[float, float, int]]]:
+    """configuration -> failure type -> (survival, mean score, episodes)."""
+    return {
+        name: {
             t: (sum(bool(e["survived"]) for e in eps) / len(eps), sum(e["score"] for e in eps) / len(eps), len(eps))
-            for t, eps in sorted(cells.items())
+            for t, eps in cells.items()
         }
+        for name, cells in _episodes_by_type(doc).items()
+    }
+
+
+def metric_by_type(doc: dict, metric: str) -> dict[str, dict[str, tuple[float, float, float, int]]]:
+    """configuration -> failure type -> (mean, 5th and 95th percentile, episodes where the
+    metric is finite) of an episode metric; a type with none finite is left out."""
+    out: dict[str, dict[str, tuple[float, float, float, int]]] = {}
+    for name, cells in _episodes_by_type(doc).items():
+        row = {}
+        for t, eps in cells.items():
+            v = np.array([e.get(metric, np.nan) for e in eps], dtype=float)
+            v = v[np.isfinite(v)]
+            if v.size:
+                row[t] = (float(v.mean()), float(np.percentile(v, 5)), float(np.percentile(v, 95)), int(v.size))
+        out[name] = row
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="by_failure.py", description=__doc__.splitlines()[0])
     ap.add_argument("results", type=Path, help="an evaluate.py --json file")
+    ap.add_argument("--metric", choices=METRICS, help="an episode metric's mean instead of survival and score")
     args = ap.parse_args(argv)
     if not args.results.is_file():
         ap.error(f"{args.results}: no such file")
-    table = by_type(json.loads(args.results.read_text()))
+    doc = json.loads(args.results.read_text())
+    if args.metric:
+        means = metric_by_type(doc, args.metric)
+        types = sorted({t for row in means.values() for t in row})
+        print("| configuration | " + " | ".join(f"{t}: mean [5 %, 95 %] (n)" for t in types) + " |")
+        print("|" + "---|" * (1 + len(types)))
+        for name, row in means.items():
+            cells = ["{:.2f} [{:.2f}, {:.2f}] ({})".format(*row[t]) if t in row else "-" for t in types]
+            print(f"| `{name}` | " + " | ".join(cells) + " |")
+        return 0
+    table = by_type(doc)
     types = sorted({t for row in table.values() for t in row})
     print("| configuration | " + " | ".join(f"{t}: survival, score" for t in types) + " |")
     print("|" + "---|" * (1 + len(types)))

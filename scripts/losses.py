@@ -1,7 +1,8 @@
 """Where a policy loses: ``python scripts/losses.py RESULTS.json --policy indi_prot``.
 
 One line per lost episode of an ``evaluate.py --json`` file (its failure, the trim solver's
-label, how long after the failure's onset it ended, and what ended it), then a summary: the
+label, how long after the failure's onset it ended, and what ended it; for an elevator jam,
+where the elevator stood against its trim when it jammed), then a summary: the
 losses per failure type (a combined failure counts under each of its types), how many of
 them ended within ``--within`` seconds of the onset, and how many are labelled unrecoverable.
 Survival per failure type alone is ``scripts/by_failure.py``; this says which losses, and how
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections import Counter
 from collections.abc import Sequence
@@ -53,6 +55,7 @@ def losses(episodes: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 "recoverable": bool(e["recoverable"]),
                 "after_onset_s": end - min(onsets) if onsets else None,
                 "termination": e["termination"],
+                "elevator_offset_deg": e.get("onset_elevator_offset_deg"),  # absent from older files
             }
         )
     return out
@@ -106,7 +109,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         for r in lost:
             t = "-" if r["after_onset_s"] is None else f"{r['after_onset_s']:.1f} s"
             label = "recoverable" if r["recoverable"] else "unrecoverable"
-            print(f"  {r['scenario']}  {r['failure']}  {label}  ended {t} after onset by {r['termination']}")
+            jam = ""
+            off = r["elevator_offset_deg"]
+            if "elevator_jam" in r["types"] and off is not None and math.isfinite(off):
+                jam = f"  (elevator {off:+.1f} deg of its trim at the onset)"
+            print(f"  {r['scenario']}  {r['failure']}  {label}  ended {t} after onset by {r['termination']}{jam}")
         print("\n".join(summary(lost, args.within)))
     return 0
 

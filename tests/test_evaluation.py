@@ -62,6 +62,21 @@ def test_metrics_on_a_constant_error():
     assert m["time_to_recover_s"] == pytest.approx(0.05)  # inside the 20 m band from the first step
 
 
+def test_onset_elevator_offset_is_the_deflection_at_the_onset_less_the_start():
+    """Elevator ramping 0.01 deg per 0.05 s step from a 4 deg trim: at an onset of 10 s (and of
+    10.03 s, between decisions) it stood 200 steps, 2 deg, from its start. NaN without a
+    failure, and when the flight ended before the onset."""
+    n = 400
+    pos = np.zeros((n + 1, 6))
+    pos[:, 2] = np.radians(4.0 + 0.01 * np.arange(n + 1))
+    for onset in (10.0, 10.03):
+        m = episode_metrics(_hist(n, positions=pos), 0.05, n, onset_s=onset, termination=None, scales=SCALES)
+        assert m["onset_elevator_offset_deg"] == pytest.approx(2.0, abs=1e-9)
+    none = episode_metrics(_hist(n, positions=pos), 0.05, n, onset_s=None, termination=None, scales=SCALES)
+    early = episode_metrics(_hist(50, positions=pos[:51]), 0.05, n, onset_s=10.0, termination="stall", scales=SCALES)
+    assert math.isnan(none["onset_elevator_offset_deg"]) and math.isnan(early["onset_elevator_offset_deg"])
+
+
 def test_time_to_recover_actuator_travel_and_crash():
     n = 400
     t = 0.05 * np.arange(1, n + 1)
@@ -748,6 +763,13 @@ def test_by_failure_pools_a_groups_runs_per_failure_type():
     table = mod.by_type(doc)
     assert table["a"] == {"cg_shift": (0.5, 30.0, 2), "icing": (0.5, 40.0, 2)}
     assert table["lqr"]["icing"] == (1.0, 70.0, 1) and set(table) == {"a", "lqr"}
+    for run, values in (("a/s0", (1.0, math.nan)), ("a/s1", (3.0, 5.0))):
+        for e, v in zip(doc["policies"][run]["episodes"], values, strict=True):
+            e["onset_elevator_offset_deg"] = v
+    means = mod.metric_by_type(doc, "onset_elevator_offset_deg")
+    assert means["a"]["icing"][0] == 2.0 and means["a"]["icing"][3] == 2  # pooled over the two runs
+    assert means["a"]["cg_shift"] == (5.0, 5.0, 5.0, 1)  # the NaN left out
+    assert means["lqr"] == {}  # a file from before the metric
 
 
 def test_an_episodes_notes_leave_out_training_settings_that_only_drew_failures_and_starts():
