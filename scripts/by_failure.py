@@ -5,7 +5,8 @@
 one; this prints one row per configuration (a ``NAME=GLOB`` group pooled over its runs, or a
 single policy) and one column per failure type. ``--metric NAME`` prints the mean of one of
 the episodes' metrics instead (``fault_aircraft_env.evaluation.METRICS``; over the episodes
-where it is defined), with its 5th and 95th percentiles.
+where it is defined), with its 5th and 95th percentiles; ``--per-run`` gives each run of a
+configuration its own row.
 """
 
 from __future__ import annotations
@@ -24,9 +25,10 @@ from fault_aircraft_env.evaluation import METRICS  # noqa: E402
 from fault_aircraft_env.report import configuration_members, survival_text  # noqa: E402
 
 
-def _episodes_by_type(doc: dict) -> dict[str, dict[str, list[dict]]]:
-    """configuration -> failure type -> its episodes, over all its runs."""
-    groups = configuration_members(doc)
+def _episodes_by_type(doc: dict, per_run: bool = False) -> dict[str, dict[str, list[dict]]]:
+    """configuration -> failure type -> its episodes, over all its runs (``per_run``: each
+    policy of the file on its own)."""
+    groups = {} if per_run else configuration_members(doc)
     grouped = {m for members in groups.values() for m in members}
     for name in doc["policies"]:
         if name not in grouped and name not in groups:
@@ -41,22 +43,24 @@ def _episodes_by_type(doc: dict) -> dict[str, dict[str, list[dict]]]:
     return out
 
 
-def by_type(doc: dict) -> dict[str, dict[str, tuple[float, float, int]]]:
-    """configuration -> failure type -> (survival, mean score, episodes)."""
+def by_type(doc: dict, per_run: bool = False) -> dict[str, dict[str, tuple[float, float, int]]]:
+    """configuration (or run, ``per_run``) -> failure type -> (survival, mean score, episodes)."""
     return {
         name: {
             t: (sum(bool(e["survived"]) for e in eps) / len(eps), sum(e["score"] for e in eps) / len(eps), len(eps))
             for t, eps in cells.items()
         }
-        for name, cells in _episodes_by_type(doc).items()
+        for name, cells in _episodes_by_type(doc, per_run).items()
     }
 
 
-def metric_by_type(doc: dict, metric: str) -> dict[str, dict[str, tuple[float, float, float, int]]]:
-    """configuration -> failure type -> (mean, 5th and 95th percentile, episodes where the
-    metric is finite) of an episode metric; a type with none finite is left out."""
+def metric_by_type(
+    doc: dict, metric: str, per_run: bool = False
+) -> dict[str, dict[str, tuple[float, float, float, int]]]:
+    """configuration (or run, ``per_run``) -> failure type -> (mean, 5th and 95th percentile,
+    episodes where the metric is finite) of an episode metric; a type with none finite is left out."""
     out: dict[str, dict[str, tuple[float, float, float, int]]] = {}
-    for name, cells in _episodes_by_type(doc).items():
+    for name, cells in _episodes_by_type(doc, per_run).items():
         row = {}
         for t, eps in cells.items():
             v = np.array([e.get(metric, np.nan) for e in eps], dtype=float)
@@ -71,12 +75,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="by_failure.py", description=__doc__.splitlines()[0])
     ap.add_argument("results", type=Path, help="an evaluate.py --json file")
     ap.add_argument("--metric", choices=METRICS, help="an episode metric's mean instead of survival and score")
+    ap.add_argument("--per-run", action="store_true", help="a row for each run of a configuration, not one pooled")
     args = ap.parse_args(argv)
     if not args.results.is_file():
         ap.error(f"{args.results}: no such file")
     doc = json.loads(args.results.read_text())
     if args.metric:
-        means = metric_by_type(doc, args.metric)
+        means = metric_by_type(doc, args.metric, args.per_run)
         types = sorted({t for row in means.values() for t in row})
         print("| configuration | " + " | ".join(f"{t}: mean [5 %, 95 %] (n)" for t in types) + " |")
         print("|" + "---|" * (1 + len(types)))
@@ -84,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
             cells = ["{:.2f} [{:.2f}, {:.2f}] ({})".format(*row[t]) if t in row else "-" for t in types]
             print(f"| `{name}` | " + " | ".join(cells) + " |")
         return 0
-    table = by_type(doc)
+    table = by_type(doc, args.per_run)
     types = sorted({t for row in table.values() for t in row})
     print("| configuration | " + " | ".join(f"{t}: survival, score" for t in types) + " |")
     print("|" + "---|" * (1 + len(types)))

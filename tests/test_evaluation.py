@@ -770,6 +770,9 @@ def test_by_failure_pools_a_groups_runs_per_failure_type():
     assert means["a"]["icing"][0] == 2.0 and means["a"]["icing"][3] == 2  # pooled over the two runs
     assert means["a"]["cg_shift"] == (5.0, 5.0, 5.0, 1)  # the NaN left out
     assert means["lqr"] == {}  # a file from before the metric
+    runs = mod.metric_by_type(doc, "onset_elevator_offset_deg", per_run=True)
+    assert set(runs) == {"a/s0", "a/s1", "lqr"} and runs["a/s1"]["icing"][0] == 3.0
+    assert mod.by_type(doc, per_run=True)["a/s0"]["icing"] == (1.0, 80.0, 1)
 
 
 def test_an_episodes_notes_leave_out_training_settings_that_only_drew_failures_and_starts():
