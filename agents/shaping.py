@@ -65,7 +65,8 @@ seeds and classical policies that survived them held it near the trim
 
 (the residual penalty's cost, on a plain agent's action) charges every offset, as an LQR's
 control weight does, and is meant to keep the agent at the trim wherever leaving it gains
-nothing. It is the
+nothing. (It did not hold SAC's elevator nearer the trim, whose offsets are cheap in action
+units, but it made SAC track better: docs/learned_agents.md.) It is the
 ``trim_offset_penalty`` hyperparameter (0: off), for plain agents in ``trim_offset`` mode,
 recorded in the run's config; it never enters scores, validation or the logged returns.
 """
