@@ -65,8 +65,9 @@ def main(argv=None) -> int:
             label += ", resumed"
         elif cfg.residual:
             label += f", exploration log-std {hp.get('residual_log_std', -3.0)}"
-        if hp.get("correction_loss"):
-            label += f", correction_loss {hp['correction_loss']}"
+        for key in ("correction_loss", "trim_offset_penalty"):  # the training costs the curves differ by
+            if hp.get(key):
+                label += f", {key} {hp[key]}"
         label += f" (seed {cfg.seed})"
         if name_folders:
             label += f", {run.parent.name}"
