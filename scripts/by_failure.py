@@ -83,6 +83,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.metric:
         means = metric_by_type(doc, args.metric, args.per_run)
         types = sorted({t for row in means.values() for t in row})
+        if not types:
+            print(
+                f"by_failure.py: no episode of {args.results} has a value of {args.metric} "
+                "(a file written before the metric was recorded, or flights without failures)",
+                file=sys.stderr,
+            )
+            return 2
         print("| configuration | " + " | ".join(f"{t}: mean [5 %, 95 %] (n)" for t in types) + " |")
         print("|" + "---|" * (1 + len(types)))
         for name, row in means.items():

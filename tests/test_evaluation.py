@@ -746,7 +746,7 @@ def test_time_to_agent_is_where_full_survival_begins_and_holds(tmp_path):
     assert tta.time_to_agent(tmp_path) == (None, None)  # lost at the end: never an agent
 
 
-def test_by_failure_pools_a_groups_runs_per_failure_type():
+def test_by_failure_pools_a_groups_runs_per_failure_type(tmp_path):
     mod = load_script("scripts/by_failure.py")
 
     def ep(kind, survived, score):
@@ -773,6 +773,9 @@ def test_by_failure_pools_a_groups_runs_per_failure_type():
     runs = mod.metric_by_type(doc, "onset_elevator_offset_deg", per_run=True)
     assert set(runs) == {"a/s0", "a/s1", "lqr"} and runs["a/s1"]["icing"][0] == 3.0
     assert mod.by_type(doc, per_run=True)["a/s0"]["icing"] == (1.0, 80.0, 1)
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps({"policies": {"lqr": doc["policies"]["lqr"]}}))
+    assert mod.main([str(old), "--metric", "onset_elevator_offset_deg"]) == 2  # said, not an empty table
 
 
 def test_an_episodes_notes_leave_out_training_settings_that_only_drew_failures_and_starts():
