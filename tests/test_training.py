@@ -925,20 +925,29 @@ def test_action_rate_penalty_subtracts_the_mean_action_change_from_zero_at_each_
         ActionRatePenaltyVecEnv(plain, -1)
 
 
-def test_residual_penalty_subtracts_the_mean_clipped_correction_and_leaves_the_flight_alone():
-    """Two residual envs on LQR flown with the same random corrections, some past -1..1: each
-    reward of the penalised one is the other's minus c * mean_k |clip(a_t,k, -1, 1)|, and the
-    observations (so the flights) and dones agree, autoresets included (0.5 s episodes)."""
+@pytest.mark.parametrize("kind", ["residual_penalty", "trim_offset_penalty"])
+def test_magnitude_penalties_subtract_the_mean_clipped_action_and_leave_the_flight_alone(kind):
+    """Two envs flown with the same random actions, some past -1..1: residual envs on LQR for
+    the residual penalty (the actions being corrections), plain envs for the trim-offset
+    penalty (the actions being offsets from the trim). Each reward of the penalised one is the
+    other's minus c * mean_k |clip(a_t,k, -1, 1)|, and the observations (so the flights) and
+    dones agree, autoresets included (0.5 s episodes)."""
     from agents.residual import ResidualVecEnv
-    from agents.shaping import ResidualPenaltyVecEnv
+    from agents.shaping import ResidualPenaltyVecEnv, TrimOffsetPenaltyVecEnv
     from agents.vec_env import make_sb3_vec_env
 
     kw = {"episode_s": 0.5}
     c = 0.3
-    plain, penalised = (ResidualVecEnv(make_sb3_vec_env(2, kw), "lqr", 0.1) for _ in range(2))
+
+    def make():
+        venv = make_sb3_vec_env(2, kw)
+        return ResidualVecEnv(venv, "lqr", 0.1) if kind == "residual_penalty" else venv
+
+    wrapper = {"residual_penalty": ResidualPenaltyVecEnv, "trim_offset_penalty": TrimOffsetPenaltyVecEnv}[kind]
+    plain, penalised = make(), make()
     for v in (plain, penalised):
         v.seed(3)
-    penalised = ResidualPenaltyVecEnv(penalised, c)
+    penalised = wrapper(penalised, c)
     np.testing.assert_array_equal(penalised.reset(), plain.reset())
     rng = np.random.default_rng(1)
     n_done = 0
@@ -946,32 +955,8 @@ def test_residual_penalty_subtracts_the_mean_clipped_correction_and_leaves_the_f
         np.testing.assert_allclose(cut, c * np.abs(np.clip(a, -1, 1)).mean(axis=1), rtol=1e-6, atol=1e-6)
         n_done += int(d.sum())
     assert n_done == 2  # both envs ended once and went on
-    with pytest.raises(ValueError, match="residual_penalty = -1"):
-        ResidualPenaltyVecEnv(plain, -1)
-
-
-def test_trim_offset_penalty_subtracts_the_mean_clipped_action_and_leaves_the_flight_alone():
-    """Two plain envs flown with the same random actions, some past -1..1: each reward of the
-    penalised one is the other's minus c * mean_k |clip(a_t,k, -1, 1)| (the action being the
-    offset from the trim in the default mode), observations and dones agree, autoresets included."""
-    from agents.shaping import TrimOffsetPenaltyVecEnv
-    from agents.vec_env import make_sb3_vec_env
-
-    kw = {"episode_s": 0.5}
-    c = 0.2
-    plain, penalised = make_sb3_vec_env(2, kw), make_sb3_vec_env(2, kw)
-    for v in (plain, penalised):
-        v.seed(5)
-    penalised = TrimOffsetPenaltyVecEnv(penalised, c)
-    np.testing.assert_array_equal(penalised.reset(), plain.reset())
-    rng = np.random.default_rng(2)
-    n_done = 0
-    for a, cut, d in _twin_steps(plain, penalised, rng.uniform(-1.5, 1.5, (15, 2, 6))):
-        np.testing.assert_allclose(cut, c * np.abs(np.clip(a, -1, 1)).mean(axis=1), rtol=1e-6, atol=1e-6)
-        n_done += int(d.sum())
-    assert n_done == 2
-    with pytest.raises(ValueError, match="trim_offset_penalty = -1"):
-        TrimOffsetPenaltyVecEnv(plain, -1)
+    with pytest.raises(ValueError, match=f"{kind} = -1"):
+        wrapper(plain, -1)
 
 
 def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs():
