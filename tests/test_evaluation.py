@@ -885,6 +885,12 @@ def test_losses_lists_each_loss_with_how_soon_after_onset_it_ended_and_counts_th
     (tmp_path / "r.json").write_text(json.dumps({"policies": {"indi": {"episodes": episodes}}}))
     assert mod.main([str(tmp_path / "r.json")]) == 0
     assert "  a  elevator_jam(-4.5)  recoverable  ended 1.0 s after onset by stall\n" in capsys.readouterr().out
+    episodes[0]["onset_elevator_offset_deg"] = 3.44  # a newer file: where the jammed elevator stood
+    episodes[1]["onset_elevator_offset_deg"] = 1.0  # not an elevator jam: not printed
+    (tmp_path / "r.json").write_text(json.dumps({"policies": {"indi": {"episodes": episodes}}}))
+    assert mod.main([str(tmp_path / "r.json")]) == 0
+    out = capsys.readouterr().out
+    assert "by stall  (elevator +3.4 deg of its trim at the onset)\n" in out and out.count("of its trim") == 1
     # a configuration's name stands for each of its runs
     two = {"policies": {"r/s1": {"episodes": episodes}, "r/s2": {"episodes": episodes[2:]}, "lqr": {"episodes": []}}}
     two["configurations"] = {"r": {"members": ["r/s1", "r/s2"]}}
