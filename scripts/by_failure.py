@@ -71,6 +71,16 @@ def metric_by_type(
     return out
 
 
+def _print_table(cells: dict[str, dict[str, str]], column: str) -> None:
+    """A markdown table: a row per configuration, a column per failure type any of them flew
+    (headed ``TYPE: column``), "-" where a row has no cell."""
+    types = sorted({t for row in cells.values() for t in row})
+    print("| configuration | " + " | ".join(f"{t}: {column}" for t in types) + " |")
+    print("|" + "---|" * (1 + len(types)))
+    for name, row in cells.items():
+        print(f"| `{name}` | " + " | ".join(row.get(t, "-") for t in types) + " |")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="by_failure.py", description=__doc__.splitlines()[0])
     ap.add_argument("results", type=Path, help="an evaluate.py --json file")
@@ -82,27 +92,21 @@ def main(argv: list[str] | None = None) -> int:
     doc = json.loads(args.results.read_text())
     if args.metric:
         means = metric_by_type(doc, args.metric, args.per_run)
-        types = sorted({t for row in means.values() for t in row})
-        if not types:
+        if not any(means.values()):
             print(
                 f"by_failure.py: no episode of {args.results} has a value of {args.metric} "
                 "(a file written before the metric was recorded, or flights without failures)",
                 file=sys.stderr,
             )
             return 2
-        print("| configuration | " + " | ".join(f"{t}: mean [5 %, 95 %] (n)" for t in types) + " |")
-        print("|" + "---|" * (1 + len(types)))
-        for name, row in means.items():
-            cells = ["{:.2f} [{:.2f}, {:.2f}] ({})".format(*row[t]) if t in row else "-" for t in types]
-            print(f"| `{name}` | " + " | ".join(cells) + " |")
+        cells = {n: {t: "{:.2f} [{:.2f}, {:.2f}] ({})".format(*v) for t, v in row.items()} for n, row in means.items()}
+        _print_table(cells, "mean [5 %, 95 %] (n)")
         return 0
     table = by_type(doc, args.per_run)
-    types = sorted({t for row in table.values() for t in row})
-    print("| configuration | " + " | ".join(f"{t}: survival, score" for t in types) + " |")
-    print("|" + "---|" * (1 + len(types)))
-    for name, row in table.items():
-        cells = [f"{survival_text(row[t][0])}, {row[t][1]:.1f}" if t in row else "-" for t in types]
-        print(f"| `{name}` | " + " | ".join(cells) + " |")
+    _print_table(
+        {n: {t: f"{survival_text(v[0])}, {v[1]:.1f}" for t, v in row.items()} for n, row in table.items()},
+        "survival, score",
+    )
     return 0
 
 
