@@ -159,8 +159,8 @@ def episode_metrics(
         "min_nz": float(nz.min()),
         "onset_elevator_offset_deg": math.nan,
     }
-    if onset_s is not None and t.size * dt >= onset_s:  # the flight reached the onset
-        j = min(int(round(onset_s / dt, 9)), pos.shape[0] - 1)  # pos[j]: the position at t = j dt <= onset
+    if onset_s is not None and t.size * dt >= onset_s:  # the flight reached the onset, so j <= t.size
+        j = int(round(onset_s / dt, 9))  # pos[j]: the position at t = j dt <= onset
         out["onset_elevator_offset_deg"] = deg(float(pos[j, 2] - pos[0, 2]))
     b = RECOVERY_BAND
     inside = (
