@@ -764,6 +764,15 @@ def resolve_settings(
                 f"{key} = {value!r} without --residual: it {does} a residual agent's correction "
                 f"(give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
             )
+    # the YAML's penalty is a plain agent's control weight: a residual agent, or one commanding
+    # absolute deflections, trains without it; given on the command line it is refused below
+    yaml_only: dict[str, float] = {}
+    why = ""
+    if trim_offset_penalty and "trim_offset_penalty" not in (hyperparams or {}) and resume_cfg is None:
+        if residual or task_config.action_mode != "trim_offset":
+            why = f"--residual {residual}" if residual else f"action_mode = {task_config.action_mode!r}"
+            yaml_only = {"trim_offset_penalty": 0.0}
+            trim_offset_penalty = 0.0
     if trim_offset_penalty and residual:
         raise TrainError(
             f"trim_offset_penalty = {trim_offset_penalty!r} with --residual {residual}: a residual agent's "
@@ -786,6 +795,11 @@ def resolve_settings(
         )
     policy = hp.pop("policy", "MlpPolicy")
     warnings: list[str] = []
+    if yaml_only:
+        warnings.append(
+            f"the YAML's trim_offset_penalty charges a plain agent's offset from the trim; with {why} "
+            "the run trains without it"
+        )
     starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)
     if algo in _OFF_POLICY and starts >= steps:
         warnings.append(
@@ -810,7 +824,7 @@ def resolve_settings(
         seed=seed,
         total_timesteps=steps,
         policy=policy,
-        hyperparams=load_hyperparams(algo, copy.deepcopy(hyperparams)) | resumed_terms,
+        hyperparams=load_hyperparams(algo, copy.deepcopy(hyperparams)) | resumed_terms | yaml_only,
         normalize=normalize,
         residual=residual,
         residual_scale=residual_scale if residual else None,

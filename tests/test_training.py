@@ -959,6 +959,31 @@ def test_magnitude_penalties_subtract_the_mean_clipped_action_and_leave_the_flig
         wrapper(plain, -1)
 
 
+@pytest.mark.parametrize(
+    ("kw", "why"),
+    [
+        ({"residual": "lqr", "lib": "sb3"}, "--residual lqr"),
+        ({"env_kwargs": {"action_mode": "absolute"}}, "'absolute'"),
+    ],
+)
+def test_the_yamls_trim_offset_penalty_is_a_plain_agents_and_others_train_without_it(tmp_path, kw, why):
+    """sac.yml's trim-offset penalty charges a plain agent's offset from the trim. A residual
+    run, or one commanding absolute deflections, trains without it, and its config.json says
+    so (0.0 and a warning naming why); a plain run keeps the YAML's value. Given on the
+    command line it stays refused (the bad-input cases above)."""
+    from agents.training import resolve_settings
+
+    c = load_hyperparams("sac")["trim_offset_penalty"]
+    assert c > 0.0
+    plain = resolve_settings("sac", log_dir=tmp_path)
+    assert plain.trim_offset_penalty == plain.config.hyperparams["trim_offset_penalty"] == c
+    assert plain.config.warnings == []
+    other = resolve_settings("sac", log_dir=tmp_path, **kw)
+    assert other.trim_offset_penalty == other.config.hyperparams["trim_offset_penalty"] == 0.0
+    assert len(other.config.warnings) == 1 and why in other.config.warnings[0]
+    assert "trim_offset_penalty" in other.config.warnings[0]
+
+
 def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs():
     """numba's OpenMP kernel and torch share libgomp, and each threaded kernel launch sets its
     thread count to numba's: with torch alone pinned, torch's ops ran on two OpenMP threads

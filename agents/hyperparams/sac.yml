@@ -13,7 +13,11 @@
 # - gamma 0.995 (a 10 s horizon, as PPO's): the crashes left at 0.99 came from drifts longer
 #   than its 5 s;
 # - CAPS (agents/actor.py): without it the actor's mean jumps by half its range from one step
-#   to the next, which the reward's saturating smoothness term does not charge for.
+#   to the next, which the reward's saturating smoothness term does not charge for;
+# - trim_offset_penalty (agents/shaping.py): a control weight on the offset from trim, as LQR's
+#   R. Without it SAC flies its effectors off trim where the trim needs none, and tracks worse
+#   (docs/learned_agents.md "A trim-offset penalty"). Plain agents only: residual runs train
+#   without it.
 FaultAircraft-v0:
   n_envs: 8
   n_timesteps: 1200000
@@ -36,3 +40,4 @@ FaultAircraft-v0:
 # env id's section to the algorithm, and SB3's refuses these
 train_py_only:
   caps: {temporal: 5.0, spatial: 2.5, sigma: 0.05}
+  trim_offset_penalty: 0.5
