@@ -134,6 +134,12 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
+# the fewest rows a model is asked for at once (AgentPolicy._model_predict); torch's small-batch
+# kernels covered up to three rows and JAX's one on the development machine, and
+# tests/test_zoo.py checks the bound on the machine it runs on
+MIN_ROWS = 4
+
+
 class AgentPolicy:
     """A trained agent behind the ``predict`` protocol: normalises observations with the
     training statistics and, for a residual agent, combines its scaled output with the base
@@ -172,21 +178,32 @@ class AgentPolicy:
             np.float32
         )
 
+    def _model_predict(self, rows: np.ndarray, state, episode_start, deterministic: bool):
+        """The model's actions for a batch of rows, padded to ``MIN_ROWS``: torch's and JAX's
+        CPU kernels for a few rows are others than for many, and their last digits differ, so
+        an agent's action would depend on how many flights share its batch. Padded, a flight
+        is flown the same alone, in a batch or in the last chunk of a suite."""
+        n = rows.shape[0]
+        if n < MIN_ROWS:
+            rows = np.concatenate([rows, np.repeat(rows[-1:], MIN_ROWS - n, axis=0)])
+            if episode_start is not None:
+                starts = np.asarray(episode_start, dtype=bool).reshape(n)
+                episode_start = np.concatenate([starts, np.repeat(starts[-1:], MIN_ROWS - n)])
+        a, state = self.model.predict(rows, state=state, episode_start=episode_start, deterministic=deterministic)
+        return a[:n], state
+
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(observation, dtype=np.float32)
-        if self.base is None:
-            return self.model.predict(
-                self.normalize(obs), state=state, episode_start=episode_start, deterministic=deterministic
-            )
         single = obs.ndim == 1
         batch = obs.reshape(1, -1) if single else obs
+        if self.base is None:
+            a, state = self._model_predict(self.normalize(batch), state, episode_start, deterministic)
+            return (a[0] if single else a), state
         starts = np.zeros(batch.shape[0], dtype=bool) if episode_start is None else episode_start
         augmented = self._composition.observe(batch, np.asarray(starts, dtype=bool).reshape(batch.shape[0]))
         # older residual agents saw the observation alone, not their base's action and state
         seen = augmented if self.model.observation_space.shape[0] > batch.shape[1] else batch
-        a, state = self.model.predict(
-            self.normalize(seen), state=state, episode_start=episode_start, deterministic=True
-        )
+        a, state = self._model_predict(self.normalize(seen), state, episode_start, True)
         a = self._composition.act(a)
         return (a[0] if single else a), state
 

@@ -129,3 +129,22 @@ def test_a_refused_selection_exits_2_on_stderr_and_leaves_the_manifest(tmp_path,
     assert zoo.main(["--select", "sac"]) == 2
     out = capsys.readouterr()
     assert manifest.read_text() == "{}" and out.err.startswith("agents.zoo: error: zoo seed 'x'") and not out.out
+
+
+@pytest.mark.parametrize("name", ["ppo/s3", "sac_sbx_trim_offset/s112"])
+def test_an_agents_action_does_not_depend_on_how_many_rows_share_its_batch(name):
+    """torch's and JAX's CPU kernels for a few rows differ from those for many in the last
+    digits, which once made a learned agent's flight depend on how the evaluator chunked the
+    suite. Each row's action alone (1-D), in batches of 1-9 rows and in one of 64 must be equal
+    to the bit, for a torch (PPO) and a JAX (SBX SAC) agent of the zoo."""
+    path = zoo.ZOO / name / "model.zip"
+    if not path.is_file():
+        pytest.skip("no zoo in this checkout")
+    env = FaultAircraftEnv()
+    agent = load_agent(path, env=env)
+    obs = np.random.default_rng(0).normal(size=(64, env.observation_space.shape[0])).astype(np.float32)
+    full, _ = agent.predict(obs)
+    for n in range(1, 10):
+        part, _ = agent.predict(obs[:n], episode_start=np.zeros(n, dtype=bool))
+        np.testing.assert_array_equal(part, full[:n], err_msg=f"{n} rows")
+    np.testing.assert_array_equal(agent.predict(obs[5])[0], full[5])
