@@ -45,10 +45,14 @@ PREFIX = "zoo:"
 CONFIGS: dict[str, str] = {
     "ppo": "PPO on the default task (agents/hyperparams/ppo.yml: CAPS smoothing)",
     "ppo_no_caps": "PPO on the default task, ppo.yml as it was before CAPS (package 0.2.0)",
-    "sac": "SAC on the default task with SB3 (torch, --lib sb3; agents/hyperparams/sac.yml: CAPS smoothing)",
-    "sac_sbx": "SAC on the default task with SBX (JAX): sac.yml as it is, CAPS in JAX (agents/actor_sbx.py)",
-    "sac_sbx_replay": "SAC on the default task with SBX: sac.yml with scenario_replay 0.25 (agents/replay.py)",
-    "sac_sbx_selected": "SAC on the default task with SBX: sac.yml as it is, each seed's best/ of the final selection",
+    "sac": "SAC on the default task with SB3 (torch, --lib sb3): sac.yml before its trim_offset_penalty",
+    "sac_sbx": "SAC on the default task with SBX (JAX): sac.yml before its trim_offset_penalty, CAPS in JAX",
+    "sac_sbx_replay": "SAC on the default task with SBX: sac.yml before its trim_offset_penalty, scenario_replay 0.25",
+    "sac_sbx_selected": (
+        "SAC on the default task with SBX: sac.yml before its trim_offset_penalty, each seed's best/ of the final "
+        "selection"
+    ),
+    "sac_sbx_trim_offset": "SAC on the default task with SBX: sac.yml as it is (trim_offset_penalty 0.5), best/",
     "tqc": "TQC on the default task with SBX: tqc.yml as it is (CAPS in JAX), 0.6M steps",
     "ppo_residual_lqr_soft_stab_hard": "residual PPO on lqr_soft_stab, hard task, 16M steps (8M resumed for 8M more)",
     "sac_residual_lqr_hard": "residual SAC on lqr at scale 0.3, hard task, 0.6M steps",
