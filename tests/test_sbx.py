@@ -8,7 +8,7 @@ from test_training import _train_args
 
 import evaluate
 import train
-from agents.loading import load_agent
+from agents.loading import MIN_ROWS, load_agent
 from fault_aircraft_env.env import FaultAircraftEnv
 
 
@@ -57,14 +57,16 @@ def test_an_sbx_run_trains_reloads_evaluates_and_resumes_only_as_sbx(tmp_path, a
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["lib"] == "sbx" and cfg["sbx_version"] and cfg["jax_version"] and cfg["timesteps_done"] >= 256
 
-    # the evaluate path loads it as SBX, and its actions are the model's own on the normalised observation
+    # the evaluate path loads it as SBX, and its actions are the model's own on the normalised
+    # observation, asked for as a batch (agents.loading.MIN_ROWS: a lone row is padded)
     env = FaultAircraftEnv(episode_s=10.0)
     agent = load_agent(run / "model.zip", env=env)
     assert type(agent.model).__module__.startswith("sbx.")
     obs, _ = env.reset(seed=3)
     a, _ = agent.predict(obs)
-    b, _ = agent.model.predict(agent.normalize(obs.astype(np.float32)), deterministic=True)
-    np.testing.assert_array_equal(a, b)
+    rows = np.repeat(agent.normalize(obs.astype(np.float32))[None], MIN_ROWS, axis=0)
+    b, _ = agent.model.predict(rows, deterministic=True)
+    np.testing.assert_array_equal(a, b[0])
     out = tmp_path / "e.json"
     args = ["--policy", str(run / "model.zip"), "--episodes", "1", "--json", str(out), "--no-progress"]
     assert evaluate.main(args) == 0
