@@ -766,12 +766,14 @@ def resolve_settings(
             )
     # the YAML's penalty is a plain agent's control weight: a residual agent, or one commanding
     # absolute deflections, trains without it; given on the command line it is refused below
-    yaml_only: dict[str, float] = {}
-    why = ""
+    left_out = ""  # why the YAML's value is left out, for the run's warnings
     if trim_offset_penalty and "trim_offset_penalty" not in (hyperparams or {}) and resume_cfg is None:
         if residual or task_config.action_mode != "trim_offset":
             why = f"--residual {residual}" if residual else f"action_mode = {task_config.action_mode!r}"
-            yaml_only = {"trim_offset_penalty": 0.0}
+            left_out = (
+                f"the YAML's trim_offset_penalty charges a plain agent's offset from the trim; with {why} "
+                "the run trains without it"
+            )
             trim_offset_penalty = 0.0
     if trim_offset_penalty and residual:
         raise TrainError(
@@ -794,12 +796,8 @@ def resolve_settings(
             f"off-policy actors ({', '.join(sorted(_OFF_POLICY))}); leave it out"
         )
     policy = hp.pop("policy", "MlpPolicy")
-    warnings: list[str] = []
-    if yaml_only:
-        warnings.append(
-            f"the YAML's trim_offset_penalty charges a plain agent's offset from the trim; with {why} "
-            "the run trains without it"
-        )
+    warnings: list[str] = [left_out] if left_out else []
+    recorded_off = {"trim_offset_penalty": 0.0} if left_out else {}  # config.json says what the run trained with
     starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)
     if algo in _OFF_POLICY and starts >= steps:
         warnings.append(
@@ -824,7 +822,7 @@ def resolve_settings(
         seed=seed,
         total_timesteps=steps,
         policy=policy,
-        hyperparams=load_hyperparams(algo, copy.deepcopy(hyperparams)) | resumed_terms | yaml_only,
+        hyperparams=load_hyperparams(algo, copy.deepcopy(hyperparams)) | resumed_terms | recorded_off,
         normalize=normalize,
         residual=residual,
         residual_scale=residual_scale if residual else None,

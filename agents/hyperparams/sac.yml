@@ -15,9 +15,9 @@
 # - CAPS (agents/actor.py): without it the actor's mean jumps by half its range from one step
 #   to the next, which the reward's saturating smoothness term does not charge for;
 # - trim_offset_penalty (agents/shaping.py): a control weight on the offset from trim, as LQR's
-#   R. Without it SAC flies its effectors off trim where the trim needs none, and tracks worse
-#   (docs/learned_agents.md "A trim-offset penalty"). Plain agents only: residual runs train
-#   without it.
+#   R. The env's reward charges no mix of the redundant effectors, and without it SAC tracked
+#   worse (docs/learned_agents.md "A trim-offset penalty"). Plain agents only: residual runs
+#   train without it.
 FaultAircraft-v0:
   n_envs: 8
   n_timesteps: 1200000
