@@ -40,6 +40,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--bootstrap-reps", type=int, default=2000, help="bootstrap replicates of the group intervals")
     ap.add_argument("--algo", default=None, help="algorithm of a model .zip when its run folder has no config.json")
+    ap.add_argument(
+        "--trust-model",
+        action="store_true",
+        help="unpickle the model archives' pickled entries, which runs any code they hold: only for files of your "
+        "own that the safe reader refuses (an SBX model saved before it)",
+    )
     ap.add_argument("--suite", default="default", help=f"{', '.join(SUITE_NAMES)}, or a suite JSON file")
     ap.add_argument(
         "--failure",
@@ -149,7 +155,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.backend == "ray":  # a dead address fails now, not after minutes of Ray's retries
             check_ray_address(args.address or os.environ.get("RAY_ADDRESS"))
         for s in specs:
-            check_policy_spec(s, args.algo)
+            check_policy_spec(s, args.algo, args.trust_model)
         suite = resolve_suite(args.suite, args.failure, args.seed, args.without_failures)
     except (PolicyError, SuiteError, FailureError, ParamsError, ValueError) as exc:
         print(f"{ap.prog}: error: {exc}", file=sys.stderr)
@@ -194,6 +200,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             baseline=args.baseline,
             bootstrap_reps=args.bootstrap_reps,
             algo=args.algo,
+            trust_model=args.trust_model,
             history_for=args.plot_scenarios if args.plots else 0,
             progress=progress,
             command="python evaluate.py " + shlex.join(argv_list),

@@ -259,6 +259,7 @@ def evaluate(
     baseline: str | None = None,
     bootstrap_reps: int = 2000,
     algo: str | None = None,
+    trust_model: bool = False,
     history_for: int = 0,
     progress: Callable[[str, int], None] | None = None,
     command: str | None = None,
@@ -294,7 +295,7 @@ def evaluate(
         check_ray_address(address or os.environ.get("RAY_ADDRESS"))
     specs = list(dict.fromkeys(m for members in groups.values() for m in members))
     for s in specs:
-        check_policy_spec(s, algo)
+        check_policy_spec(s, algo, trust_model)
     doc = resolve_suite(suite, failure, seed, without_failures)
     n_sc = len(doc["scenarios"][:episodes])
     if workers == "auto":
@@ -311,7 +312,7 @@ def evaluate(
         flown = run_suite(
             specs,
             doc,
-            functools.partial(make_policy, algo=algo),
+            functools.partial(make_policy, algo=algo, trust_model=trust_model),
             workers=int(workers),
             episodes=episodes,
             history_for=history_for,

@@ -9,14 +9,14 @@ evaluation env whose observations or actions mean something else than in trainin
 disturbances, episode length) change the flight, not the meaning, and are recorded in the
 policy's ``notes``.
 
-Load only models you trust: ``model.zip`` is SB3's archive, which can hold pickled
-objects, and unpickling can run arbitrary code.
+``model.zip`` is SB3's archive, whose pickled entries could run code when unpickled: it is
+read without unpickling (``agents/archive.py``), and ``trust_model=True`` (``--trust-model``)
+is the old way, for an archive of your own that the safe reader refuses.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -25,6 +25,7 @@ import numpy as np
 
 from baselines import PolicyError, make_policy
 
+from .archive import load_model
 from .run_config import RunConfig
 
 __all__ = [
@@ -39,7 +40,6 @@ __all__ = [
     "default_lib",
     "env_differences",
     "load_agent",
-    "load_model",
     "run_config",
 ]
 
@@ -95,14 +95,6 @@ def algo_class(name: str, lib: str = "sb3"):
     import stable_baselines3 as sb3
 
     return getattr(sb3, name.upper())
-
-
-def load_model(cls, path: str | Path, **kwargs):
-    """``cls.load(path, **kwargs)``, without SB3's warning that a saved n-step run's ``n_steps``
-    "is ignored": the archive restores the n-step buffer and its settings itself (tested)."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored because a custom `replay_buffer_class`")
-        return cls.load(path, **kwargs)
 
 
 def run_config(path: Path) -> RunConfig | None:
@@ -208,29 +200,38 @@ class AgentPolicy:
         return (a[0] if single else a), state
 
 
-_MODELS: dict[tuple[str, float, str, str], Any] = {}  # (path, mtime, algo, lib) -> model, per process
+_MODELS: dict[tuple[str, float, str, str, bool], Any] = {}  # (path, mtime, algo, lib, trust) -> model
 
 
-def _load_model(cls, name: str, path: Path, lib: str = "sb3"):
+def _load_model(cls, name: str, path: Path, lib: str, cfg: RunConfig | None, trust: bool):
     """Load once per process: evaluation builds a policy per episode, and reloading the
     archive each time dominated its run time. The weights never change, so neither do results."""
-    key = (str(path.resolve()), path.stat().st_mtime, name, lib)
+    key = (str(path.resolve()), path.stat().st_mtime, name, lib, trust)
     if key not in _MODELS:
         import torch
 
         torch.set_num_threads(1)  # per-step inference of a small MLP; parallel workers must not oversubscribe
-        _MODELS[key] = load_model(cls, path, device="cpu")
+        _MODELS[key] = _read(cls, path, cfg, trust)
     return _MODELS[key]
 
 
-def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check_only: bool = False):
+def _read(cls, path: Path, cfg: RunConfig | None, trust: bool):
+    hyperparams, seed = (cfg.hyperparams, cfg.seed) if cfg else (None, None)
+    return load_model(cls, path, hyperparams=hyperparams, seed=seed, trust=trust, device="cpu")
+
+
+def load_agent(
+    path: str | Path, algo: str | None = None, env: Any = None, check_only: bool = False, trust_model: bool = False
+):
     """Load a model .zip (see the module docstring), or a shipped agent by name:
     ``"zoo:NAME"`` (its configuration's chosen seed) or ``"zoo:NAME/sK"`` (``agents/zoo.py``).
+    ``trust_model``: unpickle the archive's pickled entries, which runs any code they hold.
 
     Raises
     ------
     PolicyError
-        Missing or corrupt file, unknown algorithm, or an env whose settings disagree
+        Missing or corrupt file, unknown algorithm, an archive that cannot be read without
+        unpickling (:class:`agents.archive.UnsafeModelError`), or an env whose settings disagree
         with the training env's (naming the setting).
     """
     if isinstance(path, str) and path.startswith("zoo:"):
@@ -249,7 +250,12 @@ def load_agent(path: str | Path, algo: str | None = None, env: Any = None, check
     lib = cfg.lib if cfg else "sb3"
     cls = algo_class(name, lib)
     try:  # a check (train.py --resume) must not touch the process's torch threads or cache
-        model = load_model(cls, path, device="cpu") if check_only else _load_model(cls, name, path, lib)
+        if check_only:
+            model = _read(cls, path, cfg, trust_model)
+        else:
+            model = _load_model(cls, name, path, lib, cfg, trust_model)
+    except PolicyError:
+        raise
     except Exception as exc:  # SB3 raises many types for damaged archives
         raise PolicyError(
             f"model file {str(path)!r} could not be loaded as {lib.upper()} {name.upper()}: {exc}"

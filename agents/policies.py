@@ -15,20 +15,20 @@ from baselines import make_policy as make_classical
 __all__ = ["check_policy_spec", "make_policy"]
 
 
-def check_policy_spec(spec: str, algo: str | None = None) -> None:
+def check_policy_spec(spec: str, algo: str | None = None, trust_model: bool = False) -> None:
     """Fail early with a clear message: unknown name, missing or corrupt model file."""
     if spec in POLICIES:
         return
     if spec.startswith("zoo:"):  # a shipped agent by name (agents/zoo)
         from .loading import load_agent
 
-        load_agent(spec, algo=algo, check_only=True)
+        load_agent(spec, algo=algo, check_only=True, trust_model=trust_model)
         return
     path = Path(spec)
     if spec.endswith(".zip") or path.suffix or "/" in spec:
         from .loading import load_agent
 
-        load_agent(path, algo=algo, check_only=True)
+        load_agent(path, algo=algo, check_only=True, trust_model=trust_model)
         return
     alone = ""
     if spec in REFERENCE_BASES:
@@ -40,11 +40,11 @@ def check_policy_spec(spec: str, algo: str | None = None) -> None:
     )
 
 
-def make_policy(spec: str, env: Any, algo: str | None = None) -> Any:
-    """A ``predict``-protocol policy for ``env``."""
+def make_policy(spec: str, env: Any, algo: str | None = None, trust_model: bool = False) -> Any:
+    """A ``predict``-protocol policy for ``env`` (``trust_model``: see :func:`agents.loading.load_agent`)."""
     if spec in POLICIES:
         return make_classical(spec, env)
-    check_policy_spec(spec, algo)
+    check_policy_spec(spec, algo, trust_model)
     from .loading import load_agent
 
-    return load_agent(spec if spec.startswith("zoo:") else Path(spec), algo=algo, env=env)
+    return load_agent(spec if spec.startswith("zoo:") else Path(spec), algo=algo, env=env, trust_model=trust_model)

@@ -156,8 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
         "settings, versions), best/ (best on the validation suite), eval.csv and TensorBoard logs.",
         epilog=f"Step counts and batched envs default to agents/hyperparams/ALGO.yml: {_yaml_defaults()}. "
         "Ctrl-C or SIGTERM saves "
-        "a final checkpoint (exit 130 or 143). Load only models you trust: an SB3 model.zip can hold pickled "
-        "objects, and unpickling runs code.",
+        "a final checkpoint (exit 130 or 143). A resumed model.zip is read without unpickling anything "
+        "(--trust-model for a file of your own that predates that form).",
         formatter_class=HelpFormatter,
     )
     ap.add_argument(
@@ -179,6 +179,12 @@ def build_parser() -> argparse.ArgumentParser:
         "(benchmarks/bench_train.py measures both)",
     )
     ap.add_argument("--resume", default=None, help="model.zip (or its folder) to continue, with its run's settings")
+    ap.add_argument(
+        "--trust-model",
+        action="store_true",
+        help="with --resume: unpickle the archive's pickled entries, which runs any code they hold (only for a "
+        "file of your own that the safe reader refuses)",
+    )
     ap.add_argument("--no-progress", action="store_true", help="no progress bar (there is none off a terminal)")
     ap.add_argument("-v", "--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2), and validation lines")
     return ap
@@ -206,6 +212,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 device=args.device,
                 log_dir=args.log_dir,
                 resume=args.resume,
+                trust_model=args.trust_model,
                 residual=args.residual,
                 residual_scale=args.residual_scale,
                 eval_freq=args.eval_freq,

@@ -51,9 +51,10 @@ from fault_aircraft_env.suites import EVAL_SEED_MIN, MIXED_TASKS, TASKS, TRAININ
 from fault_aircraft_env.task import TaskConfig
 
 from .actor import CAPS_KEYS
+from .archive import load_model, save_model, schedule
 from .deadband import DEADBAND_ALLOWED, is_deadband
 from .gate import GATE_ALLOWED, is_gate
-from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_class, default_lib, load_model
+from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_class, default_lib
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
 from .run_config import EVAL_DEFAULTS, RunConfig
@@ -302,14 +303,6 @@ def _same(a: Any, b: Any) -> bool:
     return a == b
 
 
-def _schedule(value: Any) -> Any:
-    """rl-zoo's ``lin_X``: linear decay from X to 0 over training."""
-    if isinstance(value, str) and value.startswith("lin_"):
-        start = float(value[4:])
-        return lambda progress: progress * start
-    return value
-
-
 def _make_env(
     n_envs: int,
     env_kwargs: dict[str, Any] | list[dict[str, Any]],
@@ -347,7 +340,7 @@ def _make_env(
 def _save_folder(folder: Path, model, vecnorm, config: RunConfig) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     with atomic_open(folder / "model.zip", "wb") as fh:
-        model.save(fh)
+        save_model(model, fh)
     if vecnorm is not None:  # JSON, not VecNormalize's pickle: loading it cannot run code
         save_stats(folder, vecnorm)
     config.replace(timesteps_done=int(model.num_timesteps)).write(folder)
@@ -429,8 +422,9 @@ def _sbx_versions(lib: str) -> dict[str, str]:
     return {"sbx_version": sbx.__version__, "jax_version": jax.__version__}
 
 
-def _check_resume(path: str | None, algo: str) -> tuple[Path | None, RunConfig | None]:
-    """The model file to resume and its run's config."""
+def _check_resume(path: str | None, algo: str, trust_model: bool = False) -> tuple[Path | None, RunConfig | None]:
+    """The model file to resume and its run's config (the model read as it will be, so that an
+    archive the safe loader refuses is refused before anything is made)."""
     if path is None:
         return None, None
     p = Path(path)
@@ -452,7 +446,7 @@ def _check_resume(path: str | None, algo: str) -> tuple[Path | None, RunConfig |
     if cfg.algo != algo:
         raise TrainError(f"--resume {path!r} is a {cfg.algo!r} run, not {algo!r}")
     try:
-        load_agent(p, algo=algo, check_only=True)
+        load_agent(p, algo=algo, check_only=True, trust_model=trust_model)
     except PolicyError as exc:
         raise TrainError(f"--resume {path!r}: {exc}") from exc
     return p, cfg
@@ -609,6 +603,7 @@ class RunSetup:
     actor_options: dict[str, Any]
     resume_path: Path | None
     resume_cfg: RunConfig | None
+    trust_model: bool  # --resume: unpickle the archive (agents/archive.py)
     device: str
     verbose: int
     progress_bar: bool
@@ -636,6 +631,7 @@ def resolve_settings(
     verbose: int = 0,
     lib: str | None = None,
     select_last: int | None = None,
+    trust_model: bool = False,
 ) -> RunSetup:
     """The run :func:`train` is asked for: the command line's settings over the YAML's, or a
     resumed run's own, each checked (a TrainError names the bad one). Makes nothing.
@@ -666,7 +662,7 @@ def resolve_settings(
     _check_device(device)
     hyperparams = copy.deepcopy(hyperparams)
     hp = copy.deepcopy(load_hyperparams(algo, hyperparams))  # SB3 mutates policy_kwargs in place
-    resume_path, resume_cfg = _check_resume(resume, algo)
+    resume_path, resume_cfg = _check_resume(resume, algo, trust_model)
     run_lib = resume_cfg.lib if resume_cfg is not None else None
     if lib is not None and run_lib is not None and lib != run_lib:
         raise TrainError(f"--resume {str(resume_path)!r} is a {run_lib} run; --lib {lib} cannot continue it")
@@ -846,7 +842,7 @@ def resolve_settings(
     return RunSetup(
         config=config,
         run_dir=run_dir,
-        model_kwargs={k: _schedule(v) for k, v in hp.items()},
+        model_kwargs={k: schedule(v) for k, v in hp.items()},
         given_hyperparams=hyperparams,
         task_config=task_config,
         validation_env_kwargs=validation_env_kwargs,
@@ -864,6 +860,7 @@ def resolve_settings(
         actor_options=actor_options,
         resume_path=resume_path,
         resume_cfg=resume_cfg,
+        trust_model=trust_model,
         device=device,
         verbose=verbose,
         progress_bar=progress_bar,
@@ -952,7 +949,17 @@ def build_model(setup: RunSetup, venv):
     tb = str(setup.run_dir / "tb")
     try:  # SB3 checks some hyperparameters only here (and some types only in learn)
         if setup.resume_path is not None:
-            model = load_model(cls, setup.resume_path, env=venv, device=setup.device, tensorboard_log=tb, **extra)
+            model = load_model(
+                cls,
+                setup.resume_path,
+                hyperparams=cfg.hyperparams,
+                seed=cfg.seed,
+                trust=setup.trust_model,
+                env=venv,
+                device=setup.device,
+                tensorboard_log=tb,
+                **extra,
+            )
             if cfg.algo in _OFF_POLICY:
                 # the replay buffer is not saved with the model: SB3 compares learning_starts with the
                 # step count, so a resumed run would take gradient steps at once on the first few

@@ -77,6 +77,28 @@ def test_an_sbx_run_trains_reloads_evaluates_and_resumes_only_as_sbx(tmp_path, a
     resume = ["--algo", algo, "--resume", str(run), "--total-timesteps", "64", "--log-dir", str(tmp_path / "r")]
     assert train.main([*resume, "--lib", "sb3", "--no-progress"]) == 2
     assert "is a sbx run; --lib sb3 cannot continue it" in capsys.readouterr().err
+    # and it resumes from the safe form of the archive (agents/archive.py), its train states restored
+    from agents.archive import SBX_STATES
+
+    assert SBX_STATES in __import__("zipfile").ZipFile(run / "model.zip").namelist()
+    assert train.main([*resume, "--hyperparams", "caps=null", "--no-progress"]) == 0
+
+
+def test_an_sbx_model_is_read_without_unpickling_its_policy_or_anything_else(tmp_path):
+    """SBX keeps its weights in the pickled policy: the loader never unpickles it, and builds the
+    policy afresh with the weights from their msgpack copy, the same to the bit."""
+    import gymnasium as gym
+    from test_archive import ZOO, plant
+
+    marker = tmp_path / "PWNED"
+    run = ZOO / "sac_sbx_trim_offset" / "s112"
+    env = gym.make("FaultAircraft-v0")
+    obs, _ = env.reset(seed=5)
+    want = load_agent(run / "model.zip", env=env).predict(obs)[0]
+    for key in ("policy", "_last_obs", "ent_coef_state"):
+        model = plant(run, tmp_path / key, marker, key=key)
+        np.testing.assert_array_equal(load_agent(model, env=env).predict(obs)[0], want)
+    assert not marker.exists()
 
 
 def _linear_actor_case():

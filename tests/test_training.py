@@ -76,7 +76,8 @@ def test_each_algorithm_trains_saves_reloads_and_evaluates(tmp_path, algo):
     assert (run / "best" / "model.zip").is_file() and (run / "eval.csv").is_file()
     import torch
 
-    from agents.loading import algo_class, load_model
+    from agents.archive import load_model
+    from agents.loading import algo_class
 
     # SB3's Adam fused into one kernel (agents/training.py::with_fused_adam), kept on reload;
     # A2C's RMSprop as SB3 has it
@@ -136,7 +137,7 @@ def test_untrained_residual_agent_equals_its_base_controller(tmp_path, base, alo
     assert agent == flown  # zero-initialised output: exactly the base controller
     from stable_baselines3 import SAC
 
-    from agents.loading import load_model
+    from agents.archive import load_model
     from agents.residual import RESIDUAL_EXTRA
     from fault_aircraft_env.task import N_OBS
 
@@ -264,7 +265,8 @@ def test_a_resumed_off_policy_run_refills_its_buffer_before_learning(tmp_path):
     """The replay buffer is not saved with the model; SB3 compares learning_starts with the
     step count, so without care a resumed SAC took gradient steps at once on a handful of
     transitions and collapsed. It must collect learning_starts transitions first."""
-    from agents.loading import algo_class, load_model
+    from agents.archive import load_model
+    from agents.loading import algo_class
 
     first = _train(tmp_path / "a", "sac", steps=256)  # learning_starts 64: it has learned
     before = load_model(algo_class("sac"), first / "model.zip")._n_updates
@@ -474,7 +476,7 @@ def test_critic_warmup_holds_the_actor_and_entropy_coefficient_while_the_critic_
     import torch
     from stable_baselines3 import SAC
 
-    from agents.loading import load_model
+    from agents.archive import load_model
 
     def nets(run):
         model = load_model(SAC, run / "model.zip", device="cpu")
@@ -509,7 +511,7 @@ def _roughness(command, n_obs):
 def test_caps_makes_the_actor_smoother_in_time_and_in_state(tmp_path):
     from stable_baselines3 import SAC
 
-    from agents.loading import load_model
+    from agents.archive import load_model
 
     fast = ["learning_rate=0.003"]  # moves the tiny actor far enough in 384 gradient steps to tell
 
@@ -530,7 +532,7 @@ def test_caps_makes_the_actor_smoother_in_time_and_in_state(tmp_path):
 def test_caps_makes_ppos_mean_command_smoother_and_the_model_loads_as_ppo(tmp_path):
     from stable_baselines3 import PPO
 
-    from agents.loading import load_model
+    from agents.archive import load_model
 
     fast = ["learning_rate=0.003", "n_epochs=4"]
 
@@ -552,7 +554,7 @@ def test_the_correction_loss_keeps_a_residual_ppos_mean_correction_nearer_zero(t
     import torch
     from stable_baselines3 import PPO
 
-    from agents.loading import load_model
+    from agents.archive import load_model
 
     # a fast learner and a wide start, so that the plain run's correction moves far from zero
     fast = ["learning_rate=0.003", "n_epochs=4", "caps=null", "residual_log_std=-0.5"]
@@ -1016,7 +1018,7 @@ def test_a_saved_n_step_sac_loads_with_its_n_step_buffer_and_no_warning(tmp_path
     from stable_baselines3 import SAC
     from stable_baselines3.common.buffers import NStepReplayBuffer
 
-    from agents.loading import load_model
+    from agents.archive import load_model
 
     path = _train(tmp_path, "sac", steps=64) / "model.zip"  # SAC's YAML: 3-step returns
     n = load_hyperparams("sac")["n_steps"]
