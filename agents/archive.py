@@ -244,6 +244,15 @@ def _hyperparam(name: str) -> Callable[[dict[str, Any], _Context], Any]:
     return rebuild
 
 
+def _policy_kwargs(entry: dict[str, Any], ctx: _Context) -> dict[str, Any]:
+    """The run's policy_kwargs with what the algorithm adds to them itself (A2C's RMSprop, a
+    class, is what makes SB3 pickle them): its constructor, asked without building anything."""
+    kwargs = dict(ctx.hp.get("policy_kwargs") or {})
+    own = {k: ctx.hp[k] for k in ("use_rms_prop", "rms_prop_eps") if k in ctx.hp}
+    policy = ctx.cls.policy_aliases["MlpPolicy"]  # type: ignore[attr-defined]
+    return ctx.cls(policy, env=None, policy_kwargs=kwargs, _init_setup_model=False, **own).policy_kwargs
+
+
 def _key(entry: dict[str, Any], ctx: _Context) -> Any:
     import jax
 
@@ -257,6 +266,7 @@ def _target_entropy(hp: Mapping[str, Any], action_space: Any) -> float:
 
 _REBUILT: dict[str, Callable[[dict[str, Any], _Context], Any]] = {
     "policy_class": _policy_class,
+    "policy_kwargs": _policy_kwargs,
     "observation_space": _box("observation_space"),
     "action_space": _box("action_space"),
     "learning_rate": _hyperparam("learning_rate"),
@@ -275,7 +285,10 @@ _REBUILT: dict[str, Callable[[dict[str, Any], _Context], Any]] = {
     "key": _key,
 }
 # SBX's modules and train states: built afresh by its _setup_model, the states then read from SBX_STATES
-_SBX_REBUILT_BY_SETUP = {"policy", "actor", "qf", "vf", "ent_coef", "ent_coef_state", "clip_range_schedule", "adaptive_lr"}
+_SBX_REBUILT_BY_SETUP = {
+    *("policy", "actor", "qf", "vf", "ent_coef", "ent_coef_state"),
+    *("clip_range_schedule", "adaptive_lr"),  # SBX's PPO
+}
 
 
 def _is_sbx(cls: type) -> bool:

@@ -29,7 +29,7 @@ from numba import njit
 
 from .failures import F_CG0, F_EFF0, F_HAS_DAMAGE, F_ICE0, F_TIP0, F_VT0, compile_failures, parse_failures
 from .jit import njit_noalloc
-from .params import N_PACKED, P_CL_LIFT, P_DX_CG, P_DY_CG, AircraftParams
+from .params import N_PACKED, P_CL_LIFT, P_DX_CG, P_DY_CG, P_FIN_LV, P_FIN_ZV, AircraftParams
 from .params import ParamIndex as P
 
 __all__ = [
@@ -111,16 +111,17 @@ def _level(onset, growth, t):
 
 @njit(cache=True)
 def fin_shares(p):
-    """The fin's contribution to (CYb, Cnb, Clb, CYr, Cnr, Clr), its arm behind and above the
-    c.g. over the span (lv/b, zv/b), from the intact aircraft's own derivatives: the rudder's
-    side force acts at the fin, so lv/b = -Cndr/CYdr and zv/b = Cldr/CYdr; the fin gives all of
-    CYr (Roskam VI, CYr = -2 CYb_v lv/b), so CYb_v = -CYr b / (2 lv). The damping shares
-    (Cnr, Clr) are capped at the whole derivative: the fin cannot remove more than there is."""
-    cydr = p[P.CYdr]
-    if cydr == 0.0:
+    """The fin's contribution to (CYb, Cnb, Clb, CYr, Cnr, Clr), and its arm behind and above
+    the c.g. over the span (lv/b, zv/b). The arm is the nominal aircraft's (``P_FIN_LV``,
+    ``P_FIN_ZV``: the rudder's side force acts at the fin, so lv/b = -Cndr/CYdr and zv/b =
+    Cldr/CYdr of the intact aircraft), not a perturbed aircraft's ratio, which scatter can
+    stretch several times; the fin gives all of CYr (Roskam VI, CYr = -2 CYb_v lv/b), so
+    CYb_v = -CYr b / (2 lv). The damping shares (Cnr, Clr) are capped at the whole derivative:
+    the fin cannot remove more than there is."""
+    if p[P.CYdr] == 0.0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    lv = -p[P.Cndr] / cydr
-    zv = p[P.Cldr] / cydr
+    lv = p[P_FIN_LV]
+    zv = p[P_FIN_ZV]
     cyb = -p[P.CYr] / (2.0 * lv) if lv != 0.0 else 0.0
     cnb = -cyb * lv
     clb = cyb * zv

@@ -151,8 +151,12 @@ P_THRUST_EZ = P_THRUST_EX + 2
 P_DX_CG = P_THRUST_EX + 3
 P_DY_CG = P_THRUST_EX + 4
 P_CL_LIFT = P_THRUST_EX + 5
-N_PACKED = P_THRUST_EX + 6
-_DAMAGE_FIELDS = ("dx_cg", "dy_cg", "Cl_lift")
+# the fin's arm behind and above the c.g. over the span, where a lost fin's shares and mass
+# act (damage.fin_shares): geometry, so a perturbed aircraft keeps its nominal arm
+P_FIN_LV = P_THRUST_EX + 6
+P_FIN_ZV = P_THRUST_EX + 7
+N_PACKED = P_THRUST_EX + 8
+_DAMAGE_FIELDS = ("dx_cg", "dy_cg", "Cl_lift", "fin_lv_b", "fin_zv_b")
 
 # (section, allowed units) per key; every key is required.
 _SCHEMA: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -323,6 +327,18 @@ class AircraftParams:
     dx_cg: float = 0.0
     dy_cg: float = 0.0
     Cl_lift: float = 0.0
+    # the fin's arm (P_FIN_LV, P_FIN_ZV); None: from this aircraft's own rudder derivatives, whose
+    # side force acts at the fin (lv/b = -Cndr/CYdr, zv/b = Cldr/CYdr). Kept through perturbed()
+    # and damage, so that a scattered Cndr/CYdr does not stretch the fin's lever arm
+    fin_lv_b: float | None = None
+    fin_zv_b: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.fin_lv_b is None or self.fin_zv_b is None:
+            cydr = self.CYdr
+            lv, zv = (-self.Cndr / cydr, self.Cldr / cydr) if cydr != 0.0 else (0.0, 0.0)
+            object.__setattr__(self, "fin_lv_b", lv if self.fin_lv_b is None else self.fin_lv_b)
+            object.__setattr__(self, "fin_zv_b", zv if self.fin_zv_b is None else self.fin_zv_b)
 
     @functools.cached_property
     def _packed(self) -> np.ndarray:

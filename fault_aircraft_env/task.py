@@ -23,14 +23,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .damage import damaged_params
 from .dynamics import derivatives
 from .failures import (
+    F_HAS_DAMAGE,
     FailureError,
     compile_failures,
     failures_to_spec,
     parse_failures,
 )
-from .params import AircraftParams
+from .params import AircraftParams, ParamsError
 from .simulate import PARALLEL_MIN_BATCH, actuator_table
 from .state import X, Y
 from .task_config import MAX_EPISODE_S, MAX_MODEL_UNCERTAINTY, MAX_SUBSTEP_S, TaskConfig
@@ -253,43 +255,31 @@ class FaultTask:
         puts its generator back."""
         options, init = _checked_options(options)
         c = self.config
-        # draw every random number in a fixed order, whether or not an option overrides it; a
-        # drawn start with no cruise trim near the stall is drawn again (as the suites' starts
-        # are), so wide ranges such as the hard task's work; given starts are checked below
-        given = "altitude_m" in init or "mach" in init
         perturbed = c.model_uncertainty > 0
-        start_trim = None
+        # a perturbed aircraft whose damage would leave no physical aircraft (inertia not
+        # positive definite, say) is drawn again, with its start and failure, from the
+        # generator's next state; the draws of every other episode stay as they were
         for _ in range(_START_DRAWS):
-            # the aircraft of the episode, drawn with its start, so that the start's trim is its own
-            # and an aircraft with no trimmable start is drawn again with the start (a clean env
-            # draws nothing here and keeps the sequence it had before model uncertainty existed)
-            aircraft = self.params.perturbed(c.model_uncertainty, rng) if perturbed else self.params
-            h = float(rng.uniform(*c.altitude_range_m))
-            mach = float(rng.uniform(*c.mach_range))
-            hdg = float(rng.uniform(*c.heading_range_deg))
-            if given and not perturbed:
+            aircraft, h, mach, hdg, start_trim = self._draw_start(rng, init)
+            drawn = self._sampler.sample(rng)
+            levels = c.turbulence_levels
+            level = int(rng.integers(len(levels))) if levels is not None and len(levels) > 1 else 0
+            spec = options["failure"] if "failure" in options else drawn
+            failures = parse_failures(spec)
+            fault = compile_failures(failures, aircraft)
+            problem = _unphysical(aircraft, failures, fault)
+            if problem is None:
                 break
-            if given:  # a fixed start: the drawn aircraft must trim there
-                start_trim = self._given_trim(aircraft, _number(init, "altitude_m", h), _number(init, "mach", mach))
-            else:
-                start_trim = self._cruise_trim(aircraft, h, mach)
-            if start_trim is not None:
-                break
+            if not perturbed:
+                raise ValueError(f"failure {failures_to_spec(failures)} leaves no physical aircraft: {problem}")
         else:
-            drawn_what = "start and aircraft (model_uncertainty)" if perturbed else "start"
             raise ValueError(
-                f"no {drawn_what} drawn from altitude_range_m = {c.altitude_range_m} and mach_range = {c.mach_range} "
-                f"has a cruise trim with alpha <= {MAX_START_ALPHA_DEG} deg ({_START_DRAWS} draws)"
+                f"no aircraft drawn with model_uncertainty = {c.model_uncertainty} stays physical with failure "
+                f"{failures_to_spec(failures)} ({_START_DRAWS} draws; the last: {problem})"
             )
-        drawn = self._sampler.sample(rng)
-        levels = c.turbulence_levels
-        level = int(rng.integers(len(levels))) if levels is not None and len(levels) > 1 else 0
         h = _number(init, "altitude_m", h)
         mach = _number(init, "mach", mach)
         hdg = _number(init, "heading_deg", hdg)
-        spec = options["failure"] if "failure" in options else drawn
-        failures = parse_failures(spec)
-        fault = compile_failures(failures, aircraft)
         cond = FlightCondition(altitude_m=h, mach=mach, psi=math.radians(hdg))
         if not self.params.V_min < cond.airspeed < self.params.V_max:
             raise ValueError(
@@ -415,6 +405,39 @@ class FaultTask:
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k != "_kernel_call"} | {"_kernel_call": None}
+
+    def _draw_start(
+        self, rng: np.random.Generator, init: Mapping[str, Any]
+    ) -> tuple[AircraftParams, float, float, float, TrimResult | None]:
+        """The episode's aircraft, altitude, Mach number and heading, and the start's trim if it
+        was solved while drawing. Every random number is drawn in a fixed order, whether or not
+        an option overrides it; a drawn start with no cruise trim near the stall is drawn again
+        (as the suites' starts are), so wide ranges such as the hard task's work; given starts
+        are checked by the caller."""
+        c = self.config
+        given = "altitude_m" in init or "mach" in init
+        perturbed = c.model_uncertainty > 0
+        for _ in range(_START_DRAWS):
+            # the aircraft of the episode, drawn with its start, so that the start's trim is its own
+            # and an aircraft with no trimmable start is drawn again with the start (a clean env
+            # draws nothing here and keeps the sequence it had before model uncertainty existed)
+            aircraft = self.params.perturbed(c.model_uncertainty, rng) if perturbed else self.params
+            h = float(rng.uniform(*c.altitude_range_m))
+            mach = float(rng.uniform(*c.mach_range))
+            hdg = float(rng.uniform(*c.heading_range_deg))
+            if given and not perturbed:
+                return aircraft, h, mach, hdg, None
+            if given:  # a fixed start: the drawn aircraft must trim there
+                start_trim = self._given_trim(aircraft, _number(init, "altitude_m", h), _number(init, "mach", mach))
+            else:
+                start_trim = self._cruise_trim(aircraft, h, mach)
+            if start_trim is not None:
+                return aircraft, h, mach, hdg, start_trim
+        drawn_what = "start and aircraft (model_uncertainty)" if perturbed else "start"
+        raise ValueError(
+            f"no {drawn_what} drawn from altitude_range_m = {c.altitude_range_m} and mach_range = {c.mach_range} "
+            f"has a cruise trim with alpha <= {MAX_START_ALPHA_DEG} deg ({_START_DRAWS} draws)"
+        )
 
     def _given_trim(self, aircraft: AircraftParams, h: float, mach: float) -> TrimResult | None:
         """The cruise trim of ``aircraft`` at a start the reset options fix, or None if it has none."""
@@ -584,18 +607,34 @@ def _checked_options(options: Any) -> tuple[dict[str, Any], Mapping[str, Any]]:
     return options, init
 
 
-def check_reset_options(options: Any) -> None:
-    """Raise ValueError, naming the bad value, for reset options a reset would refuse for
-    their form: unknown keys, a failure spec that does not parse, an initial value out of its
-    range (whether the start trims is known only at the reset)."""
+def check_reset_options(options: Any, params: AircraftParams | None = None) -> None:
+    """Raise ValueError, naming the bad value, for reset options a reset would refuse: unknown
+    keys, an initial value out of its range, a failure spec that does not parse, and with the
+    aircraft ``params`` one it refuses (two of a kind, a jam outside the travel, damage that
+    leaves no physical aircraft). Whether the start trims is known only at the reset."""
     options, init = _checked_options(options)
     for key in _INITIAL_KEYS:
         _number(init, key, 0.0)
     if "failure" in options:
         try:
-            parse_failures(options["failure"])
+            failures = parse_failures(options["failure"])
+            if params is not None:
+                problem = _unphysical(params, failures, compile_failures(failures, params))
+                if problem is not None:
+                    raise FailureError(f"{failures_to_spec(failures)} leaves no physical aircraft: {problem}")
         except FailureError as exc:
             raise ValueError(f"options['failure']: {exc}") from None
+
+
+def _unphysical(aircraft: AircraftParams, failures: Sequence[Any], fault: np.ndarray) -> str | None:
+    """Why the aircraft with its damage fully developed is not physical, or None if it is."""
+    if fault[F_HAS_DAMAGE] == 0.0:
+        return None
+    try:
+        damaged_params(aircraft, failures)
+    except ParamsError as exc:
+        return str(exc)
+    return None
 
 
 def _number(d: Mapping[str, Any], key: str, default: float) -> float:

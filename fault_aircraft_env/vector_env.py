@@ -137,7 +137,7 @@ class FaultAircraftVectorEnv(VectorEnv):
         Checked here, so that a bad one is refused now and not inside a later ``step``."""
         i = self._index(i)
         if options is not None:
-            check_reset_options(options)
+            check_reset_options(options, self.task.params)
             options = copy.deepcopy(options)
         self._queued[i] = options
 

@@ -4,6 +4,7 @@ import math
 import pickle
 import re
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -740,6 +741,9 @@ def test_a_queued_scenario_poses_an_episode_again_and_leaves_the_draws_as_they_w
         (0, {"failure": {"type": "rudder_jam", "angle_deg": "x"}}, "options['failure']: angle_deg = 'x'"),
         (0, {"initial": {"mach": 0.9}}, "options['initial']['mach'] = 0.9 must be a number in [0.2, 0.8]"),
         (0, {"start": {}}, "unknown reset option(s) ['start']"),
+        # what only the aircraft can tell: refused here as the reset would refuse it, not in a step
+        (0, {"failure": [{"type": "icing", "eta": 0.1}] * 2}, "options['failure']: two failures of the same icing"),
+        (0, {"failure": {"type": "rudder_jam", "angle_deg": 89}}, "rudder jam angle 89 deg is outside the rudder's"),
     ],
 )
 def test_bad_queued_options_are_refused_when_given_and_the_queue_kept(index, options, message):
@@ -751,3 +755,60 @@ def test_bad_queued_options_are_refused_when_given_and_the_queue_kept(index, opt
         venv.queue_options(index, options)
     venv.reset(options={"reset_mask": np.array([True, False])})  # a reset without options of its own
     assert venv.task.failure_specs[0][0]["angle_deg"] == 4.0
+
+
+def test_a_perturbed_aircraft_keeps_its_fins_nominal_arm_and_the_attacks_case_resets():
+    """The fin's lever arm is geometry: model uncertainty scatters Cndr and CYdr apart, and their
+    ratio once stretched the arm up to four times, so that a lost fin took more pitch inertia
+    than the aircraft had (Iyy = -3.7e5 kg m^2 for this reset)."""
+    from fault_aircraft_env.params import default_params
+
+    p = default_params()
+    q = p.perturbed(0.3, np.random.default_rng(0))
+    assert (q.fin_lv_b, q.fin_zv_b) == (p.fin_lv_b, p.fin_zv_b) == (-p.Cndr / p.CYdr, p.Cldr / p.CYdr)
+    assert -q.Cndr / q.CYdr != pytest.approx(p.fin_lv_b, rel=0.1)  # the ratio the arm no longer follows
+    env = gym.make("FaultAircraft-v0", model_uncertainty=0.3)
+    _, info = env.reset(seed=134, options={"failure": {"type": "vertical_tail_loss", "fraction": 1.0}})
+    assert info["failure"][0]["type"] == "vertical_tail_loss"
+
+
+def _with_iyy(tmp_path, name, iyy):
+    """The data file's aircraft with another pitch inertia, as a data file of its own."""
+    data = Path(fault_aircraft_env.__file__).parent / "data" / "thesis_transport.toml"
+    out = tmp_path / f"{name}.toml"
+    out.write_text(re.sub(r"^Iyy = \{ value = [0-9.e+]+", f"Iyy = {{ value = {iyy!r}", data.read_text(), flags=re.M))
+    return out
+
+
+def test_an_unphysical_damaged_draw_is_drawn_again_and_a_batch_never_wedges(tmp_path):
+    """An aircraft whose pitch inertia is barely more than its fin takes: at model uncertainty
+    0.3 a lost fin leaves many drawn aircraft with Iyy <= 0. Those are drawn again from the
+    generator's next state, so thousands of autoresets never raise; where even the nominal
+    aircraft is left unphysical, the reset is refused in one line naming the failure."""
+    from fault_aircraft_env.damage import damaged_params
+    from fault_aircraft_env.params import ParamsError, default_params, load_params
+
+    p = default_params()
+    fin = {"type": "vertical_tail_loss", "fraction": 1.0}
+    taken = p.Iyy - damaged_params(p, fin).Iyy  # what the fin takes from Iyy
+    frail = _with_iyy(tmp_path, "frail", 1.2 * taken)
+    rng = np.random.default_rng(0)
+    unphysical = 0
+    for _ in range(200):
+        try:
+            damaged_params(load_params(frail).perturbed(0.3, rng), fin)
+        except ParamsError:
+            unphysical += 1
+    assert unphysical > 20  # the case the redraw is for is common for this aircraft
+    envs = fault_aircraft_env.make_vec(
+        8, aircraft=str(frail), model_uncertainty=0.3, failure_types=["vertical_tail_loss"], episode_s=1.0
+    )
+    envs.reset(seed=0)
+    ends = 0
+    while ends < 2000:
+        _, _, term, trunc, _ = envs.step(np.zeros((8, 6), dtype=np.float32))
+        ends += int(np.sum(term | trunc))
+    envs.close()
+    broken = _with_iyy(tmp_path, "broken", 0.9 * taken)
+    with pytest.raises(ValueError, match=r"failure \[\{'type': 'vertical_tail_loss'.*no physical aircraft: .*Iyy"):
+        gym.make("FaultAircraft-v0", aircraft=str(broken)).reset(seed=0, options={"failure": fin})

@@ -254,7 +254,7 @@ def test_help_is_complete_and_does_not_import_torch():
     root = Path(__file__).parents[1]
     code = "import sys, train; train.main(['--help'])"
     out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True)
-    assert "load only models you trust" in out.stdout.lower() and "(default: runs)" in out.stdout
+    assert "read without unpickling" in " ".join(out.stdout.split()) and "(default: runs)" in out.stdout
     code = "import sys, train\ntry: train.main(['--help'])\nexcept SystemExit: pass\nprint('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True)
     assert out.stdout.strip().endswith("False")
