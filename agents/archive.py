@@ -247,6 +247,8 @@ def _hyperparam(name: str) -> Callable[[dict[str, Any], _Context], Any]:
 def _policy_kwargs(entry: dict[str, Any], ctx: _Context) -> dict[str, Any]:
     """The run's policy_kwargs with what the algorithm adds to them itself (A2C's RMSprop, a
     class, is what makes SB3 pickle them): its constructor, asked without building anything."""
+    if not ctx.hp:
+        raise ctx.refuse("policy_kwargs", "holds classes, which only the run's config.json can name")
     kwargs = dict(ctx.hp.get("policy_kwargs") or {})
     own = {k: ctx.hp[k] for k in ("use_rms_prop", "rms_prop_eps") if k in ctx.hp}
     policy = ctx.cls.policy_aliases["MlpPolicy"]  # type: ignore[attr-defined]

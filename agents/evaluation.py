@@ -30,6 +30,7 @@ from typing import Any
 from baselines import PolicyError
 from fault_aircraft_env import __version__
 from fault_aircraft_env.atomic import atomic_write_files, atomic_write_json
+from fault_aircraft_env.checks import short_repr
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.failures import FailureError, parse_failures
 from fault_aircraft_env.provenance import git_commit
@@ -126,7 +127,11 @@ def _adhoc_suite(failure: Any, seed: int | None) -> dict:
         try:
             failure = json.loads(failure)
         except json.JSONDecodeError as exc:
-            raise FailureError(f"--failure is not valid JSON ({exc.msg} at column {exc.colno}): {failure!r}") from None
+            raise FailureError(
+                f"--failure is not valid JSON ({exc.msg} at column {exc.colno}): {short_repr(failure)}"
+            ) from None
+        except RecursionError:
+            raise FailureError("--failure is nested too deep to be a failure spec") from None
     if not isinstance(failure, dict | list) or not failure:
         raise FailureError(
             f'--failure {given!r}: allowed is a failure object, e.g. {{"type": "rudder_jam", "angle_deg": 2}}, '

@@ -29,7 +29,7 @@ from typing import Any
 from baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env import ENV_ID
 from fault_aircraft_env.atomic import atomic_write_json
-from fault_aircraft_env.checks import is_real
+from fault_aircraft_env.checks import is_real, short_repr
 
 __all__ = ["EVAL_DEFAULTS", "FILE_NAME", "SCHEMA", "RunConfig"]
 
@@ -37,6 +37,9 @@ FILE_NAME = "config.json"
 SCHEMA = 2
 
 # train.py's validation defaults (agents/train_cli.py), also for what schema 0 did not record
+# more batched envs than any recipe uses by two orders, and still within this machine's memory:
+# a config.json (or --n-envs) beyond it is a typo or an attack, not a run
+MAX_N_ENVS = 4096
 EVAL_DEFAULTS = {"eval_freq": 50_000, "eval_scenarios": 10}
 # keys written only when they hold something: the SBX versions, and the outcome before the saves fill it
 _OMITTED_IF_NONE = (
@@ -159,7 +162,16 @@ class RunConfig:
         ):
             v = doc.get(key, low)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise PolicyError(f"run config {where!r}: {key} = {v!r} must be an integer >= {low}")
+                raise PolicyError(f"run config {where!r}: {key} = {short_repr(v)} must be an integer >= {low}")
+        if doc.get("n_envs", 1) > MAX_N_ENVS:
+            n_envs = short_repr(doc["n_envs"])
+            raise PolicyError(f"run config {where!r}: n_envs = {n_envs}: allowed is at most {MAX_N_ENVS}")
+        from fault_aircraft_env.suites import TRAINING_TASKS
+
+        if not isinstance(doc["task"], str) or doc["task"] not in TRAINING_TASKS:
+            raise PolicyError(
+                f"run config {where!r}: task = {short_repr(doc['task'])}; allowed: {', '.join(TRAINING_TASKS)}"
+            )
         if doc.get("residual") not in (None, *RESIDUAL_BASES):
             raise PolicyError(
                 f"run config {where!r}: residual = {doc['residual']!r}; allowed: null, {', '.join(RESIDUAL_BASES)}"
@@ -188,7 +200,7 @@ class RunConfig:
             return None
         try:
             doc = json.loads(file.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
             raise PolicyError(f"run config {str(file)!r} is not valid JSON: {exc}") from exc
         return cls.from_json(doc, str(file))
 

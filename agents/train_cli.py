@@ -129,6 +129,8 @@ def parse_env_kwargs(text: str | None) -> dict | None:
         value = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ValueError(f"--env-kwargs is not valid JSON: {exc}") from None
+    except RecursionError:
+        raise ValueError("--env-kwargs is nested too deep to be settings") from None
     if not isinstance(value, dict):
         raise ValueError(f"--env-kwargs must be a JSON object, got {text!r}")
     return value

@@ -44,7 +44,7 @@ import yaml
 from baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open
-from fault_aircraft_env.checks import is_real
+from fault_aircraft_env.checks import is_finite, short_repr
 from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.report import survival_text
 from fault_aircraft_env.suites import EVAL_SEED_MIN, MIXED_TASKS, TASKS, TRAINING_TASKS, VALIDATION_SUITES, load_suite
@@ -57,7 +57,7 @@ from .gate import GATE_ALLOWED, is_gate
 from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_class, default_lib
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
-from .run_config import EVAL_DEFAULTS, RunConfig
+from .run_config import EVAL_DEFAULTS, MAX_N_ENVS, RunConfig
 from .selection import CANDIDATES, SELECT_LAST, replace_best, select_best, select_pool
 
 __all__ = [
@@ -164,7 +164,7 @@ def run_settings(hp: dict[str, Any]) -> dict[str, Any]:
 
 def _num(v: Any) -> bool:
     """A finite real number, not a bool (``checks.is_real``, the project's one test of it)."""
-    return is_real(v) and math.isfinite(v)
+    return is_finite(v)
 
 
 def _int(v: Any) -> bool:
@@ -174,7 +174,7 @@ def _int(v: Any) -> bool:
 def _rate(v: Any) -> bool:  # a positive number or rl-zoo's lin_X schedule
     if isinstance(v, str) and v.startswith("lin_"):
         try:
-            return float(v[4:]) > 0
+            return math.isfinite(float(v[4:])) and float(v[4:]) > 0
         except ValueError:
             return False
     return _num(v) and v > 0
@@ -280,7 +280,7 @@ def check_hyperparams(algo: str, hp: dict[str, Any]) -> None:
     for key, value in hp.items():
         check = _HP_CHECKS.get(key)
         if check is not None and not check[0](value):
-            raise TrainError(f"hyperparameter {key} = {value!r} for {algo.upper()}: allowed is {check[1]}")
+            raise TrainError(f"hyperparameter {key} = {short_repr(value)} for {algo.upper()}: allowed is {check[1]}")
     norm = hp.get("normalize")
     if isinstance(norm, bool | None):
         return
@@ -505,9 +505,10 @@ def pinned_threads(threads: int | None):
         numba.set_num_threads(kernel_before)
 
 
-def _positive(name: str, v: Any, minimum: int = 1) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-        raise TrainError(f"{name} {v!r}: allowed is an integer >= {minimum}")
+def _positive(name: str, v: Any, minimum: int = 1, maximum: int | None = None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < minimum or (maximum is not None and v > maximum):
+        allowed = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+        raise TrainError(f"{name} {short_repr(v)}: allowed is an integer {allowed}")
     return v
 
 
@@ -643,7 +644,7 @@ def resolve_settings(
     if total_timesteps is not None:
         _positive("--total-timesteps", total_timesteps)
     if n_envs is not None:
-        _positive("--n-envs", n_envs)
+        _positive("--n-envs", n_envs, maximum=MAX_N_ENVS)
     if eval_freq is not None:
         _positive("--eval-freq", eval_freq)
     if eval_scenarios is not None:

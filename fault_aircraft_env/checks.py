@@ -7,6 +7,7 @@ is allowed. Nothing here knows about aircraft.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -17,6 +18,7 @@ __all__ = [
     "UnknownSettingError",
     "check_count",
     "check_seeds",
+    "is_finite",
     "is_real",
     "short_repr",
 ]
@@ -34,13 +36,27 @@ class UnknownSettingError(TypeError, ValueError):
 
 def short_repr(v: object, width: int = 40) -> str:
     """``repr(v)``, cut in the middle when longer than ``width`` (a 400-digit integer in a message)."""
-    text = repr(v)
+    try:
+        text = repr(v)
+    except RecursionError:
+        return f"a {type(v).__name__} nested too deep to print"
     return text if len(text) <= width else f"{text[: width // 2]}...{text[-8:]} ({len(text)} characters)"
 
 
 def is_real(v: object) -> bool:
     """A real number: an int or float (numpy's too), not a bool (which Python counts as an int)."""
     return isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool | np.bool_)
+
+
+def is_finite(v: object) -> bool:
+    """A finite real number (:func:`is_real`); an integer beyond a float's range (a 400-digit
+    one) is not, rather than an OverflowError."""
+    if not is_real(v):
+        return False
+    try:
+        return math.isfinite(v)  # type: ignore[arg-type]
+    except OverflowError:
+        return False
 
 
 def check_count(name: str, v: Any, lo: int = 1, hi: int | None = None) -> int:

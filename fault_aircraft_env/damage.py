@@ -27,6 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .checks import is_real
 from .failures import F_CG0, F_EFF0, F_HAS_DAMAGE, F_ICE0, F_TIP0, F_VT0, compile_failures, parse_failures
 from .jit import njit_noalloc
 from .params import N_PACKED, P_CL_LIFT, P_DX_CG, P_DY_CG, P_FIN_LV, P_FIN_ZV, AircraftParams
@@ -252,6 +253,8 @@ def damaged_params(params: AircraftParams, failures, t: float = math.inf) -> Air
     """The aircraft with the damage among ``failures`` as it stands at time ``t`` (default:
     fully developed), for trim and linearization. The same compiled function the
     simulation calls makes it; without damage it is ``params`` itself."""
+    if not is_real(t) or math.isnan(t):
+        raise ValueError(f"t = {t!r}: allowed is a time in seconds (math.inf: fully developed)")
     failures = parse_failures(failures)
     fault = compile_failures(failures, params)
     if fault[F_HAS_DAMAGE] == 0.0:

@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .checks import check_count
 from .render import Dashboard
 from .state import Y
 from .task import N_OBS, OBS_CLIP, FaultTask, TaskConfig
@@ -250,7 +251,8 @@ class FaultAircraftEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         old_rng, old_seed = self._np_random, self._np_random_seed
-        super().reset(seed=seed)
+        # the batch's rule (checks.check_seeds): numpy's integers too, never a bool
+        super().reset(seed=None if seed is None else check_count("seed", seed, 0))
         try:
             self.task.reset_many([(0, self.np_random, options)], restore_rngs=[] if old_rng is None else [old_rng])
         except BaseException:  # a failed reset leaves the env as it was, generator included

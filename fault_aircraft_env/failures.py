@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from .checks import is_real
+from .checks import is_finite, is_real, short_repr
 from .params import AircraftParams
 from .state import Ctrl
 
@@ -119,11 +119,11 @@ class EngineFailure:
 
     def __post_init__(self) -> None:
         if not isinstance(self.engine, int | np.integer) or isinstance(self.engine, bool) or self.engine not in (1, 2):
-            raise FailureError(f"engine = {self.engine!r}: allowed engines are 1 (left) and 2 (right)")
+            raise FailureError(f"engine = {short_repr(self.engine)}: allowed engines are 1 (left) and 2 (right)")
         _check_time("onset_s", self.onset_s)
         _check_time("ramp_s", self.ramp_s)
         if not (is_real(self.thrust_remaining) and 0.0 <= self.thrust_remaining <= 1.0):
-            raise FailureError(f"thrust_remaining = {self.thrust_remaining!r}: allowed is a number in [0, 1]")
+            raise FailureError(f"thrust_remaining = {short_repr(self.thrust_remaining)}: allowed is a number in [0, 1]")
 
     @property
     def kind(self) -> str:
@@ -162,10 +162,10 @@ class SurfaceJam:
 
     def __post_init__(self) -> None:
         if self.surface not in SURFACES:
-            raise FailureError(f"surface = {self.surface!r}: allowed surfaces are {list(SURFACES)}")
+            raise FailureError(f"surface = {short_repr(self.surface)}: allowed surfaces are {list(SURFACES)}")
         _check_time("onset_s", self.onset_s)
-        if self.angle_rad is not None and not (is_real(self.angle_rad) and math.isfinite(self.angle_rad)):
-            raise FailureError(f"jam angle {self.angle_rad!r}: allowed is a finite angle or None (freeze)")
+        if self.angle_rad is not None and not (is_finite(self.angle_rad)):
+            raise FailureError(f"jam angle {short_repr(self.angle_rad)}: allowed is a finite angle or None (freeze)")
 
     @property
     def kind(self) -> str:
@@ -186,7 +186,7 @@ class SurfaceJam:
 
 def _check_fraction(name: str, v: Any, hi: float = 1.0) -> None:
     if not (is_real(v) and 0.0 <= v <= hi):
-        raise FailureError(f"{name} = {v!r}: allowed is a number in [0, {hi:g}]")
+        raise FailureError(f"{name} = {short_repr(v)}: allowed is a number in [0, {hi:g}]")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -208,7 +208,7 @@ class EffectivenessLoss:
 
     def __post_init__(self) -> None:
         if self.surface not in SURFACES:
-            raise FailureError(f"surface = {self.surface!r}: allowed surfaces are {list(SURFACES)}")
+            raise FailureError(f"surface = {short_repr(self.surface)}: allowed surfaces are {list(SURFACES)}")
         _check_fraction("effectiveness", self.effectiveness)
         _check_time("onset_s", self.onset_s)
 
@@ -283,8 +283,8 @@ class CgShift:
 
     def __post_init__(self) -> None:
         for name, v, lim in (("dx_m", self.dx_m, CG_SHIFT_MAX_M[0]), ("dy_m", self.dy_m, CG_SHIFT_MAX_M[1])):
-            if not (is_real(v) and math.isfinite(v) and abs(v) <= lim):
-                raise FailureError(f"{name} = {v!r}: allowed is a number of metres in [{-lim:g}, {lim:g}]")
+            if not (is_finite(v) and abs(v) <= lim):
+                raise FailureError(f"{name} = {short_repr(v)}: allowed is a number of metres in [{-lim:g}, {lim:g}]")
         _check_time("onset_s", self.onset_s)
         _check_time("growth_s", self.growth_s)
 
@@ -350,7 +350,7 @@ class WingTipLoss:
 
     def __post_init__(self) -> None:
         if self.side not in WING_SIDES:
-            raise FailureError(f"side = {self.side!r}: allowed sides are {list(WING_SIDES)}")
+            raise FailureError(f"side = {short_repr(self.side)}: allowed sides are {list(WING_SIDES)}")
         _check_fraction("span_fraction", self.span_fraction, WING_TIP_SPAN_MAX)
         _check_time("onset_s", self.onset_s)
 
@@ -372,8 +372,8 @@ _DAMAGE_CLASSES = {c.kind: c for c in (EffectivenessLoss, Icing, CgShift, Vertic
 
 
 def _check_time(name: str, v: Any) -> None:
-    if not (is_real(v) and math.isfinite(v) and v >= 0.0):
-        raise FailureError(f"{name} = {v!r}: allowed is a finite number of seconds >= 0")
+    if not (is_finite(v) and v >= 0.0):
+        raise FailureError(f"{name} = {short_repr(v)}: allowed is a finite number of seconds >= 0")
 
 
 _ENGINE_KEYS = {"type", "engine", "onset_s", "ramp_s", "thrust_remaining"}
@@ -409,7 +409,7 @@ def _damage_keys(cls) -> set[str]:
 
 def _one_from_spec(spec: Mapping[str, Any]) -> Failure | None:
     if not isinstance(spec, Mapping):
-        raise FailureError(f"a failure spec must be a dict, got {type(spec).__name__}: {spec!r}")
+        raise FailureError(f"a failure spec must be a dict, got {type(spec).__name__}: {short_repr(spec)}")
     kind = spec.get("type")
     if kind not in FAILURE_TYPES:
         raise FailureError(f"failure type {kind!r} is unknown; allowed types: {list(FAILURE_TYPES)}")
@@ -440,16 +440,26 @@ def _one_from_spec(spec: Mapping[str, Any]) -> Failure | None:
         kw = {k: spec[k] for k in ("onset_s", "ramp_s", "thrust_remaining") if k in spec}
         return EngineFailure(engine=spec["engine"], **kw)
     angle_deg = spec.get("angle_deg")
-    if angle_deg is not None and not (is_real(angle_deg) and math.isfinite(angle_deg)):
-        raise FailureError(f"angle_deg = {angle_deg!r}: allowed is a finite number of degrees or null (freeze)")
+    if angle_deg is not None and not is_finite(angle_deg):
+        raise FailureError(
+            f"angle_deg = {short_repr(angle_deg)}: allowed is a finite number of degrees or null (freeze)"
+        )
     kw = {"onset_s": spec["onset_s"]} if "onset_s" in spec else {}
     return SurfaceJam(
         surface=kind[: -len("_jam")], angle_rad=None if angle_deg is None else math.radians(angle_deg), **kw
     )
 
 
-def parse_failures(spec: Any) -> tuple[Failure, ...]:
+#: how deep lists of failure specs may nest (a list of lists of specs is combined as one)
+MAX_SPEC_DEPTH = 8
+
+
+def parse_failures(spec: Any, _depth: int = 0) -> tuple[Failure, ...]:
     """Failures from a spec: None, a dict, a failure object, or a list of these (combined)."""
+    if _depth > MAX_SPEC_DEPTH:
+        raise FailureError(
+            f"a failure spec nested more than {MAX_SPEC_DEPTH} lists deep; allowed is a dict or a list of dicts"
+        )
     if spec is None:
         return ()
     if isinstance(spec, EngineFailure | SurfaceJam | Damage):
@@ -460,9 +470,11 @@ def parse_failures(spec: Any) -> tuple[Failure, ...]:
     if isinstance(spec, Sequence) and not isinstance(spec, str):
         out: list[Failure] = []
         for item in spec:
-            out.extend(parse_failures(item))
+            out.extend(parse_failures(item, _depth + 1))
         return tuple(out)
-    raise FailureError(f"a failure spec must be a dict or a list of dicts, got {type(spec).__name__}: {spec!r}")
+    raise FailureError(
+        f"a failure spec must be a dict or a list of dicts, got {type(spec).__name__}: {short_repr(spec)}"
+    )
 
 
 def failures_to_spec(failures: Iterable[Failure]) -> list[dict[str, Any]]:
@@ -669,7 +681,7 @@ class FailureSampler:
                 )
         lo, hi = self.onset_range_s
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
-            raise FailureError(f"onset_range_s {self.onset_range_s!r}: allowed is finite 0 <= lo <= hi (s)")
+            raise FailureError(f"onset_range_s {short_repr(self.onset_range_s)}: allowed is finite 0 <= lo <= hi (s)")
         _check_time("engine_ramp_s", self.engine_ramp_s)
         if not 0.0 <= self.combined_probability <= 1.0:
             raise FailureError(f"combined_probability {self.combined_probability!r}: allowed is a number in [0, 1]")

@@ -34,9 +34,10 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_write_json
-from .failures import DAMAGE_TYPES, FailureSampler, combined_second, parse_failures
+from .checks import short_repr
+from .failures import DAMAGE_TYPES, FailureSampler, combined_second
 from .params import default_params
-from .task import TaskConfig
+from .task import TaskConfig, check_reset_options
 from .trim import FlightCondition, TrimError, recoverable_after, trim_normal
 
 __all__ = [
@@ -512,7 +513,7 @@ def _validate(suite: Any, source: str) -> dict[str, Any]:
     env_kwargs = suite.get("env_kwargs", {})
     if not isinstance(env_kwargs, dict):
         raise SuiteError(f"suite {source}: env_kwargs must be an object of env settings, got {env_kwargs!r}")
-    _env_config(source, "the suite", env_kwargs)  # a bad env setting fails here, naming itself
+    suite_config = _env_config(source, "the suite", env_kwargs)  # a bad env setting fails here, naming itself
     seen = set()
     for i, sc in enumerate(suite["scenarios"]):
         if not isinstance(sc, dict) or "seed" not in sc:
@@ -541,18 +542,25 @@ def _validate(suite: Any, source: str) -> dict[str, Any]:
                 f"suite {source}: scenario {sid!r} has failure {sc['failure']!r}; allowed: a failure object or a "
                 'list of them ({"type": "none"} for no failure)'
             )
-        parse_failures(sc["failure"])  # raises FailureError naming the problem
         own = sc.get("env_kwargs", {})
         if not isinstance(own, dict):
             raise SuiteError(f"suite {source}: scenario {sid!r} env_kwargs must be an object, got {own!r}")
-        if own:
-            _env_config(source, f"scenario {sid!r}", env_kwargs | own)
+        config = _env_config(source, f"scenario {sid!r}", env_kwargs | own) if own else suite_config
+        try:  # what the reset would refuse, refused before anything flies, naming the scenario
+            check_reset_options({"failure": sc["failure"], "initial": sc["initial"]}, config.load_params())
+        except ValueError as exc:
+            raise SuiteError(f"suite {source}: scenario {sid!r}: {exc}") from None
+        for key, kind in (("recoverable", bool), ("unrecoverable_reason", str)):
+            if key in sc and not isinstance(sc[key], kind):
+                raise SuiteError(
+                    f"suite {source}: scenario {sid!r} has {key} = {short_repr(sc[key])}; allowed: a {kind.__name__}"
+                )
     return suite
 
 
-def _env_config(source: str, where: str, kwargs: dict[str, Any]) -> None:
+def _env_config(source: str, where: str, kwargs: dict[str, Any]) -> TaskConfig:
     try:
-        TaskConfig.from_kwargs(kwargs)
+        return TaskConfig.from_kwargs(kwargs)
     except ValueError as exc:
         raise SuiteError(f"suite {source}: env_kwargs of {where}: {exc}") from None
 
@@ -571,6 +579,8 @@ def load_suite(name_or_path: str | Path) -> dict[str, Any]:
         suite = json.loads(path.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise SuiteError(f"suite file {s!r} is not valid JSON: {exc}") from exc
+    except RecursionError:
+        raise SuiteError(f"suite file {s!r} is nested too deep to be a suite") from None
     return _validate(suite, s)
 
 

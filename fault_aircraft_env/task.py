@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .checks import is_finite, short_repr
 from .damage import damaged_params
 from .dynamics import derivatives
 from .failures import (
@@ -642,6 +643,6 @@ def _number(d: Mapping[str, Any], key: str, default: float) -> float:
         return default
     lo, hi = _RANGE[key]
     v = d[key]
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not lo <= v <= hi:
-        raise ValueError(f"options['initial'][{key!r}] = {v!r} must be a number in [{lo}, {hi}]")
+    if not (is_finite(v) and lo <= v <= hi):  # numpy's numbers too, as every other setting takes them
+        raise ValueError(f"options['initial'][{key!r}] = {short_repr(v)} must be a number in [{lo}, {hi}]")
     return float(v)

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from . import timing
-from .checks import UnknownSettingError, is_real, short_repr
+from .checks import UnknownSettingError, is_finite, is_real, short_repr
 from .failures import (
     FailureError,
     FailureSampler,
@@ -149,11 +149,11 @@ class TaskConfig:
         Dryden turbulence (MIL-F-8785C intensities 1.5, 3 and 6 m/s); a sequence draws the
         level of each episode uniformly from it.
     wind_ned_m_s : (float, float, float), default (0, 0, 0)
-        Constant wind, north-east-down, m/s.
+        Constant wind, north-east-down, m/s, each component in [-100, 100].
     sensor_noise : float, default 0.0
-        Standard deviation of white noise on observation entries 0-21, in scaled units, >= 0.
+        Standard deviation of white noise on observation entries 0-21, in scaled units, in [0, 10].
     sensor_bias : float, default 0.0
-        Standard deviation of a per-episode bias on the same entries, scaled units, >= 0.
+        Standard deviation of a per-episode bias on the same entries, scaled units, in [0, 10].
     w_altitude, w_airspeed, w_heading, w_bank, w_sideslip, w_smoothness : float
         Reward weights, default 0.3, 0.2, 0.2, 0.1, 0.1, 0.1; non-negative, summing to at most 1.
     altitude_scale_m, airspeed_scale_m_s, heading_scale_deg, bank_scale_deg, sideslip_scale_deg : float
@@ -297,7 +297,7 @@ class TaskConfig:
         if self.failure_probabilities is not None and (
             isinstance(self.failure_probabilities, str)
             or not isinstance(self.failure_probabilities, Sequence | np.ndarray)
-            or not all(is_real(p) and math.isfinite(p) for p in self.failure_probabilities)
+            or not all(is_finite(p) for p in self.failure_probabilities)
         ):
             raise ValueError(
                 f"failure_probabilities = {self.failure_probabilities!r} must be None or a list of numbers, "
@@ -308,7 +308,9 @@ class TaskConfig:
                 "failure_types = () is empty: give at least one type, or ('none',) for flights without failures"
             )
         levels = self.turbulence_levels
-        if levels is not None and (not levels or any(v not in INTENSITY_SIGMA_M_S for v in levels)):
+        if levels is not None and (
+            not levels or any(not isinstance(v, str) or v not in INTENSITY_SIGMA_M_S for v in levels)
+        ):
             raise ValueError(
                 f"turbulence = {self.turbulence!r}: allowed None, 'light', 'moderate', 'severe', or a list of them"
             )
@@ -316,8 +318,14 @@ class TaskConfig:
             raise ValueError(f"combined_probability = {self.combined_probability!r} must be a number in [0, 1]")
         for name in _NONNEGATIVE_FIELDS:
             v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} = {v!r} must be a non-negative number")
+            if not (is_finite(v) and v >= 0):
+                raise ValueError(f"{name} = {short_repr(v)} must be a non-negative number")
+        for name in ("sensor_noise", "sensor_bias"):
+            if getattr(self, name) > MAX_SENSOR_STD:
+                raise ValueError(
+                    f"{name} = {short_repr(getattr(self, name))}: allowed is a standard deviation in [0, "
+                    f"{MAX_SENSOR_STD:g}] scaled units (observations are clipped at +-{MAX_SENSOR_STD:g})"
+                )
         wsum = self.w_altitude + self.w_airspeed + self.w_heading + self.w_bank + self.w_sideslip + self.w_smoothness
         if wsum > 1.0 + 1e-9:
             raise ValueError(
@@ -341,9 +349,12 @@ class TaskConfig:
             isinstance(self.wind_ned_m_s, str)
             or not isinstance(self.wind_ned_m_s, Sequence)
             or len(self.wind_ned_m_s) != 3
-            or not all(is_real(w) and math.isfinite(w) for w in self.wind_ned_m_s)
+            or not all(is_finite(w) and abs(w) <= MAX_WIND_M_S for w in self.wind_ned_m_s)
         ):
-            raise ValueError(f"wind_ned_m_s = {self.wind_ned_m_s!r} must be three finite numbers (m/s)")
+            raise ValueError(
+                f"wind_ned_m_s = {short_repr(self.wind_ned_m_s, 80)} must be three numbers in "
+                f"[{-MAX_WIND_M_S:g}, {MAX_WIND_M_S:g}] m/s"
+            )
         if self.jam_range_deg is not None:
             if not isinstance(self.jam_range_deg, Mapping):
                 raise ValueError(f"jam_range_deg = {self.jam_range_deg!r} must map a surface to a (low, high) pair")
@@ -448,3 +459,8 @@ MAX_EPISODE_S = 3600.0  # an hour: a longer episode's histories no longer fit th
 # cruise of the hard task's slowest starts (6-10 deg), whose episodes then end at once
 MAX_ENVELOPE_MARGIN = 0.5
 MAX_MODEL_UNCERTAINTY = 0.3  # beyond it, clipped 2-sigma draws could flip a derivative's sign
+# observations are scaled to order 1 and clipped at task_layout.OBS_CLIP = 10: noise or bias
+# wider than that whole range is no longer a sensor's
+MAX_SENSOR_STD = 10.0
+# a constant wind's component: the strongest jet-stream cores reach about 100 m/s
+MAX_WIND_M_S = 100.0

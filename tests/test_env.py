@@ -812,3 +812,71 @@ def test_an_unphysical_damaged_draw_is_drawn_again_and_a_batch_never_wedges(tmp_
     broken = _with_iyy(tmp_path, "broken", 0.9 * taken)
     with pytest.raises(ValueError, match=r"failure \[\{'type': 'vertical_tail_loss'.*no physical aircraft: .*Iyy"):
         gym.make("FaultAircraft-v0", aircraft=str(broken)).reset(seed=0, options={"failure": fin})
+
+
+_BIG = 10**400  # an integer beyond a float's range: once an OverflowError deep in a check
+
+
+def _nested(depth):
+    spec: list = []
+    for _ in range(depth):
+        spec = [spec]
+    return spec
+
+
+@pytest.mark.parametrize(
+    ("make", "options", "message"),
+    [
+        (
+            {},
+            {"failure": {"type": "elevator_jam", "angle_deg": 1, "onset_s": _BIG}},
+            r"onset_s = 1000.*\(401 characters\)",
+        ),
+        ({}, {"failure": {"type": "elevator_jam", "angle_deg": _BIG}}, r"angle_deg = 1000.*characters\): allowed is"),
+        (
+            {},
+            {"failure": {"type": "icing", "eta": 0.1, "growth_s": _BIG}},
+            r"growth_s = 1000.*characters\): allowed is",
+        ),
+        ({}, {"failure": {"type": "cg_shift", "dx_m": _BIG}}, r"dx_m = 1000.*characters\): allowed is"),
+        ({}, {"initial": {"heading_deg": _BIG}}, r"\['heading_deg'\] = 1000.*characters\) must be a number"),
+        ({}, {"failure": _nested(50_000)}, r"nested more than 8 lists deep"),
+        ({"turbulence": {"severe": 1}}, None, r"turbulence = \{'severe': 1\}: allowed None, 'light'"),
+        ({"turbulence": [["severe"]]}, None, r"turbulence = \[\['severe'\]\]: allowed"),
+        ({"sensor_noise": 1e308}, None, r"sensor_noise = 1e\+308: allowed is a standard deviation in \[0, 10\]"),
+        ({"sensor_bias": 1e308}, None, r"sensor_bias = 1e\+308: allowed is"),
+        (
+            {"wind_ned_m_s": (1e6, 0, 0)},
+            None,
+            r"wind_ned_m_s = \(1000000.0, 0, 0\) must be three numbers in \[-100, 100\]",
+        ),
+        ({"engine_ramp_s": _BIG}, None, r"engine_ramp_s = 1000.*characters\)"),
+    ],
+)
+def test_the_third_attacks_inputs_give_one_line_naming_the_setting(make, options, message):
+    with pytest.raises(ValueError, match=message) as info:
+        gym.make("FaultAircraft-v0", **make).reset(seed=0, options=options)
+    assert "\n" not in str(info.value) and len(str(info.value)) < 300
+
+
+def test_seeds_and_initial_values_are_taken_alike_by_single_and_batched_envs():
+    """numpy's integers are integers and a bool is not, for the single env as for the batch."""
+    env = gym.make("FaultAircraft-v0")
+    obs, _ = env.reset(seed=np.int64(3))
+    np.testing.assert_array_equal(obs, env.reset(seed=3)[0])
+    with pytest.raises(ValueError, match="seed = True: allowed is an integer >= 0, got bool"):
+        env.reset(seed=True)
+    venv = fault_aircraft_env.make_vec(2)
+    venv.reset(seed=np.int64(3))
+    with pytest.raises(ValueError, match="seed = True"):
+        venv.reset(seed=True)
+    a = env.reset(seed=0, options={"initial": {"altitude_m": np.int64(4000)}})[0]
+    np.testing.assert_array_equal(a, env.reset(seed=0, options={"initial": {"altitude_m": 4000.0}})[0])
+
+
+def test_damage_at_an_undefined_time_is_refused():
+    from fault_aircraft_env.damage import damaged_params
+    from fault_aircraft_env.params import default_params
+
+    with pytest.raises(ValueError, match=r"t = nan: allowed is a time in seconds"):
+        damaged_params(default_params(), {"type": "vertical_tail_loss", "fraction": 1.0}, t=math.nan)

@@ -238,6 +238,7 @@ def test_thesis_suite_survival_pattern(tmp_path):
         (["--suite", "nightmare"], "unknown suite 'nightmare'"),
         # tracebacks found by testing from outside
         (["--failure", "null"], "--failure 'null': allowed is a failure object"),
+        (["--failure", "[" * 50_000 + "]" * 50_000], "--failure is nested too deep to be a failure spec"),
         (["--failure", '{"type":"engine_out","engine":1.0}'], "engine = 1.0: allowed engines are 1 (left) and 2"),
         # damage specs (issue 28)
         (
@@ -306,6 +307,16 @@ def _suite_file(tmp_path, **changes):
         ({"scenario": {"env_kwargs": {"episode_s": "long"}}}, "episode_s = 'long' must be a number"),
         ({"scenario": {"failure": None}}, "has failure None; allowed: a failure object"),
         ({"scenario": {"id": "../../escape"}}, "has id '../../escape'; allowed: letters, digits"),
+        ({"scenario": {"recoverable": "yes"}}, "scenario 'a' has recoverable = 'yes'; allowed: a bool"),
+        # what only the aircraft refuses, refused before anything flies, naming the scenario
+        (
+            {"scenario": {"failure": {"type": "rudder_jam", "angle_deg": 89}}},
+            "scenario 'a': options['failure']: rudder",
+        ),
+        (
+            {"scenario": {"failure": [{"type": "icing", "eta": 0.1}] * 2}},
+            "scenario 'a': options['failure']: two failures",
+        ),
     ],
 )
 def test_bad_suite_files_exit_2_naming_the_problem(tmp_path, changes, message, capsys):

@@ -11,6 +11,7 @@ import pytest
 import evaluate
 import train
 from agents import train_cli
+from agents.loading import load_agent
 from agents.training import TrainError, load_hyperparams
 
 TINY = {
@@ -76,12 +77,9 @@ def test_each_algorithm_trains_saves_reloads_and_evaluates(tmp_path, algo):
     assert (run / "best" / "model.zip").is_file() and (run / "eval.csv").is_file()
     import torch
 
-    from agents.archive import load_model
-    from agents.loading import algo_class
-
     # SB3's Adam fused into one kernel (agents/training.py::with_fused_adam), kept on reload;
     # A2C's RMSprop as SB3 has it
-    policy = load_model(algo_class(algo, "sb3"), run / "model.zip", device="cpu").policy
+    policy = load_agent(run / "model.zip").model.policy
     (opt_class,) = {type(m.optimizer) for m in policy.modules() if hasattr(m, "optimizer")}
     assert opt_class is (torch.optim.RMSprop if algo == "a2c" else torch.optim.Adam)
     assert all(
@@ -1413,7 +1411,6 @@ def test_a_residual_the_gate_keeps_closed_flies_as_its_base_to_the_bit():
 def test_a_loaded_residual_agent_takes_its_deadband_and_gate_from_the_runs_config(tmp_path):
     """What the run trained with is what it is scored with; a hand-edited config naming a bad
     deadband or gate is refused at load, naming the file."""
-    from agents.loading import load_agent
     from baselines import PolicyError
     from fault_aircraft_env.env import FaultAircraftEnv
 
@@ -1432,3 +1429,40 @@ def test_a_loaded_residual_agent_takes_its_deadband_and_gate_from_the_runs_confi
         (folder / "config.json").write_text(json.dumps(edited))
         with pytest.raises(PolicyError, match=rf"run config of .*model.zip.*{key} = .*: allowed"):
             load_agent(folder / "model.zip", env=env)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--hyperparams", "learning_rate=lin_inf"], "learning_rate = 'lin_inf' for PPO: allowed is a positive number"),
+        (["--hyperparams", "learning_rate=" + "1" * 400], r"learning_rate = 1111.*\(400 characters\) for PPO"),
+        (["--n-envs", "1000000000"], r"--n-envs 1000000000: allowed is an integer in \[1, 4096\]"),
+        (["--env-kwargs", '{"turbulence": {"severe": 1}}'], r"turbulence = \{'severe': 1\}: allowed None"),
+        (["--env-kwargs", "[" * 50_000 + "]" * 50_000], "--env-kwargs is nested too deep"),
+    ],
+)
+def test_the_third_attacks_training_inputs_give_one_line_and_leave_nothing(tmp_path, capsys, extra, message):
+    args = ["--algo", "ppo", "--total-timesteps", "100", "--log-dir", str(tmp_path / "runs"), *extra]
+    assert train.main(args) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err) and err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("task", "evil", "task = 'evil'; allowed: default, hard"),
+        ("n_envs", 10**9, "n_envs = 1000000000: allowed is at most 4096"),
+    ],
+)
+def test_a_resumed_config_with_a_bad_task_or_batch_is_refused_naming_it(tmp_path, capsys, key, value, message):
+    import shutil
+    from pathlib import Path
+
+    run = tmp_path / "run"
+    shutil.copytree(Path(__file__).parents[1] / "agents" / "zoo" / "ppo" / "s0", run)
+    doc = json.loads((run / "config.json").read_text())
+    (run / "config.json").write_text(json.dumps(doc | {key: value}))
+    assert train.main(["--algo", "ppo", "--resume", str(run), "--log-dir", str(tmp_path / "runs")]) == 2
+    assert message in capsys.readouterr().err
