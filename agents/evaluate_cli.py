@@ -3,17 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import datetime as dt
 import os
 import shlex
+import shutil
+import signal
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
 from baselines import PolicyError
+from fault_aircraft_env.atomic import atomic_write_text, temp_name_ok
 from fault_aircraft_env.failures import FailureError
 from fault_aircraft_env.params import ParamsError
-from fault_aircraft_env.runners import check_ray_address
+from fault_aircraft_env.runners import WorkerLostError, check_ray_address
 from fault_aircraft_env.suites import SEED_LIMIT, SUITE_NAMES, SuiteError
 
 from .evaluation import AUTO_PARALLEL_S, CLASSICAL, auto_workers, evaluate, parse_policies, resolve_suite
@@ -97,9 +102,17 @@ def _seed(text: str) -> int:
     return v
 
 
-def _check_outputs(out: Path | None, json_path: Path | None) -> None:
+# what a results file takes per episode flown, with room to spare (its per-episode rows and
+# episodes.csv), and what the plots of --plots take in all
+_BYTES_PER_EPISODE = 8 * 1024
+_PLOT_BYTES = 32 * 2**20
+
+
+def _check_outputs(out: Path | None, json_path: Path | None, need_bytes: int = 0) -> None:
     """Refuse an unusable --out or --json before anything flies (a run that fails to save
-    at the end loses all its work)."""
+    at the end loses all its work): the kind of path, a temporary file made and removed where
+    each will be written (a read-only or virtual folder, a name too long), and the free space
+    the results will need."""
     for path, want_dir, flag in ((out, True, "--out"), (json_path, False, "--json")):
         if path is None:
             continue
@@ -111,6 +124,16 @@ def _check_outputs(out: Path | None, json_path: Path | None) -> None:
             parent = parent.parent
         if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
             raise ValueError(f"{flag} {str(path)!r} cannot be written: {str(parent)!r} is not a writable folder")
+        try:
+            temp_name_ok(path / "results.json" if want_dir else path)
+        except OSError as exc:
+            raise ValueError(f"{flag} {str(path)!r} cannot be written: {exc.strerror or exc}") from None
+        free = shutil.disk_usage(parent).free
+        if free < need_bytes:
+            raise ValueError(
+                f"{flag} {str(path)!r}: {free / 2**20:.1f} MiB free on its disk, and the results need about "
+                f"{need_bytes / 2**20:.1f} MiB"
+            )
 
 
 def _kernels_uncompiled() -> bool:
@@ -123,6 +146,14 @@ def _kernels_uncompiled() -> bool:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # before anything flies: checking the inputs, loading the models
+        print("evaluate.py: interrupted; nothing was written", file=sys.stderr)
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
     argv_list = list(sys.argv[1:] if argv is None else argv)
@@ -157,10 +188,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         for s in specs:
             check_policy_spec(s, args.algo, args.trust_model)
         suite = resolve_suite(args.suite, args.failure, args.seed, args.without_failures)
+        n_sc = len(suite["scenarios"][: args.episodes])
+        need = n_sc * len(specs) * _BYTES_PER_EPISODE + (_PLOT_BYTES if args.plots else 0)
+        _check_outputs(args.out, args.json, need)
     except (PolicyError, SuiteError, FailureError, ParamsError, ValueError) as exc:
         print(f"{ap.prog}: error: {exc}", file=sys.stderr)
         return 2
-    n_sc = len(suite["scenarios"][: args.episodes])
     if not args.no_progress and _kernels_uncompiled():
         print(
             f"{ap.prog}: compiling the flight model's kernels (numba, once: they are cached for later runs)...",
@@ -189,6 +222,34 @@ def main(argv: Sequence[str] | None = None) -> int:
             done_at = time.perf_counter() - t0
             print(f"{ap.prog}: {spec}: {n_sc} episodes flown, done {done_at:.1f} s into the run", file=sys.stderr)
 
+    # SIGTERM as Ctrl-C: the temporary files of a write it interrupts are removed, and it says
+    # in one line what was written (a default SIGTERM ends the process where it stands)
+    previous = signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
+    try:
+        return _fly_and_write(args, ap.prog, suite, groups, argv_list, progress, bar)
+    except KeyboardInterrupt as exc:
+        print(f"{ap.prog}: interrupted; {exc.args[0] if exc.args else 'nothing was written'}", file=sys.stderr)
+        return 143 if isinstance(exc, _Terminated) else 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the process stands so that clean-up runs."""
+
+
+def _terminate(signum, frame) -> None:
+    raise _Terminated()
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _fly_and_write(args, prog: str, suite, groups, argv_list, progress, bar) -> int:
     try:
         result = evaluate(
             suite,
@@ -206,23 +267,51 @@ def main(argv: Sequence[str] | None = None) -> int:
             command="python evaluate.py " + shlex.join(argv_list),
         )
     except (PolicyError, ValueError) as exc:
-        print(f"{ap.prog}: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"{ap.prog}: interrupted; nothing was written", file=sys.stderr)
-        return 130
+    except WorkerLostError as exc:
+        print(f"{prog}: error: {exc}; nothing was written", file=sys.stderr)
+        return 1
     finally:
         if bar:
             bar.close()
     print(result.table())
-    result.write(args.out, args.json, plots=args.plots, plot_scenarios=args.plot_scenarios)
-    if args.out is not None:
-        print(f"wrote {args.out}/results.json, episodes.csv" + (" and plots" if args.plots else ""))
-    if args.json is not None:
-        print(f"wrote {args.json}")
     if args.out is None and args.json is None:
         print("nothing was saved: pass --out DIR (or --json FILE) to keep the results")
+        return 0
+    written = [str(p) for p in ((args.out / "results.json", args.out / "episodes.csv") if args.out else ())]
+    written += [str(args.json)] if args.json is not None else []
+    try:
+        result.write_results(args.out, args.json)
+    except OSError as exc:  # checked before flying, yet the disk filled or the folder went away since
+        fallback = _fallback(result)
+        where = f"the results are in {fallback}" if fallback else "and no fallback file could be written either"
+        print(f"{prog}: error: could not write {', '.join(written)}: {exc}; {where}", file=sys.stderr)
+        return 1
+    print(f"wrote {', '.join(written)}")
+    if args.plots:
+        try:
+            result.write_plots(args.out, args.plot_scenarios)
+        except KeyboardInterrupt as exc:
+            raise type(exc)(f"{', '.join(written)} were written, the plots were not") from None
+        except OSError as exc:
+            print(f"{prog}: error: the results were written, the plots could not be: {exc}", file=sys.stderr)
+            return 1
+        print(f"wrote the plots in {args.out}")
     return 0
+
+
+def _fallback(result) -> Path | None:
+    """The results document in a file of its own, in the working folder or else the system's
+    temporary one: what a run keeps when its outputs fail after flying."""
+    name = f"evaluate-results-{dt.datetime.now().strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.json"
+    for folder in (Path.cwd(), Path(tempfile.gettempdir())):
+        try:
+            atomic_write_text(folder / name, result.to_json_text())
+            return folder / name
+        except OSError:
+            continue
+    return None
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ from typing import Any
 
 from baselines import PolicyError
 from fault_aircraft_env import __version__
-from fault_aircraft_env.atomic import atomic_write_files, atomic_write_json
+from fault_aircraft_env.atomic import atomic_write_files
 from fault_aircraft_env.checks import short_repr
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.failures import FailureError, parse_failures
@@ -230,24 +230,36 @@ class EvaluationResult:
         plots: bool = False,
         plot_scenarios: int = 12,
     ) -> None:
-        """``out/results.json`` and ``out/episodes.csv`` (as a pair: neither replaced unless both
-        are written), with ``plots`` the summary, time-history and performance-profile PNGs; and
-        the results document at ``json_path``. Each file is written atomically."""
-        doc = self.to_json()
-        if out is not None:
-            out = Path(out)
-            atomic_write_files(
-                {out / "results.json": json.dumps(doc, indent=2) + "\n", out / "episodes.csv": self.episodes_csv()}
-            )
-            if plots:
-                from fault_aircraft_env.report import plot_histories, plot_performance_profiles, plot_summary
+        """:meth:`write_results`, then with ``plots`` :meth:`write_plots` into ``out``."""
+        self.write_results(out, json_path)
+        if plots and out is not None:
+            self.write_plots(out, plot_scenarios)
 
-                plot_summary(out / "summary.png", self.scored)
-                plot_histories(out, self.episodes, plot_scenarios)
-                if self.matrices is not None:
-                    plot_performance_profiles(out / "performance_profiles.png", self.matrices, reps=self.bootstrap_reps)
+    def to_json_text(self) -> str:
+        return json.dumps(self.to_json(), indent=2) + "\n"
+
+    def write_results(self, out: str | Path | None = None, json_path: str | Path | None = None) -> None:
+        """``out/results.json``, ``out/episodes.csv`` and the results document at ``json_path``,
+        as one set: each is written in full beside its target first, and none is replaced unless
+        all of them could be (an interruption or a full disk leaves the old ones)."""
+        doc = self.to_json_text()
+        files: dict[str | Path, str] = {}
+        if out is not None:
+            files |= {Path(out) / "results.json": doc, Path(out) / "episodes.csv": self.episodes_csv()}
         if json_path is not None:
-            atomic_write_json(Path(json_path), doc)
+            files[Path(json_path)] = doc
+        if files:
+            atomic_write_files(files)
+
+    def write_plots(self, out: str | Path, plot_scenarios: int = 12) -> None:
+        """The summary, time-history and performance-profile PNGs in ``out``, each atomically."""
+        from fault_aircraft_env.report import plot_histories, plot_performance_profiles, plot_summary
+
+        out = Path(out)
+        plot_summary(out / "summary.png", self.scored)
+        plot_histories(out, self.episodes, plot_scenarios)
+        if self.matrices is not None:
+            plot_performance_profiles(out / "performance_profiles.png", self.matrices, reps=self.bootstrap_reps)
 
 
 def evaluate(

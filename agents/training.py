@@ -43,7 +43,7 @@ import yaml
 
 from baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env import ENV_ID, __version__
-from fault_aircraft_env.atomic import atomic_open
+from fault_aircraft_env.atomic import atomic_open, temp_name_ok
 from fault_aircraft_env.checks import is_finite, short_repr
 from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.report import survival_text
@@ -660,6 +660,10 @@ def resolve_settings(
                     f"--log-dir {str(log_dir)!r}: {str(folder)!r} is a file; allowed is a folder (created if missing)"
                 )
             break
+    try:  # a read-only or virtual folder fails here, not at the first save
+        temp_name_ok(log_dir / "config.json")
+    except OSError as exc:
+        raise TrainError(f"--log-dir {str(log_dir)!r} cannot be written: {exc.strerror or exc}") from None
     _check_device(device)
     hyperparams = copy.deepcopy(hyperparams)
     hp = copy.deepcopy(load_hyperparams(algo, hyperparams))  # SB3 mutates policy_kwargs in place

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import glob
 import io
 import json
 import os
@@ -18,11 +19,41 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["atomic_open", "atomic_save", "atomic_write_files", "atomic_write_json", "atomic_write_text"]
+__all__ = [
+    "atomic_open",
+    "atomic_save",
+    "atomic_write_files",
+    "atomic_write_json",
+    "atomic_write_text",
+    "temp_name_ok",
+]
 
 # the process umask, read once (os.umask can only be read by setting it)
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+# how much of the target's name a temporary file carries: with the pid and mkstemp's suffix it
+# stays far below a file system's 255 bytes, whatever legal name the target has
+_NAME_PART = 64
+
+
+def _prefix(path: Path) -> str:
+    return f".{path.name[:_NAME_PART]}."
+
+
+def temp_name_ok(path: str | Path) -> None:
+    """Raise OSError now if a temporary file beside ``path`` cannot be made (a read-only or
+    virtual folder such as /proc, a full disk): the check a long run makes before its work."""
+    path = Path(path)
+    folder = path.parent
+    while not folder.exists():
+        folder = folder.parent
+    fd, tmp = tempfile.mkstemp(prefix=f"{_prefix(path)}{os.getpid()}.", suffix=".tmp", dir=folder)
+    try:
+        os.write(fd, b"x")
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+        os.unlink(tmp)
 
 
 @contextlib.contextmanager
@@ -31,7 +62,7 @@ def _staged(path: Path, mode: str) -> Iterator[tuple[IO[Any], str]]:
     the umask allows (mkstemp makes 0600), and removed again if writing it fails."""
     path.parent.mkdir(parents=True, exist_ok=True)
     _remove_orphans(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f"{_prefix(path)}{os.getpid()}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, mode, encoding=None if "b" in mode else "utf-8") as fh:
             yield fh, tmp
@@ -59,9 +90,10 @@ def atomic_open(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
 
 
 def _remove_orphans(path: Path) -> None:
-    for old in path.parent.glob(f".{path.name}.*.tmp"):
+    prefix = _prefix(path)
+    for old in path.parent.glob(f"{glob.escape(prefix)}*.tmp"):
         try:
-            pid = int(old.name[len(path.name) + 2 :].split(".", 1)[0])
+            pid = int(old.name[len(prefix) :].split(".", 1)[0])
         except ValueError:
             continue
         if pid == os.getpid():

@@ -15,28 +15,53 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-__all__ = ["check_ray_address", "ray_each", "ray_init", "run_in_pool", "run_on_ray"]
+__all__ = ["POOL_RETRIES", "WorkerLostError", "check_ray_address", "ray_each", "ray_init", "run_in_pool", "run_on_ray"]
+
+
+# how often the tasks not yet collected are flown again in a new pool after a worker died
+# (killed by the OOM killer or by hand): once covers a stray kill, and a task that kills its
+# worker every time is not retried for ever
+POOL_RETRIES = 2
+
+
+class WorkerLostError(RuntimeError):
+    """Worker processes kept dying: what was collected stays collected, the rest is named."""
 
 
 def run_in_pool(fn, units: Sequence[Any], tasks: Sequence[Any], collect, workers: int) -> None:
-    """The tasks on ``workers`` local processes, collected in order."""
-    # spawn, not fork: a parent that has started torch's (or numba's) thread pools hangs
-    # forked children
-    pool = ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=_worker_init,
-        initargs=(os.getpid(),),
-    )
-    try:
-        for unit, result in zip(units, pool.map(fn, tasks, chunksize=1), strict=True):
-            collect(unit, result)
-    except KeyboardInterrupt:  # stop at once: leaving the pool's block waited for every running task
-        _kill_pool(pool)
-        raise
-    pool.shutdown()
+    """The tasks on ``workers`` local processes, collected in order. A worker that dies (SIGKILL)
+    breaks its pool: the tasks not yet collected are run again in a new one, up to
+    ``POOL_RETRIES`` times, and everything collected before is kept."""
+    done = 0
+    for attempt in range(POOL_RETRIES + 1):
+        # spawn, not fork: a parent that has started torch's (or numba's) thread pools hangs
+        # forked children
+        pool = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_worker_init,
+            initargs=(os.getpid(),),
+        )
+        try:
+            for unit, result in zip(units[done:], pool.map(fn, tasks[done:], chunksize=1), strict=True):
+                collect(unit, result)
+                done += 1
+        except KeyboardInterrupt:  # stop at once: leaving the pool's block waited for every running task
+            _kill_pool(pool)
+            raise
+        except BrokenProcessPool:
+            _kill_pool(pool)
+            if attempt == POOL_RETRIES:
+                raise WorkerLostError(
+                    f"worker processes died {POOL_RETRIES + 1} times (killed, or out of memory?); "
+                    f"{len(tasks) - done} of {len(tasks)} units were not run"
+                ) from None
+            continue
+        pool.shutdown()
+        return
 
 
 def _kill_pool(pool: ProcessPoolExecutor) -> None:

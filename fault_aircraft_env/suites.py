@@ -26,6 +26,7 @@ import argparse
 import json
 import math
 import re
+import sys
 from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
@@ -33,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import atomic_write_json
+from .atomic import atomic_write_json, temp_name_ok
 from .checks import short_repr
 from .failures import DAMAGE_TYPES, FailureSampler, combined_second
 from .params import default_params
@@ -618,11 +619,19 @@ def _draw_main(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         ap.error("--draw needs --master-seed S and --out FILE")
     if args.out.is_dir() or not args.out.parent.is_dir():
         ap.error(f"--out {str(args.out)!r}: allowed is a file path in an existing folder")
+    try:  # before the draw's trims, not after them
+        temp_name_ok(args.out)
+    except OSError as exc:
+        ap.error(f"--out {str(args.out)!r} cannot be written: {exc.strerror or exc}")
     try:
         suite = draw_suite(args.draw, args.scenarios, args.master_seed)
     except SuiteError as exc:
         ap.error(str(exc))
-    atomic_write_json(args.out, suite)
+    try:
+        atomic_write_json(args.out, suite)
+    except OSError as exc:  # writable when checked, but the disk filled or the folder went since
+        print(f"{ap.prog}: error: could not write {str(args.out)!r}: {exc}", file=sys.stderr)
+        return 1
     n_bad = sum(not sc["recoverable"] for sc in suite["scenarios"])
     n = len(suite["scenarios"])
     print(f"{suite['name']} v{suite['version']}: {n} scenarios, {n_bad} unrecoverable -> {args.out}")

@@ -172,6 +172,7 @@ def test_a_bad_held_out_draw_is_refused_naming_the_value_and_what_is_allowed(arg
         (["--draw", "hard", "--master-seed", "777", "--out", "x.json"], "is the master seed of the shipped suite"),
         (["--master-seed", "5"], "--master-seed belongs to --draw"),
         (["--draw", "hard", "--master-seed", "5", "--out", "x.json", "--write"], "--draw writes one file"),
+        (["--draw", "hard", "--master-seed", "5", "--out", "/proc/x.json"], "--out '/proc/x.json' cannot be written"),
     ],
 )
 def test_the_draw_command_refuses_bad_input_with_exit_2_and_writes_nothing(tmp_path, monkeypatch, capsys, argv, msg):
@@ -341,21 +342,31 @@ def test_unusable_outputs_fail_before_anything_flies(tmp_path, capsys):
     assert sorted(os.listdir(tmp_path)) == ["folder", "plain"] and not os.listdir(folder)
 
 
-def test_results_and_episodes_are_replaced_as_a_pair(tmp_path, monkeypatch):
+def test_results_and_episodes_are_replaced_as_a_pair_and_a_failed_write_keeps_what_was_flown(
+    tmp_path, monkeypatch, capsys
+):
+    """A write that fails after flying (a disk filled since the check) replaces none of the
+    outputs, --json included, and saves the results to a named fallback file instead."""
     from agents import evaluation
 
-    out = tmp_path / "o"
-    args = ["--policy", "none", "--episodes", "1", "--out", str(out), "--no-progress"]
+    out, doc = tmp_path / "o", tmp_path / "r.json"
+    args = ["--policy", "none", "--episodes", "1", "--out", str(out), "--json", str(doc), "--no-progress"]
     assert evaluate.main(args) == 0
-    before = {f: (out / f).read_text() for f in ("results.json", "episodes.csv")}
+    before = {f: f.read_text() for f in (out / "results.json", out / "episodes.csv", doc)}
 
     def broken(_episodes):
         raise OSError("disk full")
 
     monkeypatch.setattr(evaluation, "csv_text", broken)
-    with pytest.raises(OSError, match="disk full"):
-        evaluate.main([*args[:-1], "--seed", "7", "--no-progress"])
-    assert {f: (out / f).read_text() for f in before} == before and sorted(os.listdir(out)) == sorted(before)
+    monkeypatch.chdir(tmp_path)
+    capsys.readouterr()
+    assert evaluate.main([*args, "--seed", "7"]) == 1
+    err = capsys.readouterr().err
+    assert {f: f.read_text() for f in before} == before and sorted(os.listdir(out)) == ["episodes.csv", "results.json"]
+    (fallback,) = tmp_path.glob("evaluate-results-*.json")
+    assert f"disk full; the results are in {fallback}" in err and err.count("\n") == 1
+    flown = json.loads(fallback.read_text())  # the new flight (seed 7), not the old file's
+    assert "none" in flown["policies"] and fallback.read_text() != before[doc]
 
 
 @pytest.mark.slow
@@ -1081,3 +1092,64 @@ def test_a_suite_without_its_failures_keeps_its_flight_and_loses_what_is_not_the
     assert rows[1]["failure_type"] == "none" != rows[0]["failure_type"]
     same = ("steps", "return", "ise_airspeed", "peak_nz", "peak_sideslip_deg")
     assert {k: rows[0][k] for k in same} == {k: rows[1][k] for k in same}
+
+
+def test_outputs_checked_up_front_by_making_a_file_there(tmp_path, capsys):
+    """A virtual folder is refused before anything flies; a legal 255-character name, whose
+    temporary file once got a name too long, is written."""
+    assert evaluate.main(["--policy", "none", "--episodes", "1", "--json", "/proc/x.json", "--no-progress"]) == 2
+    assert "--json '/proc/x.json' cannot be written" in capsys.readouterr().err
+    long = tmp_path / ("r" * 250 + ".json")
+    assert evaluate.main(["--policy", "none", "--episodes", "1", "--json", str(long), "--no-progress"]) == 0
+    assert json.loads(long.read_text())["policies"] and os.listdir(tmp_path) == [long.name]
+
+
+@pytest.mark.parametrize(("signal_name", "code"), [("KeyboardInterrupt", 130), ("_Terminated", 143)])
+def test_an_interrupt_while_plotting_says_what_was_written_and_leaves_no_temporary_file(
+    tmp_path, monkeypatch, capsys, signal_name, code
+):
+    from agents import evaluate_cli
+    from fault_aircraft_env import report
+    from fault_aircraft_env.atomic import atomic_open
+
+    interrupt = KeyboardInterrupt if signal_name == "KeyboardInterrupt" else evaluate_cli._Terminated
+
+    def stopped(path, *_args, **_kw):  # stopped half-way through writing a plot
+        with atomic_open(path, "wb") as fh:
+            fh.write(b"half a png")
+            raise interrupt()
+
+    monkeypatch.setattr(report, "plot_summary", stopped)
+    out = tmp_path / "o"
+    args = ["--policy", "none", "--episodes", "1", "--out", str(out), "--plots", "--no-progress"]
+    assert evaluate.main(args) == code
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "results.json" in err and "the plots were not" in err
+    assert sorted(os.listdir(out)) == ["episodes.csv", "results.json"]
+
+
+def _slow_identity(x):
+    import time
+
+    time.sleep(0.3)
+    return x
+
+
+def test_a_killed_worker_costs_only_its_units_which_are_run_again():
+    """SIGKILL of a worker breaks its process pool; what was collected is kept and the rest is
+    run again in a new pool, so the evaluation ends with every result once and in order."""
+    import multiprocessing
+    import signal
+
+    from fault_aircraft_env.runners import run_in_pool
+
+    got = []
+
+    def collect(unit, result):
+        got.append((unit, result))
+        if len(got) == 2:  # a worker dies mid-run, as the OOM killer would end it
+            os.kill(multiprocessing.active_children()[0].pid, signal.SIGKILL)
+
+    units = list(range(8))
+    run_in_pool(_slow_identity, units, units, collect, workers=2)
+    assert got == [(u, u) for u in units]

@@ -1466,3 +1466,9 @@ def test_a_resumed_config_with_a_bad_task_or_batch_is_refused_naming_it(tmp_path
     (run / "config.json").write_text(json.dumps(doc | {key: value}))
     assert train.main(["--algo", "ppo", "--resume", str(run), "--log-dir", str(tmp_path / "runs")]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_an_unwritable_log_dir_is_refused_before_anything_is_built(capsys):
+    assert train.main(["--algo", "ppo", "--total-timesteps", "100", "--log-dir", "/proc/runs"]) == 2
+    err = capsys.readouterr().err
+    assert "--log-dir '/proc/runs' cannot be written" in err and err.count("\n") == 1
