@@ -25,6 +25,7 @@ from .state import Y
 __all__ = [
     "STATUS_NONFINITE",
     "STATUS_OK",
+    "STATUS_OUT_OF_MODEL",
     "SimResult",
     "actuator_table",
     "advance",
@@ -34,6 +35,10 @@ __all__ = [
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
+# the state left the model's domain: the body x airspeed reached 0 (the aircraft flies
+# tail first, alpha beyond +-90 deg), where a linear aerodynamic model of attached flow means
+# nothing; the equations of motion themselves (body-axis velocities) have no singularity there
+STATUS_OUT_OF_MODEL = 2
 EVENT_EPS_S = 1e-9  # an event this close to a step boundary happens at the boundary (clocks are sums of dt)
 
 
@@ -180,8 +185,8 @@ def advance(x, act, jam_pos, cmd, fault, wind, t0, dt, n_sub, p, pd, table, idea
             for i in range(12):
                 if not math.isfinite(x[i]):
                     return STATUS_NONFINITE
-            if x[0] <= 0.0:  # flying backwards: the model (and alpha) is meaningless
-                return STATUS_NONFINITE
+            if x[0] <= 0.0:  # flying tail first: outside the aerodynamic model (STATUS_OUT_OF_MODEL)
+                return STATUS_OUT_OF_MODEL
     ea, eb, wa, wb = engine_state(fault, t)
     if damaged:
         apply_damage(p, fault, t, pd)
@@ -270,7 +275,7 @@ def simulate(
         h_before = x[11]
         code = advance(x, act, jam, cmd, fault, wind, t, dt, 1, p, pd, table, ideal_actuators, y, work)
         if code != STATUS_OK:
-            status = "nonfinite"
+            status = "out_of_model" if code == STATUS_OUT_OF_MODEL else "nonfinite"
             break
         if stop_on_ground and x[11] <= 0.0:
             crash = t + dt * h_before / (h_before - x[11])

@@ -19,7 +19,7 @@ from .failures import F_HAS_DAMAGE
 from .jit import njit_noalloc
 from .params import N_PACKED
 from .rng import standard_normals
-from .simulate import STATUS_OK, WORK_SHAPE, advance
+from .simulate import STATUS_OK, STATUS_OUT_OF_MODEL, WORK_SHAPE, advance
 from .state import X, Y
 from .task_layout import (
     _C_ABS,
@@ -47,6 +47,7 @@ from .task_layout import (
     CODE_GROUND,
     CODE_LOAD_FACTOR,
     CODE_NONFINITE,
+    CODE_OUT_OF_MODEL,
     CODE_OVERSPEED,
     CODE_STALL,
     CODE_UNDERSPEED,
@@ -182,7 +183,7 @@ def _task_step(
         for i in range(N_OBS):
             obs[i] = 0.0
         terms[6] = -cfg[_C_PEN]
-        return -cfg[_C_PEN], CODE_NONFINITE
+        return -cfg[_C_PEN], CODE_OUT_OF_MODEL if status == STATUS_OUT_OF_MODEL else CODE_NONFINITE
     V = y[Y.V]
     e = tmp[6:12]
     e[0] = x[X.h] - ref[0]

@@ -74,6 +74,7 @@ TERMINATION_REASONS = (
     "load_factor",
     "attitude",
     "altitude_loss",
+    "out_of_model",
 )
 # termination codes: the index of the reason in TERMINATION_REASONS (0: none)
 (
@@ -85,7 +86,8 @@ TERMINATION_REASONS = (
     CODE_LOAD_FACTOR,
     CODE_ATTITUDE,
     CODE_ALTITUDE_LOSS,
-) = range(1, 9)
+    CODE_OUT_OF_MODEL,
+) = range(1, 10)
 _TERMINATION_OBJ = np.array(TERMINATION_REASONS, dtype=object)  # indexed by code: the batch info's reasons
 
 # action half-range about the trim ("trim_offset" mode): throttle ratio, then rad

@@ -880,3 +880,19 @@ def test_damage_at_an_undefined_time_is_refused():
 
     with pytest.raises(ValueError, match=r"t = nan: allowed is a time in seconds"):
         damaged_params(default_params(), {"type": "vertical_tail_loss", "fraction": 1.0}, t=math.nan)
+
+
+def test_a_tail_first_flight_ends_out_of_the_model_not_as_a_blow_up():
+    """Without envelope limits an elevator jammed -10 deg pitches the aircraft up until it
+    flies tail first (alpha past 90 deg at about 18 m/s). The equations of motion in body
+    axes are regular there, so it is no blow-up: the episode ends "out_of_model", where the
+    linear aerodynamics of attached flow stop meaning anything."""
+    env = gym.make("FaultAircraft-v0", envelope_limits=False, episode_s=120.0)
+    env.reset(seed=0, options={"failure": {"type": "elevator_jam", "angle_deg": -10.0, "onset_s": 0.0}})
+    task = env.unwrapped.task
+    for _ in range(1200):
+        obs, _, term, trunc, info = env.step(np.zeros(6, dtype=np.float32))
+        if term or trunc:
+            break
+        assert np.all(np.isfinite(task.X[0])) and np.all(np.isfinite(task.Y[0]))
+    assert term and info["termination"] == "out_of_model" and np.all(np.isfinite(obs))
