@@ -42,10 +42,10 @@ def measure(
 ) -> dict:
     """One measurement, in this process: call it in a fresh one (see ``--one``). The warm-up
     takes ``warm_steps`` env steps, gradient steps from half of them on (off-policy)."""
+    from agents.archive import schedule
     from agents.training import (
         _PROJECT_KEYS,
         _make_env,
-        _schedule,
         algo_class,
         load_hyperparams,
         pinned_threads,
@@ -73,7 +73,7 @@ def measure(
             steps = max(steps, warm)  # whole rollouts only
         else:
             hp["learning_starts"] = warm_steps // 2
-        hp = {k: _schedule(v) for k, v in hp.items()}  # rl-zoo's lin_X, as train.py reads it
+        hp = {k: schedule(v) for k, v in hp.items()}  # rl-zoo's lin_X, as train.py reads it
         if lib != SB3_ADAM:
             hp = with_fused_adam(algo, model_lib, hp)  # SB3's optimizer as train.py builds it
         venv = _make_env(n_envs, env_kwargs, 0, residual, 0.1)
