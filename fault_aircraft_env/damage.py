@@ -22,15 +22,27 @@ Their equations, constants and sources: docs/aircraft.md, "Damage".
 
 from __future__ import annotations
 
+import json
 import math
+from importlib import resources
 
 import numpy as np
 from numba import njit
 
 from .checks import is_real
-from .failures import F_CG0, F_EFF0, F_HAS_DAMAGE, F_ICE0, F_TIP0, F_VT0, compile_failures, parse_failures
+from .failures import (
+    F_CG0,
+    F_EFF0,
+    F_HAS_DAMAGE,
+    F_ICE0,
+    F_TIP0,
+    F_VT0,
+    ICING_LOCATIONS,
+    compile_failures,
+    parse_failures,
+)
 from .jit import njit_noalloc
-from .params import N_PACKED, P_CL_LIFT, P_DX_CG, P_DY_CG, P_FIN_LV, P_FIN_ZV, AircraftParams
+from .params import N_PACKED, P_CL_LIFT, P_DX_CG, P_DY_CG, P_FIN_LV, P_FIN_ZV, P_IXY, P_IYZ, AircraftParams
 from .params import ParamIndex as P
 
 __all__ = [
@@ -43,51 +55,78 @@ __all__ = [
     "damaged_params",
     "fin_shares",
     "icing_stall_factor",
-    "tip_loss_fractions",
+    "tip_loss",
 ]
 
-#: Bragg et al.'s icing factors k'_C: each derivative C becomes (1 + eta k'_C) C. Chosen for
-#: this transport after the trends of Bragg et al. (2000) and Ratvasky et al. (AIAA 2008-6204):
-#: at eta = 0.2 (severe) lift slope and control power -10 %, static and dynamic stability
-#: -10 % (pitch) and -5 % (lateral-directional), parasite drag doubled, induced drag +20 %.
-ICING_FACTORS: dict[str, float] = {
-    "CL0": -0.5,
-    "CLa": -0.5,
-    "CD0": 5.0,
-    "K_polar": 1.0,
-    "Cma": -0.5,
-    "Cmad": -0.5,
-    "Cmq": -0.5,
-    "CLde": -0.5,
-    "Cmde": -0.5,
-    "CLih": -0.5,
-    "Cmih": -0.5,
-    "CYb": -0.25,
-    "Clb": -0.25,
-    "Cnb": -0.25,
-    "Clp": -0.5,
-    "Cnr": -0.25,
-    "Clda": -0.5,
-    "Cnda": -0.5,
-    "CYdr": -0.25,
-    "Cldr": -0.25,
-    "Cndr": -0.25,
+# The DHC-6 Twin Otter icing model of Bragg's Smart Icing Systems group (Pokhariyal and Merret,
+# 2000, after Ratvasky and Ranaudo's flight tests, AIAA-93-0398), as it ships with FlightGear's
+# UIUC models (FGDATA/fgdata, Aircraft-uiuc/TwinOtter{All,Wing,Tail}Ice/aircraft.dat): each
+# derivative C becomes (1 + eta k'_C) C. Its body-axis kCZ_* factors are this model's lift
+# derivatives' (CZ ~ -CL), kCXo its CD0's (CX0 = -CD0 at zero incidence). The lateral set is
+# the same in all three files. Not in the set, so not iced here: CDde, CDih, the sideforce and
+# yaw of the aileron (kCn_da = 0), CYp, CYr, Clr, Cnp (their k' are 0 in the files).
+_TWIN_OTTER_LATERAL = {
+    "CYb": -2.96296,
+    "Clb": -1.48148,
+    "Cnb": -2.96296,
+    "Clp": -1.48148,
+    "Cnr": -0.88889,
+    "Clda": -1.48148,
+    "CYdr": -1.18519,
+    "Cldr": -1.18519,
+    "Cndr": -1.18519,
+}
+
+
+def _twin_otter(kcxo, kcza, kczq, kczde, kcma, kcmq, kcmde, k_polar: float) -> dict[str, float]:
+    return {
+        "CD0": kcxo,  # kCXo
+        "CLa": kcza,  # kCZ_a
+        "CLq": kczq,  # kCZ_q
+        "CLde": kczde,  # kCZ_de
+        "Cma": kcma,  # kCm_a
+        "Cmq": kcmq,  # kCm_q
+        "Cmde": kcmde,  # kCm_de
+        # the same tail surface as the elevator: the stabilizer takes the elevator's factors
+        "CLih": kczde,
+        "Cmih": kcmde,
+        # the alpha-dot term is the tail's downwash lag, damped as Cmq is (the set has no alpha-dot term)
+        "Cmad": kcmq,
+        # the induced-drag factor from kCX_a2 and kCZ_a through the body-axis identity
+        # CX_a2 = CLa - K CLa^2 of the Twin Otter's own data, evaluated at eta = 0.2
+        "K_polar": k_polar,
+        **_TWIN_OTTER_LATERAL,
+    }
+
+
+#: k'_C per icing location ("all", "wing", "tail": failures.ICING_LOCATIONS' order), from the
+#: three published Twin Otter files (see above). CL0 and Cm0 have k' = 0 there (kCZo, kCmo).
+ICING_FACTORS: dict[str, dict[str, float]] = {
+    "all": _twin_otter(6.52696, -1.48148, -0.20741, -1.40741, -1.46667, -0.51852, -1.48148, 2.203),
+    "wing": _twin_otter(2.64444, -0.83259, -0.20741, -0.33970, -0.28346, -0.51852, -0.26504, 0.584),
+    "tail": _twin_otter(1.58844, -0.36593, -0.20741, -1.05556, -0.53244, -0.51852, -1.24756, 0.500),
 }
 #: the stall angle of attack becomes (1 + eta ICING_STALL_FACTOR) alpha_stall: 14 deg -> 9.8 deg
-#: at eta = 0.2, the 3-6 deg loss that leading-edge ice costs a transport wing (Ratvasky et al.)
+#: at eta = 0.2, the 3-6 deg that leading-edge ice costs a transport wing (Ratvasky, Barnhart and
+#: Lee, AIAA 2008-6204); the Twin Otter set has no stall angle, so this factor is not from it.
+#: Tail ice moves the tailplane's stall, not the wing's: "tail" keeps the clean wing's angle.
 ICING_STALL_FACTOR = -1.5
-#: the fin and rudder's mass as a share of the aircraft's (Torenbeek's group weights: the
-#: tail group is 2-3 % of a transport's take-off mass, the fin about 40 % of it)
-FIN_MASS_FRACTION = 0.01
-#: both wings' structural mass as a share of the aircraft's (Torenbeek: 9-12 % for transports),
-#: spread along the span like the chord of an elliptic wing
-WING_MASS_FRACTION = 0.10
+#: the fin and rudder's mass as a share of the aircraft's: NASA's GTM T2 vertical-tail loss
+#: (its whole fin: -2.3 % of the mass)
+FIN_MASS_FRACTION = 0.023
+#: the mass of both wings, their structure and fuel, as a share of the aircraft's, spread like
+#: the elliptic chord: NASA's GTM T2 25 % wing-tip loss takes 1.4 % of the mass, and a quarter
+#: of an elliptic semi-span holds 7.2 % of both wings' chord area
+WING_MASS_FRACTION = 0.014 / 0.0717
 #: inner and outer end of each aileron, as fractions of the semi-span (a transport's
 #: outboard aileron; the single aileron channel moves both sides antisymmetrically)
 AILERON_SPAN = (0.65, 0.95)
 
-_ICE_IDX = np.array([int(P[k]) for k in ICING_FACTORS], dtype=np.int64)
-_ICE_K = np.array(list(ICING_FACTORS.values()))
+_ICE_NAMES = tuple(ICING_FACTORS["all"])
+_ICE_IDX = np.array([int(P[k]) for k in _ICE_NAMES], dtype=np.int64)
+# one row per location, in failures.ICING_LOCATIONS' order
+_ICE_K = np.array([[ICING_FACTORS[loc][k] for k in _ICE_NAMES] for loc in ICING_LOCATIONS])
+_ICE_STALL = np.array([0.0 if loc == "tail" else 1.0 for loc in ICING_LOCATIONS])
 # control derivatives of each surface, in fault-table order (de, da, dr, ih)
 _SURF_IDX = np.array(
     [
@@ -112,15 +151,17 @@ def _level(onset, growth, t):
 
 @njit(cache=True)
 def fin_shares(p):
-    """The fin's contribution to (CYb, Cnb, Clb, CYr, Cnr, Clr), and its arm behind and above
-    the c.g. over the span (lv/b, zv/b). The arm is the nominal aircraft's (``P_FIN_LV``,
-    ``P_FIN_ZV``: the rudder's side force acts at the fin, so lv/b = -Cndr/CYdr and zv/b =
-    Cldr/CYdr of the intact aircraft), not a perturbed aircraft's ratio, which scatter can
-    stretch several times; the fin gives all of CYr (Roskam VI, CYr = -2 CYb_v lv/b), so
-    CYb_v = -CYr b / (2 lv). The damping shares (Cnr, Clr) are capped at the whole derivative:
-    the fin cannot remove more than there is."""
+    """The fin's contribution to (CYb, Cnb, Clb, CYr, Cnr, Clr, CYp, Cnp), and its arm behind
+    and above the c.g. over the span (lv/b, zv/b). The arm is the nominal aircraft's
+    (``P_FIN_LV``, ``P_FIN_ZV``: the rudder's side force acts at the fin, so lv/b = -Cndr/CYdr
+    and zv/b = Cldr/CYdr of the intact aircraft), not a perturbed aircraft's ratio, which
+    scatter can stretch several times; the fin gives all of CYr (Roskam VI, CYr = -2 CYb_v
+    lv/b), so CYb_v = -CYr b / (2 lv). A roll rate p sideslips the fin by p zv / V, so CYp_v =
+    2 CYb_v zv/b and Cnp_v = -2 CYb_v lv zv / b^2 (the wing's sidewash at the fin neglected).
+    The shares of the derivatives the fin dominates (Cnr, Clr, CYp) are capped at the whole
+    derivative: the fin cannot remove more than there is."""
     if p[P.CYdr] == 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     lv = p[P_FIN_LV]
     zv = p[P_FIN_ZV]
     cyb = -p[P.CYr] / (2.0 * lv) if lv != 0.0 else 0.0
@@ -129,29 +170,76 @@ def fin_shares(p):
     cyr = -2.0 * cyb * lv
     cnr = 2.0 * cyb * lv * lv
     clr = -2.0 * cyb * lv * zv
+    cyp = 2.0 * cyb * zv
+    cnp = -2.0 * cyb * lv * zv
     if abs(cnr) > abs(p[P.Cnr]):
         cnr = p[P.Cnr]
     if abs(clr) > abs(p[P.Clr]):
         clr = p[P.Clr]
-    return cyb, cnb, clb, cyr, cnr, clr, lv, zv
+    if cyp * p[P.CYp] > 0.0 and abs(cyp) > abs(p[P.CYp]):
+        cyp = p[P.CYp]
+    return cyb, cnb, clb, cyr, cnr, clr, cyp, cnp, lv, zv
 
 
-@njit(cache=True)
-def tip_loss_fractions(f):
-    """For the outer ``f`` of one semi-span lost, over an elliptic loading l ~ sqrt(1 - eta^2):
-    (share of the whole wing's lift lost, the lost part's centroid as a fraction of the
-    semi-span, share of the roll damping lost, share of the aileron power lost)."""
+def _tip_table() -> dict[str, np.ndarray]:
+    """The vortex-lattice table of a lost wing tip (``data/wing_tip_loss.json``, written by
+    ``scripts/wing_tip_table.py``), by column."""
+    doc = json.loads((resources.files("fault_aircraft_env") / "data" / "wing_tip_loss.json").read_text())
+    return {k: np.array([r[k] for r in doc["rows"]]) for k in doc["rows"][0]}
+
+
+_TIP_TABLE = _tip_table()
+
+
+def tip_loss(f: float, params: AircraftParams) -> tuple[float, ...]:
+    """What losing the outer ``f`` of one semi-span does, for the fault table (``failures``):
+    the wing's lift lost, the rolling moment per unit of the damaged wing's lift coefficient
+    (for a loss on the left; the kernel flips it for the right), the roll damping and the
+    aileron's roll power lost (the vortex-lattice table, interpolated linearly in f), the mass
+    lost as a share of the aircraft's, and the lost part's centroid: x (m, body axes from the
+    c.g.) and |y| / (b/2). The mass is the wings' (``WING_MASS_FRACTION``) spread like the
+    elliptic chord and centred at each station's mid-chord, a quarter chord behind the
+    unswept quarter-chord line that runs through the c.g."""
+    t = _TIP_TABLE
+    fs = t["span_fraction"]
+    look = [float(np.interp(f, fs, t[k])) for k in ("lift_lost", "roll_per_lift", "damping_lost", "aileron_lost")]
     e0 = 1.0 - f
     s0 = math.sqrt(max(1.0 - e0 * e0, 0.0))
-    a = 0.5 * (math.acos(e0) - e0 * s0)  # int_e0^1 sqrt(1 - e^2) de; pi/4 from 0
-    lift = a / (0.5 * math.pi)  # one side of two
-    centroid = ((1.0 - e0 * e0) ** 1.5 / 3.0) / a if a > 0.0 else 1.0
-    # int_e0^1 e^2 sqrt(1 - e^2) de = pi/16 - F(e0), F(e) = (asin e - e sqrt(1 - e^2)(1 - 2 e^2)) / 8
-    c2 = math.pi / 16.0 - (math.asin(e0) - e0 * s0 * (1.0 - 2.0 * e0 * e0)) / 8.0
-    damping = 0.5 * c2 / (math.pi / 16.0)
-    lo, hi = AILERON_SPAN
-    aileron = 0.5 * min(max(hi - max(e0, lo), 0.0), hi - lo) / (hi - lo)
-    return lift, centroid, damping, aileron
+    area = 0.5 * (math.acos(e0) - e0 * s0)  # int_e0^1 sqrt(1 - e^2) de; pi/4 from 0
+    share = area / (0.5 * math.pi)  # of both wings' chord area
+    if area <= 0.0:
+        return (*look, 0.0, 0.0, 1.0)
+    eta_c = ((1.0 - e0 * e0) ** 1.5 / 3.0) / area
+    c0 = 4.0 * params.S / (math.pi * params.b)  # the root chord of the elliptic wing of area S
+    # int c^2 de / int c de over the lost part, c = c0 sqrt(1 - e^2): its mean chord by area
+    chord_c = c0 * ((1.0 - e0) - (1.0 - e0**3) / 3.0) / area
+    return (*look, WING_MASS_FRACTION * share, -0.25 * chord_c, eta_c)
+
+
+@njit(cache=True, inline="always")
+def _remove_mass(out, mass, x, y, z):
+    """Take a point mass at (x, y, z) from the c.g. off the aircraft ``out``: the mass, the
+    inertia tensor about the reference (Ixy = int x y dm, as Ixz), then the c.g.'s move and
+    the parallel-axis terms about the new c.g."""
+    out[P.m] -= mass
+    out[P.Ixx] -= mass * (y * y + z * z)
+    out[P.Iyy] -= mass * (x * x + z * z)
+    out[P.Izz] -= mass * (x * x + y * y)
+    out[P.Ixz] -= mass * x * z
+    out[P_IXY] -= mass * x * y
+    out[P_IYZ] -= mass * y * z
+    m1 = out[P.m]
+    dx = -mass * x / m1
+    dy = -mass * y / m1
+    dz = -mass * z / m1  # the vertical move is not carried as an offset (no data are given about z)
+    out[P.Ixx] -= m1 * (dy * dy + dz * dz)
+    out[P.Iyy] -= m1 * (dx * dx + dz * dz)
+    out[P.Izz] -= m1 * (dx * dx + dy * dy)
+    out[P.Ixz] -= m1 * dx * dz
+    out[P_IXY] -= m1 * dx * dy
+    out[P_IYZ] -= m1 * dy * dz
+    out[P_DX_CG] += dx
+    out[P_DY_CG] += dy
 
 
 @njit_noalloc
@@ -166,54 +254,39 @@ def apply_damage(p, fault, t, out):
     m0 = p[P.m]
     if t >= fault[F_VT0] and fault[F_VT0 + 1] > 0.0:
         f = fault[F_VT0 + 1]
-        cyb, cnb, clb, cyr, cnr, clr, lv, zv = fin_shares(p)
+        cyb, cnb, clb, cyr, cnr, clr, cyp, cnp, lv, zv = fin_shares(p)
         out[P.CYb] -= f * cyb
         out[P.Cnb] -= f * cnb
         out[P.Clb] -= f * clb
         out[P.CYr] -= f * cyr
         out[P.Cnr] -= f * cnr
         out[P.Clr] -= f * clr
+        out[P.CYp] -= f * cyp
+        out[P.Cnp] -= f * cnp
         out[P.CYdr] *= 1.0 - f
         out[P.Cldr] *= 1.0 - f
         out[P.Cndr] *= 1.0 - f
-        # the lost fin as a point mass at (-lv b, 0, -zv b) from the c.g.
-        mf = f * FIN_MASS_FRACTION * m0
-        xf = -lv * b
-        zf = -zv * b
-        out[P.m] -= mf
-        out[P.Ixx] -= mf * zf * zf
-        out[P.Iyy] -= mf * (xf * xf + zf * zf)
-        out[P.Izz] -= mf * xf * xf
-        out[P.Ixz] -= mf * xf * zf
-        dx = -mf * xf / out[P.m]
-        out[P.Iyy] -= out[P.m] * dx * dx
-        out[P.Izz] -= out[P.m] * dx * dx
-        out[P_DX_CG] += dx
+        # the lost fin as a point mass at its centre, (-lv b, 0, -zv b) from the c.g.
+        _remove_mass(out, f * FIN_MASS_FRACTION * m0, -lv * b, 0.0, -zv * b)
     if t >= fault[F_TIP0] and fault[F_TIP0 + 2] > 0.0:
         side = fault[F_TIP0 + 1]
-        lift, centroid, damping, aileron = tip_loss_fractions(fault[F_TIP0 + 2])
+        lift = fault[F_TIP0 + 3]
         out[P.CL0] *= 1.0 - lift
         out[P.CLa] *= 1.0 - lift
-        # the lift the damaged side no longer carries, at the lost part's centroid: toward the
-        # damaged side (left lost, side -1: negative, left wing down), per unit of the lift left
-        out[P_CL_LIFT] += side * lift * 0.5 * centroid / (1.0 - lift)
-        out[P.Clp] *= 1.0 - damping
+        # the damaged wing's own rolling moment per unit of its lift (dynamics.eom multiplies
+        # it by the wing's lift coefficient alone): a loss on the left rolls left
+        out[P_CL_LIFT] -= side * fault[F_TIP0 + 4]
+        out[P.Clp] *= 1.0 - fault[F_TIP0 + 5]
+        aileron = fault[F_TIP0 + 6]
         out[P.CYda] *= 1.0 - aileron
         out[P.Clda] *= 1.0 - aileron
         out[P.Cnda] *= 1.0 - aileron
-        # the lost tip as a point mass at y = side centroid b/2 on the pitch axis (x = z = 0,
-        # so no product of inertia appears), then the inertia about the new c.g.
-        mt = WING_MASS_FRACTION * m0 * lift  # spread like the lift, both wings' mass loses the lift's share
-        yt = side * centroid * 0.5 * b
-        out[P.m] -= mt
-        dy = -mt * yt / out[P.m]
-        out[P.Ixx] -= mt * yt * yt + out[P.m] * dy * dy
-        out[P.Izz] -= mt * yt * yt + out[P.m] * dy * dy
-        out[P_DY_CG] += dy
+        _remove_mass(out, fault[F_TIP0 + 7] * m0, fault[F_TIP0 + 8], side * fault[F_TIP0 + 9] * 0.5 * b, 0.0)
     eta = fault[F_ICE0 + 2] * _level(fault[F_ICE0], fault[F_ICE0 + 1], t)
     if eta > 0.0:
+        loc = int(fault[F_ICE0 + 3])
         for k in range(_ICE_IDX.size):
-            out[_ICE_IDX[k]] *= 1.0 + eta * _ICE_K[k]
+            out[_ICE_IDX[k]] *= 1.0 + eta * _ICE_K[loc, k]
         out[P.alpha_stall] *= icing_stall_factor(fault, t)
     lam = _level(fault[F_CG0], fault[F_CG0 + 1], t)
     if lam > 0.0:
@@ -229,7 +302,8 @@ def apply_damage(p, fault, t, out):
 @njit(cache=True, inline="always")
 def icing_stall_factor(fault, t):
     """The factor on the stall angle of attack at time ``t`` (1 without icing)."""
-    return 1.0 + fault[F_ICE0 + 2] * _level(fault[F_ICE0], fault[F_ICE0 + 1], t) * ICING_STALL_FACTOR
+    eta = fault[F_ICE0 + 2] * _level(fault[F_ICE0], fault[F_ICE0 + 1], t)
+    return 1.0 + eta * _ICE_STALL[int(fault[F_ICE0 + 3])] * ICING_STALL_FACTOR
 
 
 @njit_noalloc
@@ -273,13 +347,24 @@ def main() -> int:
     from .trim import TrimError, trim_for_failures, trim_normal
 
     params = default_params()
-    cyb, cnb, clb, cyr, cnr, clr, lv, zv = fin_shares(params.packed())
+    cyb, cnb, clb, cyr, cnr, clr, cyp, cnp, lv, zv = fin_shares(params.packed())
     print(f"fin: lv/b {lv:.3f} ({lv * params.b:.1f} m), zv/b {zv:.3f} ({zv * params.b:.1f} m)")
     print(f"fin shares: CYb {cyb:.3f} ({cyb / params.CYb:.0%} of CYb), Cnb {cnb:.3f}, Clb {clb:.3f}, CYr {cyr:.4f}, ")
     print(f"            Cnr {cnr:.4f} (uncapped {2.0 * cyb * lv * lv:.3f}, capped at the whole Cnr), Clr {clr:.4f}")
+    print(f"            CYp {cyp:.4f} (uncapped {2.0 * cyb * zv:.3f}, capped at the whole CYp), Cnp {cnp:+.4f}")
     print(f"fin share whose loss leaves Cnb = 0: {params.Cnb / cnb:.0%}")
-    lift, centroid, damping, aileron = tip_loss_fractions(0.25)
-    print(f"tip loss 0.25: lift {lift:.1%}, centroid {centroid:.2f}, roll damping {damping:.0%}, aileron {aileron:.0%}")
+    lift, roll, damping, aileron, mass, x_c, eta_c = tip_loss(0.25, params)
+    print(
+        f"tip loss 0.25: lift {lift:.1%}, Cl per wing CL {roll:+.4f}, roll damping {damping:.0%}, "
+        f"aileron roll power {aileron:.0%}, mass {mass:.2%} at x {x_c:+.2f} m, eta {eta_c:.2f}"
+    )
+    fin = damaged_params(params, {"type": "vertical_tail_loss", "fraction": 1.0})
+    tip = damaged_params(params, {"type": "wing_tip_loss", "side": "left", "span_fraction": 0.25})
+    for name, d in (("whole fin", fin), ("left tip 0.25", tip)):
+        print(
+            f"{name}: mass {d.m / params.m - 1:+.2%}, Ixx {d.Ixx / params.Ixx - 1:+.1%}, "
+            f"Iyy {d.Iyy / params.Iyy - 1:+.1%}, Izz {d.Izz / params.Izz - 1:+.1%}, Ixy {d.Ixy:+.0f} kg m^2"
+        )
     tr = trim_normal(params)
     print(f"neutral point behind the c.g.: {-params.Cma / params.CLa * params.cbar:.2f} m")
     full_fin = damaged_params(params, {"type": "vertical_tail_loss", "fraction": 1.0})

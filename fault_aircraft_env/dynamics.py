@@ -18,7 +18,17 @@ from numba import njit
 
 from .atmosphere import G0, RHO_SL, isa_kernel
 from .jit import njit_noalloc
-from .params import P_CL_LIFT, P_DX_CG, P_DY_CG, P_THRUST_EX, P_THRUST_EY, P_THRUST_EZ, AircraftParams
+from .params import (
+    P_CL_LIFT,
+    P_DX_CG,
+    P_DY_CG,
+    P_IXY,
+    P_IYZ,
+    P_THRUST_EX,
+    P_THRUST_EY,
+    P_THRUST_EZ,
+    AircraftParams,
+)
 from .params import ParamIndex as P
 from .state import N_OUT
 from .state import Y as YI
@@ -48,6 +58,32 @@ def body_to_ned_dcm(cphi, sphi, cth, sth, cpsi, spsi):
         -sth,
         sphi * cth,
         cphi * cth,
+    )
+
+
+@njit(cache=True, inline="always")
+def _rates_full_tensor(P_, Q, R, L, M, N, Ixx, Iyy, Izz, Ixz, Ixy, Iyz):
+    """omega_dot from I omega_dot = M - omega x (I omega) with the whole inertia tensor
+    I = [[Ixx, -Ixy, -Ixz], [-Ixy, Iyy, -Iyz], [-Ixz, -Iyz, Izz]] (an asymmetric aircraft,
+    after Bacon and Gregory, NASA TM-2007-214879), solved by its adjugate."""
+    hx = Ixx * P_ - Ixy * Q - Ixz * R
+    hy = -Ixy * P_ + Iyy * Q - Iyz * R
+    hz = -Ixz * P_ - Iyz * Q + Izz * R
+    rx = L - (Q * hz - R * hy)
+    ry = M - (R * hx - P_ * hz)
+    rz = N - (P_ * hy - Q * hx)
+    # the adjugate of the symmetric I: its cofactors
+    a11 = Iyy * Izz - Iyz * Iyz
+    a12 = Ixy * Izz + Ixz * Iyz
+    a13 = Ixy * Iyz + Ixz * Iyy
+    a22 = Ixx * Izz - Ixz * Ixz
+    a23 = Ixx * Iyz + Ixy * Ixz
+    a33 = Ixx * Iyy - Ixy * Ixy
+    det = Ixx * a11 - Ixy * a12 - Ixz * a13
+    return (
+        (a11 * rx + a12 * ry + a13 * rz) / det,
+        (a12 * rx + a22 * ry + a23 * rz) / det,
+        (a13 * rx + a23 * ry + a33 * rz) / det,
     )
 
 
@@ -211,20 +247,27 @@ def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y, outputs=True):
 
     dx = p[P_DX_CG]
     dy = p[P_DY_CG]
-    L = qS * b * (Cl + p[P_CL_LIFT] * CL) + LT - dy * Fz
+    # an asymmetric wing rolls with its own lift, not the tail's (the elevator, stabilizer and
+    # pitch-rate terms of CL): the wing's lift coefficient is CL0 + CLa alpha
+    L = qS * b * (Cl + p[P_CL_LIFT] * (p[P.CL0] + p[P.CLa] * alpha)) + LT - dy * Fz
     M = qS * cbar * Cm + MT + dx * Fz
     N = qS * b * Cn + NT + (dy * Fx - dx * Fy)
-    # I omega_dot = M - omega x (I omega), I = [[Ixx,0,-Ixz],[0,Iyy,0],[-Ixz,0,Izz]] (eqs. 3.29-3.33)
-    hx = Ixx * P_ - Ixz * R
-    hy = Iyy * Q
-    hz = Izz * R - Ixz * P_
-    rx = L - (Q * hz - R * hy)
-    ry = M - (R * hx - P_ * hz)
-    rz = N - (P_ * hy - Q * hx)
-    det = Ixx * Izz - Ixz * Ixz
-    pdot = (Izz * rx + Ixz * rz) / det
-    qdot = ry / Iyy
-    rdot = (Ixz * rx + Ixx * rz) / det
+    Ixy = p[P_IXY]
+    Iyz = p[P_IYZ]
+    if Ixy == 0.0 and Iyz == 0.0:
+        # I omega_dot = M - omega x (I omega), I = [[Ixx,0,-Ixz],[0,Iyy,0],[-Ixz,0,Izz]] (eqs. 3.29-3.33)
+        hx = Ixx * P_ - Ixz * R
+        hy = Iyy * Q
+        hz = Izz * R - Ixz * P_
+        rx = L - (Q * hz - R * hy)
+        ry = M - (R * hx - P_ * hz)
+        rz = N - (P_ * hy - Q * hx)
+        det = Ixx * Izz - Ixz * Ixz
+        pdot = (Izz * rx + Ixz * rz) / det
+        qdot = ry / Iyy
+        rdot = (Ixz * rx + Ixx * rz) / det
+    else:
+        pdot, qdot, rdot = _rates_full_tensor(P_, Q, R, L, M, N, Ixx, Iyy, Izz, Ixz, Ixy, Iyz)
 
     # Euler kinematics (3.34-3.36) and navigation (3.37-3.39)
     qs_rc = Q * sphi + R * cphi

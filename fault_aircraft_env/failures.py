@@ -65,18 +65,23 @@ class FailureError(ValueError):
 # fault-table layout: engine i (0, 1) at 3 i: onset, ramp, remaining;
 # surface j (0..3 = de, da, dr, ih) at 6 + 2 j: onset, angle (NaN = freeze where it is);
 # then the damage (read by ``damage.apply_damage``): effectiveness of surface j at 14 + 2 j
-# (onset, k); icing at 22 (onset, growth, eta); c.g. shift at 25 (onset, growth, dx, dy);
-# vertical tail loss at 29 (onset, fraction); wing tip loss at 31 (onset, side -1 left /
-# +1 right, span fraction); at 34, 1 if the row holds any damage (the kernels' fast test)
+# (onset, k); icing at 22 (onset, growth, eta, location: ICING_LOCATIONS' index); c.g. shift
+# at 26 (onset, growth, dx, dy); vertical tail loss at 30 (onset, fraction); wing tip loss at
+# 32 (onset, side -1 left / +1 right, span fraction, then what ``damage.tip_loss`` gives for it:
+# lift lost, rolling moment per unit wing lift, roll damping lost, aileron power lost, mass
+# lost as a share of the aircraft's, the lost part's centroid x (m) and y / (b/2)); at 42, 1 if
+# the row holds any damage (the kernels' fast test)
 _ENG0 = 0
 _JAM0 = 6
 F_EFF0 = 14
 F_ICE0 = 22
-F_CG0 = 25
-F_VT0 = 29
-F_TIP0 = 31
-F_HAS_DAMAGE = 34
-N_FAULT = 35
+F_CG0 = 26
+F_VT0 = 30
+F_TIP0 = 32
+F_HAS_DAMAGE = 42
+N_FAULT = 43
+#: where the ice is, after the three published Twin Otter sets (``damage.ICING_FACTORS``)
+ICING_LOCATIONS = ("all", "wing", "tail")
 SURFACES = ("elevator", "aileron", "rudder", "stabilizer")
 _SURF_CHANNEL = {"elevator": Ctrl.de, "aileron": Ctrl.da, "rudder": Ctrl.dr, "stabilizer": Ctrl.ih}
 _SURF_LIMITS = {"elevator": "de", "aileron": "da", "rudder": "dr", "stabilizer": "ih"}
@@ -239,13 +244,19 @@ class Icing:
     eta : icing severity in [0, ICING_ETA_MAX] (0.2: a severe encounter).
     onset_s : time the accretion starts, s.
     growth_s : time over which it builds up to ``eta``, s (0 is a step).
+    location : "all" (the whole aircraft), "wing" or "tail" (the ice-contaminated tailplane):
+        the published Twin Otter set of that name.
     """
 
     eta: float
     onset_s: float = 10.0
     growth_s: float = 30.0
+    location: str = "all"
 
     def __post_init__(self) -> None:
+        if self.location not in ICING_LOCATIONS:
+            locations = list(ICING_LOCATIONS)
+            raise FailureError(f"location = {short_repr(self.location)}: allowed icing locations are {locations}")
         _check_fraction("eta", self.eta, ICING_ETA_MAX)
         _check_time("onset_s", self.onset_s)
         _check_time("growth_s", self.growth_s)
@@ -259,7 +270,9 @@ class Icing:
         return self.eta == 0.0
 
     def to_spec(self) -> dict[str, Any]:
-        return _uniform(type=self.kind, onset_s=self.onset_s, eta=self.eta, growth_s=self.growth_s)
+        return _uniform(
+            type=self.kind, onset_s=self.onset_s, eta=self.eta, growth_s=self.growth_s, location=self.location
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -390,6 +403,7 @@ SPEC_KEYS = (
     "effectiveness",
     "eta",
     "growth_s",
+    "location",
     "dx_m",
     "dy_m",
     "fraction",
@@ -509,10 +523,10 @@ def compile_failures(failures: Iterable[Failure], params: AircraftParams) -> np.
     for s in range(4):
         row[_JAM0 + 2 * s + 1] = np.nan
         row[F_EFF0 + 2 * s + 1] = 1.0
-    row[F_ICE0 + 1 : F_ICE0 + 3] = 0.0
+    row[F_ICE0 + 1 : F_ICE0 + 4] = 0.0
     row[F_CG0 + 1 : F_CG0 + 4] = 0.0
     row[F_VT0 + 1] = 0.0
-    row[F_TIP0 + 1 : F_TIP0 + 3] = 0.0
+    row[F_TIP0 + 1 : F_TIP0 + 10] = 0.0
     row[F_HAS_DAMAGE] = 0.0
     seen: set[str] = set()
     for f in failures:
@@ -548,13 +562,16 @@ def compile_failures(failures: Iterable[Failure], params: AircraftParams) -> np.
                 j = F_EFF0 + 2 * (f.channel - Ctrl.de)
                 row[j : j + 2] = (f.onset_s, f.effectiveness)
             elif isinstance(f, Icing):
-                row[F_ICE0 : F_ICE0 + 3] = (f.onset_s, f.growth_s, f.eta)
+                row[F_ICE0 : F_ICE0 + 4] = (f.onset_s, f.growth_s, f.eta, ICING_LOCATIONS.index(f.location))
             elif isinstance(f, CgShift):
                 row[F_CG0 : F_CG0 + 4] = (f.onset_s, f.growth_s, f.dx_m, f.dy_m)
             elif isinstance(f, VerticalTailLoss):
                 row[F_VT0 : F_VT0 + 2] = (f.onset_s, f.fraction)
             else:
+                from .damage import tip_loss  # the table's interpolation: damage imports this module
+
                 row[F_TIP0 : F_TIP0 + 3] = (f.onset_s, -1.0 if f.side == "left" else 1.0, f.span_fraction)
+                row[F_TIP0 + 3 : F_TIP0 + 10] = tip_loss(f.span_fraction, params)
     return row
 
 

@@ -23,6 +23,10 @@ __all__ = [
     "P_CL_LIFT",
     "P_DX_CG",
     "P_DY_CG",
+    "P_FIN_LV",
+    "P_FIN_ZV",
+    "P_IXY",
+    "P_IYZ",
     "UNCERTAIN",
     "AircraftParams",
     "ParamIndex",
@@ -155,8 +159,17 @@ P_CL_LIFT = P_THRUST_EX + 5
 # act (damage.fin_shares): geometry, so a perturbed aircraft keeps its nominal arm
 P_FIN_LV = P_THRUST_EX + 6
 P_FIN_ZV = P_THRUST_EX + 7
-N_PACKED = P_THRUST_EX + 8
-_DAMAGE_FIELDS = ("dx_cg", "dy_cg", "Cl_lift", "fin_lv_b", "fin_zv_b")
+# the products of inertia Ixy = int x y dm and Iyz = int y z dm (kg m^2): 0 for a symmetric
+# aircraft (optional in a data file), and what a lost wing tip leaves (damage.apply_damage)
+P_IXY = P_THRUST_EX + 8
+P_IYZ = P_THRUST_EX + 9
+N_PACKED = P_THRUST_EX + 10
+_DAMAGE_FIELDS = ("dx_cg", "dy_cg", "Cl_lift", "fin_lv_b", "fin_zv_b", "Ixy", "Iyz")
+# keys a data file may leave out, with the value they then take: a symmetric aircraft's
+_OPTIONAL: dict[str, tuple[str, tuple[str, ...], float]] = {
+    "Ixy": ("mass", ("kg m^2",), 0.0),
+    "Iyz": ("mass", ("kg m^2",), 0.0),
+}
 
 # (section, allowed units) per key; every key is required.
 _SCHEMA: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -332,6 +345,8 @@ class AircraftParams:
     # and damage, so that a scattered Cndr/CYdr does not stretch the fin's lever arm
     fin_lv_b: float | None = None
     fin_zv_b: float | None = None
+    Ixy: float = 0.0
+    Iyz: float = 0.0
 
     def __post_init__(self) -> None:
         if self.fin_lv_b is None or self.fin_zv_b is None:
@@ -414,9 +429,10 @@ def _validate(p: AircraftParams) -> None:
         v = getattr(p, key)
         if not v >= 0:
             raise ParamsError(f"{key} = {v!r} must be non-negative")
-    inertia = np.array([[p.Ixx, 0.0, -p.Ixz], [0.0, p.Iyy, 0.0], [-p.Ixz, 0.0, p.Izz]])
-    if np.min(np.linalg.eigvalsh(inertia)) <= 0:
-        raise ParamsError(f"inertia (Ixx, Iyy, Izz, Ixz) = {p.Ixx, p.Iyy, p.Izz, p.Ixz} is not positive definite")
+    inertia = np.array([[p.Ixx, -p.Ixy, -p.Ixz], [-p.Ixy, p.Iyy, -p.Iyz], [-p.Ixz, -p.Iyz, p.Izz]])
+    if not np.all(np.isfinite(inertia)) or np.min(np.linalg.eigvalsh(inertia)) <= 0:
+        tensor = (p.Ixx, p.Iyy, p.Izz, p.Ixz, p.Ixy, p.Iyz)
+        raise ParamsError(f"inertia (Ixx, Iyy, Izz, Ixz, Ixy, Iyz) = {tensor} is not positive definite")
     if p.n_engines != 2:
         raise ParamsError(f"n_engines = {p.n_engines!r}: only twin-engine aircraft are modelled (allowed: 2)")
     for ch in ("dT", "de", "da", "dr", "ih"):
@@ -438,11 +454,15 @@ def _parse(doc: dict, source: str) -> AircraftParams:
     if not isinstance(meta, dict):
         raise ParamsError(f"{source}: [meta] must be a table (name, description, ...), got {meta!r}")
     values: dict[str, float] = {}
-    for key, (section, allowed) in _SCHEMA.items():
+    schema = {k: v[:2] for k, v in _OPTIONAL.items()} | _SCHEMA
+    for key, (section, allowed) in schema.items():
         sec = doc.get(section)
         if not isinstance(sec, dict):
             raise ParamsError(f"{source}: missing section [{section}] (needed for key {key!r})")
         entry = sec.get(key)
+        if entry is None and key in _OPTIONAL:
+            values[key] = _OPTIONAL[key][2]
+            continue
         if entry is None:
             raise ParamsError(f"{source}: missing key {key!r} in section [{section}]")
         if not isinstance(entry, dict) or "value" not in entry or "unit" not in entry:
@@ -463,7 +483,7 @@ def _parse(doc: dict, source: str) -> AircraftParams:
         if section == "meta" or not isinstance(sec, dict):
             continue
         for key in sec:
-            if key not in _SCHEMA:
+            if key not in _SCHEMA and key not in _OPTIONAL:
                 raise ParamsError(f"{source}: unknown key {key!r} in section [{section}]")
     name = str(meta.get("name", Path(source).stem))
     params = AircraftParams(name=name, source=source, **values)

@@ -6,17 +6,15 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from scipy.integrate import quad
 
 import fault_aircraft_env
 from fault_aircraft_env.damage import (
     FIN_MASS_FRACTION,
     ICING_FACTORS,
     ICING_STALL_FACTOR,
-    WING_MASS_FRACTION,
     damaged_params,
     fin_shares,
-    tip_loss_fractions,
+    tip_loss,
 )
 from fault_aircraft_env.dynamics import derivatives
 from fault_aircraft_env.env import FaultAircraftEnv
@@ -123,18 +121,54 @@ def test_lateral_cg_shift_rolls_toward_it_and_is_trimmed_with_opposite_aileron(p
     assert tr.values["da"] < 0  # da > 0 rolls right wing down; the trim needs the other way
 
 
-def test_tip_loss_fractions_are_the_strip_integrals_of_an_elliptic_wing():
-    ell = lambda e: math.sqrt(1.0 - e * e)  # noqa: E731
-    for f in (0.05, 0.2, 0.35, 0.5):
-        e0 = 1.0 - f
-        lift, centroid, damping, aileron = tip_loss_fractions(f)
-        a, _ = quad(ell, e0, 1.0)
-        assert lift == pytest.approx(a / (math.pi / 2), rel=1e-9)  # of both wings' pi/2
-        assert centroid == pytest.approx(quad(lambda e: e * ell(e), e0, 1.0)[0] / a, rel=1e-9)
-        c2 = quad(lambda e: e * e * ell(e), e0, 1.0)[0] / quad(lambda e: e * e * ell(e), 0.0, 1.0)[0]
-        assert damping == pytest.approx(0.5 * c2, rel=1e-9)
-        assert 0.0 <= aileron <= 0.5
-    assert tip_loss_fractions(0.5)[3] == pytest.approx(0.5)  # the whole aileron of one side is gone
+def test_a_quarter_span_tip_loss_loses_lift_and_rolls_as_an_independent_lifting_line_gives(params):
+    """An independent lifting line over the same elliptic-chord wing (S, b of the data file),
+    25 % of one semi-span removed, loses 13.6 % of the lift and rolls with -0.051 CL (issue
+    60); the package's vortex-lattice table agrees within 5 %. The strip model it replaced
+    gave 7.2 % and -0.033 CL."""
+    lift, roll, damping, aileron, mass, x_c, eta_c = tip_loss(0.25, params)
+    assert lift == pytest.approx(0.136, rel=0.05)
+    assert roll == pytest.approx(-0.051, rel=0.05)
+    assert 0.21 < damping < 0.4  # more than the strip model's 21 %: the new tip unloads
+    # the left aileron (0.65-0.95 of the semi-span) loses two thirds of its span: a third of the
+    # roll power by strips, more with the tip's unloading
+    assert 1.0 / 3.0 < aileron < 0.5
+    assert mass == pytest.approx(0.014, rel=0.01)  # NASA's GTM T2 25 % tip: -1.4 % of the mass
+    assert x_c < 0.0 and 0.8 < eta_c < 0.9  # behind the unswept quarter-chord line, outboard
+    assert tip_loss(0.0, params)[:5] == (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def test_the_tip_loss_table_is_what_the_vortex_lattice_script_computes():
+    pytest.importorskip("aerosandbox")  # an offline tool: the package reads the stored table
+    from script_loader import load_script
+
+    assert load_script("scripts/wing_tip_table.py").main(["--check"]) == 0
+
+
+def test_a_lost_wing_tip_makes_the_inertia_asymmetric_and_the_equations_use_the_whole_tensor(params, normal_trim):
+    """A tip lost off one side leaves a product of inertia Ixy (GTM's 25 % wing-off case has ten
+    times its intact one); the angular accelerations are I^-1 (M - omega x I omega) with the
+    whole tensor, checked against a direct solve."""
+    left = damaged_params(params, {"type": "wing_tip_loss", "side": "left", "span_fraction": 0.25})
+    right = damaged_params(params, {"type": "wing_tip_loss", "side": "right", "span_fraction": 0.25})
+    assert left.Ixy != 0.0 and left.Ixy == pytest.approx(-right.Ixy) and params.Ixy == params.Iyz == 0.0
+    x = normal_trim.x.copy()
+    x[X.p], x[X.q], x[X.r] = 0.2, -0.1, 0.15
+    xd = derivatives(x, normal_trim.u, left)
+    inertia = np.array(
+        [[left.Ixx, -left.Ixy, -left.Ixz], [-left.Ixy, left.Iyy, -left.Iyz], [-left.Ixz, -left.Iyz, left.Izz]]
+    )
+    # the same aircraft with Ixy = 0 takes the symmetric path; the moments acting are the same,
+    # so I omega_dot + omega x I omega, each with its own tensor, must agree
+    w = x[[X.p, X.q, X.r]]
+    symmetric = left.replace(Ixy=0.0)
+    inertia_s = inertia.copy()
+    inertia_s[0, 1] = inertia_s[1, 0] = 0.0
+    xs = derivatives(x, normal_trim.u, symmetric)
+    moment = inertia @ xd[[X.p, X.q, X.r]] + np.cross(w, inertia @ w)
+    moment_s = inertia_s @ xs[[X.p, X.q, X.r]] + np.cross(w, inertia_s @ w)
+    np.testing.assert_allclose(moment, moment_s, rtol=1e-9)
+    assert not np.allclose(xd[[X.p, X.q, X.r]], xs[[X.p, X.q, X.r]], rtol=1e-6)  # and Ixy does change them
 
 
 @pytest.mark.parametrize("side, sign", [("left", -1.0), ("right", 1.0)])
@@ -147,10 +181,9 @@ def test_wing_tip_loss_rolls_toward_the_damaged_side(params, normal_trim, side, 
     xd, y = derivatives(normal_trim.x, normal_trim.u, d, with_outputs=True)
     assert sign * xd[X.p] > 0.1  # rad/s^2
     assert y[Y.nz] < 1.0  # less lift at the same attitude
-    lift = tip_loss_fractions(0.2)[0]
+    lift, _, _, _, mass, _, _ = tip_loss(0.2, params)
     assert d.CLa == pytest.approx(params.CLa * (1 - lift))
-    m_tip = WING_MASS_FRACTION * params.m * lift  # both wings' mass, spread like their lift
-    assert d.m == pytest.approx(params.m - m_tip) and d.Ixx < params.Ixx and d.Iyy == params.Iyy
+    assert d.m == pytest.approx(params.m * (1 - mass)) and d.Ixx < params.Ixx and d.Iyy < params.Iyy
     assert sign * d.dy_cg < 0  # the c.g. moves away from the lost mass
     assert d.Clp > params.Clp  # less roll damping (Clp < 0)
     tr = trim_for_failures(d, normal_trim.condition, [], normal_trim.u)
@@ -159,11 +192,12 @@ def test_wing_tip_loss_rolls_toward_the_damaged_side(params, normal_trim, side, 
 
 
 def test_fin_shares_come_from_the_rudder_and_the_whole_fin_takes_the_directional_stability(params):
-    cyb, cnb, _, cyr, cnr, clr, lv, zv = fin_shares(params.packed())
+    cyb, cnb, _, cyr, cnr, clr, cyp, cnp, lv, zv = fin_shares(params.packed())
     assert lv == pytest.approx(-params.Cndr / params.CYdr) and lv > 0 and zv > 0  # aft and above the c.g.
     assert cyr == pytest.approx(params.CYr)  # the fin gives all of CYr
     assert cyb < 0 and cnb > params.Cnb  # the fin is more than all of the weathercock stability
-    assert abs(cnr) <= abs(params.Cnr) and abs(clr) <= abs(params.Clr)
+    assert abs(cnr) <= abs(params.Cnr) and abs(clr) <= abs(params.Clr) and abs(cyp) <= abs(params.CYp)
+    assert cyp < 0 and cnp > 0  # a roll rate sideslips the fin above the c.g.: side force, and yaw from it
     full = damaged_params(params, {"type": "vertical_tail_loss", "fraction": 1.0})
     half = damaged_params(params, {"type": "vertical_tail_loss", "fraction": 0.5})
     assert full.Cnb < half.Cnb < params.Cnb and full.Cnb < 0  # without the fin: directionally unstable
@@ -174,6 +208,10 @@ def test_fin_shares_come_from_the_rudder_and_the_whole_fin_takes_the_directional
     assert full.CYdr == full.Cldr == full.Cndr == 0.0
     assert half.Cndr == pytest.approx(0.5 * params.Cndr)
     assert full.m == pytest.approx(params.m * (1 - FIN_MASS_FRACTION)) and full.dx_cg > 0  # the c.g. moves forward
+    assert (full.CYp, full.Cnp) == pytest.approx((params.CYp - cyp, params.Cnp - cnp))
+    # NASA's GTM T2 vertical-tail loss: -2.3 % of the mass and -9.7 % of Izz; this aircraft's
+    # longer fin arm gives a little more of the yaw inertia
+    assert FIN_MASS_FRACTION == 0.023 and full.Izz / params.Izz - 1 == pytest.approx(-0.097, abs=0.015)
 
 
 def test_whole_fin_lost_is_trimmed_with_the_rudder_as_a_frozen_surface(params, normal_trim):
@@ -181,16 +219,77 @@ def test_whole_fin_lost_is_trimmed_with_the_rudder_as_a_frozen_surface(params, n
     assert recoverable_after(params, normal_trim.condition, spec, normal_trim) == (True, "")
 
 
-def test_icing_scales_each_derivative_by_bragg_factor_and_ramps(params):
-    spec = {"type": "icing", "eta": 0.2, "onset_s": 10.0, "growth_s": 20.0}
+# the published Twin Otter k' (FGDATA/fgdata Aircraft-uiuc/TwinOtter{All,Wing,Tail}Ice/aircraft.dat),
+# typed here from the files, by this model's derivative: CZ ~ -CL, CX0 = -CD0
+TWIN_OTTER = {
+    "all": {
+        "CD0": 6.52696,
+        "CLa": -1.48148,
+        "CLq": -0.20741,
+        "CLde": -1.40741,
+        "Cma": -1.46667,
+        "Cmq": -0.51852,
+        "Cmde": -1.48148,
+    },
+    "wing": {
+        "CD0": 2.64444,
+        "CLa": -0.83259,
+        "CLq": -0.20741,
+        "CLde": -0.33970,
+        "Cma": -0.28346,
+        "Cmq": -0.51852,
+        "Cmde": -0.26504,
+    },
+    "tail": {
+        "CD0": 1.58844,
+        "CLa": -0.36593,
+        "CLq": -0.20741,
+        "CLde": -1.05556,
+        "Cma": -0.53244,
+        "Cmq": -0.51852,
+        "Cmde": -1.24756,
+    },
+}
+TWIN_OTTER_LATERAL = {
+    "CYb": -2.96296,
+    "Cnb": -2.96296,
+    "Clb": -1.48148,
+    "Clp": -1.48148,
+    "Clda": -1.48148,
+    "Cnr": -0.88889,
+    "CYdr": -1.18519,
+    "Cldr": -1.18519,
+    "Cndr": -1.18519,
+}
+
+
+@pytest.mark.parametrize("location", ["all", "wing", "tail"])
+def test_icing_changes_each_derivative_by_the_published_twin_otter_factor(params, location):
+    """At eta = 0.2 each derivative of the Twin Otter set changes by its published k' (within
+    5 %), and the severity ramps in over growth_s."""
+    spec = {"type": "icing", "eta": 0.2, "onset_s": 10.0, "growth_s": 20.0, "location": location}
     full = damaged_params(params, spec)
-    for name, k in ICING_FACTORS.items():
-        assert getattr(full, name) == pytest.approx(getattr(params, name) * (1 + 0.2 * k), rel=1e-12), name
-    assert full.CD0 == pytest.approx(2.0 * params.CD0)  # parasite drag doubled at eta = 0.2
-    assert full.alpha_stall == pytest.approx(params.alpha_stall * (1 + 0.2 * ICING_STALL_FACTOR))
+    for name, k in (TWIN_OTTER[location] | TWIN_OTTER_LATERAL).items():
+        measured = (getattr(full, name) / getattr(params, name) - 1.0) / 0.2
+        assert measured == pytest.approx(k, rel=0.05), (location, name)
+    assert full.CL0 == params.CL0 and full.Cm0 == params.Cm0  # kCZo = kCmo = 0
+    assert set(ICING_FACTORS[location]) >= set(TWIN_OTTER[location]) | set(TWIN_OTTER_LATERAL)
+    stall = params.alpha_stall * (1 + 0.2 * ICING_STALL_FACTOR) if location != "tail" else params.alpha_stall
+    assert full.alpha_stall == pytest.approx(stall)
     half = damaged_params(params, spec, t=20.0)
-    assert half.CD0 == pytest.approx(params.CD0 * (1 + 0.1 * ICING_FACTORS["CD0"]))
+    assert half.CD0 == pytest.approx(params.CD0 * (1 + 0.1 * TWIN_OTTER[location]["CD0"]), rel=1e-9)
     assert damaged_params(params, spec, t=9.99).packed().tolist() == params.packed().tolist()
+
+
+def test_the_lateral_directional_axes_are_hurt_more_than_pitch_as_measured():
+    """The docs once assumed ice hurts the lateral axes half as much as pitch; the flight data
+    say the reverse: at eta = 0.2 the set takes 59 % of Cnb (the old factors took 5 %)."""
+    from fault_aircraft_env.params import default_params
+
+    p = default_params()
+    iced = damaged_params(p, {"type": "icing", "eta": 0.2})
+    assert 1.0 - iced.Cnb / p.Cnb == pytest.approx(0.59, abs=0.01)
+    assert 1.0 - iced.Cnb / p.Cnb > 1.0 - iced.Cma / p.Cma
 
 
 def test_iced_aircraft_stalls_at_its_lower_stall_angle():
