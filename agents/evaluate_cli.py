@@ -18,6 +18,7 @@ from baselines import PolicyError
 from fault_aircraft_env.atomic import atomic_write_text, temp_name_ok
 from fault_aircraft_env.failures import FailureError
 from fault_aircraft_env.params import ParamsError
+from fault_aircraft_env.physics import PHYSICS_VERSION
 from fault_aircraft_env.runners import WorkerLostError, check_ray_address
 from fault_aircraft_env.suites import SEED_LIMIT, SUITE_NAMES, SuiteError
 
@@ -276,6 +277,21 @@ def _fly_and_write(args, prog: str, suite, groups, argv_list, progress, bar) -> 
         if bar:
             bar.close()
     print(result.table())
+    for spec, rows in result.episodes.items():
+        trained = next(
+            (
+                r["policy_notes"]["trained_on_physics"]
+                for r in rows
+                if "trained_on_physics" in (r.get("policy_notes") or {})
+            ),
+            None,
+        )
+        if trained is not None:
+            print(
+                f"{prog}: warning: {spec} was trained on physics {trained}, and flown on {PHYSICS_VERSION}: its scores "
+                "compare with others of its own physics only",
+                file=sys.stderr,
+            )
     if args.out is None and args.json is None:
         print("nothing was saved: pass --out DIR (or --json FILE) to keep the results")
         return 0

@@ -33,6 +33,7 @@ from fault_aircraft_env.atomic import atomic_write_files
 from fault_aircraft_env.checks import short_repr
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.failures import FailureError, parse_failures
+from fault_aircraft_env.physics import PHYSICS_VERSION
 from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.report import csv_text, format_table, json_safe
 from fault_aircraft_env.runners import check_ray_address
@@ -187,6 +188,7 @@ class EvaluationResult:
             "suite": self.suite["name"],
             "suite_version": self.suite["version"],
             "package_version": __version__,
+            "physics_version": PHYSICS_VERSION,
             "commit": git_commit(),
             "command": self.command,
             "policies": {p: {**self.scored[p], "episodes": [_strip(r) for r in self.episodes[p]]} for p in specs},

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from baselines import PolicyError, make_policy
+from fault_aircraft_env.physics import PHYSICS_VERSION
 
 from .archive import load_model
 from .run_config import RunConfig
@@ -271,6 +272,8 @@ def load_agent(
     if check_only and env is None:
         return None
     notes = {}
+    if cfg and cfg.physics_version != PHYSICS_VERSION:  # scored on other physics than it learned
+        notes["trained_on_physics"] = cfg.physics_version or "before 0.6"
     if env is not None:
         _check_env(path, cfg, model, env)
         if cfg:

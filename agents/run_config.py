@@ -43,6 +43,7 @@ MAX_N_ENVS = 4096
 EVAL_DEFAULTS = {"eval_freq": 50_000, "eval_scenarios": 10}
 # keys written only when they hold something: the SBX versions, and the outcome before the saves fill it
 _OMITTED_IF_NONE = (
+    "physics_version",
     "sbx_version",
     "jax_version",
     "timesteps_done",
@@ -76,6 +77,8 @@ class RunConfig:
     select_last: int = 0
     command: str = ""
     package_version: str | None = None
+    # the physics the run was trained on (fault_aircraft_env.physics); None: before it was recorded
+    physics_version: str | None = None
     commit: str | None = None
     lib: str = "sb3"
     sb3_version: str | None = None

@@ -45,6 +45,7 @@ from baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open, temp_name_ok
 from fault_aircraft_env.checks import is_finite, short_repr
+from fault_aircraft_env.physics import PHYSICS_VERSION
 from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.report import survival_text
 from fault_aircraft_env.suites import EVAL_SEED_MIN, MIXED_TASKS, TASKS, TRAINING_TASKS, VALIDATION_SUITES, load_suite
@@ -834,6 +835,7 @@ def resolve_settings(
         select_last=select_last,
         command="python train.py " + shlex.join(argv if argv is not None else sys.argv[1:]),
         package_version=__version__,
+        physics_version=PHYSICS_VERSION,
         commit=git_commit(),
         lib=lib,
         sb3_version=stable_baselines3.__version__,

@@ -6,14 +6,16 @@ compiled and allocates nothing: ``simulate.advance`` calls it before each RK4 st
 aircraft whose fault row holds damage, so the env, the batched env and ``simulate`` fly
 the same damaged model, and :func:`damaged_params` hands trim and linearization the same
 vector as an :class:`~fault_aircraft_env.params.AircraftParams`. ``dynamics.eom`` reads
-the c.g. offset and the asymmetric rolling moment it writes.
+the c.g. offset, the products of inertia and the asymmetric rolling moment it writes.
 
 The models, in the order they are applied (each acts on what the one before left):
 
-1. vertical tail loss (fraction f): the fin's share of CYb, Cnb, Clb, CYr, Cnr, Clr
-   goes with f, and f of the rudder derivatives; the fin's mass goes too;
-2. wing tip loss (side s, span fraction f): strip theory over an elliptic loading;
-3. icing (severity eta(t)): C -> (1 + eta k'_C) C (Bragg et al., AIAA 2000-0360);
+1. vertical tail loss (fraction f): the fin's share of CYb, Cnb, Clb, CYr, Cnr, Clr, CYp,
+   Cnp goes with f, and f of the rudder derivatives; the fin's mass goes too (GTM T2);
+2. wing tip loss (side s, span fraction f): a vortex-lattice table over this wing
+   (``data/wing_tip_loss.json``, :func:`tip_loss`), the tip's mass after GTM T2;
+3. icing (severity eta(t), location): C -> (1 + eta k'_C) C with the Twin Otter's published
+   k' (Bragg et al., AIAA 2000-0360);
 4. c.g. shift (dx(t), dy(t)): added to the offset that 1 and 2 left;
 5. effectiveness loss (surface, k): the surface's control derivatives times k.
 
@@ -197,7 +199,7 @@ def tip_loss(f: float, params: AircraftParams) -> tuple[float, ...]:
     (for a loss on the left; the kernel flips it for the right), the roll damping and the
     aileron's roll power lost (the vortex-lattice table, interpolated linearly in f), the mass
     lost as a share of the aircraft's, and the lost part's centroid: x (m, body axes from the
-    c.g.) and |y| / (b/2). The mass is the wings' (``WING_MASS_FRACTION``) spread like the
+    c.g.) and abs(y) / (b/2). The mass is the wings' (``WING_MASS_FRACTION``) spread like the
     elliptic chord and centred at each station's mid-chord, a quarter chord behind the
     unswept quarter-chord line that runs through the c.g."""
     t = _TIP_TABLE

@@ -11,6 +11,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .checks import check_count
+from .physics import PHYSICS_VERSION
 from .render import Dashboard
 from .state import Y
 from .task import N_OBS, OBS_CLIP, FaultTask, TaskConfig
@@ -221,9 +222,17 @@ class FaultAircraftEnv(gym.Env):
       ``FaultAircraftHard-v0`` and ``FaultAircraftDamage-v0``; the ids are registered without a
       ``TimeLimit`` (``spec.max_episode_steps`` reports ``episode_s``). Without damage nothing
       changed, bit for bit.
+    - 0.6 (``metadata["physics_version"]``): the damage from published data (docs/aircraft.md,
+      "Damage"): icing from the Twin Otter sets of Bragg's group, with ``location`` "all",
+      "wing" or "tail"; the wing-tip loss from a vortex-lattice table over this wing, its
+      rolling moment from the wing's lift alone; the lost fin's and tip's masses after NASA's
+      GTM T2, and the whole inertia tensor (Ixy, Iyz) in the equations of motion; the lost fin
+      takes its shares of CYp and Cnp too; a perturbed aircraft keeps its fin's nominal arm; a
+      tail-first flight ends ``"out_of_model"``. The damage suites are v2. Without damage nothing
+      changed, bit for bit.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20, "physics_version": PHYSICS_VERSION}
 
     def __init__(self, render_mode: str | None = None, info_mode: str = "full", **config: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:

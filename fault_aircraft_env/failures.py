@@ -98,7 +98,7 @@ FAILURE_TYPES = (
 # bounds of the damage specs: beyond them the models leave the range their sources cover
 ICING_ETA_MAX = 0.3  # Bragg et al.'s severity scale; 0.2 is a severe encounter (docs/aircraft.md)
 CG_SHIFT_MAX_M = (2.0, 1.0)  # |dx|, |dy|: about half the mean chord, and a quarter of the fuselage width
-WING_TIP_SPAN_MAX = 0.5  # of the semi-span; beyond half a wing the strip model (and the aircraft) is gone
+WING_TIP_SPAN_MAX = 0.5  # of the semi-span: the tip-loss table's end; beyond half a wing the aircraft is gone
 WING_SIDES = ("left", "right")
 
 
@@ -347,8 +347,8 @@ class VerticalTailLoss:
 class WingTipLoss:
     """The outer ``span_fraction`` of one wing lost: lift and roll damping fall, a rolling
     moment toward the damaged side appears, the aileron on that side loses what it had
-    there, and the mass, inertia and c.g. change (strip theory over an elliptic loading,
-    ``damage``).
+    there, and the mass, inertia (a product Ixy with it) and c.g. change (a vortex-lattice
+    table over this wing, ``damage.tip_loss``).
 
     Parameters
     ----------

@@ -379,7 +379,7 @@ def _drawn_damage(name: str, version: int, reps: int, master_seed: int, seed0: i
 def _damage() -> dict[str, Any]:
     return _drawn_damage(
         "damage",
-        1,
+        2,  # v2: the damage physics of 0.6 (Twin Otter icing, vortex-lattice tip loss, GTM masses) relabel it
         3,
         20261218,
         EVAL_SEED_MIN + 8000,
@@ -394,7 +394,7 @@ def _damage() -> dict[str, Any]:
 def _validation_damage() -> dict[str, Any]:
     return _drawn_damage(
         "validation_damage",
-        1,
+        2,  # v2: relabelled with the damage physics of 0.6, as 'damage' is
         3,
         781,
         VALIDATION_SEED_MIN + 8000,

@@ -30,6 +30,7 @@ from gymnasium.vector.utils import batch_space
 
 from .checks import check_count, check_seeds
 from .env import check_action, check_info_mode, truthful_spec
+from .physics import PHYSICS_VERSION
 from .task import N_OBS, OBS_CLIP, FaultTask, TaskConfig, check_reset_options
 
 __all__ = ["FaultAircraftVectorEnv"]
@@ -62,7 +63,7 @@ class FaultAircraftVectorEnv(VectorEnv):
         The ``FaultAircraftEnv`` constructor arguments (``TaskConfig``'s fields).
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": [], "physics_version": PHYSICS_VERSION}
 
     def __init__(
         self,

@@ -104,15 +104,16 @@ def test_indi_drives_the_stabilizer_at_its_rate_after_an_elevator_jam():
 
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_indi_flies_a_wing_tip_loss_it_is_not_told_of(side):
-    """Undetected damage: the rolling moment of a quarter of a wing tip lost is in the measured
-    angular acceleration, not in INDI's model; the aileron takes it, the rudder is never asked for roll."""
+    """Undetected damage: the rolling moment of 15 % of a wing's semi-span lost is in the measured
+    angular acceleration, not in INDI's model; the aileron takes it (a trim needs 14 deg of its
+    25), the rudder is never asked for roll. (A quarter of the span needs 32 deg: no trim there.)"""
     env = FaultAircraftEnv(episode_s=60.0)
     pol = make_policy("indi", env)
-    spec = {"type": "wing_tip_loss", "side": side, "span_fraction": 0.25, "onset_s": 10.0}
+    spec = {"type": "wing_tip_loss", "side": side, "span_fraction": 0.15, "onset_s": 10.0}
     h = fly(env, pol, {"failure": spec, "initial": THESIS_INIT})
     assert "termination" not in h["info"]
     sign = -1.0 if side == "left" else 1.0
-    assert -sign * math.degrees(h["u"][-1, 3]) > 15.0  # the aileron holds the damaged side up
+    assert -sign * math.degrees(h["u"][-1, 3]) > 10.0  # the aileron holds the damaged side up
     assert np.max(np.abs(np.degrees(h["x"][h["t"] > 10.0, 6]))) < 10.0
 
 
