@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 
-from agents.evaluate_cli import main
+from fault_aircraft_env.agents.evaluate_cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from agents.train_cli import main
+from fault_aircraft_env.agents.train_cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

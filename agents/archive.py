@@ -31,8 +31,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
-
-from baselines import PolicyError
+from fault_aircraft_env.baselines import PolicyError
 
 __all__ = ["SBX_STATES", "UnsafeModelError", "load_model", "save_model", "schedule"]
 
@@ -349,14 +348,14 @@ def upgrade(path: str | Path, cls: type) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m agents.archive --trust-model RUN/model.zip ...``: give SBX models saved before
+    """``python -m fault_aircraft_env.agents.archive --trust-model RUN/model.zip ...``: give SBX models saved before
     the safe form their :data:`SBX_STATES` (each is unpickled once, so only files you trust)."""
     import argparse
 
     from .loading import algo_class
     from .run_config import RunConfig
 
-    ap = argparse.ArgumentParser(prog="python -m agents.archive", description=main.__doc__)
+    ap = argparse.ArgumentParser(prog="python -m fault_aircraft_env.agents.archive", description=main.__doc__)
     ap.add_argument("models", nargs="+", type=Path, help="model.zip files of train.py runs (config.json beside)")
     ap.add_argument("--trust-model", action="store_true", required=True, help="you trust these files' authors")
     args = ap.parse_args(argv)

@@ -1,6 +1,6 @@
 """Score policies on a benchmark suite: the API behind ``evaluate.py``.
 
-    from agents.evaluation import evaluate
+    from fault_aircraft_env.agents.evaluation import evaluate
 
     result = evaluate("hard", "lqr,indi,sac=runs/sac_*/best/model.zip")
     print(result.table())
@@ -27,7 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from baselines import PolicyError
+from fault_aircraft_env.baselines import PolicyError
+
 from fault_aircraft_env import __version__
 from fault_aircraft_env.atomic import atomic_write_files
 from fault_aircraft_env.checks import short_repr
@@ -56,7 +57,15 @@ AUTO_PARALLEL_S = 20.0
 def auto_workers(specs: Sequence[str], n_scenarios: int, episode_steps: int) -> int:
     """One process for short runs (a pool costs seconds to start); one per core for long ones."""
     est = n_scenarios * episode_steps * sum(STEP_COST_S.get(s, DEFAULT_STEP_COST_S) for s in specs)
-    return max(1, len(os.sched_getaffinity(0))) if est > AUTO_PARALLEL_S else 1
+    return max(1, usable_cores()) if est > AUTO_PARALLEL_S else 1
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its affinity where the OS has one, as Linux does;
+    macOS and Windows have none, so all of them)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
 def parse_policies(policies: str | Sequence[str] | Mapping[str, Sequence[str]]) -> dict[str, list[str]]:

@@ -22,8 +22,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from fault_aircraft_env.baselines import PolicyError, make_policy
 
-from baselines import PolicyError, make_policy
 from fault_aircraft_env.physics import PHYSICS_VERSION
 
 from .archive import load_model
@@ -89,12 +89,17 @@ def algo_class(name: str, lib: str = "sb3"):
         except ImportError as exc:
             raise PolicyError(f"SBX models need SBX: pip install -c constraints.txt -e '.[rl]' ({exc})") from exc
         return getattr(sbx, name.upper())
-    if name == "tqc":
-        from sb3_contrib import TQC
+    try:
+        if name == "tqc":
+            from sb3_contrib import TQC
 
-        return TQC
-    import stable_baselines3 as sb3
-
+            return TQC
+        import stable_baselines3 as sb3
+    except ImportError as exc:
+        raise PolicyError(
+            f"{name.upper()} models need the rl extra: pip install -c constraints.txt -e '.[rl]' "
+            f"(or pip install 'fault-aircraft-env[rl]'; {exc})"
+        ) from None
     return getattr(sb3, name.upper())
 
 
@@ -222,11 +227,17 @@ def _read(cls, path: Path, cfg: RunConfig | None, trust: bool):
 
 
 def load_agent(
-    path: str | Path, algo: str | None = None, env: Any = None, check_only: bool = False, trust_model: bool = False
+    path: str | Path,
+    algo: str | None = None,
+    env: Any = None,
+    check_only: bool = False,
+    trust_model: bool = False,
+    zoo: str | Path | None = None,
 ):
     """Load a model .zip (see the module docstring), or a shipped agent by name:
     ``"zoo:NAME"`` (its configuration's chosen seed) or ``"zoo:NAME/sK"`` (``agents/zoo.py``).
     ``trust_model``: unpickle the archive's pickled entries, which runs any code they hold.
+    ``zoo``: the folder of the zoo's files (default: ``$FAE_ZOO``, else the package's own).
 
     Raises
     ------
@@ -238,7 +249,7 @@ def load_agent(
     if isinstance(path, str) and path.startswith("zoo:"):
         from .zoo import resolve
 
-        path = resolve(path)
+        path = resolve(path, zoo)
     path = Path(path)
     if not path.is_file():
         raise PolicyError(f"model file {str(path)!r} does not exist")
@@ -277,7 +288,7 @@ def load_agent(
     if env is not None:
         _check_env(path, cfg, model, env)
         if cfg:
-            from baselines.base import env_setup
+            from fault_aircraft_env.baselines.base import env_setup
 
             diff = env_differences(cfg.env_kwargs, env_setup(env)[0])
             if diff:
@@ -302,7 +313,7 @@ def load_agent(
 
 
 def _check_env(path: Path, cfg: RunConfig | None, model, env) -> None:
-    from baselines.base import env_setup
+    from fault_aircraft_env.baselines.base import env_setup
 
     config, _ = env_setup(env)
     shape = getattr(model.observation_space, "shape", None)

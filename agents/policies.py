@@ -9,8 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from baselines import POLICIES, REFERENCE_BASES, PolicyError, uncorrected
-from baselines import make_policy as make_classical
+from fault_aircraft_env.baselines import POLICIES, REFERENCE_BASES, PolicyError, uncorrected
+from fault_aircraft_env.baselines import make_policy as make_classical
 
 __all__ = ["check_policy_spec", "make_policy"]
 

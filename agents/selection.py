@@ -10,7 +10,7 @@ running ``best/`` through all of the suite's scenarios (``validation`` 200, ``va
 and ``validation_damage`` 120) and keeps the winner as ``best/``. ``selection.csv`` lists
 each candidate's result; the candidates' folders are removed.
 
-``python -m agents.selection RUN --last K`` does the same for a finished run from its
+``python -m fault_aircraft_env.agents.selection RUN --last K`` does the same for a finished run from its
 ``checkpoints/`` (a run trained with ``--checkpoint-freq``), so that runs from before the
 selection, or run without it, can be given one.
 """
@@ -24,7 +24,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from baselines import PolicyError
+from fault_aircraft_env.baselines import PolicyError
+
 from fault_aircraft_env.atomic import atomic_write_csv
 from fault_aircraft_env.evaluation import run_suite, score_policy
 from fault_aircraft_env.report import survival_text
@@ -154,7 +155,7 @@ def select_run(run_dir: Path, folder: Path, last: int) -> list[dict[str, Any]]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m agents.selection",
+        prog="python -m fault_aircraft_env.agents.selection",
         description="Choose a finished run's best/ from its last checkpoints and its best/, on the whole "
         "validation suite of its task (the final selection train.py --select-last makes).",
     )
@@ -174,7 +175,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             rows = select_run(run_dir, run_dir / "checkpoints", args.last)
         except PolicyError as exc:
-            print(f"python -m agents.selection: error: {exc}", file=sys.stderr)
+            print(f"python -m fault_aircraft_env.agents.selection: error: {exc}", file=sys.stderr)
             return 2
         for row in rows:
             mark = "*" if row["chosen"] else " "

@@ -29,7 +29,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from baselines import PolicyError
+from fault_aircraft_env.baselines import PolicyError
+
 from fault_aircraft_env.runners import ray_each, ray_init
 
 from .loading import default_lib

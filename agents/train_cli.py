@@ -10,7 +10,8 @@ import json
 import sys
 from collections.abc import Sequence
 
-from baselines import RESIDUAL_BASES
+from fault_aircraft_env.baselines import RESIDUAL_BASES
+
 from fault_aircraft_env.suites import TRAINING_TASKS
 
 from .loading import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS

@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 import yaml
+from fault_aircraft_env.baselines import RESIDUAL_BASES, PolicyError
 
-from baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open, temp_name_ok
 from fault_aircraft_env.checks import is_finite, short_repr
@@ -355,7 +355,7 @@ class _LiveAgent:
         self.band, self.gate = band, gate
 
     def for_env(self, env) -> AgentPolicy:
-        from baselines import make_policy
+        from fault_aircraft_env.baselines import make_policy
 
         stats = None if self.vecnorm is None else NormStats.from_vecnormalize(self.vecnorm)
         base = make_policy(self.residual, env) if self.residual else None
@@ -674,6 +674,9 @@ def resolve_settings(
         raise TrainError(f"--resume {str(resume_path)!r} is a {run_lib} run; --lib {lib} cannot continue it")
     defaulted = lib is None and run_lib is None
     lib = lib or run_lib or default_lib(algo)
+    lib_note = ""  # why a residual run trains with another library than its algorithm's default
+    if defaulted and lib == "sbx" and (residual if resume_cfg is None else resume_cfg.residual):
+        lib, lib_note = "sb3", f"{algo.upper()} trains with SB3 here: SBX has no residual agents"
     check_lib(lib, algo, hp, residual if resume_cfg is None else resume_cfg.residual, defaulted=defaulted)
     if seed is None:  # a resumed run keeps its seed unless --seed says otherwise
         seed = _check_seed(resume_cfg.seed if resume_cfg is not None else 0)
@@ -798,7 +801,7 @@ def resolve_settings(
             f"off-policy actors ({', '.join(sorted(_OFF_POLICY))}); leave it out"
         )
     policy = hp.pop("policy", "MlpPolicy")
-    warnings: list[str] = [left_out] if left_out else []
+    warnings: list[str] = [w for w in (lib_note, left_out) if w]
     recorded_off = {"trim_offset_penalty": 0.0} if left_out else {}  # config.json says what the run trained with
     starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)
     if algo in _OFF_POLICY and starts >= steps:

@@ -9,13 +9,15 @@ on it (``default_seed``), and its per-suite results from the leaderboard.
 
 ``load_agent("zoo:NAME")`` (or ``--policy zoo:NAME``) loads the chosen seed,
 ``zoo:NAME/sK`` a given one; the file's sha256 is checked against the manifest first. The
-zoo lives in the repository, not in the wheel.
+manifest ships in the package; the model files live in the repository (``agents/zoo``), not
+in the wheel. They are read from the folder given as ``zoo=`` (or the ``FAE_ZOO`` environment
+variable), else from the package's own folder, which in a checkout is the repository's.
 
-``python -m agents.zoo --select`` flies every seed through its task's validation suite
+``python -m fault_aircraft_env.agents.zoo --select`` flies every seed through its task's validation suite
 (``validation``, ``validation_hard`` or ``validation_damage``: never an evaluation suite) and
-chooses the one that survives the most, then scores the most; ``python -m agents.zoo`` alone
-rewrites the manifest from the folders, the stored selection and
-``docs/generated/leaderboard.json``.
+chooses the one that survives the most, then scores the most; ``python -m fault_aircraft_env.agents.zoo``
+alone rewrites the manifest from the folders and the stored selection, and with ``--leaderboard
+docs/generated/leaderboard.json`` carries the leaderboard's results (the repository's command).
 """
 
 from __future__ import annotations
@@ -23,12 +25,14 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from baselines import PolicyError
+from fault_aircraft_env.baselines import PolicyError
+
 from fault_aircraft_env.atomic import atomic_write_json
 
 from .run_config import RunConfig
@@ -36,8 +40,13 @@ from .run_config import RunConfig
 __all__ = ["CONFIGS", "MANIFEST", "ZOO", "build_manifest", "load_manifest", "resolve"]
 
 ROOT = Path(__file__).resolve().parents[1]
-ZOO = ROOT / "agents" / "zoo"
+ZOO = Path(__file__).resolve().parent / "zoo"  # in a checkout the repository's agents/zoo; in a wheel, its manifest
 MANIFEST = ZOO / "manifest.json"
+ZOO_ENV = "FAE_ZOO"  # a folder holding the zoo's files (a checkout's agents/zoo), for an installed package
+WHERE = (
+    "the zoo's models are in the repository (agents/zoo of a clone), not in the wheel: clone it and set "
+    f"{ZOO_ENV}=CLONE/agents/zoo, or pass zoo=FOLDER"
+)
 SCHEMA = 1
 PREFIX = "zoo:"
 
@@ -97,21 +106,31 @@ def _hyperparams_hash(cfg: RunConfig) -> str:
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def zoo_folder(zoo: str | Path | None = None) -> Path:
+    """Where the zoo's files are read from: ``zoo``, else ``$FAE_ZOO``, else the package's own."""
+    if zoo is not None:
+        return Path(zoo)
+    return Path(os.environ[ZOO_ENV]) if os.environ.get(ZOO_ENV) else ZOO
+
+
 def load_manifest(zoo: Path = ZOO) -> dict[str, Any]:
+    """The folder's manifest, else the one the package ships (checked against the folder's files
+    when a model is resolved)."""
     path = zoo / "manifest.json"
     if not path.is_file():
-        raise PolicyError(
-            f"no zoo manifest at {str(path)!r}: the zoo ships with the repository (agents/zoo), not the wheel"
-        )
+        path = MANIFEST
+    if not path.is_file():
+        raise PolicyError(f"no zoo manifest at {str(zoo / 'manifest.json')!r}: {WHERE}")
     doc = json.loads(path.read_text(encoding="utf-8"))
     if doc.get("schema") != SCHEMA:
         raise PolicyError(f"zoo manifest {str(path)!r}: schema {doc.get('schema')!r}; this code reads {SCHEMA}")
     return doc
 
 
-def resolve(spec: str, zoo: Path = ZOO) -> Path:
-    """The model file of ``zoo:NAME`` (the configuration's chosen seed) or ``zoo:NAME/sK``,
-    after checking its sha256 against the manifest."""
+def resolve(spec: str, zoo: str | Path | None = None) -> Path:
+    """The model file of ``zoo:NAME`` (the configuration's chosen seed) or ``zoo:NAME/sK``, from
+    :func:`zoo_folder`, after checking its sha256 against the manifest."""
+    zoo = zoo_folder(zoo)
     name = spec[len(PREFIX) :] if spec.startswith(PREFIX) else spec
     name, _, seed = name.partition("/")
     configs = load_manifest(zoo)["configs"]
@@ -122,6 +141,8 @@ def resolve(spec: str, zoo: Path = ZOO) -> Path:
     if seed not in entry["seeds"]:
         raise PolicyError(f"zoo:{name}/{seed}: no such seed; available: {', '.join(entry['seeds'])}")
     path = zoo / name / seed / "model.zip"
+    if not path.parent.is_dir():
+        raise PolicyError(f"zoo:{name}/{seed}: no folder {str(path.parent)!r}; {WHERE}")
     for fname, digest in entry["seeds"][seed]["files"].items():
         f = zoo / name / seed / fname
         if not f.is_file() or _sha256(f) != digest:
@@ -137,11 +158,12 @@ def build_manifest(
     zoo: Path = ZOO,
     configs: dict[str, str] | None = None,
     selection: dict[str, dict[str, Any]] | None = None,
-    leaderboard: Path | None = ROOT / "docs" / "generated" / "leaderboard.json",
+    leaderboard: Path | None = None,
 ) -> dict[str, Any]:
     """The manifest of the folders under ``zoo`` (see the module docstring). ``selection``:
     per configuration, per seed, ``{"suite", "score", "survival"}``; without one, the stored
-    manifest's is kept."""
+    manifest's is kept. ``leaderboard``: a ``leaderboard.json`` whose per-suite results each
+    configuration carries (``scripts/leaderboard.py`` writes it)."""
     configs = CONFIGS if configs is None else configs
     old = load_manifest(zoo)["configs"] if (zoo / "manifest.json").is_file() else {}
     board = json.loads(leaderboard.read_text())["rows"] if leaderboard is not None and leaderboard.is_file() else {}
@@ -210,7 +232,8 @@ def select(
 ) -> dict[str, dict[str, Any]]:
     """Fly every seed of each configuration through its task's validation suite, or read an
     earlier ``evaluate.py --json`` of them on it (``results``: name -> file)."""
-    from agents.evaluation import evaluate
+    from fault_aircraft_env.agents.evaluation import evaluate
+
     from fault_aircraft_env.suites import VALIDATION_SUITES, load_suite
 
     out: dict[str, dict[str, Any]] = {}
@@ -244,7 +267,9 @@ def select(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m agents.zoo", description="Write the model zoo's manifest.")
+    ap = argparse.ArgumentParser(
+        prog="python -m fault_aircraft_env.agents.zoo", description="Write the model zoo's manifest."
+    )
     ap.add_argument("--select", nargs="*", metavar="NAME", help="validate the seeds of these (default: all) first")
     ap.add_argument("--workers", default="auto", help="evaluation processes for --select (default: auto)")
     ap.add_argument(
@@ -253,6 +278,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=[],
         metavar="NAME=FILE",
         help="with --select: an evaluate.py --json of NAME's seeds on its validation suite, not flown again",
+    )
+    ap.add_argument(
+        "--leaderboard",
+        type=Path,
+        default=None,
+        help="a leaderboard.json whose results the manifest carries (the repository's: docs/generated)",
     )
     args = ap.parse_args(argv)
     results = {}
@@ -268,12 +299,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 if name not in CONFIGS:
                     ap.error(f"--select {name!r}: allowed {', '.join(CONFIGS)}")
             chosen = select(names=args.select or None, workers=args.workers, results=results)
-        manifest = build_manifest(selection=chosen)
+        manifest = build_manifest(selection=chosen, leaderboard=args.leaderboard)
     except PolicyError as exc:
-        print(f"agents.zoo: error: {exc}", file=sys.stderr)
+        print(f"fault_aircraft_env.agents.zoo: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # the manifest is written at the end, atomically: it was not touched
-        print("agents.zoo: interrupted; the manifest was not written", file=sys.stderr)
+        print("fault_aircraft_env.agents.zoo: interrupted; the manifest was not written", file=sys.stderr)
         return 130
     atomic_write_json(MANIFEST, manifest)
     for name, entry in manifest["configs"].items():

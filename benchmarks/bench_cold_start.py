@@ -30,7 +30,7 @@ t = [time.perf_counter()]
 import gymnasium as gym
 import numpy as np
 import fault_aircraft_env
-from baselines import make_policy
+from fault_aircraft_env.baselines import make_policy
 from fault_aircraft_env.vector_env import FaultAircraftVectorEnv
 t.append(time.perf_counter())
 env = gym.make("FaultAircraft-v0")

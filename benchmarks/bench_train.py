@@ -42,8 +42,8 @@ def measure(
 ) -> dict:
     """One measurement, in this process: call it in a fresh one (see ``--one``). The warm-up
     takes ``warm_steps`` env steps, gradient steps from half of them on (off-policy)."""
-    from agents.archive import schedule
-    from agents.training import (
+    from fault_aircraft_env.agents.archive import schedule
+    from fault_aircraft_env.agents.training import (
         _PROJECT_KEYS,
         _make_env,
         algo_class,
@@ -78,7 +78,7 @@ def measure(
             hp = with_fused_adam(algo, model_lib, hp)  # SB3's optimizer as train.py builds it
         venv = _make_env(n_envs, env_kwargs, 0, residual, 0.1)
         if caps:
-            from agents.actor import actor_options_class
+            from fault_aircraft_env.agents.actor import actor_options_class
 
             model = actor_options_class(algo_class(algo, model_lib))("MlpPolicy", venv, seed=0, device="cpu", **hp)
             model.caps = caps
@@ -113,9 +113,9 @@ def _span(xs: list[float]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from agents.loading import LIBS, SBX_ALGOS, SBX_CAPS_ALGOS
-    from agents.training import TrainError, load_hyperparams, parse_overrides
-    from baselines import RESIDUAL_BASES
+    from fault_aircraft_env.agents.loading import LIBS, SBX_ALGOS, SBX_CAPS_ALGOS
+    from fault_aircraft_env.agents.training import TrainError, load_hyperparams, parse_overrides
+    from fault_aircraft_env.baselines import RESIDUAL_BASES
 
     ap = argparse.ArgumentParser(prog="bench_train.py", description=__doc__.splitlines()[0])
     ap.add_argument(

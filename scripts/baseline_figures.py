@@ -16,9 +16,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from fault_aircraft_env.baselines import make_policy
+from fault_aircraft_env.baselines.rollout import fly
 
-from baselines import make_policy
-from baselines.rollout import fly
 from fault_aircraft_env.atomic import atomic_save
 from fault_aircraft_env.env import FaultAircraftEnv
 

@@ -41,8 +41,9 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from agents.evaluation import evaluate  # noqa: E402
-from agents.run_config import RunConfig  # noqa: E402
+from fault_aircraft_env.agents.evaluation import evaluate  # noqa: E402
+from fault_aircraft_env.agents.run_config import RunConfig  # noqa: E402
+
 from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # noqa: E402
 from fault_aircraft_env.report import survival_text  # noqa: E402
 
@@ -60,7 +61,7 @@ def _in_repo(path: str) -> str:
 
 def _zoo_groups() -> dict[str, str]:
     """``{NAME: glob}`` for each configuration of the zoo's manifest."""
-    from agents import zoo
+    from fault_aircraft_env.agents import zoo
 
     if not zoo.MANIFEST.is_file():
         return {}
@@ -70,7 +71,7 @@ def _zoo_groups() -> dict[str, str]:
 def _unlisted_zoo_configs() -> list[str]:
     """The documented configurations (``agents.zoo.CONFIGS``) the zoo's manifest lacks: the
     leaderboard's rows come from the manifest, so these would be silently missing."""
-    from agents import zoo
+    from fault_aircraft_env.agents import zoo
 
     listed = zoo.load_manifest()["configs"] if zoo.MANIFEST.is_file() else {}
     return [name for name in zoo.CONFIGS if name not in listed]
@@ -401,7 +402,8 @@ def main(argv: list[str] | None = None) -> int:
         names = " ".join(unlisted)
         ap.error(
             f"zoo configurations {', '.join(unlisted)} are documented (agents.zoo.CONFIGS) but not in the "
-            f"manifest, so their rows would be missing: run python -m agents.zoo --select {names} first"
+            "manifest, so their rows would be missing: run "
+            f"python -m fault_aircraft_env.agents.zoo --select {names} first"
         )
     matrices: dict[str, dict] = {}
     board = build(groups, args.workers, args.bootstrap_reps, suites, args.episodes, matrices)

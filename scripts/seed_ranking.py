@@ -22,7 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from agents.evaluation import evaluate  # noqa: E402
+from fault_aircraft_env.agents.evaluation import evaluate  # noqa: E402
 
 
 def _scores(path: Path, first: int | None = None, by: str = "score") -> dict[str, float]:

@@ -17,8 +17,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from baselines import make_policy
-from baselines.lqr import check_stabilizer_restraint
+from fault_aircraft_env.baselines import make_policy
+from fault_aircraft_env.baselines.lqr import check_stabilizer_restraint
+
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.suites import load_suite
 

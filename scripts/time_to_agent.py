@@ -12,7 +12,7 @@ import argparse
 import csv
 from pathlib import Path
 
-from agents.run_config import RunConfig
+from fault_aircraft_env.agents.run_config import RunConfig
 
 
 def time_to_agent(run: Path) -> tuple[int | None, float | None]:

@@ -19,9 +19,8 @@ from pathlib import Path
 sys.path[:0] = [str(Path(__file__).resolve().parents[1]), str(Path(__file__).resolve().parent)]
 
 import tuning  # noqa: E402  (scripts/tuning.py, beside this one)
-
-from baselines import make_policy  # noqa: E402
-from baselines.indi import INDIPolicy  # noqa: E402
+from fault_aircraft_env.baselines import make_policy  # noqa: E402
+from fault_aircraft_env.baselines.indi import INDIPolicy  # noqa: E402
 
 DEFAULT_GRID = [
     {},

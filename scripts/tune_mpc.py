@@ -16,9 +16,8 @@ from pathlib import Path
 sys.path[:0] = [str(Path(__file__).resolve().parents[1]), str(Path(__file__).resolve().parent)]
 
 import tuning  # noqa: E402  (scripts/tuning.py, beside this one)
-
-from baselines import make_policy  # noqa: E402
-from baselines.mpc import MPCPolicy  # noqa: E402
+from fault_aircraft_env.baselines import make_policy  # noqa: E402
+from fault_aircraft_env.baselines.mpc import MPCPolicy  # noqa: E402
 
 DEFAULT_GRID = [
     {"servo_lags": True, "stabilizer_restraint": 1.0},

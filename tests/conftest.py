@@ -40,7 +40,7 @@ def normal_trim(params):
 
 def _tiny_runs(root, algo, seeds, extra=()):
     """Train tiny runs of ``algo`` under ``root`` (a fixture model, not the zoo's agents)."""
-    import train
+    from fault_aircraft_env.agents import train_cli as train
 
     for seed in seeds:
         args = ["--algo", algo, "--total-timesteps", "128", "--log-dir", str(root), "--seed", str(seed)]

@@ -11,10 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from agents.archive import UnsafeModelError
-from agents.loading import load_agent
-from baselines import PolicyError
+from fault_aircraft_env.agents.archive import UnsafeModelError
+from fault_aircraft_env.agents.loading import load_agent
+from fault_aircraft_env.baselines import PolicyError
 
 ZOO = Path(__file__).parents[1] / "agents" / "zoo"
 
@@ -57,8 +56,8 @@ def planted(tmp_path):
 
 def test_the_payload_fires_when_unpickled_so_the_other_tests_can_fail(planted):
     model, marker = planted
-    from agents.archive import load_model
-    from agents.loading import algo_class
+    from fault_aircraft_env.agents.archive import load_model
+    from fault_aircraft_env.agents.loading import algo_class
 
     with pytest.warns(UserWarning, match="trust-model"):
         load_model(algo_class("ppo"), model, trust=True, device="cpu")
@@ -118,7 +117,7 @@ def test_a_pickle_in_the_weights_is_refused(tmp_path):
 @pytest.mark.slow
 def test_evaluate_py_never_runs_a_planted_model(tmp_path):
     """``--policy PATH``, the ``NAME=GLOB`` form, and ``--algo`` for a model with no config.json."""
-    from agents.evaluate_cli import main
+    from fault_aircraft_env.agents.evaluate_cli import main
 
     marker = tmp_path / "PWNED"
     a = plant(ZOO / "ppo" / "s0", tmp_path / "a", marker)
@@ -134,7 +133,7 @@ def test_evaluate_py_never_runs_a_planted_model(tmp_path):
 def test_train_py_resume_never_runs_a_planted_model(tmp_path, capsys):
     """The check of ``--resume`` reads the model as the resume will: a refused flag after it,
     as before, but the payload never fires."""
-    from agents.train_cli import main
+    from fault_aircraft_env.agents.train_cli import main
 
     marker = tmp_path / "PWNED"
     plant(ZOO / "ppo" / "s0", tmp_path / "run", marker)

@@ -5,11 +5,11 @@ import math
 
 import numpy as np
 import pytest
+from fault_aircraft_env.baselines import POLICIES, PolicyError, make_policy
+from fault_aircraft_env.baselines.allocation import redistributed_pseudo_inverse
+from fault_aircraft_env.baselines.lqr import design_lqr
+from fault_aircraft_env.baselines.rollout import fly
 
-from baselines import POLICIES, PolicyError, make_policy
-from baselines.allocation import redistributed_pseudo_inverse
-from baselines.lqr import design_lqr
-from baselines.rollout import fly
 from fault_aircraft_env.env import FaultAircraftEnv
 from fault_aircraft_env.trim import trim_for_failures, trim_normal
 
@@ -121,7 +121,7 @@ def test_unconstrained_mpc_is_the_lqr_of_its_design():
     """The terminal cost is the design's Riccati solution, so while no constraint binds the
     first move of the condensed QP is the LQR law of the same model, to the QP's tolerance.
     (In turbulence the throttles reach idle, which LQR's law ignores and MPC's QP does not.)"""
-    from baselines.mpc import MPCPolicy
+    from fault_aircraft_env.baselines.mpc import MPCPolicy
 
     env = FaultAircraftEnv()
     obs0, _ = env.reset(seed=2, options={"failure": {"type": "none"}, "initial": THESIS_INIT})
@@ -143,8 +143,8 @@ def test_unconstrained_mpc_is_the_lqr_of_its_design():
 
 @pytest.mark.parametrize("solver", ["daqp", "osqp"])
 def test_mpc_qp_keeps_travel_and_rate_limits_when_they_bind(params, normal_trim, solver):
-    from baselines.lqr import ALLOWED
-    from baselines.mpc import MPCPolicy, condense
+    from fault_aircraft_env.baselines.lqr import ALLOWED
+    from fault_aircraft_env.baselines.mpc import MPCPolicy, condense
 
     env = FaultAircraftEnv()
     env.reset(seed=0, options={"initial": THESIS_INIT})
@@ -203,8 +203,7 @@ def test_lqr_gains_equal_python_controls_dlqr(params, monkeypatch):
     """design_lqr calls scipy's DARE itself (python-control's import is slow); its gains and
     closed-loop poles must be python-control's dlqr's on the same discretised problem."""
     import control
-
-    import baselines.lqr as lqr
+    import fault_aircraft_env.baselines.lqr as lqr
 
     seen = []
 
@@ -252,8 +251,7 @@ def test_allocation_is_exact_without_saturation_and_redistributes():
 def test_riccati_warm_start_and_lyapunov_match_the_schur_solvers():
     import control
     import scipy.linalg
-
-    from baselines.sdre import _lyapunov, riccati
+    from fault_aircraft_env.baselines.sdre import _lyapunov, riccati
 
     rng = np.random.default_rng(3)
     n, m = 17, 4  # the SDRE design's size
@@ -320,7 +318,7 @@ def test_sdre_flies_aileron_jams_without_asking_the_rudder_for_roll(angle_deg):
     way: SDRE lost every aileron jam of the hard suite (it put the rudder hard over ~3 s after
     the jam). Now it must fly them, level and on heading at the end (bank within 5 deg, heading
     within 1 deg: the jammed aileron's trim needs some bank and sideslip), as LQR does."""
-    from baselines.sdre import virtual_rows
+    from fault_aircraft_env.baselines.sdre import virtual_rows
 
     assert virtual_rows(range(6)) == (0, 3, 4, 5) and virtual_rows([0, 1, 2, 4, 5]) == (0, 4, 5)
     failure = {"type": "aileron_jam", "angle_deg": angle_deg, "onset_s": 10.0}
@@ -430,7 +428,7 @@ def test_indi_ref_offsets_each_reference_it_names_and_is_indi_without_them():
     10 s), never past it, and at least 40 % of the bank (the heading loop leans against it)
     and a quarter of the others (the lags of the loops between); with no correction
     ``indi_ref`` flies as ``indi`` to the bit."""
-    from baselines.indi import REFERENCE_AUTHORITY, REFERENCE_LABELS
+    from fault_aircraft_env.baselines.indi import REFERENCE_AUTHORITY, REFERENCE_LABELS
 
     env = FaultAircraftEnv(episode_s=10.0)
     opts = {"failure": {"type": "none"}, "initial": THESIS_INIT}
@@ -458,8 +456,8 @@ def test_indi_ref_offsets_each_reference_it_names_and_is_indi_without_them():
 
 @pytest.mark.parametrize(("base", "plain"), [("indi_ref", "indi"), ("indi_prot_ref", "indi_prot")])
 def test_a_reference_base_is_a_residual_base_and_no_policy_of_its_own(base, plain):
-    from agents.policies import make_policy as make_any
-    from baselines import RESIDUAL_BASES
+    from fault_aircraft_env.agents.policies import make_policy as make_any
+    from fault_aircraft_env.baselines import RESIDUAL_BASES
 
     assert base in RESIDUAL_BASES and base not in POLICIES
     alone = rf"unknown policy '{base}' \(a residual base only, for train.py --residual: uncorrected it is {plain}\)"
@@ -473,7 +471,7 @@ def test_indi_prot_ref_is_indi_prot_uncorrected_and_a_pitch_rate_correction_pass
     in 20 s) while ``indi`` holds it; ``indi_prot_ref`` with no correction flies as
     ``indi_prot`` to the bit, and a constant pitch-rate correction of half its authority,
     which enters after the limiter's bound, holds the altitude within 5 m, as ``indi`` does."""
-    from baselines.indi import REFERENCE_LABELS
+    from fault_aircraft_env.baselines.indi import REFERENCE_LABELS
 
     env = FaultAircraftEnv(episode_s=20.0)
     opts = {"failure": {"type": "none"}, "initial": {"altitude_m": 4870.0, "mach": 0.364, "heading_deg": 0.0}}
@@ -495,7 +493,8 @@ def test_indi_prot_is_indi_below_its_protection_angle_and_keeps_the_stall_margin
     turbulence at a slow start (hard-014 without its failure: Mach 0.36 at 2500 m) ``indi``
     holds its altitude into a stall; the limiter gives the altitude up instead and the
     aircraft flies the 90 s."""
-    from agents.evaluation import evaluate
+    from fault_aircraft_env.agents.evaluation import evaluate
+
     from fault_aircraft_env.suites import load_suite
 
     env = FaultAircraftEnv(episode_s=30.0)
@@ -515,9 +514,8 @@ def test_indi_prot_constants_are_a_setting_of_the_grid_they_were_chosen_from(cap
     """docs/baselines.md says ``tune_indi.py --grid protection`` is the grid the limiter's
     constants come from: they must be one of its settings, and the script refuses to tune on
     a suite the docs report."""
+    from fault_aircraft_env.baselines.indi import PROTECTION
     from script_loader import load_script
-
-    from baselines.indi import PROTECTION
 
     tune = load_script("scripts/tune_indi.py")
     assert PROTECTION in tune.PROTECTION_GRID and {} in tune.PROTECTION_GRID

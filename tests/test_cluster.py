@@ -9,10 +9,9 @@ import time
 from pathlib import Path
 
 import pytest
-
-import evaluate
-import sweep
-from agents.sweep import parse_seeds
+from fault_aircraft_env.agents import evaluate_cli as evaluate
+from fault_aircraft_env.agents import sweep_cli as sweep
+from fault_aircraft_env.agents.sweep import parse_seeds
 
 pytest.importorskip("ray")
 ROOT = Path(__file__).parents[1]
@@ -133,7 +132,7 @@ def _default_sigint() -> None:
 def test_a_retried_run_resumes_from_its_furthest_checkpoint(tmp_path):
     """A retried task (its worker died mid-run) continues from the run's furthest checkpoint,
     not from step 0, and the sweep then counts the run as done."""
-    from agents.sweep import RunSpec, _train_task, completed_run, resumable_checkpoint
+    from fault_aircraft_env.agents.sweep import RunSpec, _train_task, completed_run, resumable_checkpoint
 
     spec = RunSpec(
         "ppo",
@@ -170,7 +169,7 @@ def test_a_retried_run_resumes_from_its_furthest_checkpoint(tmp_path):
 
 
 def test_a_sweep_takes_the_library_and_refuses_what_it_cannot_train_before_ray_starts(tmp_path, capsys):
-    from agents.sweep import RunSpec, _matches
+    from fault_aircraft_env.agents.sweep import RunSpec, _matches
 
     log = tmp_path / "runs"
     assert sweep.main(["--algo", "ppo", "--lib", "sbx", "--seeds", "0", "--log-dir", str(log)]) == 2  # PPO's CAPS
@@ -182,8 +181,8 @@ def test_a_sweep_takes_the_library_and_refuses_what_it_cannot_train_before_ray_s
     assert "SAC trains with SBX unless --lib sb3 is given; --residual lqr" in capsys.readouterr().err
     spec = RunSpec("ppo", 0, total_timesteps=128, lib="sbx")
     assert spec.argv()[-2:] == ["--lib", "sbx"]
-    from agents.run_config import RunConfig
-    from agents.training import load_hyperparams
+    from fault_aircraft_env.agents.run_config import RunConfig
+    from fault_aircraft_env.agents.training import load_hyperparams
 
     doc = {"algo": "ppo", "seed": 0, "task": "default", "total_timesteps": 128, "env_kwargs": {}}
     cfg = RunConfig.from_json(doc | {"hyperparams": load_hyperparams("ppo")})  # runs made before the key: SB3

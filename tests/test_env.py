@@ -467,7 +467,7 @@ def test_episode_length_is_consistent_everywhere():
     flags = [venv.step(np.zeros((2, 6), np.float32))[3] for _ in range(40)]
     assert [bool(f.all()) for f in flags].index(True) == 39
     # and what training builds runs the whole episode_s (the hard task's 90 s were cut at 60 s)
-    from agents.vec_env import make_sb3_vec_env
+    from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
 
     assert make_sb3_vec_env(1, {"episode_s": 90.0}).venv.max_episode_steps == 1800
 
@@ -498,7 +498,7 @@ def test_cleanrl_style_vector_wrapper_stack_runs_on_the_native_env():
 
 
 def test_the_sb3_adapter_needs_same_step_autoreset():
-    from agents.vec_env import FaultAircraftSB3VecEnv, make_sb3_vec_env
+    from fault_aircraft_env.agents.vec_env import FaultAircraftSB3VecEnv, make_sb3_vec_env
 
     assert make_sb3_vec_env(2).venv.autoreset_mode == gym.vector.AutoresetMode.SAME_STEP
     with pytest.raises(ValueError, match="SB3 needs autoreset_mode=SAME_STEP"):

@@ -7,9 +7,9 @@ import time
 
 import numpy as np
 import pytest
+from fault_aircraft_env.agents import evaluate_cli as evaluate
 from script_loader import ROOT, load_script
 
-import evaluate
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
 from fault_aircraft_env.evaluation import episode_metrics
 from fault_aircraft_env.suites import (
@@ -347,7 +347,7 @@ def test_results_and_episodes_are_replaced_as_a_pair_and_a_failed_write_keeps_wh
 ):
     """A write that fails after flying (a disk filled since the check) replaces none of the
     outputs, --json included, and saves the results to a named fallback file instead."""
-    from agents import evaluation
+    from fault_aircraft_env.agents import evaluation
 
     out, doc = tmp_path / "o", tmp_path / "r.json"
     args = ["--policy", "none", "--episodes", "1", "--out", str(out), "--json", str(doc), "--no-progress"]
@@ -463,7 +463,8 @@ def test_batched_evaluation_equals_the_per_episode_path(suite_name, n, episode_s
     """Every row, metric and time history of the batched evaluator (one natively batched env,
     one predict per step for the batch) equals the per-episode path's exactly, for all four
     classical policies, with turbulence and sensor noise (hard) and across batch chunks."""
-    from agents.policies import make_policy
+    from fault_aircraft_env.agents.policies import make_policy
+
     from fault_aircraft_env import evaluation
     from fault_aircraft_env.evaluation import run_suite
 
@@ -499,7 +500,7 @@ def test_leaderboard_records_its_commands_as_typed_at_the_repository_root(tmp_pa
 def test_leaderboard_refuses_a_documented_configuration_the_manifest_lacks(tmp_path, monkeypatch, capsys):
     """Its rows come from the manifest: a configuration added to agents.zoo.CONFIGS without
     ``--select`` once went missing from a 24-minute leaderboard, silently."""
-    from agents import zoo
+    from fault_aircraft_env.agents import zoo
 
     lb = _leaderboard()
     monkeypatch.setitem(zoo.CONFIGS, "sac_new", "a configuration not yet selected")
@@ -507,7 +508,10 @@ def test_leaderboard_refuses_a_documented_configuration_the_manifest_lacks(tmp_p
         lb.main(["--out", str(tmp_path / "lb")])
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert "zoo configurations sac_new are documented" in err and "python -m agents.zoo --select sac_new first" in err
+    assert (
+        "zoo configurations sac_new are documented" in err
+        and "python -m fault_aircraft_env.agents.zoo --select sac_new first" in err
+    )
     assert not (tmp_path / "lb").exists()
 
 
@@ -681,7 +685,7 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
     # runs validated on different numbers of scenarios: LQR and SDRE lines for each number
     import shutil
 
-    from agents.run_config import RunConfig
+    from fault_aircraft_env.agents.run_config import RunConfig
 
     copies = []
     for run, n in zip(runs, (2, 3), strict=True):  # the validation settings as config.json records them
@@ -936,7 +940,8 @@ def test_one_process_progress_moves_within_a_batch_and_adds_up():
     """With one worker a batch holds up to BATCH_CHUNK_ONE_WORKER episodes; its progress is
     reported as its steps go (a bar stood still for 200 episodes at a time), in whole
     episodes that add up to each policy's count exactly."""
-    from agents.policies import make_policy
+    from fault_aircraft_env.agents.policies import make_policy
+
     from fault_aircraft_env.evaluation import run_suite
 
     suite = load_suite("default")
@@ -960,7 +965,7 @@ def test_the_evaluation_api_is_what_the_command_prints_and_writes(tmp_path, caps
     """evaluate() is evaluate.py without the command line: the same results document (but for
     the timing and the command), the same printed table, the same files; bad input is refused
     naming it before anything flies."""
-    from agents.evaluation import EvaluationResult, evaluate
+    from fault_aircraft_env.agents.evaluation import EvaluationResult, evaluate
 
     path = tmp_path / "cli.json"
     assert evaluate_cli_main(["--policy", "none,lqr", "--episodes", "2", "--json", str(path), "--no-progress"]) == 0
@@ -987,13 +992,13 @@ def test_the_evaluation_api_is_what_the_command_prints_and_writes(tmp_path, caps
 
 
 def evaluate_cli_main(argv):
-    from agents.evaluate_cli import main
+    from fault_aircraft_env.agents.evaluate_cli import main
 
     return main(argv)
 
 
 def test_the_group_table_names_its_baseline_or_says_there_is_none():
-    from agents.evaluation import _format_configurations
+    from fault_aircraft_env.agents.evaluation import _format_configurations
 
     stats = {"a": {"runs": 2, "iqm": 1.0, "iqm_ci95": [0.5, 1.5], "mean": 1.0, "mean_ci95": [0.5, 1.5]}}
     stats["a"] |= {"p_improvement_over_lqr": 0.25, "p_improvement_over_lqr_ci95": [0.2, 0.3]}
@@ -1074,7 +1079,7 @@ def test_a_suite_without_its_failures_keeps_its_flight_and_loses_what_is_not_the
     env draws the same gusts and noise whether or not a failure is given, so a scenario lost
     before its failure's onset is lost at the same step, with the same score, without it.
     hard-005 is one: its start in severe turbulence stalls within a third of a second."""
-    from agents.evaluation import evaluate, resolve_suite
+    from fault_aircraft_env.agents.evaluation import evaluate, resolve_suite
 
     hard = load_suite("hard")
     bare = resolve_suite("hard", without_failures=True)
@@ -1108,7 +1113,8 @@ def test_outputs_checked_up_front_by_making_a_file_there(tmp_path, capsys):
 def test_an_interrupt_while_plotting_says_what_was_written_and_leaves_no_temporary_file(
     tmp_path, monkeypatch, capsys, signal_name, code
 ):
-    from agents import evaluate_cli
+    from fault_aircraft_env.agents import evaluate_cli
+
     from fault_aircraft_env import report
     from fault_aircraft_env.atomic import atomic_open
 

@@ -2,9 +2,8 @@
 
 import numpy as np
 import pytest
-
-from agents.replay import ScenarioReplayVecEnv
-from agents.vec_env import make_sb3_vec_env
+from fault_aircraft_env.agents.replay import ScenarioReplayVecEnv
+from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
 
 # full rudder ends every episode at a limit (load factor, stall) within a few seconds; zero holds the trim
 # for the 10 s episodes (failures begin at 5-15 s)

@@ -4,11 +4,11 @@ import json
 
 import numpy as np
 import pytest
+from fault_aircraft_env.agents import evaluate_cli as evaluate
+from fault_aircraft_env.agents import train_cli as train
+from fault_aircraft_env.agents.loading import MIN_ROWS, load_agent
 from test_training import _train_args
 
-import evaluate
-import train
-from agents.loading import MIN_ROWS, load_agent
 from fault_aircraft_env.env import FaultAircraftEnv
 
 
@@ -33,16 +33,18 @@ def test_sb3_only_options_are_refused_with_sbx_naming_them(tmp_path, capsys):
 
 
 def test_sac_and_tqc_train_with_sbx_unless_told_and_what_sbx_lacks_names_the_way_out(tmp_path, capsys):
-    from agents.training import resolve_settings
+    from fault_aircraft_env.agents.training import resolve_settings
 
     def lib(algo, **kw):
         return resolve_settings(algo, log_dir=tmp_path, **kw).config.lib
 
     assert [lib(a) for a in ("sac", "tqc", "ppo", "td3", "a2c", "ddpg")] == ["sbx", "sbx", *["sb3"] * 4]
     assert lib("sac", lib="sb3") == "sb3" and lib("td3", lib="sbx") == "sbx"
-    assert train.main(_train_args("sac", 64, 1, tmp_path, ["--residual", "lqr"], lib=None)) == 2
-    err = capsys.readouterr().err
-    assert "SAC trains with SBX unless --lib sb3 is given; --residual lqr exists for SB3 models only" in err
+    # the README's residual SAC needs no --lib: SBX has no residual agents, so SB3 trains it, and says so
+    setup = resolve_settings("sac", log_dir=tmp_path, residual="lqr")
+    assert setup.config.lib == "sb3" and "SAC trains with SB3 here: SBX has no residual agents" in setup.config.warnings
+    assert train.main(_train_args("sac", 64, 1, tmp_path, ["--residual", "lqr", "--lib", "sbx"], lib=None)) == 2
+    assert "--lib sbx: --residual lqr exists for SB3 models only" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
 
 
@@ -78,7 +80,7 @@ def test_an_sbx_run_trains_reloads_evaluates_and_resumes_only_as_sbx(tmp_path, a
     assert train.main([*resume, "--lib", "sb3", "--no-progress"]) == 2
     assert "is a sbx run; --lib sb3 cannot continue it" in capsys.readouterr().err
     # and it resumes from the safe form of the archive (agents/archive.py), its train states restored
-    from agents.archive import SBX_STATES
+    from fault_aircraft_env.agents.archive import SBX_STATES
 
     assert SBX_STATES in __import__("zipfile").ZipFile(run / "model.zip").namelist()
     assert train.main([*resume, "--hyperparams", "caps=null", "--no-progress"]) == 0
@@ -116,7 +118,7 @@ def test_sbx_caps_terms_are_the_two_terms_on_a_linear_actor(lt, ls):
     """The JAX CAPS terms against agents/actor.py's, written out for mu(s) = s W:
     LT mean ||(s - s') W|| + LS mean ||S noise W||."""
     jnp, w, obs, nxt, noise = _linear_actor_case()
-    from agents.actor_sbx import caps_terms
+    from fault_aircraft_env.agents.actor_sbx import caps_terms
 
     got = caps_terms(lambda s: s @ w, obs, nxt, noise, jnp.array([lt, ls, 0.05]))
     norm = jnp.linalg.norm
@@ -129,8 +131,7 @@ def test_sbx_caps_gradient_is_finite_where_the_commands_coincide():
     0 (torch's convention), where JAX's own norm gives NaN and would end the run."""
     jnp, w, obs, _, noise = _linear_actor_case()
     import jax
-
-    from agents.actor_sbx import caps_terms
+    from fault_aircraft_env.agents.actor_sbx import caps_terms
 
     def loss(w):
         return caps_terms(lambda s: jnp.tanh(s @ w), obs, obs, 0.0 * noise, jnp.array([5.0, 2.5, 0.05]))
@@ -142,8 +143,7 @@ def test_sbx_caps_gradient_is_finite_where_the_commands_coincide():
 def _sbx_params(algo, caps, steps):
     sbx = pytest.importorskip("sbx")
     import jax
-
-    from agents.actor import actor_options_class
+    from fault_aircraft_env.agents.actor import actor_options_class
 
     base = {"sac": sbx.SAC, "tqc": sbx.TQC}[algo]
     cls = base if caps is None else actor_options_class(base)

@@ -6,10 +6,10 @@ import json
 import shutil
 
 import pytest
+from fault_aircraft_env.agents import selection
+from fault_aircraft_env.agents import train_cli as train
+from fault_aircraft_env.agents.run_config import RunConfig
 
-import train
-from agents import selection
-from agents.run_config import RunConfig
 from fault_aircraft_env.suites import load_suite
 from tests.test_training import _train_args
 
@@ -123,7 +123,7 @@ def test_train_py_selects_best_and_the_cli_selects_again_from_checkpoints(tmp_pa
 
 
 def test_a_failing_selection_leaves_the_run_saved_and_best_as_it_was(tmp_path, monkeypatch, capsys):
-    from agents import training
+    from fault_aircraft_env.agents import training
 
     def broken(*args, **kwargs):
         raise RuntimeError("a bug in the selection")

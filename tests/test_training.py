@@ -7,12 +7,11 @@ import zipfile
 
 import numpy as np
 import pytest
-
-import evaluate
-import train
-from agents import train_cli
-from agents.loading import load_agent
-from agents.training import TrainError, load_hyperparams
+from fault_aircraft_env.agents import evaluate_cli as evaluate
+from fault_aircraft_env.agents import train_cli
+from fault_aircraft_env.agents import train_cli as train
+from fault_aircraft_env.agents.loading import load_agent
+from fault_aircraft_env.agents.training import TrainError, load_hyperparams
 
 TINY = {
     "ppo": ["n_steps=64", "batch_size=64", "n_epochs=1"],
@@ -107,7 +106,7 @@ def test_each_algorithm_trains_saves_reloads_and_evaluates(tmp_path, algo):
 
 
 def test_fused_adam_is_the_default_only_where_nothing_else_is_asked_for():
-    from agents.training import with_fused_adam
+    from fault_aircraft_env.agents.training import with_fused_adam
 
     fused = {"policy_kwargs": {"net_arch": [64, 64], "optimizer_kwargs": {"fused": True}}, "gamma": 0.99}
     assert with_fused_adam("sac", "sb3", {"policy_kwargs": {"net_arch": [64, 64]}, "gamma": 0.99}) == fused
@@ -133,10 +132,10 @@ def test_untrained_residual_agent_equals_its_base_controller(tmp_path, base, alo
     flown = [e["score"] for e in pol[alone]["episodes"]]
     agent = [e["score"] for e in pol[str(run / "model.zip")]["episodes"]]
     assert agent == flown  # zero-initialised output: exactly the base controller
+    from fault_aircraft_env.agents.archive import load_model
+    from fault_aircraft_env.agents.residual import RESIDUAL_EXTRA
     from stable_baselines3 import SAC
 
-    from agents.archive import load_model
-    from agents.residual import RESIDUAL_EXTRA
     from fault_aircraft_env.task import N_OBS
 
     # it sees the base's action and state beside the observation
@@ -144,10 +143,9 @@ def test_untrained_residual_agent_equals_its_base_controller(tmp_path, base, alo
 
 
 def test_zero_init_gives_exactly_zero_deterministic_output():
+    from fault_aircraft_env.agents.residual import zero_init_output
+    from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
     from stable_baselines3 import PPO, SAC, TD3
-
-    from agents.residual import zero_init_output
-    from agents.vec_env import make_sb3_vec_env
 
     venv = make_sb3_vec_env(2)
     obs = np.random.default_rng(0).normal(size=(5, 28)).astype(np.float32)
@@ -263,8 +261,8 @@ def test_a_resumed_off_policy_run_refills_its_buffer_before_learning(tmp_path):
     """The replay buffer is not saved with the model; SB3 compares learning_starts with the
     step count, so without care a resumed SAC took gradient steps at once on a handful of
     transitions and collapsed. It must collect learning_starts transitions first."""
-    from agents.archive import load_model
-    from agents.loading import algo_class
+    from fault_aircraft_env.agents.archive import load_model
+    from fault_aircraft_env.agents.loading import algo_class
 
     first = _train(tmp_path / "a", "sac", steps=256)  # learning_starts 64: it has learned
     before = load_model(algo_class("sac"), first / "model.zip")._n_updates
@@ -345,7 +343,7 @@ def test_resume_continues_the_step_count_with_the_runs_seed(tmp_path):
     assert json.loads((fourth / "config.json").read_text())["n_envs"] == first_cfg["n_envs"] == 4
     # and its validation: a resume without the flags validated every 50k steps on 10 scenarios
     # (the defaults) whatever the run had done, and mixed suite sizes in one eval.csv
-    from agents.training import resolve_settings
+    from fault_aircraft_env.agents.training import resolve_settings
 
     def validation(**given):
         cfg = resolve_settings("ppo", resume=str(first), log_dir=tmp_path / "e", **given).config
@@ -399,9 +397,8 @@ def test_a_signal_that_lands_in_compiled_code_still_saves_a_final_checkpoint(tmp
     # as seen in a full test run (2026-12-17): SIGTERM's handler ran inside numba's unpickling of a cached
     # trim kernel, and the KeyboardInterrupt came out as "SystemError: CPUDispatcher(...) returned
     # a result with an exception set", which ended train.py with exit 1 and no checkpoint
+    from fault_aircraft_env.agents.training import Interrupted, train
     from stable_baselines3 import PPO
-
-    from agents.training import Interrupted, train
 
     def learn(self, *args, **kwargs):
         self.num_timesteps = 64
@@ -472,9 +469,8 @@ def test_resume_keeps_the_runs_env_settings_and_refuses_contradictions(tmp_path,
 @pytest.mark.slow
 def test_critic_warmup_holds_the_actor_and_entropy_coefficient_while_the_critic_learns(tmp_path):
     import torch
+    from fault_aircraft_env.agents.archive import load_model
     from stable_baselines3 import SAC
-
-    from agents.archive import load_model
 
     def nets(run):
         model = load_model(SAC, run / "model.zip", device="cpu")
@@ -507,9 +503,8 @@ def _roughness(command, n_obs):
 
 @pytest.mark.slow
 def test_caps_makes_the_actor_smoother_in_time_and_in_state(tmp_path):
+    from fault_aircraft_env.agents.archive import load_model
     from stable_baselines3 import SAC
-
-    from agents.archive import load_model
 
     fast = ["learning_rate=0.003"]  # moves the tiny actor far enough in 384 gradient steps to tell
 
@@ -528,9 +523,8 @@ def test_caps_makes_the_actor_smoother_in_time_and_in_state(tmp_path):
 
 @pytest.mark.slow
 def test_caps_makes_ppos_mean_command_smoother_and_the_model_loads_as_ppo(tmp_path):
+    from fault_aircraft_env.agents.archive import load_model
     from stable_baselines3 import PPO
-
-    from agents.archive import load_model
 
     fast = ["learning_rate=0.003", "n_epochs=4"]
 
@@ -550,9 +544,8 @@ def test_caps_makes_ppos_mean_command_smoother_and_the_model_loads_as_ppo(tmp_pa
 @pytest.mark.slow
 def test_the_correction_loss_keeps_a_residual_ppos_mean_correction_nearer_zero(tmp_path):
     import torch
+    from fault_aircraft_env.agents.archive import load_model
     from stable_baselines3 import PPO
-
-    from agents.archive import load_model
 
     # a fast learner and a wide start, so that the plain run's correction moves far from zero
     fast = ["learning_rate=0.003", "n_epochs=4", "caps=null", "residual_log_std=-0.5"]
@@ -599,7 +592,7 @@ def test_the_correction_loss_is_refused_for_off_policy_residual_agents(tmp_path,
 def test_ppos_caps_pairs_are_successive_states_of_one_env_never_across_a_reset():
     from types import SimpleNamespace
 
-    from agents.actor import _PolicyOptions
+    from fault_aircraft_env.agents.actor import _PolicyOptions
 
     n_steps, n_envs = 4, 2
     obs = np.arange(n_steps * n_envs, dtype=np.float32).reshape(n_steps, n_envs, 1)  # value = 2 t + env
@@ -619,8 +612,7 @@ def test_caps_loss_is_its_two_terms_on_a_linear_actor(lt, ls):
     from types import SimpleNamespace
 
     import torch
-
-    from agents.actor import _caps_loss
+    from fault_aircraft_env.agents.actor import _caps_loss
 
     g = torch.Generator().manual_seed(3)
     w, obs, nxt = (torch.randn(*shape, generator=g) for shape in ((4, 2), (16, 4), (16, 4)))
@@ -676,7 +668,7 @@ def test_rl_zoo3_trains_the_env(tmp_path, algo, conf):
 
 
 def test_a_project_option_in_the_yaml_section_rl_zoo3_reads_is_refused(tmp_path, monkeypatch):
-    import agents.training as training
+    import fault_aircraft_env.agents.training as training
 
     for algo in ("sac", "ppo"):  # the shipped files: CAPS is read from the project's section
         assert load_hyperparams(algo)["caps"]["temporal"] > 0
@@ -693,7 +685,8 @@ def test_a_project_option_in_the_yaml_section_rl_zoo3_reads_is_refused(tmp_path,
 
 def test_the_base_controllers_state_is_what_a_residual_agent_sees():
     """LQR's integrators as fractions of their limits, and its switch at detection."""
-    from baselines import make_policy
+    from fault_aircraft_env.baselines import make_policy
+
     from fault_aircraft_env.env import FaultAircraftEnv
 
     env = FaultAircraftEnv(detection="instant")
@@ -729,7 +722,8 @@ def test_the_hard_task_draws_as_the_hard_suite_and_is_recorded(tmp_path):
     assert cfg["command"].startswith("python train.py --algo ppo --total-timesteps 256")
     # validation flew the hard validation scenarios with their own settings: eval.csv's LQR
     # score is LQR's on the first of them, flown here with nothing overridden
-    from agents.policies import make_policy
+    from fault_aircraft_env.agents.policies import make_policy
+
     from fault_aircraft_env.evaluation import run_suite, score_policy
     from fault_aircraft_env.suites import load_suite
 
@@ -756,8 +750,9 @@ def test_the_hard_task_draws_as_the_hard_suite_and_is_recorded(tmp_path):
 def test_the_mixed_task_flies_the_default_and_hard_batches_side_by_side():
     """``--task mixed``'s env is a default batch and a hard batch of half the size each, seeded
     straight through: bit for bit the two flown alone, each part with its own base."""
-    from agents.training import _make_env, part_env_kwargs
-    from agents.vec_env import make_sb3_vec_env
+    from fault_aircraft_env.agents.training import _make_env, part_env_kwargs
+    from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
+
     from fault_aircraft_env.suites import TASKS
 
     hard = json.loads(json.dumps(TASKS["hard"])) | {"episode_s": 20.0}
@@ -786,7 +781,7 @@ def test_the_mixed_task_flies_the_default_and_hard_batches_side_by_side():
 
 
 def test_the_mixed_task_refuses_what_it_cannot_split(tmp_path):
-    from agents.training import resolve_settings
+    from fault_aircraft_env.agents.training import resolve_settings
 
     with pytest.raises(TrainError, match=r"--task mixed splits the batch evenly .* n_envs = 7 is not a multiple of 2"):
         resolve_settings("ppo", task="mixed", n_envs=7, log_dir=tmp_path)
@@ -799,7 +794,8 @@ def test_the_mixed_task_refuses_what_it_cannot_split(tmp_path):
 
 @pytest.mark.slow
 def test_a_mixed_run_records_its_scored_task_and_resumes_as_mixed(tmp_path):
-    from agents.training import part_env_kwargs
+    from fault_aircraft_env.agents.training import part_env_kwargs
+
     from fault_aircraft_env.suites import TASKS
 
     assert train.main(_train_args("ppo", 256, 4, tmp_path / "a", ["--task", "mixed"])) == 0
@@ -832,9 +828,10 @@ def test_loading_refuses_an_agent_whose_error_integrals_meant_something_else(tmp
     weights change nothing the agent sees, and are accepted."""
     import types
 
-    from agents.loading import _check_env
-    from agents.run_config import RunConfig
-    from baselines import PolicyError
+    from fault_aircraft_env.agents.loading import _check_env
+    from fault_aircraft_env.agents.run_config import RunConfig
+    from fault_aircraft_env.baselines import PolicyError
+
     from fault_aircraft_env.env import FaultAircraftEnv
 
     env = FaultAircraftEnv()
@@ -850,8 +847,9 @@ def test_potential_shaping_adds_a_telescoping_term_and_keeps_crashes_absorbing()
     gamma * Phi(s') - Phi(s), with Phi = -k (0.3 |h_err| + 0.2 |V_err| + 0.2 |psi_err|) in
     observation units; so over an episode the discounted added rewards sum to
     gamma^T Phi(s_T) - Phi(s_0) at a time limit, and to -Phi(s_0) after a crash (Phi = 0)."""
-    from agents.shaping import PotentialShapingVecEnv
-    from agents.vec_env import make_sb3_vec_env
+    from fault_aircraft_env.agents.shaping import PotentialShapingVecEnv
+    from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
+
     from fault_aircraft_env.task import TaskConfig
 
     kw = {"episode_s": 2.0, "max_altitude_loss_m": 3.0}
@@ -903,8 +901,8 @@ def test_action_rate_penalty_subtracts_the_mean_action_change_from_zero_at_each_
     """Against a twin env flown with the same random actions: each reward is the env's own
     minus c * mean_k |a_t,k - a_(t-1),k|, with a_(t-1) = 0 at the first step and again at the
     first step after an autoreset (episodes of 0.5 s = 10 steps); observations and dones agree."""
-    from agents.shaping import ActionRatePenaltyVecEnv
-    from agents.vec_env import make_sb3_vec_env
+    from fault_aircraft_env.agents.shaping import ActionRatePenaltyVecEnv
+    from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
 
     kw = {"episode_s": 0.5}
     c = 0.7
@@ -932,9 +930,9 @@ def test_magnitude_penalties_subtract_the_mean_clipped_action_and_leave_the_flig
     penalty (the actions being offsets from the trim). Each reward of the penalised one is the
     other's minus c * mean_k |clip(a_t,k, -1, 1)|, and the observations (so the flights) and
     dones agree, autoresets included (0.5 s episodes)."""
-    from agents.residual import ResidualVecEnv
-    from agents.shaping import ResidualPenaltyVecEnv, TrimOffsetPenaltyVecEnv
-    from agents.vec_env import make_sb3_vec_env
+    from fault_aircraft_env.agents.residual import ResidualVecEnv
+    from fault_aircraft_env.agents.shaping import ResidualPenaltyVecEnv, TrimOffsetPenaltyVecEnv
+    from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
 
     kw = {"episode_s": 0.5}
     c = 0.3
@@ -971,7 +969,7 @@ def test_the_yamls_trim_offset_penalty_is_a_plain_agents_and_others_train_withou
     run, or one commanding absolute deflections, trains without it, and its config.json says
     so (0.0 and a warning naming why); a plain run keeps the YAML's value. Given on the
     command line it stays refused (the bad-input cases above)."""
-    from agents.training import resolve_settings
+    from fault_aircraft_env.agents.training import resolve_settings
 
     c = load_hyperparams("sac")["trim_offset_penalty"]
     assert c > 0.0
@@ -992,9 +990,9 @@ def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs(
     and everything is restored afterwards."""
     import numba
     import torch
+    from fault_aircraft_env.agents.training import pinned_threads
     from threadpoolctl import threadpool_info
 
-    from agents.training import pinned_threads
     from fault_aircraft_env.simulate import PARALLEL_MIN_BATCH
     from fault_aircraft_env.vector_env import FaultAircraftVectorEnv
 
@@ -1013,10 +1011,9 @@ def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs(
 def test_a_saved_n_step_sac_loads_with_its_n_step_buffer_and_no_warning(tmp_path):
     import warnings
 
+    from fault_aircraft_env.agents.archive import load_model
     from stable_baselines3 import SAC
     from stable_baselines3.common.buffers import NStepReplayBuffer
-
-    from agents.archive import load_model
 
     path = _train(tmp_path, "sac", steps=64) / "model.zip"  # SAC's YAML: 3-step returns
     n = load_hyperparams("sac")["n_steps"]
@@ -1068,7 +1065,7 @@ def test_a_log_dir_under_a_file_is_refused_before_the_model_is_built(tmp_path, c
 def test_sweep_checks_the_seed_range_before_expanding_it():
     import time
 
-    from agents.sweep import parse_seeds
+    from fault_aircraft_env.agents.sweep import parse_seeds
 
     t0 = time.perf_counter()
     with pytest.raises(ValueError, match="999999999999 is not below 1000000000"):
@@ -1091,7 +1088,7 @@ def test_sweep_checks_the_seed_range_before_expanding_it():
     ],
 )
 def test_sweep_refuses_bad_settings_at_once(tmp_path, capsys, args, message):
-    import sweep
+    from fault_aircraft_env.agents import sweep_cli as sweep
 
     try:
         rc = sweep.main(["--algo", "sac", "--log-dir", str(tmp_path / "out"), *args])
@@ -1105,7 +1102,8 @@ def test_sweep_refuses_bad_settings_at_once(tmp_path, capsys, args, message):
 def test_a_sweep_skips_only_a_finished_run_with_every_setting_the_same(tmp_path):
     """Each setting that changes a run keeps a finished run from being taken for it (the
     residual scale once did not)."""
-    from agents.sweep import RunSpec, completed_run
+    from fault_aircraft_env.agents.sweep import RunSpec, completed_run
+
     from fault_aircraft_env.suites import TASKS
 
     spec = RunSpec(
@@ -1178,8 +1176,8 @@ def test_the_run_config_reads_every_schema_and_refuses_what_it_cannot_mean(tmp_p
     bad value is refused naming it; a written config reads back equal."""
     from pathlib import Path
 
-    from agents.run_config import SCHEMA, RunConfig
-    from baselines import PolicyError
+    from fault_aircraft_env.agents.run_config import SCHEMA, RunConfig
+    from fault_aircraft_env.baselines import PolicyError
 
     zoo = Path(__file__).parents[1] / "agents" / "zoo"
     old = RunConfig.read(zoo / "ppo_residual_lqr_soft_stab_hard" / "s0")
@@ -1224,7 +1222,7 @@ def test_a_correction_on_references_reaches_the_base_before_it_flies_and_is_seen
     """On references the agent acts first: its output times the scale is the base's correction
     for this decision, the env gets the base's action, and the agent's next observation shows
     that action (zeros where an episode starts) with the base's state after the decision."""
-    from agents.residual import Composition
+    from fault_aircraft_env.agents.residual import Composition
 
     class Base:
         reference_input = True
@@ -1282,7 +1280,7 @@ def test_the_deadband_sends_nothing_within_it_and_keeps_the_full_authority_beyon
     """Closed form: ``sign(a) max(|a| - d, 0) / (1 - d)``: exactly 0 for ``|a| <= d``,
     continuous at ``d``, +-1 at the ends, the clipped output itself at ``d = 0``, and a
     correction on references that a deadband zeroes reaches the base as zeros."""
-    from agents.residual import Composition, check_deadband, deadband
+    from fault_aircraft_env.agents.residual import Composition, check_deadband, deadband
 
     a = np.array([[-2.0, -1.0, -0.3, -0.1, 0.05, 0.1, 0.3, 0.55, 1.0, 3.0]], dtype=np.float32)
     expected = [-1.0, -1.0, -2 / 9, 0.0, 0.0, 0.0, 2 / 9, 0.5, 1.0, 1.0]
@@ -1309,8 +1307,9 @@ def test_the_envelope_gate_weights_the_correction_by_the_nearest_edge_and_closes
     the base flies alone there."""
     import math
 
-    from agents.gate import RELEASE_S, EnvelopeGate, check_gate
-    from agents.residual import Composition
+    from fault_aircraft_env.agents.gate import RELEASE_S, EnvelopeGate, check_gate
+    from fault_aircraft_env.agents.residual import Composition
+
     from fault_aircraft_env.task import N_OBS, OBS_LABELS
 
     ia, ib, iq = (OBS_LABELS.index(k) for k in ("alpha", "phi", "q"))
@@ -1371,8 +1370,9 @@ def test_a_residual_the_gate_keeps_closed_flies_as_its_base_to_the_bit():
     ``indi_prot`` to the bit while the gate stays closed (a calm start below 8 deg of alpha and
     25 deg of bank), and not so with the gate opened from 0 deg: the gate, not a zero output,
     is what keeps the base alone."""
-    from agents.residual import Composition
-    from baselines import make_policy
+    from fault_aircraft_env.agents.residual import Composition
+    from fault_aircraft_env.baselines import make_policy
+
     from fault_aircraft_env.env import FaultAircraftEnv
 
     options = {"failure": {"type": "engine_out", "engine": 1, "onset_s": 1.0}, "initial": {"mach": 0.5}}
@@ -1411,7 +1411,8 @@ def test_a_residual_the_gate_keeps_closed_flies_as_its_base_to_the_bit():
 def test_a_loaded_residual_agent_takes_its_deadband_and_gate_from_the_runs_config(tmp_path):
     """What the run trained with is what it is scored with; a hand-edited config naming a bad
     deadband or gate is refused at load, naming the file."""
-    from baselines import PolicyError
+    from fault_aircraft_env.baselines import PolicyError
+
     from fault_aircraft_env.env import FaultAircraftEnv
 
     run = tmp_path / "run"

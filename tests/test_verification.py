@@ -314,7 +314,7 @@ def test_aircraft_file_fuzz(tmp_path_factory, blob, cut):
     ],
 )
 def test_evaluate_cli_bad_arguments(argv, capsys):
-    import evaluate
+    from fault_aircraft_env.agents import evaluate_cli as evaluate
 
     try:
         code = evaluate.main([*argv, "--no-progress"])
@@ -334,7 +334,7 @@ def test_evaluate_cli_bad_arguments(argv, capsys):
     ],
 )
 def test_train_cli_bad_arguments(argv, capsys, tmp_path):
-    import train
+    from fault_aircraft_env.agents import train_cli as train
 
     try:
         code = train.main([*argv, "--log-dir", str(tmp_path)])

@@ -6,10 +6,10 @@ import shutil
 
 import numpy as np
 import pytest
+from fault_aircraft_env.agents import zoo
+from fault_aircraft_env.agents.loading import load_agent
+from fault_aircraft_env.baselines import PolicyError
 
-from agents import zoo
-from agents.loading import load_agent
-from baselines import PolicyError
 from fault_aircraft_env.env import FaultAircraftEnv
 
 
@@ -128,7 +128,11 @@ def test_a_refused_selection_exits_2_on_stderr_and_leaves_the_manifest(tmp_path,
     monkeypatch.setattr(zoo, "select", refused)
     assert zoo.main(["--select", "sac"]) == 2
     out = capsys.readouterr()
-    assert manifest.read_text() == "{}" and out.err.startswith("agents.zoo: error: zoo seed 'x'") and not out.out
+    assert (
+        manifest.read_text() == "{}"
+        and out.err.startswith("fault_aircraft_env.agents.zoo: error: zoo seed 'x'")
+        and not out.out
+    )
 
 
 @pytest.mark.parametrize("name", ["ppo/s3", "sac_sbx_trim_offset/s112"])
@@ -148,3 +152,26 @@ def test_an_agents_action_does_not_depend_on_how_many_rows_share_its_batch(name)
         part, _ = agent.predict(obs[:n], episode_start=np.zeros(n, dtype=bool))
         np.testing.assert_array_equal(part, full[:n], err_msg=f"{n} rows")
     np.testing.assert_array_equal(agent.predict(obs[5])[0], full[5])
+
+
+def test_an_installed_package_reads_the_zoo_from_FAE_ZOO_or_says_in_one_line_where_it_is(
+    tiny_zoo, tmp_path, monkeypatch
+):
+    """A wheel ships the manifest, not the models: an empty folder in place of the package's zoo
+    names where to get them; FAE_ZOO (or zoo=) points at a checkout's files, checked by sha256."""
+    m = zoo.build_manifest(tiny_zoo, {"tiny": "a fixture"}, leaderboard=None)
+    (tiny_zoo / "manifest.json").write_text(json.dumps(m))
+    installed = tmp_path / "site" / "zoo"
+    installed.mkdir(parents=True)
+    shutil.copy(tiny_zoo / "manifest.json", installed / "manifest.json")  # what the wheel holds
+    monkeypatch.setattr(zoo, "ZOO", installed)
+    monkeypatch.setattr(zoo, "MANIFEST", installed / "manifest.json")
+    monkeypatch.delenv("FAE_ZOO", raising=False)
+    with pytest.raises(PolicyError, match=r"not in the wheel: clone it and set FAE_ZOO=CLONE/agents/zoo") as info:
+        load_agent("zoo:tiny")
+    assert "\n" not in str(info.value)
+    assert zoo.resolve("zoo:tiny", zoo=tiny_zoo) == tiny_zoo / "tiny/s0/model.zip"
+    monkeypatch.setenv("FAE_ZOO", str(tiny_zoo))
+    assert load_agent("zoo:tiny", check_only=True) is None
+    (tiny_zoo / "manifest.json").unlink()  # the package's manifest then vouches for the folder's files
+    assert zoo.resolve("zoo:tiny/s1") == tiny_zoo / "tiny/s1/model.zip"
