@@ -809,6 +809,22 @@ def resolve_settings(
             f"learning_starts = {starts} >= --total-timesteps {steps}: {algo.upper()} makes no gradient step, "
             "so the saved model is untrained (lower learning_starts with --hyperparams, or train longer)"
         )
+    if algo not in _OFF_POLICY:  # SB3's on-policy algorithms learn in whole rollouts
+        rollout = int(
+            hp.get("n_steps", inspect.signature(algo_class(algo, lib).__init__).parameters["n_steps"].default)
+        )
+        batch = rollout * n_envs
+        trained = -(-steps // batch) * batch
+        if trained != steps:
+            warnings.append(
+                f"{algo.upper()} learns in rollouts of n_steps x n_envs = {rollout} x {n_envs} = {batch:,} steps: "
+                f"--total-timesteps {steps:,} trains {trained:,}"
+            )
+        if trained < int(eval_freq):
+            warnings.append(
+                f"--eval-freq {int(eval_freq):,} is beyond the run's {trained:,} steps: validation scores the "
+                "untrained and the final model only, and best/ is the better of the two"
+            )
 
     stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = log_dir / f"{algo}{'_res-' + residual if residual else ''}_{stamp}_s{seed}"

@@ -434,6 +434,19 @@ def test_a_short_off_policy_run_warns_and_still_scores_its_final_model(tmp_path,
     assert len(rows) == 3 and rows[-1].startswith("64,")  # header, the untrained row, the final model
 
 
+def test_an_on_policy_run_says_it_trains_whole_rollouts_and_when_nothing_is_validated(tmp_path):
+    """PPO collects n_steps x n_envs a rollout: asked for 20,000 steps it trains 32,768, and says
+    so; below --eval-freq only the untrained and the final model are scored."""
+    from fault_aircraft_env.agents.training import resolve_settings
+
+    warnings = resolve_settings("ppo", total_timesteps=20_000, log_dir=tmp_path).config.warnings
+    assert (
+        "rollouts of n_steps x n_envs = 256 x 64 = 16,384 steps: --total-timesteps 20,000 trains 32,768" in warnings[0]
+    )
+    assert "validation scores the untrained and the final model only" in warnings[1]
+    assert resolve_settings("ppo", total_timesteps=16_384 * 4, log_dir=tmp_path).config.warnings == []
+
+
 @pytest.mark.slow
 def test_resume_keeps_the_runs_env_settings_and_refuses_contradictions(tmp_path, capsys):
     first_args = _train_args("ppo", 256, 4, tmp_path / "a", ["--hyperparams", "action_rate_penalty=0.5"])
@@ -978,8 +991,8 @@ def test_the_yamls_trim_offset_penalty_is_a_plain_agents_and_others_train_withou
     assert plain.config.warnings == []
     other = resolve_settings("sac", log_dir=tmp_path, **kw)
     assert other.trim_offset_penalty == other.config.hyperparams["trim_offset_penalty"] == 0.0
-    assert len(other.config.warnings) == 1 and why in other.config.warnings[0]
-    assert "trim_offset_penalty" in other.config.warnings[0]
+    (trim,) = [w for w in other.config.warnings if "trim_offset_penalty" in w]
+    assert why in trim
 
 
 def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs():
