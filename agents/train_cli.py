@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from collections.abc import Sequence
 
@@ -234,5 +235,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Interrupted as exc:
         print(f"train.py: interrupted; final checkpoint saved in {exc.run_dir}", file=sys.stderr)
         return 128 + exc.signum
-    print(f"run saved in {run_dir}")
+    best = shlex.quote(str(run_dir / "best" / "model.zip"))
+    print(f"run saved in {run_dir}; score it with: python evaluate.py --policy {best}")
     return 0

@@ -1042,8 +1042,9 @@ def make_callbacks(setup: RunSetup, model, vecnorm) -> list:
             ),
             lambda folder: _save_folder(folder, model, vecnorm, cfg),
             setup.validation_env_kwargs,
-            # off a terminal (nohup, a cluster's log) there is no progress bar: a line per score instead
-            verbose=setup.verbose if sys.stdout.isatty() else max(setup.verbose, 1),
+            # a line per score, on a terminal too (above the progress bar): a run silent for 20 minutes
+            # but for its bar tells its user nothing of how it learns
+            verbose=max(setup.verbose, 1),
             suite=cfg.validation_suite,
             # what the replay did by then, beside each score (replay_episodes, ...)
             columns=None if replay is None else lambda: {f"replay_{k}": v for k, v in replay.stats().items()},
@@ -1132,20 +1133,21 @@ def _final_selection(setup: RunSetup) -> tuple[Path | None, list[dict[str, Any]]
     cfg, run_dir = setup.config, setup.run_dir
     if not cfg.select_last:
         return None, None
+    suite = cfg.validation_suite or "validation"
+    print(f"[select] scoring the last {cfg.select_last} validated models on the whole {suite} suite...", flush=True)
     try:
         pool = select_pool(run_dir, run_dir / CANDIDATES, cfg.select_last)
         winner, rows = select_best(pool, cfg.validation_suite or "validation", setup.validation_env_kwargs)
     except Exception as exc:  # the trained model is saved whatever the selection does; best/ stays as it was
         print(f"train.py: warning: the final selection failed, best/ is the best score during training: {exc!r}")
         return None, None
-    if setup.verbose or not sys.stdout.isatty():
-        chosen = next(r for r in rows if r["chosen"])
-        print(
-            f"[select] best/ is the model of {chosen['timesteps']} steps: survival "
-            f"{survival_text(chosen['survival'])}, score {chosen['score']:.1f} over {chosen['scenarios']} "
-            f"{chosen['suite']} scenarios ({len(rows)} candidates)",
-            flush=True,
-        )
+    chosen = next(r for r in rows if r["chosen"])  # said on a terminal too: which model best/ holds, and why
+    print(
+        f"[select] best/ is the model of {chosen['timesteps']} steps: survival "
+        f"{survival_text(chosen['survival'])}, score {chosen['score']:.1f} over {chosen['scenarios']} "
+        f"{chosen['suite']} scenarios ({len(rows)} candidates)",
+        flush=True,
+    )
     return winner, rows
 
 
