@@ -218,6 +218,18 @@ class EvaluationResult:
         """One row per (policy, scenario) with every metric (``episodes.csv``)."""
         return csv_text(self.episodes)
 
+    def labels(self) -> dict[str, str]:
+        """A short name for each policy the tables show: its ``NAME=`` group's name, with the
+        member's run folder (``NAME/s3``) where the group has several; classical policies and
+        ungrouped paths keep their own."""
+        out = {}
+        for name, members in self.groups.items():
+            for m in members:
+                if m != name:
+                    folder = Path(m).parent.name if m.endswith(".zip") else m
+                    out[m] = name if len(members) == 1 else f"{name}/{folder}"
+        return out
+
     def table(self) -> str:
         """The report ``evaluate.py`` prints: a line on what flew, a row per policy and failure
         type, and the groups' statistics."""
@@ -226,7 +238,7 @@ class EvaluationResult:
         lines = [
             f"suite {self.suite['name']} v{self.suite['version']}: {n_sc} scenarios x {len(self.specs)} policies, "
             f"{self.wall_s:.1f} s with {where}",
-            format_table(self.scored),
+            format_table({self.labels().get(spec, spec): s for spec, s in self.scored.items()}),
             "score: 100 x mean step reward over the episode, crashes 0; +- is the 95 % t-interval half-width; "
             "|da|: mean command change per step and channel (-1..1 units)",
         ]

@@ -1159,3 +1159,25 @@ def test_a_killed_worker_costs_only_its_units_which_are_run_again():
     units = list(range(8))
     run_in_pool(_slow_identity, units, units, collect, workers=2)
     assert got == [(u, u) for u in units]
+
+
+def test_the_per_failure_table_names_a_groups_members_by_their_labels(tmp_path):
+    """A ``NAME=GLOB`` group's members appear as NAME/sK, not as their full paths (lines of
+    160 characters), and a group of one as its NAME."""
+    from pathlib import Path
+
+    from fault_aircraft_env.agents.evaluation import evaluate
+
+    zoo = Path(__file__).parents[1] / "agents" / "zoo" / "ppo"
+    res = evaluate(
+        "default",
+        {
+            "mine": [str(zoo / "s0/model.zip"), str(zoo / "s1/model.zip")],
+            "one": [str(zoo / "s2/model.zip")],
+            "lqr": ["lqr"],
+        },
+        episodes=1,
+    )
+    rows = [line.split()[0] for line in res.table().splitlines()[3:] if line.strip() and "ALL" in line]
+    assert rows == ["mine/s0", "mine/s1", "one", "lqr"]
+    assert max(len(line) for line in res.table().splitlines()[:12]) < 130
