@@ -376,13 +376,23 @@ def test_ctrl_c_or_sigterm_saves_a_final_checkpoint(tmp_path, signame, code):
     # generous limits that only stop a hang: a busy CI machine once took more than two minutes
     # to begin, and a signal sent before learning tests something else
     deadline = time.time() + 600
-    while not list(tmp_path.glob("*/tb/*/events*")):  # learning has begun
-        if time.time() > deadline or proc.poll() is not None:
-            proc.kill()
-            err = proc.communicate()[1]
-            pytest.fail(f"train.py did not begin learning (exit {proc.returncode}): {err}")
-        time.sleep(0.5)
-    time.sleep(2.0)
+
+    def wait(condition, what):
+        while not condition():
+            if time.time() > deadline or proc.poll() is not None:
+                proc.kill()
+                err = proc.communicate()[1]
+                pytest.fail(f"train.py did not {what} (exit {proc.returncode}): {err}")
+            time.sleep(0.2)
+
+    def events():
+        return list(tmp_path.glob("*/tb/*/events*"))
+
+    wait(lambda: events(), "begin learning")
+    # the file SB3 opens at the start grows when the first rollout is logged: steps were taken
+    # (a fixed wait once sent the signal, on a busy machine, before the first step)
+    start = events()[0].stat().st_size
+    wait(lambda: events()[0].stat().st_size > start, "log its first rollout")
     proc.send_signal(getattr(signal, signame))
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == code, err
