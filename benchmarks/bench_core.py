@@ -65,6 +65,16 @@ def _eom_loop(x, u, p, n):
     return acc
 
 
+def eom_seconds() -> float:
+    """One evaluation of the equations of motion at the trim, in a compiled loop (the best of three)."""
+    params = default_params()
+    tr = trim_normal(params)
+    p = params.packed()
+    _eom_loop(tr.x, tr.u, p, 10)
+    n = 1_000_000
+    return _best(lambda: _eom_loop(tr.x, tr.u, p, n), 3) / n
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=200_000)
@@ -109,10 +119,7 @@ def main(argv=None) -> dict:
     out["damage_cost_1024_x_intact"] = out["task_kernel_1024_env_steps_per_s"] / out.pop(
         "task_kernel_1024_damaged_env_steps_per_s"
     )
-    trim_normal(params)
-    _eom_loop(tr.x, tr.u, p, 10)
-    n_eom = 1_000_000
-    out["eom_ns"] = 1e9 * _best(lambda: _eom_loop(tr.x, tr.u, p, n_eom), 3) / n_eom
+    out["eom_ns"] = 1e9 * eom_seconds()
     n_sub = TaskConfig().n_substeps
     cores = os.cpu_count() or 1
     out["eom_ceiling_env_steps_per_s"] = cores * 1e9 / ((4 * n_sub + 1) * out["eom_ns"])

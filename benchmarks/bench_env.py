@@ -5,7 +5,10 @@ Steps/s and real-time factor (simulated s per wall s) for one env through
 with moderate turbulence plus sensor noise, with zero actions (a = 0 holds the trim) so
 episodes run their full length and autoresets are included at their natural rate.
 Every figure is the best of three timed stretches (a shared machine's noise only ever
-slows a stretch down), and the clean and rough 1024-env stretches alternate.
+slows a stretch down), and the clean and rough 1024-env stretches alternate; beside them,
+1024 envs stepped without a pause for ``--sustained-s`` seconds after a warm-up, which is
+what a training run or a planner gets, and the share of the equations of motion's ceiling
+(``bench_core.py``) each reaches.
 
 The reference, measured in the same run: JSBSim's A320 stepped with ``fdm.run()`` and,
 per step, 4 property writes and 15 reads (what an env step needs), at JSBSim's default
@@ -69,6 +72,40 @@ def batched(n: int, steps: int, settings: dict[str, dict], repeats: int = 3) -> 
                 ended[k] += int(np.count_nonzero(te | tr))
             best[k] = min(best[k], time.perf_counter() - t0)
     return {k: (n * steps / best[k], ended[k] / (repeats * steps)) for k in envs}
+
+
+def sustained(n: int, seconds: float, warm_s: float = 2.0) -> tuple[float, float]:
+    """Env-steps/s of ``n`` batched envs stepped without a pause for ``seconds`` after a
+    warm-up of ``warm_s``, autoresets at their natural rate: what a training run or a planner
+    gets, where the best of short stretches right after a reset is what the kernel can do.
+    Also the episodes that ended per step."""
+    env = gym.make_vec("FaultAircraft-v0", num_envs=n)
+    env.reset(seed=0)
+    a = np.zeros((n, 6), np.float32)
+    t_end = time.perf_counter() + warm_s
+    while time.perf_counter() < t_end:
+        env.step(a)
+    steps = ended = 0
+    t0 = time.perf_counter()
+    while (elapsed := time.perf_counter() - t0) < seconds:
+        _, _, te, tr, _ = env.step(a)
+        ended += int(np.count_nonzero(te | tr))
+        steps += 1
+    return n * steps / elapsed, ended / max(steps, 1)
+
+
+def eom_limit() -> tuple[float, int]:
+    """The env-steps/s the equations of motion alone allow on every core (bench_core's ceiling:
+    five evaluations a decision at one RK4 substep), and the cores."""
+    import importlib.util
+    import os
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("bench_core", Path(__file__).with_name("bench_core.py"))
+    core = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(core)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return cores / (5.0 * core.eom_seconds()), cores
 
 
 def step_parts(n: int, steps: int) -> dict[str, float]:
@@ -144,6 +181,7 @@ def jsbsim_a320():
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20_000, help="single-env steps per stretch (JSBSim: the same)")
+    ap.add_argument("--sustained-s", type=float, default=10.0, help="seconds of the sustained 1024-env stretch")
     args = ap.parse_args(argv)
     dt = gym.make("FaultAircraft-v0").unwrapped.dt
     rough = {"turbulence": "moderate", "sensor_noise": 0.01}
@@ -156,6 +194,8 @@ def main(argv=None) -> dict:
     refs.append(jsb(args.steps))
     runs |= batched(1024, 600, {"batch1024": {}, "batch1024_turb_noise": rough, "batch1024_damage": damaged})
     refs.append(jsb(args.steps))
+    runs["batch1024_sustained"] = sustained(1024, args.sustained_s)
+    refs.append(jsb(args.steps))
     ref = max(refs)
     out = {k: v for k, (v, _) in runs.items()}
     for k, (v, ended) in runs.items():
@@ -167,7 +207,13 @@ def main(argv=None) -> dict:
     print(f"damage + model uncertainty cost {out['batch1024'] / out['batch1024_damage']:.2f}x clean (1024 envs)")
     parts = step_parts(1024, 600)
     print("a step of 1024 envs, ms: " + ", ".join(f"{k} {v:.3f}" for k, v in parts.items()))
-    return out | {"jsbsim_a320": ref}
+    limit, cores = eom_limit()
+    print(
+        f"the equations of motion alone allow {limit:,.0f} env-steps/s on {cores} cores: the best 1024-env "
+        f"stretch reaches {out['batch1024'] / limit:.0%} of it, the sustained stepping "
+        f"{out['batch1024_sustained'] / limit:.0%}"
+    )
+    return out | {"jsbsim_a320": ref, "eom_limit": limit}
 
 
 if __name__ == "__main__":
