@@ -248,7 +248,12 @@ class ClassicalPolicy:
             if ctx.t_detect is None:
                 ctx.t_detect = ctx.t
             self._jam_pos[i] = np.where(self._det[i], D.positions[i], np.nan)
-            self.on_detection(ctx, D.row(i), self.diagnostics[i])
+            try:
+                self.on_detection(ctx, D.row(i), self.diagnostics[i])
+            except PolicyError as exc:
+                # no design for what is left (every surface frozen, say): the policy flies on
+                # with the one it had, and says so, rather than stopping the evaluation
+                self.diagnostics[i]["fallback"] = f"{exc}; kept the design from before the detection"
         cmd = self.command_batch(D)
         actions = self._to_action(cmd)
         for ctx in self._ctx:

@@ -57,6 +57,7 @@ from .task_config import DRAW_ONLY_KEYS
 
 __all__ = [
     "METRICS",
+    "POLICY_ERROR",
     "RECOVERY_BAND",
     "aggregate",
     "episode_metrics",
@@ -66,6 +67,9 @@ __all__ = [
     "score_policy",
 ]
 
+#: the termination of an episode whose policy raised a ValueError (a design it could not make for
+#: what the failure left): scored as a loss, the reason in ``policy_notes["error"]``
+POLICY_ERROR = "policy_error"
 RECOVERY_BAND = {"altitude_m": 20.0, "airspeed_m_s": 2.0, "heading_deg": 2.0, "bank_deg": 5.0, "sideslip_deg": 2.0}
 METRICS = (
     "score",
@@ -205,8 +209,13 @@ def _run_one(task: tuple) -> dict[str, Any]:
     start = True
     termination = None
     t0 = time.perf_counter()
+    error = None
     for _ in range(cfg.episode_steps):
-        action, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=True)
+        try:
+            action, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=True)
+        except ValueError as exc:  # a policy that cannot act here (no design): its loss, not the run's end
+            termination, error = POLICY_ERROR, f"{type(exc).__name__}: {exc}"
+            break
         start = False
         obs, r, terminated, truncated, info = env.step(action)
         x = info["state"]
@@ -228,6 +237,8 @@ def _run_one(task: tuple) -> dict[str, Any]:
         if truncated:
             break
     row = _episode_row(scenario, cfg, hist, termination, info["failure"], info["recoverable"], policy, 0)
+    if error is not None:
+        row["policy_notes"]["error"] = error
     row["wall_time_s"] = time.perf_counter() - t0
     if keep_history:
         row["_history"] = _history(hist)
@@ -304,8 +315,16 @@ def _run_batch(task: tuple, on_step: Callable[[int, int], None] | None = None) -
         alive = np.ones(n, dtype=bool)
         start = np.ones(n, dtype=bool)
         k = 0
+        errors: dict[int, str] = {}
         for k in range(steps):
-            action, _ = policy.predict(obs, episode_start=start, deterministic=True)
+            try:
+                action, _ = policy.predict(obs, episode_start=start, deterministic=True)
+            except ValueError as exc:  # a policy that cannot act here (no design): its loss, not the run's end
+                for j in np.flatnonzero(alive):
+                    termination[j], errors[j] = POLICY_ERROR, f"{type(exc).__name__}: {exc}"
+                length[alive] = k
+                alive[:] = False
+                break
             start[:] = False
             obs, r, terminated, truncated, info = venv.step(action)
             T[k], V[k], BETA[k], NZ[k], REW[k] = info["t"], info["airspeed"], info["beta"], info["nz"], r
@@ -341,6 +360,8 @@ def _run_batch(task: tuple, on_step: Callable[[int, int], None] | None = None) -
             }
             failure = venv.task.failure_specs[i]
             row = _episode_row(sc, cfg, hist, termination[i], failure, venv.task.recoverable[i], policy, i)
+            if i in errors:
+                row["policy_notes"]["error"] = errors[i]
             row["wall_time_s"] = wall
             if keep_history[i]:
                 row["_history"] = _history(hist)

@@ -1181,3 +1181,52 @@ def test_the_per_failure_table_names_a_groups_members_by_their_labels(tmp_path):
     rows = [line.split()[0] for line in res.table().splitlines()[3:] if line.strip() and "ALL" in line]
     assert rows == ["mine/s0", "mine/s1", "one", "lqr"]
     assert max(len(line) for line in res.table().splitlines()[:12]) < 130
+
+
+class _Undesignable:
+    """A policy with no design for any scenario after the first step, as LQR had for a total
+    hydraulic loss: it raises where the others fly."""
+
+    def __init__(self, env):
+        self.calls = 0
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        self.calls += 1
+        if self.calls > 3:
+            raise ValueError("no stabilising design with effectors ['dT1', 'dT2']")
+        return np.zeros((*np.shape(obs)[:-1], 6), np.float32), state
+
+
+def _make_with_undesignable(spec, env):
+    from fault_aircraft_env.baselines import make_policy
+
+    return _Undesignable(env) if spec == "broken" else make_policy(spec, env)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_policy_that_cannot_design_is_scored_a_loss_and_the_evaluation_goes_on(workers):
+    from fault_aircraft_env.evaluation import POLICY_ERROR, run_suite
+    from fault_aircraft_env.suites import load_suite
+
+    suite = load_suite("default")
+    suite["scenarios"] = suite["scenarios"][:3]
+    rows = run_suite(["broken", "lqr"], suite, _make_with_undesignable, workers=workers)
+    assert [r["termination"] for r in rows["broken"]] == [POLICY_ERROR] * 3
+    assert all("no stabilising design" in r["policy_notes"]["error"] for r in rows["broken"])
+    assert all(not r["survived"] and r["score"] == 0.0 for r in rows["broken"])
+    assert [r["survived"] for r in rows["lqr"]] == [True] * 3
+
+
+def test_every_classical_policy_flies_a_total_hydraulic_freeze_to_the_end():
+    """All four surfaces frozen at onset: LQR's, lqr_soft_stab's and MPC's designs with the
+    throttles alone fail, so each keeps the design it had and says so; nothing stops."""
+    from fault_aircraft_env.agents.evaluation import evaluate
+
+    frozen = [
+        {"type": f"{s}_jam", "angle_deg": None, "onset_s": 5.0} for s in ("elevator", "aileron", "rudder", "stabilizer")
+    ]
+    res = evaluate("default", ["lqr", "lqr_soft_stab", "mpc", "sdre", "indi", "indi_prot", "trim"], failure=frozen)
+    for spec in ("lqr", "lqr_soft_stab", "mpc"):
+        (row,) = res.episodes[spec]
+        assert "kept the design from before the detection" in row["policy_notes"]["fallback"], spec
+    assert all(len(rows) == 1 for rows in res.episodes.values())
