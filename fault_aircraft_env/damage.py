@@ -24,9 +24,7 @@ Their equations, constants and sources: docs/aircraft.md, "Damage".
 
 from __future__ import annotations
 
-import json
 import math
-from importlib import resources
 
 import numpy as np
 from numba import njit
@@ -46,6 +44,7 @@ from .failures import (
 from .jit import njit_noalloc
 from .params import N_PACKED, P_CL_LIFT, P_DX_CG, P_DY_CG, P_FIN_LV, P_FIN_ZV, P_IXY, P_IYZ, AircraftParams
 from .params import ParamIndex as P
+from .wing_tip import AILERON_SPAN, WING_MASS_FRACTION, tip_loss
 
 __all__ = [
     "AILERON_SPAN",
@@ -116,14 +115,6 @@ ICING_STALL_FACTOR = -1.5
 #: the fin and rudder's mass as a share of the aircraft's: NASA's GTM T2 vertical-tail loss
 #: (its whole fin: -2.3 % of the mass)
 FIN_MASS_FRACTION = 0.023
-#: the mass of both wings, their structure and fuel, as a share of the aircraft's, spread like
-#: the elliptic chord: NASA's GTM T2 25 % wing-tip loss takes 1.4 % of the mass, and a quarter
-#: of an elliptic semi-span holds 7.2 % of both wings' chord area
-WING_MASS_FRACTION = 0.014 / 0.0717
-#: inner and outer end of each aileron, as fractions of the semi-span (a transport's
-#: outboard aileron; the single aileron channel moves both sides antisymmetrically)
-AILERON_SPAN = (0.65, 0.95)
-
 _ICE_NAMES = tuple(ICING_FACTORS["all"])
 _ICE_IDX = np.array([int(P[k]) for k in _ICE_NAMES], dtype=np.int64)
 # one row per location, in failures.ICING_LOCATIONS' order
@@ -181,41 +172,6 @@ def fin_shares(p):
     if cyp * p[P.CYp] > 0.0 and abs(cyp) > abs(p[P.CYp]):
         cyp = p[P.CYp]
     return cyb, cnb, clb, cyr, cnr, clr, cyp, cnp, lv, zv
-
-
-def _tip_table() -> dict[str, np.ndarray]:
-    """The vortex-lattice table of a lost wing tip (``data/wing_tip_loss.json``, written by
-    ``scripts/wing_tip_table.py``), by column."""
-    doc = json.loads((resources.files("fault_aircraft_env") / "data" / "wing_tip_loss.json").read_text())
-    return {k: np.array([r[k] for r in doc["rows"]]) for k in doc["rows"][0]}
-
-
-_TIP_TABLE = _tip_table()
-
-
-def tip_loss(f: float, params: AircraftParams) -> tuple[float, ...]:
-    """What losing the outer ``f`` of one semi-span does, for the fault table (``failures``):
-    the wing's lift lost, the rolling moment per unit of the damaged wing's lift coefficient
-    (for a loss on the left; the kernel flips it for the right), the roll damping and the
-    aileron's roll power lost (the vortex-lattice table, interpolated linearly in f), the mass
-    lost as a share of the aircraft's, and the lost part's centroid: x (m, body axes from the
-    c.g.) and abs(y) / (b/2). The mass is the wings' (``WING_MASS_FRACTION``) spread like the
-    elliptic chord and centred at each station's mid-chord, a quarter chord behind the
-    unswept quarter-chord line that runs through the c.g."""
-    t = _TIP_TABLE
-    fs = t["span_fraction"]
-    look = [float(np.interp(f, fs, t[k])) for k in ("lift_lost", "roll_per_lift", "damping_lost", "aileron_lost")]
-    e0 = 1.0 - f
-    s0 = math.sqrt(max(1.0 - e0 * e0, 0.0))
-    area = 0.5 * (math.acos(e0) - e0 * s0)  # int_e0^1 sqrt(1 - e^2) de; pi/4 from 0
-    share = area / (0.5 * math.pi)  # of both wings' chord area
-    if area <= 0.0:
-        return (*look, 0.0, 0.0, 1.0)
-    eta_c = ((1.0 - e0 * e0) ** 1.5 / 3.0) / area
-    c0 = 4.0 * params.S / (math.pi * params.b)  # the root chord of the elliptic wing of area S
-    # int c^2 de / int c de over the lost part, c = c0 sqrt(1 - e^2): its mean chord by area
-    chord_c = c0 * ((1.0 - e0) - (1.0 - e0**3) / 3.0) / area
-    return (*look, WING_MASS_FRACTION * share, -0.25 * chord_c, eta_c)
 
 
 @njit(cache=True, inline="always")
@@ -338,80 +294,3 @@ def damaged_params(params: AircraftParams, failures, t: float = math.inf) -> Air
     out = np.empty(N_PACKED)
     apply_damage(params.packed(), fault, float(t), out)
     return AircraftParams.from_packed(out, f"{params.name} (damaged)", params.source)
-
-
-def main() -> int:
-    """Print the figures docs/aircraft.md quotes for the damage models (``python -m
-    fault_aircraft_env.damage``): the fin's shares, the tip-loss fractions, and each
-    example damage's moment at the intact trim and its own trim."""
-    from .dynamics import derivatives
-    from .params import default_params
-    from .trim import TrimError, trim_for_failures, trim_normal
-
-    params = default_params()
-    cyb, cnb, clb, cyr, cnr, clr, cyp, cnp, lv, zv = fin_shares(params.packed())
-    print(f"fin: lv/b {lv:.3f} ({lv * params.b:.1f} m), zv/b {zv:.3f} ({zv * params.b:.1f} m)")
-    print(f"fin shares: CYb {cyb:.3f} ({cyb / params.CYb:.0%} of CYb), Cnb {cnb:.3f}, Clb {clb:.3f}, CYr {cyr:.4f}, ")
-    print(f"            Cnr {cnr:.4f} (uncapped {2.0 * cyb * lv * lv:.3f}, capped at the whole Cnr), Clr {clr:.4f}")
-    print(f"            CYp {cyp:.4f} (uncapped {2.0 * cyb * zv:.3f}, capped at the whole CYp), Cnp {cnp:+.4f}")
-    print(f"fin share whose loss leaves Cnb = 0: {params.Cnb / cnb:.0%}")
-    lift, roll, damping, aileron, mass, x_c, eta_c = tip_loss(0.25, params)
-    print(
-        f"tip loss 0.25: lift {lift:.1%}, Cl per wing CL {roll:+.4f}, roll damping {damping:.0%}, "
-        f"aileron roll power {aileron:.0%}, mass {mass:.2%} at x {x_c:+.2f} m, eta {eta_c:.2f}"
-    )
-    fin = damaged_params(params, {"type": "vertical_tail_loss", "fraction": 1.0})
-    tip = damaged_params(params, {"type": "wing_tip_loss", "side": "left", "span_fraction": 0.25})
-    for name, d in (("whole fin", fin), ("left tip 0.25", tip)):
-        print(
-            f"{name}: mass {d.m / params.m - 1:+.2%}, Ixx {d.Ixx / params.Ixx - 1:+.1%}, "
-            f"Iyy {d.Iyy / params.Iyy - 1:+.1%}, Izz {d.Izz / params.Izz - 1:+.1%}, Ixy {d.Ixy:+.0f} kg m^2"
-        )
-    tr = trim_normal(params)
-    print(f"neutral point behind the c.g.: {-params.Cma / params.CLa * params.cbar:.2f} m")
-    full_fin = damaged_params(params, {"type": "vertical_tail_loss", "fraction": 1.0})
-    print(f"Cnb intact {params.Cnb:.3f}, without the fin {full_fin.Cnb:.3f}")
-    iced = damaged_params(params, {"type": "icing", "eta": 0.2})
-    stall, stall_iced = math.degrees(params.alpha_stall), math.degrees(iced.alpha_stall)
-    print(f"icing eta 0.2: stall angle {stall:.1f} -> {stall_iced:.1f} deg, CD0 x {iced.CD0 / params.CD0:.2f}")
-
-    def stiffness(p_):
-        """d(qdot)/d(alpha) at the intact trim, s^-2."""
-        x = tr.x.copy()
-        V, a = math.hypot(x[0], x[2]), math.atan2(x[2], x[0])
-        q = []
-        for al in (a - 1e-4, a + 1e-4):
-            xx = x.copy()
-            xx[0], xx[2] = V * math.cos(al), V * math.sin(al)
-            q.append(derivatives(xx, tr.u, p_)[4])
-        return (q[1] - q[0]) / 2e-4
-
-    aft = damaged_params(params, {"type": "cg_shift", "dx_m": -1.0})
-    print(f"pitch stiffness d(qdot)/d(alpha): intact {stiffness(params):.2f}, c.g. 1 m aft {stiffness(aft):.2f} s^-2")
-    examples = [
-        {"type": "cg_shift", "dx_m": -1.0},
-        {"type": "cg_shift", "dx_m": 0.0, "dy_m": 0.5},
-        {"type": "wing_tip_loss", "side": "left", "span_fraction": 0.25},
-        {"type": "vertical_tail_loss", "fraction": 1.0},
-        {"type": "icing", "eta": 0.2},
-        {"type": "effectiveness_loss", "surface": "elevator", "effectiveness": 0.3},
-    ]
-    print(f"{'damage':58s} {'pdot':>7s} {'qdot':>7s} {'rdot':>7s}   trim: {'dT':>5s} {'de':>6s} {'da':>6s} {'dr':>6s}")
-    for spec in examples:
-        d = damaged_params(params, spec)
-        xd = np.asarray(derivatives(tr.x, tr.u, d))
-        try:
-            t2 = trim_for_failures(d, tr.condition, [], tr.u)
-            v = t2.values
-            trim = f"{(v['dT1'] + v['dT2']) / 2:5.3f} " + " ".join(
-                f"{math.degrees(v[k]):6.2f}" for k in ("de", "da", "dr")
-            )
-        except TrimError as exc:  # the solver's reason is the figure
-            trim = f"no trim with every surface free: {str(exc)[:40]}..."
-        print(f"{str(spec)[:58]:58s} {xd[3]:7.3f} {xd[4]:7.3f} {xd[5]:7.3f}   {trim}")
-    print("(p, q, r accelerations in rad/s^2 at the intact trim; trim angles in deg)")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -51,7 +51,7 @@ import numpy as np
 from .env import FaultAircraftEnv
 from .failures import DAMAGE_TYPES
 from .runners import run_in_pool, run_on_ray
-from .statistics import aggregate, score_policy
+from .statistics import METRICS, aggregate, score_policy
 from .task import TaskConfig
 from .task_config import DRAW_ONLY_KEYS
 
@@ -71,30 +71,6 @@ __all__ = [
 #: what the failure left): scored as a loss, the reason in ``policy_notes["error"]``
 POLICY_ERROR = "policy_error"
 RECOVERY_BAND = {"altitude_m": 20.0, "airspeed_m_s": 2.0, "heading_deg": 2.0, "bank_deg": 5.0, "sideslip_deg": 2.0}
-METRICS = (
-    "score",
-    "return",
-    "max_altitude_loss_m",
-    "final_altitude_err_m",
-    "final_airspeed_err_m_s",
-    "final_heading_err_deg",
-    "final_sideslip_deg",
-    "ise_altitude",
-    "ise_airspeed",
-    "ise_heading",
-    "ise_sideslip",
-    "nmae",
-    "control_effort",
-    "surface_travel_deg",
-    "throttle_travel",
-    "action_rate",
-    "time_to_recover_s",
-    "peak_sideslip_deg",
-    "peak_bank_deg",
-    "peak_nz",
-    "min_nz",
-    "onset_elevator_offset_deg",
-)
 
 
 def failure_parts(failure: Any) -> list[dict[str, Any]]:

@@ -26,6 +26,7 @@ from numba import njit
 from .checks import is_finite, is_real, short_repr
 from .params import AircraftParams
 from .state import Ctrl
+from .wing_tip import tip_loss
 
 __all__ = [
     "DAMAGE_TYPES",
@@ -568,8 +569,6 @@ def compile_failures(failures: Iterable[Failure], params: AircraftParams) -> np.
             elif isinstance(f, VerticalTailLoss):
                 row[F_VT0 : F_VT0 + 2] = (f.onset_s, f.fraction)
             else:
-                from .damage import tip_loss  # the table's interpolation: damage imports this module
-
                 row[F_TIP0 : F_TIP0 + 3] = (f.onset_s, -1.0 if f.side == "left" else 1.0, f.span_fraction)
                 row[F_TIP0 + 3 : F_TIP0 + 10] = tip_loss(f.span_fraction, params)
     return row

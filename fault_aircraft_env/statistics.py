@@ -42,6 +42,33 @@ __all__ = [
 ]
 
 
+#: the metrics of an episode row (``evaluation.episode_metrics`` computes them), in table order
+METRICS = (
+    "score",
+    "return",
+    "max_altitude_loss_m",
+    "final_altitude_err_m",
+    "final_airspeed_err_m_s",
+    "final_heading_err_deg",
+    "final_sideslip_deg",
+    "ise_altitude",
+    "ise_airspeed",
+    "ise_heading",
+    "ise_sideslip",
+    "nmae",
+    "control_effort",
+    "surface_travel_deg",
+    "throttle_travel",
+    "action_rate",
+    "time_to_recover_s",
+    "peak_sideslip_deg",
+    "peak_bank_deg",
+    "peak_nz",
+    "min_nz",
+    "onset_elevator_offset_deg",
+)
+
+
 def _t_ci(values: np.ndarray) -> tuple[float, float, float]:
     from scipy.special import stdtrit  # the t quantile, without scipy.stats' slow import
 
@@ -68,8 +95,6 @@ def _wilson(k: int, n: int) -> tuple[float, float]:
 
 def aggregate(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Survival rate (Wilson 95 % interval), and mean with 95 % t-interval of every metric."""
-    from .evaluation import METRICS  # the episode rows' metrics, defined where they are computed
-
     n = len(rows)
     k = sum(bool(r["survived"]) for r in rows)
     lo, hi = _wilson(k, n)

@@ -44,7 +44,7 @@ def elliptic_chord(eta: float, c0: float) -> float:
 def semi_span(asb, side: int, tip_eta: float, c0: float, b: float, flap_rad: float = 0.0):
     """One semi-span from the root to ``tip_eta`` (a fraction of b/2), on the side ``side``
     (+1 right, -1 left), with the aileron band's incidence changed by ``flap_rad``."""
-    from fault_aircraft_env.damage import AILERON_SPAN
+    from fault_aircraft_env.wing_tip import AILERON_SPAN
 
     lo, hi = AILERON_SPAN
     # cosine spacing toward the tip, and stations on both edges of the aileron band: a step

@@ -35,6 +35,8 @@ def test_the_wheel_installs_only_fault_aircraft_env(tmp_path):
     top = {n.split("/", 1)[0] for n in names if not n.split("/", 1)[0].endswith(".dist-info")}
     assert top == {"fault_aircraft_env"}
     assert "fault_aircraft_env/agents/hyperparams/sac.yml" in names and "fault_aircraft_env/baselines/lqr.py" in names
+    assert "fault_aircraft_env/data/wing_tip_loss.json" in names  # the damage model's table
+    assert "fault_aircraft_env/agents/zoo/manifest.json" in names
     assert not any("/zoo/" in n and n.endswith(".zip") for n in names)  # the zoo's models stay in the repository
 
 
