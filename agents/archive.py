@@ -352,7 +352,7 @@ def main(argv: list[str] | None = None) -> int:
     the safe form their :data:`SBX_STATES` (each is unpickled once, so only files you trust)."""
     import argparse
 
-    from .loading import algo_class
+    from .algos import algo_class
     from .run_config import RunConfig
 
     ap = argparse.ArgumentParser(prog="python -m fault_aircraft_env.agents.archive", description=main.__doc__)

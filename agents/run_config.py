@@ -125,7 +125,7 @@ class RunConfig:
         """A RunConfig from a parsed config.json, checked; a PolicyError names the bad key."""
         if not isinstance(doc, dict):
             raise PolicyError(f"run config {where!r} must be a JSON object, got {type(doc).__name__}")
-        from .loading import ALGOS, LIBS
+        from .algos import ALGOS, LIBS
 
         schema = doc.get("schema", 0)
         if isinstance(schema, bool) or not isinstance(schema, int) or not 0 <= schema <= SCHEMA:

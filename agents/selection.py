@@ -140,7 +140,7 @@ def select_pool(run_dir: Path, folder: Path, last: int) -> list[Path]:
 def select_run(run_dir: Path, folder: Path, last: int) -> list[dict[str, Any]]:
     """The final selection of a finished ``run_dir`` over :func:`select_pool`, on its task's
     validation suite with its validation env settings."""
-    from .training import validation_setup
+    from .tasks import validation_setup
 
     run_dir = Path(run_dir)
     cfg = RunConfig.read(run_dir)

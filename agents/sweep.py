@@ -33,7 +33,7 @@ from fault_aircraft_env.baselines import PolicyError
 
 from fault_aircraft_env.runners import ray_each, ray_init
 
-from .loading import default_lib
+from .algos import default_lib
 from .run_config import EVAL_DEFAULTS, RunConfig
 from .selection import SELECT_LAST
 from .training import TrainError
@@ -133,7 +133,9 @@ def _residual_scale(residual: str | None, scale: float | None) -> float | None:
 
 
 def _matches(cfg: RunConfig, spec: RunSpec) -> bool:
-    from .training import load_hyperparams, run_settings, task_settings
+    from .options import run_settings
+    from .tasks import task_settings
+    from .training import load_hyperparams
 
     want_steps = _want_steps(spec)
     steps_ok = cfg.total_timesteps == want_steps or (

@@ -8,7 +8,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from .loading import ALGOS
+from .algos import ALGOS
 from .train_cli import HelpFormatter, _int_at_least, add_run_arguments, parse_env_kwargs
 
 __all__ = ["build_parser", "main"]
@@ -57,7 +57,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from fault_aircraft_env.suites import EVAL_SEED_MIN
     from fault_aircraft_env.task import TaskConfig
 
-    from .loading import default_lib
+    from .algos import default_lib
     from .sweep import RunSpec, parse_seeds, run_sweep
     from .training import TrainError, check_eval_scenarios, check_lib, load_hyperparams, parse_overrides
 

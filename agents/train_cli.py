@@ -15,7 +15,7 @@ from fault_aircraft_env.baselines import RESIDUAL_BASES
 
 from fault_aircraft_env.suites import TRAINING_TASKS
 
-from .loading import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS
+from .algos import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS
 from .run_config import EVAL_DEFAULTS
 from .selection import SELECT_LAST
 

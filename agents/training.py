@@ -26,7 +26,6 @@ import dataclasses
 import datetime as dt
 import importlib.util
 import inspect
-import json
 import math
 import platform
 import shlex
@@ -48,18 +47,25 @@ from fault_aircraft_env.checks import is_finite, short_repr
 from fault_aircraft_env.physics import PHYSICS_VERSION
 from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.report import survival_text
-from fault_aircraft_env.suites import EVAL_SEED_MIN, MIXED_TASKS, TASKS, TRAINING_TASKS, VALIDATION_SUITES, load_suite
+from fault_aircraft_env.suites import EVAL_SEED_MIN, TRAINING_TASKS, VALIDATION_SUITES, load_suite
 from fault_aircraft_env.task import TaskConfig
 
 from .actor import CAPS_KEYS
+from .algos import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, algo_class, default_lib
 from .archive import load_model, save_model, schedule
 from .deadband import DEADBAND_ALLOWED, is_deadband
 from .gate import GATE_ALLOWED, is_gate
-from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_class, default_lib
+from .loading import AgentPolicy
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
+from .options import (
+    _ACTOR_OPTIONS,
+    _KEPT_ON_RESUME,
+    _REWARD_TERMS,
+)
 from .run_config import EVAL_DEFAULTS, MAX_N_ENVS, RunConfig
 from .selection import CANDIDATES, SELECT_LAST, replace_best, select_best, select_pool
+from .tasks import part_env_kwargs, task_parts, task_settings, validation_setup
 
 __all__ = [
     "Interrupted",
@@ -81,19 +87,6 @@ __all__ = [
 ]
 
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
-# coefficients of the training-only reward terms (agents/shaping.py)
-_REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty", "trim_offset_penalty")
-# the run's own training-only settings, which a resume keeps, with their "off" values
-# (the reward terms: agents/shaping.py; the actor's options: agents/actor.py; which
-# episodes are drawn: agents/replay.py)
-_ACTOR_OPTIONS: dict[str, Any] = {"critic_warmup": 0, "caps": None, "correction_loss": 0.0}
-_SAMPLING_OPTIONS: dict[str, Any] = {"scenario_replay": 0.0}
-# how a residual agent's output becomes its correction (agents/residual.py); the evaluated
-# agent reads it from the run's config.json, so a resume cannot change it either
-_RESIDUAL_OPTIONS: dict[str, Any] = {"residual_deadband": 0.0, "residual_gate": None}
-_KEPT_ON_RESUME: dict[str, Any] = (
-    dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPTIONS | _SAMPLING_OPTIONS | _RESIDUAL_OPTIONS
-)
 # this project's own options (no SB3 algorithm takes them): in a YAML they live under
 # PROJECT_SECTION, apart from the env id's section, which rl-zoo3 passes to the algorithm whole
 _PROJECT_KEYS = {"residual_log_std", *_KEPT_ON_RESUME}
@@ -155,12 +148,6 @@ def load_hyperparams(algo: str, overrides: dict[str, Any] | None = None) -> dict
         )
     check_hyperparams(algo, hp)
     return hp
-
-
-def run_settings(hp: dict[str, Any]) -> dict[str, Any]:
-    """A run's recorded hyperparameters as they change the run: a resumed run records its
-    training-only terms even where they are off, a fresh one only where given."""
-    return {k: v for k, v in hp.items() if not (k in _KEPT_ON_RESUME and v == _KEPT_ON_RESUME[k])}
 
 
 def _num(v: Any) -> bool:
@@ -511,43 +498,6 @@ def _positive(name: str, v: Any, minimum: int = 1, maximum: int | None = None) -
         allowed = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
         raise TrainError(f"{name} {short_repr(v)}: allowed is an integer {allowed}")
     return v
-
-
-def task_parts(task: str | None) -> tuple[str, ...]:
-    """The tasks of ``suites.TASKS`` a training task draws its episodes from: itself, or a
-    mixed task's parts (``suites.MIXED_TASKS``), the scored one last."""
-    task = task or "default"
-    return MIXED_TASKS.get(task, (task,))
-
-
-def task_settings(task: str | None) -> dict[str, Any]:
-    """The env settings of ``task`` (a mixed task's: its scored part's), as a run's config.json
-    keeps them: a JSON copy, so the task's tuples read as the recorded lists and stay the task's."""
-    return json.loads(json.dumps(TASKS[task_parts(task)[-1]]))
-
-
-def validation_setup(task: str | None, env_kwargs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
-    """The suite that scores training on ``task`` and the env settings flown over its scenarios.
-
-    Validation flies scenarios drawn as the task's (with their own turbulence, failures and
-    starts), so only what the YAML or the command line set on top of the task overrides them.
-    A mixed task is scored on its last part, whose settings its runs record."""
-    task = task or "default"
-    task_json = task_settings(task)
-    extra = {k: v for k, v in env_kwargs.items() if k not in task_json or v != task_json[k]}
-    return VALIDATION_SUITES[task], extra
-
-
-def part_env_kwargs(task: str | None, env_kwargs: dict[str, Any]) -> list[dict[str, Any]]:
-    """The env settings of each part of ``task`` for a run that records ``env_kwargs``: for a
-    plain task those settings; for a mixed one each part's conditions with what the YAML or
-    the command line set on top of the scored part (a setting given equal to the scored
-    part's own value cannot be told from it in the record, so it stays that part's)."""
-    parts = task_parts(task)
-    if len(parts) == 1:
-        return [dict(env_kwargs)]
-    _, extra = validation_setup(task, env_kwargs)
-    return [task_settings(p) | extra for p in parts]
 
 
 def _numba_threads() -> int:

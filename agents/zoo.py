@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -36,19 +35,9 @@ from fault_aircraft_env.baselines import PolicyError
 from fault_aircraft_env.atomic import atomic_write_json
 
 from .run_config import RunConfig
+from .zoo_manifest import MANIFEST, SCHEMA, ZOO, _sha256, load_manifest, resolve
 
 __all__ = ["CONFIGS", "MANIFEST", "ZOO", "build_manifest", "load_manifest", "resolve"]
-
-ROOT = Path(__file__).resolve().parents[1]
-ZOO = Path(__file__).resolve().parent / "zoo"  # in a checkout the repository's agents/zoo; in a wheel, its manifest
-MANIFEST = ZOO / "manifest.json"
-ZOO_ENV = "FAE_ZOO"  # a folder holding the zoo's files (a checkout's agents/zoo), for an installed package
-WHERE = (
-    "the zoo's models are in the repository (agents/zoo of a clone), not in the wheel: clone it and set "
-    f"{ZOO_ENV}=CLONE/agents/zoo, or pass zoo=FOLDER"
-)
-SCHEMA = 1
-PREFIX = "zoo:"
 
 # the configurations the documentation reports: name -> what it is
 CONFIGS: dict[str, str] = {
@@ -75,19 +64,9 @@ CONFIGS: dict[str, str] = {
 }
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with path.open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _run_config(seed: Path) -> RunConfig:
     """A seed folder's config.json, read and checked as loading reads it."""
-    from .loading import run_config
-
-    cfg = run_config(seed / "model.zip")
+    cfg = RunConfig.read(seed)
     if cfg is None:
         raise PolicyError(f"zoo seed {str(seed)!r} has no config.json beside its model.zip")
     return cfg
@@ -98,56 +77,12 @@ def _seeds(folder: Path) -> list[Path]:
 
 
 def _hyperparams_hash(cfg: RunConfig) -> str:
-    from .training import run_settings
+    from .options import run_settings
 
     keys = ("algo", "lib", "hyperparams", "env_kwargs", "residual", "residual_scale", "task")
     doc = {k: getattr(cfg, k) for k in keys}
     doc["hyperparams"] = run_settings(doc["hyperparams"])  # a resumed seed is the same configuration
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
-
-
-def zoo_folder(zoo: str | Path | None = None) -> Path:
-    """Where the zoo's files are read from: ``zoo``, else ``$FAE_ZOO``, else the package's own."""
-    if zoo is not None:
-        return Path(zoo)
-    return Path(os.environ[ZOO_ENV]) if os.environ.get(ZOO_ENV) else ZOO
-
-
-def load_manifest(zoo: Path = ZOO) -> dict[str, Any]:
-    """The folder's manifest, else the one the package ships (checked against the folder's files
-    when a model is resolved)."""
-    path = zoo / "manifest.json"
-    if not path.is_file():
-        path = MANIFEST
-    if not path.is_file():
-        raise PolicyError(f"no zoo manifest at {str(zoo / 'manifest.json')!r}: {WHERE}")
-    doc = json.loads(path.read_text(encoding="utf-8"))
-    if doc.get("schema") != SCHEMA:
-        raise PolicyError(f"zoo manifest {str(path)!r}: schema {doc.get('schema')!r}; this code reads {SCHEMA}")
-    return doc
-
-
-def resolve(spec: str, zoo: str | Path | None = None) -> Path:
-    """The model file of ``zoo:NAME`` (the configuration's chosen seed) or ``zoo:NAME/sK``, from
-    :func:`zoo_folder`, after checking its sha256 against the manifest."""
-    zoo = zoo_folder(zoo)
-    name = spec[len(PREFIX) :] if spec.startswith(PREFIX) else spec
-    name, _, seed = name.partition("/")
-    configs = load_manifest(zoo)["configs"]
-    if name not in configs:
-        raise PolicyError(f"zoo:{name}: no such configuration; available: {', '.join(sorted(configs))}")
-    entry = configs[name]
-    seed = seed or entry["default_seed"]
-    if seed not in entry["seeds"]:
-        raise PolicyError(f"zoo:{name}/{seed}: no such seed; available: {', '.join(entry['seeds'])}")
-    path = zoo / name / seed / "model.zip"
-    if not path.parent.is_dir():
-        raise PolicyError(f"zoo:{name}/{seed}: no folder {str(path.parent)!r}; {WHERE}")
-    for fname, digest in entry["seeds"][seed]["files"].items():
-        f = zoo / name / seed / fname
-        if not f.is_file() or _sha256(f) != digest:
-            raise PolicyError(f"zoo:{name}/{seed}: {str(f)!r} is missing or differs from the manifest's sha256")
-    return path
 
 
 def _selection(entry: dict[str, Any] | None) -> dict[str, Any]:

@@ -21,7 +21,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from fault_aircraft_env.agents.policies import make_policy
 from fault_aircraft_env.agents.run_config import RunConfig
-from fault_aircraft_env.agents.training import validation_setup
+from fault_aircraft_env.agents.tasks import validation_setup
 from fault_aircraft_env.baselines import uncorrected
 
 from fault_aircraft_env.atomic import atomic_save

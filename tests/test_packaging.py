@@ -3,6 +3,7 @@
 ``evaluate`` shadowed its ``evaluate`` module."""
 
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -15,6 +16,7 @@ ROOT = Path(__file__).parents[1]
 
 @pytest.mark.slow
 def test_the_wheel_installs_only_fault_aircraft_env(tmp_path):
+    had_build = (ROOT / "build").exists()
     subprocess.run(
         [
             sys.executable,
@@ -30,6 +32,8 @@ def test_the_wheel_installs_only_fault_aircraft_env(tmp_path):
         check=True,
         capture_output=True,
     )
+    if not had_build:  # setuptools builds in the source tree: leave the checkout as it was
+        shutil.rmtree(ROOT / "build", ignore_errors=True)
     (wheel,) = tmp_path.glob("fault_aircraft_env-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     top = {n.split("/", 1)[0] for n in names if not n.split("/", 1)[0].endswith(".dist-info")}

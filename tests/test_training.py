@@ -773,7 +773,8 @@ def test_the_hard_task_draws_as_the_hard_suite_and_is_recorded(tmp_path):
 def test_the_mixed_task_flies_the_default_and_hard_batches_side_by_side():
     """``--task mixed``'s env is a default batch and a hard batch of half the size each, seeded
     straight through: bit for bit the two flown alone, each part with its own base."""
-    from fault_aircraft_env.agents.training import _make_env, part_env_kwargs
+    from fault_aircraft_env.agents.tasks import part_env_kwargs
+    from fault_aircraft_env.agents.training import _make_env
     from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
 
     from fault_aircraft_env.suites import TASKS
@@ -817,7 +818,7 @@ def test_the_mixed_task_refuses_what_it_cannot_split(tmp_path):
 
 @pytest.mark.slow
 def test_a_mixed_run_records_its_scored_task_and_resumes_as_mixed(tmp_path):
-    from fault_aircraft_env.agents.training import part_env_kwargs
+    from fault_aircraft_env.agents.tasks import part_env_kwargs
 
     from fault_aircraft_env.suites import TASKS
 

@@ -6,7 +6,7 @@ import shutil
 
 import numpy as np
 import pytest
-from fault_aircraft_env.agents import zoo
+from fault_aircraft_env.agents import zoo, zoo_manifest
 from fault_aircraft_env.agents.loading import load_agent
 from fault_aircraft_env.baselines import PolicyError
 
@@ -44,7 +44,7 @@ def test_manifest_hashes_every_file_and_chooses_the_best_validated_seed(tiny_zoo
 def test_zoo_name_loads_the_chosen_seed_and_refuses_a_changed_file(tiny_zoo, monkeypatch):
     m = zoo.build_manifest(tiny_zoo, {"tiny": "a fixture"}, leaderboard=None)  # no selection: the first seed
     (tiny_zoo / "manifest.json").write_text(json.dumps(m))
-    monkeypatch.setattr(zoo, "ZOO", tiny_zoo)
+    monkeypatch.setattr(zoo_manifest, "ZOO", tiny_zoo)
     monkeypatch.setattr(zoo.resolve, "__defaults__", (tiny_zoo,))
     assert zoo.resolve("zoo:tiny") == tiny_zoo / "tiny/s0/model.zip"
     assert zoo.resolve("zoo:tiny/s1") == tiny_zoo / "tiny/s1/model.zip"
@@ -164,8 +164,8 @@ def test_an_installed_package_reads_the_zoo_from_FAE_ZOO_or_says_in_one_line_whe
     installed = tmp_path / "site" / "zoo"
     installed.mkdir(parents=True)
     shutil.copy(tiny_zoo / "manifest.json", installed / "manifest.json")  # what the wheel holds
-    monkeypatch.setattr(zoo, "ZOO", installed)
-    monkeypatch.setattr(zoo, "MANIFEST", installed / "manifest.json")
+    monkeypatch.setattr(zoo_manifest, "ZOO", installed)
+    monkeypatch.setattr(zoo_manifest, "MANIFEST", installed / "manifest.json")
     monkeypatch.delenv("FAE_ZOO", raising=False)
     with pytest.raises(PolicyError, match=r"not in the wheel: clone it and set FAE_ZOO=CLONE/agents/zoo") as info:
         load_agent("zoo:tiny")
