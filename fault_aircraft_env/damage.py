@@ -175,27 +175,29 @@ def fin_shares(p):
 
 
 @njit(cache=True, inline="always")
-def _remove_mass(out, mass, x, y, z):
-    """Take a point mass at (x, y, z) from the c.g. off the aircraft ``out``: the mass, the
-    inertia tensor about the reference (Ixy = int x y dm, as Ixz), then the c.g.'s move and
-    the parallel-axis terms about the new c.g."""
-    out[P.m] -= mass
+def _less_inertia(out, mass, x, y, z):
+    """The inertia tensor of ``out`` less that of a point mass at (x, y, z) (Ixy = int x y dm,
+    as Ixz)."""
     out[P.Ixx] -= mass * (y * y + z * z)
     out[P.Iyy] -= mass * (x * x + z * z)
     out[P.Izz] -= mass * (x * x + y * y)
     out[P.Ixz] -= mass * x * z
     out[P_IXY] -= mass * x * y
     out[P_IYZ] -= mass * y * z
+
+
+@njit(cache=True, inline="always")
+def _remove_mass(out, mass, x, y, z):
+    """Take a point mass at (x, y, z) from the c.g. off the aircraft ``out``: the mass, its
+    inertia about the reference, then the c.g.'s move d and the parallel-axis terms about the
+    new c.g. (the remaining mass at -d)."""
+    out[P.m] -= mass
+    _less_inertia(out, mass, x, y, z)
     m1 = out[P.m]
     dx = -mass * x / m1
     dy = -mass * y / m1
     dz = -mass * z / m1  # the vertical move is not carried as an offset (no data are given about z)
-    out[P.Ixx] -= m1 * (dy * dy + dz * dz)
-    out[P.Iyy] -= m1 * (dx * dx + dz * dz)
-    out[P.Izz] -= m1 * (dx * dx + dy * dy)
-    out[P.Ixz] -= m1 * dx * dz
-    out[P_IXY] -= m1 * dx * dy
-    out[P_IYZ] -= m1 * dy * dz
+    _less_inertia(out, m1, dx, dy, dz)
     out[P_DX_CG] += dx
     out[P_DY_CG] += dy
 
