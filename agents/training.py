@@ -26,7 +26,6 @@ import dataclasses
 import datetime as dt
 import importlib.util
 import inspect
-import json
 import math
 import platform
 import shlex
@@ -40,26 +39,33 @@ from typing import Any
 
 import numpy as np
 import yaml
+from fault_aircraft_env.baselines import RESIDUAL_BASES, PolicyError
 
-from baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open, temp_name_ok
 from fault_aircraft_env.checks import is_finite, short_repr
 from fault_aircraft_env.physics import PHYSICS_VERSION
 from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.report import survival_text
-from fault_aircraft_env.suites import EVAL_SEED_MIN, MIXED_TASKS, TASKS, TRAINING_TASKS, VALIDATION_SUITES, load_suite
+from fault_aircraft_env.suites import EVAL_SEED_MIN, TRAINING_TASKS, VALIDATION_SUITES, load_suite
 from fault_aircraft_env.task import TaskConfig
 
 from .actor import CAPS_KEYS
+from .algos import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, algo_class, default_lib
 from .archive import load_model, save_model, schedule
 from .deadband import DEADBAND_ALLOWED, is_deadband
 from .gate import GATE_ALLOWED, is_gate
-from .loading import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, AgentPolicy, algo_class, default_lib
+from .loading import AgentPolicy
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
+from .options import (
+    _ACTOR_OPTIONS,
+    _KEPT_ON_RESUME,
+    _REWARD_TERMS,
+)
 from .run_config import EVAL_DEFAULTS, MAX_N_ENVS, RunConfig
 from .selection import CANDIDATES, SELECT_LAST, replace_best, select_best, select_pool
+from .tasks import part_env_kwargs, task_parts, task_settings, validation_setup
 
 __all__ = [
     "Interrupted",
@@ -81,19 +87,6 @@ __all__ = [
 ]
 
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
-# coefficients of the training-only reward terms (agents/shaping.py)
-_REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty", "trim_offset_penalty")
-# the run's own training-only settings, which a resume keeps, with their "off" values
-# (the reward terms: agents/shaping.py; the actor's options: agents/actor.py; which
-# episodes are drawn: agents/replay.py)
-_ACTOR_OPTIONS: dict[str, Any] = {"critic_warmup": 0, "caps": None, "correction_loss": 0.0}
-_SAMPLING_OPTIONS: dict[str, Any] = {"scenario_replay": 0.0}
-# how a residual agent's output becomes its correction (agents/residual.py); the evaluated
-# agent reads it from the run's config.json, so a resume cannot change it either
-_RESIDUAL_OPTIONS: dict[str, Any] = {"residual_deadband": 0.0, "residual_gate": None}
-_KEPT_ON_RESUME: dict[str, Any] = (
-    dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPTIONS | _SAMPLING_OPTIONS | _RESIDUAL_OPTIONS
-)
 # this project's own options (no SB3 algorithm takes them): in a YAML they live under
 # PROJECT_SECTION, apart from the env id's section, which rl-zoo3 passes to the algorithm whole
 _PROJECT_KEYS = {"residual_log_std", *_KEPT_ON_RESUME}
@@ -155,12 +148,6 @@ def load_hyperparams(algo: str, overrides: dict[str, Any] | None = None) -> dict
         )
     check_hyperparams(algo, hp)
     return hp
-
-
-def run_settings(hp: dict[str, Any]) -> dict[str, Any]:
-    """A run's recorded hyperparameters as they change the run: a resumed run records its
-    training-only terms even where they are off, a fresh one only where given."""
-    return {k: v for k, v in hp.items() if not (k in _KEPT_ON_RESUME and v == _KEPT_ON_RESUME[k])}
 
 
 def _num(v: Any) -> bool:
@@ -355,7 +342,7 @@ class _LiveAgent:
         self.band, self.gate = band, gate
 
     def for_env(self, env) -> AgentPolicy:
-        from baselines import make_policy
+        from fault_aircraft_env.baselines import make_policy
 
         stats = None if self.vecnorm is None else NormStats.from_vecnormalize(self.vecnorm)
         base = make_policy(self.residual, env) if self.residual else None
@@ -513,43 +500,6 @@ def _positive(name: str, v: Any, minimum: int = 1, maximum: int | None = None) -
     return v
 
 
-def task_parts(task: str | None) -> tuple[str, ...]:
-    """The tasks of ``suites.TASKS`` a training task draws its episodes from: itself, or a
-    mixed task's parts (``suites.MIXED_TASKS``), the scored one last."""
-    task = task or "default"
-    return MIXED_TASKS.get(task, (task,))
-
-
-def task_settings(task: str | None) -> dict[str, Any]:
-    """The env settings of ``task`` (a mixed task's: its scored part's), as a run's config.json
-    keeps them: a JSON copy, so the task's tuples read as the recorded lists and stay the task's."""
-    return json.loads(json.dumps(TASKS[task_parts(task)[-1]]))
-
-
-def validation_setup(task: str | None, env_kwargs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
-    """The suite that scores training on ``task`` and the env settings flown over its scenarios.
-
-    Validation flies scenarios drawn as the task's (with their own turbulence, failures and
-    starts), so only what the YAML or the command line set on top of the task overrides them.
-    A mixed task is scored on its last part, whose settings its runs record."""
-    task = task or "default"
-    task_json = task_settings(task)
-    extra = {k: v for k, v in env_kwargs.items() if k not in task_json or v != task_json[k]}
-    return VALIDATION_SUITES[task], extra
-
-
-def part_env_kwargs(task: str | None, env_kwargs: dict[str, Any]) -> list[dict[str, Any]]:
-    """The env settings of each part of ``task`` for a run that records ``env_kwargs``: for a
-    plain task those settings; for a mixed one each part's conditions with what the YAML or
-    the command line set on top of the scored part (a setting given equal to the scored
-    part's own value cannot be told from it in the record, so it stays that part's)."""
-    parts = task_parts(task)
-    if len(parts) == 1:
-        return [dict(env_kwargs)]
-    _, extra = validation_setup(task, env_kwargs)
-    return [task_settings(p) | extra for p in parts]
-
-
 def _numba_threads() -> int:
     import numba
 
@@ -674,6 +624,9 @@ def resolve_settings(
         raise TrainError(f"--resume {str(resume_path)!r} is a {run_lib} run; --lib {lib} cannot continue it")
     defaulted = lib is None and run_lib is None
     lib = lib or run_lib or default_lib(algo)
+    lib_note = ""  # why a residual run trains with another library than its algorithm's default
+    if defaulted and lib == "sbx" and (residual if resume_cfg is None else resume_cfg.residual):
+        lib, lib_note = "sb3", f"{algo.upper()} trains with SB3 here: SBX has no residual agents"
     check_lib(lib, algo, hp, residual if resume_cfg is None else resume_cfg.residual, defaulted=defaulted)
     if seed is None:  # a resumed run keeps its seed unless --seed says otherwise
         seed = _check_seed(resume_cfg.seed if resume_cfg is not None else 0)
@@ -798,7 +751,7 @@ def resolve_settings(
             f"off-policy actors ({', '.join(sorted(_OFF_POLICY))}); leave it out"
         )
     policy = hp.pop("policy", "MlpPolicy")
-    warnings: list[str] = [left_out] if left_out else []
+    warnings: list[str] = [w for w in (lib_note, left_out) if w]
     recorded_off = {"trim_offset_penalty": 0.0} if left_out else {}  # config.json says what the run trained with
     starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)
     if algo in _OFF_POLICY and starts >= steps:
@@ -806,6 +759,22 @@ def resolve_settings(
             f"learning_starts = {starts} >= --total-timesteps {steps}: {algo.upper()} makes no gradient step, "
             "so the saved model is untrained (lower learning_starts with --hyperparams, or train longer)"
         )
+    if algo not in _OFF_POLICY:  # SB3's on-policy algorithms learn in whole rollouts
+        rollout = int(
+            hp.get("n_steps", inspect.signature(algo_class(algo, lib).__init__).parameters["n_steps"].default)
+        )
+        batch = rollout * n_envs
+        trained = -(-steps // batch) * batch
+        if trained != steps:
+            warnings.append(
+                f"{algo.upper()} learns in rollouts of n_steps x n_envs = {rollout} x {n_envs} = {batch:,} steps: "
+                f"--total-timesteps {steps:,} trains {trained:,}"
+            )
+        if trained < int(eval_freq):
+            warnings.append(
+                f"--eval-freq {int(eval_freq):,} is beyond the run's {trained:,} steps: validation scores the "
+                "untrained and the final model only, and best/ is the better of the two"
+            )
 
     stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = log_dir / f"{algo}{'_res-' + residual if residual else ''}_{stamp}_s{seed}"
@@ -1023,8 +992,9 @@ def make_callbacks(setup: RunSetup, model, vecnorm) -> list:
             ),
             lambda folder: _save_folder(folder, model, vecnorm, cfg),
             setup.validation_env_kwargs,
-            # off a terminal (nohup, a cluster's log) there is no progress bar: a line per score instead
-            verbose=setup.verbose if sys.stdout.isatty() else max(setup.verbose, 1),
+            # a line per score, on a terminal too (above the progress bar): a run silent for 20 minutes
+            # but for its bar tells its user nothing of how it learns
+            verbose=max(setup.verbose, 1),
             suite=cfg.validation_suite,
             # what the replay did by then, beside each score (replay_episodes, ...)
             columns=None if replay is None else lambda: {f"replay_{k}": v for k, v in replay.stats().items()},
@@ -1113,20 +1083,21 @@ def _final_selection(setup: RunSetup) -> tuple[Path | None, list[dict[str, Any]]
     cfg, run_dir = setup.config, setup.run_dir
     if not cfg.select_last:
         return None, None
+    suite = cfg.validation_suite or "validation"
+    print(f"[select] scoring the last {cfg.select_last} validated models on the whole {suite} suite...", flush=True)
     try:
         pool = select_pool(run_dir, run_dir / CANDIDATES, cfg.select_last)
         winner, rows = select_best(pool, cfg.validation_suite or "validation", setup.validation_env_kwargs)
     except Exception as exc:  # the trained model is saved whatever the selection does; best/ stays as it was
         print(f"train.py: warning: the final selection failed, best/ is the best score during training: {exc!r}")
         return None, None
-    if setup.verbose or not sys.stdout.isatty():
-        chosen = next(r for r in rows if r["chosen"])
-        print(
-            f"[select] best/ is the model of {chosen['timesteps']} steps: survival "
-            f"{survival_text(chosen['survival'])}, score {chosen['score']:.1f} over {chosen['scenarios']} "
-            f"{chosen['suite']} scenarios ({len(rows)} candidates)",
-            flush=True,
-        )
+    chosen = next(r for r in rows if r["chosen"])  # said on a terminal too: which model best/ holds, and why
+    print(
+        f"[select] best/ is the model of {chosen['timesteps']} steps: survival "
+        f"{survival_text(chosen['survival'])}, score {chosen['score']:.1f} over {chosen['scenarios']} "
+        f"{chosen['suite']} scenarios ({len(rows)} candidates)",
+        flush=True,
+    )
     return winner, rows
 
 
