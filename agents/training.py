@@ -275,7 +275,7 @@ def check_hyperparams(algo: str, hp: dict[str, Any]) -> None:
     kwargs = _normalize_kwargs(norm)
     if kwargs is None:
         raise TrainError(f"normalize = {norm!r}: allowed is true, false or a mapping of VecNormalize arguments")
-    bad = sorted(set(kwargs) - set(_NORMALIZE_KEYS))
+    bad = sorted(set(kwargs) - set(_NORMALIZE_KEYS), key=str)
     if bad:
         raise TrainError(f"normalize keys {bad} are unknown; allowed: {', '.join(_NORMALIZE_KEYS)}")
     for key, value in kwargs.items():

@@ -431,7 +431,7 @@ def _one_from_spec(spec: Mapping[str, Any]) -> Failure | None:
     if kind == "none":
         extra = set(spec) - {"type"}
         if extra:
-            raise FailureError(f"failure type 'none' takes no other keys, got {sorted(extra)}")
+            raise FailureError(f"failure type 'none' takes no other keys, got {sorted(extra, key=str)}")
         return None
     if kind in _DAMAGE_CLASSES:
         cls = _DAMAGE_CLASSES[kind]
@@ -442,7 +442,8 @@ def _one_from_spec(spec: Mapping[str, Any]) -> Failure | None:
     spec = {k: v for k, v in spec.items() if k in allowed or not (v is None and k in SPEC_KEYS)}
     extra = set(spec) - allowed
     if extra:
-        raise FailureError(f"unknown key(s) {sorted(extra)} for failure type {kind!r}; allowed: {sorted(allowed)}")
+        unknown = sorted(extra, key=str)  # str: a spec's keys may be of several types
+        raise FailureError(f"unknown key(s) {unknown} for failure type {kind!r}; allowed: {sorted(allowed)}")
     if kind in _DAMAGE_CLASSES:
         required = [f.name for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING]
         missing = [k for k in required if k not in spec]

@@ -597,14 +597,15 @@ def _checked_options(options: Any) -> tuple[dict[str, Any], Mapping[str, Any]]:
     options = dict(options or {})
     extra = set(options) - _OPTION_KEYS
     if extra:
-        raise ValueError(f"unknown reset option(s) {sorted(extra)}; allowed: {sorted(_OPTION_KEYS)}")
+        raise ValueError(f"unknown reset option(s) {sorted(extra, key=str)}; allowed: {sorted(_OPTION_KEYS)}")
     init = options.get("initial")
     init = {} if init is None else init
     if not isinstance(init, Mapping):
         raise ValueError(f"options['initial'] must be a dict with keys {sorted(_INITIAL_KEYS)}, got {init!r}")
     bad = set(init) - _INITIAL_KEYS
     if bad:
-        raise ValueError(f"unknown key(s) {sorted(bad)} in options['initial']; allowed: {sorted(_INITIAL_KEYS)}")
+        unknown = sorted(bad, key=str)  # str: the keys may be of several types
+        raise ValueError(f"unknown key(s) {unknown} in options['initial']; allowed: {sorted(_INITIAL_KEYS)}")
     return options, init
 
 

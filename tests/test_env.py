@@ -851,6 +851,9 @@ def _nested(depth):
             r"wind_ned_m_s = \(1000000.0, 0, 0\) must be three numbers in \[-100, 100\]",
         ),
         ({"engine_ramp_s": _BIG}, None, r"engine_ramp_s = 1000.*characters\)"),
+        # keys of two types, which sorted() cannot order: the message still names them
+        ({}, {"failure": {"type": "elevator_jam", "angle_deg": 1, "x": 1, 3: 1}}, r"unknown key\(s\) \[3, 'x'\]"),
+        ({}, {"initial": {"mach": 0.5, 7: 1, "y": 2}}, r"unknown key\(s\) \[7, 'y'\] in options"),
     ],
 )
 def test_the_third_attacks_inputs_give_one_line_naming_the_setting(make, options, message):
