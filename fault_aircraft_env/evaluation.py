@@ -296,8 +296,8 @@ def _run_batch(task: tuple, on_step: Callable[[int, int], None] | None = None) -
             try:
                 action, _ = policy.predict(obs, episode_start=start, deterministic=True)
             except ValueError as exc:  # a policy that cannot act here (no design): its loss, not the run's end
-                for j in np.flatnonzero(alive):
-                    termination[j], errors[j] = POLICY_ERROR, f"{type(exc).__name__}: {exc}"
+                for i in np.flatnonzero(alive).tolist():
+                    termination[i], errors[i] = POLICY_ERROR, f"{type(exc).__name__}: {exc}"
                 length[alive] = k
                 alive[:] = False
                 break
