@@ -5,19 +5,21 @@ from __future__ import annotations
 
 from fault_aircraft_env.baselines import PolicyError
 
-__all__ = ["ALGOS", "DEFAULT_LIBS", "LIBS", "SBX_ALGOS", "SBX_CAPS_ALGOS", "algo_class", "default_lib"]
+__all__ = ["ALGOS", "DEFAULT_LIBS", "LIBS", "SBX_ALGOS", "SBX_CAPS_ALGOS", "SBX_ONLY", "algo_class", "default_lib"]
 
-ALGOS = ("sac", "ppo", "td3", "tqc", "a2c", "ddpg")
+ALGOS = ("sac", "ppo", "td3", "tqc", "a2c", "ddpg", "crossq")
 # the learning libraries: Stable-Baselines3 (torch; sb3-contrib for TQC), the project's stack, and
 # SBX (JAX; in the ``rl`` extra), the same authors' faster implementation of the same API
 LIBS = ("sb3", "sbx")
-SBX_ALGOS = ("sac", "ppo", "td3", "tqc", "ddpg")  # the algorithms both libraries have
+SBX_ALGOS = ("sac", "ppo", "td3", "tqc", "ddpg", "crossq")  # the algorithms SBX has
+SBX_ONLY = ("crossq",)  # CrossQ (Bhatt et al., ICLR 2024): no SB3 twin
 SBX_CAPS_ALGOS = ("sac", "tqc")  # those whose SBX update takes CAPS (agents/actor_sbx.py)
 # the library an algorithm trains with unless --lib says otherwise: SBX for the two whose
 # agents it trains as SB3 does in a fraction of the wall time (docs/learned_agents.md, "A
 # faster learner"), SB3 for the others; what SBX lacks asks for --lib sb3 (critic warm-up), or
 # takes SB3 by itself (residual agents: agents/training.py)
-DEFAULT_LIBS = {"sac": "sbx", "tqc": "sbx"}
+DEFAULT_LIBS = {"sac": "sbx", "tqc": "sbx", "crossq": "sbx"}
+_SBX_NAMES = {"crossq": "CrossQ"}  # SBX's class names that are not the name in capitals
 
 
 def default_lib(algo: str) -> str:
@@ -39,7 +41,9 @@ def algo_class(name: str, lib: str = "sb3"):
             import sbx
         except ImportError as exc:
             raise PolicyError(f"SBX models need SBX: pip install -c constraints.txt -e '.[rl]' ({exc})") from exc
-        return getattr(sbx, name.upper())
+        return getattr(sbx, _SBX_NAMES.get(name, name.upper()))
+    if name in SBX_ONLY:
+        raise PolicyError(f"{name} exists in SBX only: use --lib sbx (its default)")
     try:
         if name == "tqc":
             from sb3_contrib import TQC

@@ -51,7 +51,7 @@ from fault_aircraft_env.suites import EVAL_SEED_MIN, TRAINING_TASKS, VALIDATION_
 from fault_aircraft_env.task import TaskConfig
 
 from .actor import CAPS_KEYS
-from .algos import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, algo_class, default_lib
+from .algos import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, SBX_ONLY, algo_class, default_lib
 from .archive import load_model, save_model, schedule
 from .deadband import DEADBAND_ALLOWED, is_deadband
 from .gate import GATE_ALLOWED, is_gate
@@ -93,7 +93,7 @@ _PROJECT_KEYS = {"residual_log_std", *_KEPT_ON_RESUME}
 PROJECT_SECTION = "train_py_only"
 # keys the YAML files may hold that are not the algorithm's (rl-zoo3's own, and the project's)
 _OWN_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type", "noise_std", *_PROJECT_KEYS}
-_OFF_POLICY = {"sac", "td3", "tqc", "ddpg"}
+_OFF_POLICY = {"sac", "td3", "tqc", "ddpg", "crossq"}
 
 
 class TrainError(ValueError):
@@ -139,7 +139,10 @@ def load_hyperparams(algo: str, overrides: dict[str, Any] | None = None) -> dict
             f"{PROJECT_SECTION}, everything else under {ENV_ID}"
         )
     hp = zoo_section | own | dict(overrides or {})
-    allowed = set(inspect.signature(algo_class(algo).__init__).parameters) - {"self", "env", "policy"}
+    # the keywords of the algorithm's class (SBX's for an SBX-only one; SB3's otherwise, which
+    # SBX's share)
+    cls = algo_class(algo, "sbx" if algo in SBX_ONLY else "sb3")
+    allowed = set(inspect.signature(cls.__init__).parameters) - {"self", "env", "policy"}
     bad = sorted(k for k in hp if k not in allowed | _OWN_KEYS)
     if bad:
         raise TrainError(

@@ -207,3 +207,23 @@ def test_caps_makes_sbx_sacs_actor_smoother_in_time_and_in_state(tmp_path):
     assert in_state(smooth) < 0.5 * in_state(plain) and in_time(smooth) < 0.5 * in_time(plain)
     cfg = json.loads((smooth / "config.json").read_text())
     assert cfg["lib"] == "sbx" and cfg["hyperparams"]["caps"] == {"temporal": 1000, "spatial": 1000}
+
+
+@pytest.mark.slow
+def test_crossq_trains_with_sbx_by_default_and_is_read_safely(tmp_path, capsys):
+    """CrossQ exists in SBX only: train.py picks it, the archive keeps its batch-norm train
+    states in the safe form, and the evaluator flies it; asked for SB3 it says where it is."""
+    from fault_aircraft_env.agents.archive import SBX_STATES
+
+    assert train.main(_train_args("crossq", 256, 2, tmp_path, lib=None)) == 0
+    (run,) = [p for p in tmp_path.iterdir() if p.name.startswith("crossq")]
+    assert json.loads((run / "config.json").read_text())["lib"] == "sbx"
+    assert SBX_STATES in __import__("zipfile").ZipFile(run / "model.zip").namelist()
+    env = FaultAircraftEnv(episode_s=5.0)
+    agent = load_agent(run / "model.zip", env=env)
+    obs, _ = env.reset(seed=1)
+    rows = np.repeat(agent.normalize(obs.astype(np.float32))[None], MIN_ROWS, axis=0)
+    np.testing.assert_array_equal(agent.predict(obs)[0], agent.model.predict(rows, deterministic=True)[0][0])
+    capsys.readouterr()
+    assert train.main(_train_args("crossq", 256, 2, tmp_path / "sb3", lib="sb3")) == 2
+    assert "crossq exists in SBX only" in capsys.readouterr().err

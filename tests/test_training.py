@@ -20,6 +20,7 @@ TINY = {
     "tqc": ["learning_starts=64", "batch_size=32", "buffer_size=1000"],
     "td3": ["learning_starts=64", "batch_size=32", "buffer_size=1000"],
     "ddpg": ["learning_starts=64", "batch_size=32", "buffer_size=1000"],
+    "crossq": ["learning_starts=64", "batch_size=32", "buffer_size=1000"],
 }
 NETS = {"ppo": "policy_kwargs={net_arch: [16, 16]}", "a2c": "policy_kwargs={net_arch: [16, 16]}"}
 
