@@ -22,6 +22,7 @@ import glob
 import json
 import os
 import platform
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -58,6 +59,16 @@ def auto_workers(specs: Sequence[str], n_scenarios: int, episode_steps: int) -> 
     """One process for short runs (a pool costs seconds to start); one per core for long ones."""
     est = n_scenarios * episode_steps * sum(STEP_COST_S.get(s, DEFAULT_STEP_COST_S) for s in specs)
     return max(1, usable_cores()) if est > AUTO_PARALLEL_S else 1
+
+
+def _run_label(spec: str) -> str:
+    """A model's run by its folder: ``sK`` for a zoo seed or a train.py run (``..._sK``, its
+    ``best/`` included), else the folder's name."""
+    folder = Path(spec).parent
+    while folder.name in ("best", "checkpoints") or folder.name.startswith("step_"):
+        folder = folder.parent
+    match = re.search(r"(?:^|_)(s\d+)$", folder.name)
+    return match.group(1) if match else folder.name
 
 
 def usable_cores() -> int:
@@ -226,8 +237,9 @@ class EvaluationResult:
         for name, members in self.groups.items():
             for m in members:
                 if m != name:
-                    folder = Path(m).parent.name if m.endswith(".zip") else m
-                    out[m] = name if len(members) == 1 else f"{name}/{folder}"
+                    out[m] = name if len(members) == 1 else f"{name}/{_run_label(m)}"
+        if len(set(out.values())) < len(out):  # two members alike by their folders: their paths, then
+            return {}
         return out
 
     def table(self) -> str:

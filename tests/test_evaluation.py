@@ -1180,6 +1180,10 @@ def test_the_per_failure_table_names_a_groups_members_by_their_labels(tmp_path):
     )
     rows = [line.split()[0] for line in res.table().splitlines()[3:] if line.strip() and "ALL" in line]
     assert rows == ["mine/s0", "mine/s1", "one", "lqr"]
+    from fault_aircraft_env.agents.evaluation import _run_label
+
+    assert _run_label("runs/crossq_20261225-110941_s4/best/model.zip") == "s4"  # a train.py run's best/
+    assert _run_label("runs/sac_x_s12/checkpoints/step_100/model.zip") == "s12"
     assert max(len(line) for line in res.table().splitlines()[:12]) < 130
 
 
