@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
+
 from fault_aircraft_env.baselines import PolicyError
 
 __all__ = ["SBX_STATES", "UnsafeModelError", "load_model", "save_model", "schedule"]

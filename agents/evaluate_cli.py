@@ -14,9 +14,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from fault_aircraft_env.baselines import PolicyError
-
 from fault_aircraft_env.atomic import atomic_write_text, temp_name_ok
+from fault_aircraft_env.baselines import PolicyError
 from fault_aircraft_env.failures import FailureError
 from fault_aircraft_env.params import ParamsError
 from fault_aircraft_env.physics import PHYSICS_VERSION

@@ -28,10 +28,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from fault_aircraft_env.baselines import PolicyError
-
 from fault_aircraft_env import __version__
 from fault_aircraft_env.atomic import atomic_write_files
+from fault_aircraft_env.baselines import PolicyError
 from fault_aircraft_env.checks import short_repr
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.failures import FailureError, parse_failures

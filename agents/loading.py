@@ -22,8 +22,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fault_aircraft_env.baselines import PolicyError, make_policy
 
+from fault_aircraft_env.baselines import PolicyError, make_policy
 from fault_aircraft_env.physics import PHYSICS_VERSION
 
 from .algos import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, algo_class, default_lib

@@ -15,9 +15,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fault_aircraft_env.baselines import PolicyError
 
 from fault_aircraft_env.atomic import atomic_write_json
+from fault_aircraft_env.baselines import PolicyError
 
 __all__ = ["FILE_NAME", "NormStats", "load_stats", "save_stats", "to_vecnormalize"]
 

@@ -34,11 +34,11 @@ from typing import Any
 
 import numpy as np
 import torch
-from fault_aircraft_env.baselines import make_policy
-from fault_aircraft_env.baselines.base import ClassicalPolicy
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
+from fault_aircraft_env.baselines import make_policy
+from fault_aircraft_env.baselines.base import ClassicalPolicy
 from fault_aircraft_env.task import OBS_CLIP
 
 from .deadband import check_deadband, deadband

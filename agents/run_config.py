@@ -26,10 +26,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from fault_aircraft_env.baselines import RESIDUAL_BASES, PolicyError
-
 from fault_aircraft_env import ENV_ID
 from fault_aircraft_env.atomic import atomic_write_json
+from fault_aircraft_env.baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env.checks import is_real, short_repr
 
 __all__ = ["EVAL_DEFAULTS", "FILE_NAME", "SCHEMA", "RunConfig"]

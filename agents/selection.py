@@ -24,9 +24,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from fault_aircraft_env.baselines import PolicyError
-
 from fault_aircraft_env.atomic import atomic_write_csv
+from fault_aircraft_env.baselines import PolicyError
 from fault_aircraft_env.evaluation import run_suite, score_policy
 from fault_aircraft_env.report import survival_text
 from fault_aircraft_env.suites import load_suite

@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import Any
 
 from fault_aircraft_env.baselines import PolicyError
-
 from fault_aircraft_env.runners import ray_each, ray_init
 
 from .algos import default_lib

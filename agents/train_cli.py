@@ -12,7 +12,6 @@ import sys
 from collections.abc import Sequence
 
 from fault_aircraft_env.baselines import RESIDUAL_BASES
-
 from fault_aircraft_env.suites import TRAINING_TASKS
 
 from .algos import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS

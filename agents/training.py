@@ -39,10 +39,10 @@ from typing import Any
 
 import numpy as np
 import yaml
-from fault_aircraft_env.baselines import RESIDUAL_BASES, PolicyError
 
 from fault_aircraft_env import ENV_ID, __version__
 from fault_aircraft_env.atomic import atomic_open, temp_name_ok
+from fault_aircraft_env.baselines import RESIDUAL_BASES, PolicyError
 from fault_aircraft_env.checks import is_finite, short_repr
 from fault_aircraft_env.physics import PHYSICS_VERSION
 from fault_aircraft_env.provenance import git_commit

@@ -30,9 +30,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from fault_aircraft_env.baselines import PolicyError
-
 from fault_aircraft_env.atomic import atomic_write_json
+from fault_aircraft_env.baselines import PolicyError
 
 from .run_config import RunConfig
 from .zoo_manifest import MANIFEST, SCHEMA, ZOO, _sha256, load_manifest, resolve
@@ -168,7 +167,6 @@ def select(
     """Fly every seed of each configuration through its task's validation suite, or read an
     earlier ``evaluate.py --json`` of them on it (``results``: name -> file)."""
     from fault_aircraft_env.agents.evaluation import evaluate
-
     from fault_aircraft_env.suites import VALIDATION_SUITES, load_suite
 
     out: dict[str, dict[str, Any]] = {}

@@ -12,9 +12,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from fault_aircraft_env.baselines import POLICIES, make_policy
 from fault_aircraft_env.baselines.mpc import SOLVERS
-
 from fault_aircraft_env.env import FaultAircraftEnv
 
 OPTIONS = {

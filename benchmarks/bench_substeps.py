@@ -16,9 +16,9 @@ import time
 
 import gymnasium as gym
 import numpy as np
-from fault_aircraft_env.baselines import make_policy
 
 import fault_aircraft_env  # noqa: F401
+from fault_aircraft_env.baselines import make_policy
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.suites import load_suite
 

@@ -16,10 +16,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from fault_aircraft_env.baselines import make_policy
-from fault_aircraft_env.baselines.rollout import fly
 
 from fault_aircraft_env.atomic import atomic_save
+from fault_aircraft_env.baselines import make_policy
+from fault_aircraft_env.baselines.rollout import fly
 from fault_aircraft_env.env import FaultAircraftEnv
 
 INIT = {"altitude_m": 4000.0, "mach": 0.5, "heading_deg": 0.0}

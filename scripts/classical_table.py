@@ -20,9 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "scripts")]
 
-from fault_aircraft_env.agents.evaluation import evaluate  # noqa: E402
 from leaderboard import replace_block  # noqa: E402  (scripts/leaderboard.py, beside this one)
 
+from fault_aircraft_env.agents.evaluation import evaluate  # noqa: E402
 from fault_aircraft_env.atomic import atomic_write_text  # noqa: E402
 from fault_aircraft_env.report import survival_text  # noqa: E402
 from fault_aircraft_env.suites import SUITE_NAMES  # noqa: E402

@@ -43,7 +43,6 @@ sys.path.insert(0, str(ROOT))
 
 from fault_aircraft_env.agents.evaluation import evaluate  # noqa: E402
 from fault_aircraft_env.agents.run_config import RunConfig  # noqa: E402
-
 from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # noqa: E402
 from fault_aircraft_env.report import survival_text  # noqa: E402
 

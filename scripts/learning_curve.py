@@ -19,12 +19,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+
 from fault_aircraft_env.agents.policies import make_policy
 from fault_aircraft_env.agents.run_config import RunConfig
 from fault_aircraft_env.agents.tasks import validation_setup
-from fault_aircraft_env.baselines import uncorrected
-
 from fault_aircraft_env.atomic import atomic_save
+from fault_aircraft_env.baselines import uncorrected
 from fault_aircraft_env.evaluation import run_suite, score_policy
 from fault_aircraft_env.suites import load_suite
 

@@ -24,7 +24,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from fault_aircraft_env.baselines import REFERENCE_BASES, RESIDUAL_BASES, make_policy
 from fault_aircraft_env.baselines.indi import REFERENCE_LABELS
-
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.report import survival_text
 from fault_aircraft_env.state import CONTROL_LABELS as CHANNELS

@@ -19,7 +19,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from fault_aircraft_env.baselines import make_policy
 from fault_aircraft_env.baselines.lqr import check_stabilizer_restraint
-
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.suites import load_suite
 

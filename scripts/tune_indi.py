@@ -19,6 +19,7 @@ from pathlib import Path
 sys.path[:0] = [str(Path(__file__).resolve().parents[1]), str(Path(__file__).resolve().parent)]
 
 import tuning  # noqa: E402  (scripts/tuning.py, beside this one)
+
 from fault_aircraft_env.baselines import make_policy  # noqa: E402
 from fault_aircraft_env.baselines.indi import INDIPolicy  # noqa: E402
 

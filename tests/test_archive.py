@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from fault_aircraft_env.agents.archive import UnsafeModelError
 from fault_aircraft_env.agents.loading import load_agent
 from fault_aircraft_env.baselines import PolicyError

@@ -5,11 +5,11 @@ import math
 
 import numpy as np
 import pytest
+
 from fault_aircraft_env.baselines import POLICIES, PolicyError, make_policy
 from fault_aircraft_env.baselines.allocation import redistributed_pseudo_inverse
 from fault_aircraft_env.baselines.lqr import design_lqr
 from fault_aircraft_env.baselines.rollout import fly
-
 from fault_aircraft_env.env import FaultAircraftEnv
 from fault_aircraft_env.trim import trim_for_failures, trim_normal
 
@@ -203,6 +203,7 @@ def test_lqr_gains_equal_python_controls_dlqr(params, monkeypatch):
     """design_lqr calls scipy's DARE itself (python-control's import is slow); its gains and
     closed-loop poles must be python-control's dlqr's on the same discretised problem."""
     import control
+
     import fault_aircraft_env.baselines.lqr as lqr
 
     seen = []
@@ -251,6 +252,7 @@ def test_allocation_is_exact_without_saturation_and_redistributes():
 def test_riccati_warm_start_and_lyapunov_match_the_schur_solvers():
     import control
     import scipy.linalg
+
     from fault_aircraft_env.baselines.sdre import _lyapunov, riccati
 
     rng = np.random.default_rng(3)
@@ -494,7 +496,6 @@ def test_indi_prot_is_indi_below_its_protection_angle_and_keeps_the_stall_margin
     holds its altitude into a stall; the limiter gives the altitude up instead and the
     aircraft flies the 90 s."""
     from fault_aircraft_env.agents.evaluation import evaluate
-
     from fault_aircraft_env.suites import load_suite
 
     env = FaultAircraftEnv(episode_s=30.0)
@@ -514,8 +515,9 @@ def test_indi_prot_constants_are_a_setting_of_the_grid_they_were_chosen_from(cap
     """docs/baselines.md says ``tune_indi.py --grid protection`` is the grid the limiter's
     constants come from: they must be one of its settings, and the script refuses to tune on
     a suite the docs report."""
-    from fault_aircraft_env.baselines.indi import PROTECTION
     from script_loader import load_script
+
+    from fault_aircraft_env.baselines.indi import PROTECTION
 
     tune = load_script("scripts/tune_indi.py")
     assert PROTECTION in tune.PROTECTION_GRID and {} in tune.PROTECTION_GRID

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from fault_aircraft_env.agents import evaluate_cli as evaluate
 from fault_aircraft_env.agents import sweep_cli as sweep
 from fault_aircraft_env.agents.sweep import parse_seeds

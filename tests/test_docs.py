@@ -33,8 +33,9 @@ def test_the_training_page_states_indi_refs_authority_as_the_constant_has_it():
     must change the page too."""
     import math
 
-    from fault_aircraft_env.baselines.indi import REFERENCE_AUTHORITY
     from script_loader import ROOT
+
+    from fault_aircraft_env.baselines.indi import REFERENCE_AUTHORITY
 
     page = " ".join((ROOT / "docs/training.md").read_text(encoding="utf-8").split())
     p, q, r, phi, gamma, vdot = REFERENCE_AUTHORITY

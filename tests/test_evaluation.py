@@ -7,9 +7,9 @@ import time
 
 import numpy as np
 import pytest
-from fault_aircraft_env.agents import evaluate_cli as evaluate
 from script_loader import ROOT, load_script
 
+from fault_aircraft_env.agents import evaluate_cli as evaluate
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
 from fault_aircraft_env.evaluation import episode_metrics
 from fault_aircraft_env.suites import (
@@ -463,9 +463,8 @@ def test_batched_evaluation_equals_the_per_episode_path(suite_name, n, episode_s
     """Every row, metric and time history of the batched evaluator (one natively batched env,
     one predict per step for the batch) equals the per-episode path's exactly, for all four
     classical policies, with turbulence and sensor noise (hard) and across batch chunks."""
-    from fault_aircraft_env.agents.policies import make_policy
-
     from fault_aircraft_env import evaluation
+    from fault_aircraft_env.agents.policies import make_policy
     from fault_aircraft_env.evaluation import run_suite
 
     suite = load_suite(suite_name)
@@ -941,7 +940,6 @@ def test_one_process_progress_moves_within_a_batch_and_adds_up():
     reported as its steps go (a bar stood still for 200 episodes at a time), in whole
     episodes that add up to each policy's count exactly."""
     from fault_aircraft_env.agents.policies import make_policy
-
     from fault_aircraft_env.evaluation import run_suite
 
     suite = load_suite("default")
@@ -1113,9 +1111,8 @@ def test_outputs_checked_up_front_by_making_a_file_there(tmp_path, capsys):
 def test_an_interrupt_while_plotting_says_what_was_written_and_leaves_no_temporary_file(
     tmp_path, monkeypatch, capsys, signal_name, code
 ):
-    from fault_aircraft_env.agents import evaluate_cli
-
     from fault_aircraft_env import report
+    from fault_aircraft_env.agents import evaluate_cli
     from fault_aircraft_env.atomic import atomic_open
 
     interrupt = KeyboardInterrupt if signal_name == "KeyboardInterrupt" else evaluate_cli._Terminated

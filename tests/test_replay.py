@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from fault_aircraft_env.agents.replay import ScenarioReplayVecEnv
 from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
 

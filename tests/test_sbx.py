@@ -4,11 +4,11 @@ import json
 
 import numpy as np
 import pytest
+from test_training import _train_args
+
 from fault_aircraft_env.agents import evaluate_cli as evaluate
 from fault_aircraft_env.agents import train_cli as train
 from fault_aircraft_env.agents.loading import MIN_ROWS, load_agent
-from test_training import _train_args
-
 from fault_aircraft_env.env import FaultAircraftEnv
 
 
@@ -131,6 +131,7 @@ def test_sbx_caps_gradient_is_finite_where_the_commands_coincide():
     0 (torch's convention), where JAX's own norm gives NaN and would end the run."""
     jnp, w, obs, _, noise = _linear_actor_case()
     import jax
+
     from fault_aircraft_env.agents.actor_sbx import caps_terms
 
     def loss(w):
@@ -143,6 +144,7 @@ def test_sbx_caps_gradient_is_finite_where_the_commands_coincide():
 def _sbx_params(algo, caps, steps):
     sbx = pytest.importorskip("sbx")
     import jax
+
     from fault_aircraft_env.agents.actor import actor_options_class
 
     base = {"sac": sbx.SAC, "tqc": sbx.TQC}[algo]

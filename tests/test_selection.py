@@ -6,10 +6,10 @@ import json
 import shutil
 
 import pytest
+
 from fault_aircraft_env.agents import selection
 from fault_aircraft_env.agents import train_cli as train
 from fault_aircraft_env.agents.run_config import RunConfig
-
 from fault_aircraft_env.suites import load_suite
 from tests.test_training import _train_args
 

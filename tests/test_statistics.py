@@ -4,8 +4,8 @@ import json
 
 import numpy as np
 import pytest
-from fault_aircraft_env.agents import evaluate_cli as evaluate
 
+from fault_aircraft_env.agents import evaluate_cli as evaluate
 from fault_aircraft_env.statistics import configuration_statistics, score_matrix
 
 

@@ -7,6 +7,7 @@ import zipfile
 
 import numpy as np
 import pytest
+
 from fault_aircraft_env.agents import evaluate_cli as evaluate
 from fault_aircraft_env.agents import train_cli
 from fault_aircraft_env.agents import train_cli as train
@@ -133,10 +134,10 @@ def test_untrained_residual_agent_equals_its_base_controller(tmp_path, base, alo
     flown = [e["score"] for e in pol[alone]["episodes"]]
     agent = [e["score"] for e in pol[str(run / "model.zip")]["episodes"]]
     assert agent == flown  # zero-initialised output: exactly the base controller
-    from fault_aircraft_env.agents.archive import load_model
-    from fault_aircraft_env.agents.residual import RESIDUAL_EXTRA
     from stable_baselines3 import SAC
 
+    from fault_aircraft_env.agents.archive import load_model
+    from fault_aircraft_env.agents.residual import RESIDUAL_EXTRA
     from fault_aircraft_env.task import N_OBS
 
     # it sees the base's action and state beside the observation
@@ -144,9 +145,10 @@ def test_untrained_residual_agent_equals_its_base_controller(tmp_path, base, alo
 
 
 def test_zero_init_gives_exactly_zero_deterministic_output():
+    from stable_baselines3 import PPO, SAC, TD3
+
     from fault_aircraft_env.agents.residual import zero_init_output
     from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
-    from stable_baselines3 import PPO, SAC, TD3
 
     venv = make_sb3_vec_env(2)
     obs = np.random.default_rng(0).normal(size=(5, 28)).astype(np.float32)
@@ -408,8 +410,9 @@ def test_a_signal_that_lands_in_compiled_code_still_saves_a_final_checkpoint(tmp
     # as seen in a full test run (2026-12-17): SIGTERM's handler ran inside numba's unpickling of a cached
     # trim kernel, and the KeyboardInterrupt came out as "SystemError: CPUDispatcher(...) returned
     # a result with an exception set", which ended train.py with exit 1 and no checkpoint
-    from fault_aircraft_env.agents.training import Interrupted, train
     from stable_baselines3 import PPO
+
+    from fault_aircraft_env.agents.training import Interrupted, train
 
     def learn(self, *args, **kwargs):
         self.num_timesteps = 64
@@ -493,8 +496,9 @@ def test_resume_keeps_the_runs_env_settings_and_refuses_contradictions(tmp_path,
 @pytest.mark.slow
 def test_critic_warmup_holds_the_actor_and_entropy_coefficient_while_the_critic_learns(tmp_path):
     import torch
-    from fault_aircraft_env.agents.archive import load_model
     from stable_baselines3 import SAC
+
+    from fault_aircraft_env.agents.archive import load_model
 
     def nets(run):
         model = load_model(SAC, run / "model.zip", device="cpu")
@@ -527,8 +531,9 @@ def _roughness(command, n_obs):
 
 @pytest.mark.slow
 def test_caps_makes_the_actor_smoother_in_time_and_in_state(tmp_path):
-    from fault_aircraft_env.agents.archive import load_model
     from stable_baselines3 import SAC
+
+    from fault_aircraft_env.agents.archive import load_model
 
     fast = ["learning_rate=0.003"]  # moves the tiny actor far enough in 384 gradient steps to tell
 
@@ -547,8 +552,9 @@ def test_caps_makes_the_actor_smoother_in_time_and_in_state(tmp_path):
 
 @pytest.mark.slow
 def test_caps_makes_ppos_mean_command_smoother_and_the_model_loads_as_ppo(tmp_path):
-    from fault_aircraft_env.agents.archive import load_model
     from stable_baselines3 import PPO
+
+    from fault_aircraft_env.agents.archive import load_model
 
     fast = ["learning_rate=0.003", "n_epochs=4"]
 
@@ -568,8 +574,9 @@ def test_caps_makes_ppos_mean_command_smoother_and_the_model_loads_as_ppo(tmp_pa
 @pytest.mark.slow
 def test_the_correction_loss_keeps_a_residual_ppos_mean_correction_nearer_zero(tmp_path):
     import torch
-    from fault_aircraft_env.agents.archive import load_model
     from stable_baselines3 import PPO
+
+    from fault_aircraft_env.agents.archive import load_model
 
     # a fast learner and a wide start, so that the plain run's correction moves far from zero
     fast = ["learning_rate=0.003", "n_epochs=4", "caps=null", "residual_log_std=-0.5"]
@@ -636,6 +643,7 @@ def test_caps_loss_is_its_two_terms_on_a_linear_actor(lt, ls):
     from types import SimpleNamespace
 
     import torch
+
     from fault_aircraft_env.agents.actor import _caps_loss
 
     g = torch.Generator().manual_seed(3)
@@ -710,7 +718,6 @@ def test_a_project_option_in_the_yaml_section_rl_zoo3_reads_is_refused(tmp_path,
 def test_the_base_controllers_state_is_what_a_residual_agent_sees():
     """LQR's integrators as fractions of their limits, and its switch at detection."""
     from fault_aircraft_env.baselines import make_policy
-
     from fault_aircraft_env.env import FaultAircraftEnv
 
     env = FaultAircraftEnv(detection="instant")
@@ -747,7 +754,6 @@ def test_the_hard_task_draws_as_the_hard_suite_and_is_recorded(tmp_path):
     # validation flew the hard validation scenarios with their own settings: eval.csv's LQR
     # score is LQR's on the first of them, flown here with nothing overridden
     from fault_aircraft_env.agents.policies import make_policy
-
     from fault_aircraft_env.evaluation import run_suite, score_policy
     from fault_aircraft_env.suites import load_suite
 
@@ -777,7 +783,6 @@ def test_the_mixed_task_flies_the_default_and_hard_batches_side_by_side():
     from fault_aircraft_env.agents.tasks import part_env_kwargs
     from fault_aircraft_env.agents.training import _make_env
     from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
-
     from fault_aircraft_env.suites import TASKS
 
     hard = json.loads(json.dumps(TASKS["hard"])) | {"episode_s": 20.0}
@@ -820,7 +825,6 @@ def test_the_mixed_task_refuses_what_it_cannot_split(tmp_path):
 @pytest.mark.slow
 def test_a_mixed_run_records_its_scored_task_and_resumes_as_mixed(tmp_path):
     from fault_aircraft_env.agents.tasks import part_env_kwargs
-
     from fault_aircraft_env.suites import TASKS
 
     assert train.main(_train_args("ppo", 256, 4, tmp_path / "a", ["--task", "mixed"])) == 0
@@ -856,7 +860,6 @@ def test_loading_refuses_an_agent_whose_error_integrals_meant_something_else(tmp
     from fault_aircraft_env.agents.loading import _check_env
     from fault_aircraft_env.agents.run_config import RunConfig
     from fault_aircraft_env.baselines import PolicyError
-
     from fault_aircraft_env.env import FaultAircraftEnv
 
     env = FaultAircraftEnv()
@@ -874,7 +877,6 @@ def test_potential_shaping_adds_a_telescoping_term_and_keeps_crashes_absorbing()
     gamma^T Phi(s_T) - Phi(s_0) at a time limit, and to -Phi(s_0) after a crash (Phi = 0)."""
     from fault_aircraft_env.agents.shaping import PotentialShapingVecEnv
     from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
-
     from fault_aircraft_env.task import TaskConfig
 
     kw = {"episode_s": 2.0, "max_altitude_loss_m": 3.0}
@@ -1015,9 +1017,9 @@ def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs(
     and everything is restored afterwards."""
     import numba
     import torch
-    from fault_aircraft_env.agents.training import pinned_threads
     from threadpoolctl import threadpool_info
 
+    from fault_aircraft_env.agents.training import pinned_threads
     from fault_aircraft_env.simulate import PARALLEL_MIN_BATCH
     from fault_aircraft_env.vector_env import FaultAircraftVectorEnv
 
@@ -1036,9 +1038,10 @@ def test_pinned_threads_hold_torch_at_one_thread_after_the_threaded_kernel_runs(
 def test_a_saved_n_step_sac_loads_with_its_n_step_buffer_and_no_warning(tmp_path):
     import warnings
 
-    from fault_aircraft_env.agents.archive import load_model
     from stable_baselines3 import SAC
     from stable_baselines3.common.buffers import NStepReplayBuffer
+
+    from fault_aircraft_env.agents.archive import load_model
 
     path = _train(tmp_path, "sac", steps=64) / "model.zip"  # SAC's YAML: 3-step returns
     n = load_hyperparams("sac")["n_steps"]
@@ -1128,7 +1131,6 @@ def test_a_sweep_skips_only_a_finished_run_with_every_setting_the_same(tmp_path)
     """Each setting that changes a run keeps a finished run from being taken for it (the
     residual scale once did not)."""
     from fault_aircraft_env.agents.sweep import RunSpec, completed_run
-
     from fault_aircraft_env.suites import TASKS
 
     spec = RunSpec(
@@ -1334,7 +1336,6 @@ def test_the_envelope_gate_weights_the_correction_by_the_nearest_edge_and_closes
 
     from fault_aircraft_env.agents.gate import RELEASE_S, EnvelopeGate, check_gate
     from fault_aircraft_env.agents.residual import Composition
-
     from fault_aircraft_env.task import N_OBS, OBS_LABELS
 
     ia, ib, iq = (OBS_LABELS.index(k) for k in ("alpha", "phi", "q"))
@@ -1397,7 +1398,6 @@ def test_a_residual_the_gate_keeps_closed_flies_as_its_base_to_the_bit():
     is what keeps the base alone."""
     from fault_aircraft_env.agents.residual import Composition
     from fault_aircraft_env.baselines import make_policy
-
     from fault_aircraft_env.env import FaultAircraftEnv
 
     options = {"failure": {"type": "engine_out", "engine": 1, "onset_s": 1.0}, "initial": {"mach": 0.5}}
@@ -1437,7 +1437,6 @@ def test_a_loaded_residual_agent_takes_its_deadband_and_gate_from_the_runs_confi
     """What the run trained with is what it is scored with; a hand-edited config naming a bad
     deadband or gate is refused at load, naming the file."""
     from fault_aircraft_env.baselines import PolicyError
-
     from fault_aircraft_env.env import FaultAircraftEnv
 
     run = tmp_path / "run"

@@ -6,10 +6,10 @@ import shutil
 
 import numpy as np
 import pytest
+
 from fault_aircraft_env.agents import zoo, zoo_manifest
 from fault_aircraft_env.agents.loading import load_agent
 from fault_aircraft_env.baselines import PolicyError
-
 from fault_aircraft_env.env import FaultAircraftEnv
 
 
