@@ -105,8 +105,7 @@ def load_model(
             f"model file {str(path)!r} is an SBX model without its weights in safe form ({SBX_STATES}); "
             "if you trust it, load it once with --trust-model and save it again"
         )
-    hp = dict(hyperparams or {})
-    spaces: dict[str, Any] = {}
+    ctx = _Context(cls, dict(hyperparams or {}), seed, str(path))
     custom: dict[str, Any] = {}
     for key, entry in data.items():
         if not (isinstance(entry, dict) and ":serialized:" in entry):
@@ -120,11 +119,9 @@ def load_model(
                 "cannot be rebuilt without running its code; load it with --trust-model only if you trust "
                 "its author"
             )
-        custom[key] = rebuild(entry, _Context(cls, hp, seed, spaces, str(path)))
-        if key in ("observation_space", "action_space"):
-            spaces[key] = custom[key]
-    if "target_entropy" in custom and "action_space" in spaces:  # SBX's 'auto' needs the env's action space
-        custom["target_entropy"] = _target_entropy(hp, spaces["action_space"])
+        custom[key] = rebuild(entry, ctx)
+    if "target_entropy" in custom and "action_space" in custom:  # SBX's 'auto' needs the env's action space
+        custom["target_entropy"] = _target_entropy(ctx.hp, custom["action_space"])
     model = _load(cls, path, custom_objects=custom, **kwargs)
     if sbx:
         _restore_sbx_states(model, path)
@@ -158,11 +155,11 @@ def _read_data(path: Path) -> tuple[dict[str, Any], set[str]]:
 
 
 class _Context:
-    """What a rebuilt entry may use: the class, the run's hyperparameters and seed, the spaces
-    rebuilt so far, and the file's name for errors."""
+    """What a rebuilt entry may use: the class, the run's hyperparameters and seed, and the
+    file's name for errors."""
 
-    def __init__(self, cls: type, hp: dict[str, Any], seed: int | None, spaces: dict[str, Any], path: str):
-        self.cls, self.hp, self.seed, self.spaces, self.path = cls, hp, seed, spaces, path
+    def __init__(self, cls: type, hp: dict[str, Any], seed: int | None, path: str):
+        self.cls, self.hp, self.seed, self.path = cls, hp, seed, path
 
     def default(self, name: str) -> Any:
         """The algorithm's own default of a constructor argument."""
