@@ -109,7 +109,7 @@ _BYTES_PER_EPISODE = 8 * 1024
 _PLOT_BYTES = 32 * 2**20
 
 
-def _check_outputs(out: Path | None, json_path: Path | None, need_bytes: int = 0) -> None:
+def _check_outputs(out: Path | None, json_path: Path | None, need_bytes: int) -> None:
     """Refuse an unusable --out or --json before anything flies (a run that fails to save
     at the end loses all its work): the kind of path, a temporary file made and removed where
     each will be written (a read-only or virtual folder, a name too long), and the free space
@@ -183,15 +183,16 @@ def _main(argv: Sequence[str] | None) -> int:
         ap.error(f"--baseline {args.baseline!r} is not one of --policy ({', '.join(groups)}); name one of them, or ''")
     specs = list(dict.fromkeys(m for members in groups.values() for m in members))
     try:
-        _check_outputs(args.out, args.json)
-        if args.backend == "ray":  # a dead address fails now, not after minutes of Ray's retries
-            check_ray_address(args.address or os.environ.get("RAY_ADDRESS"))
-        for s in specs:
-            check_policy_spec(s, args.algo, args.trust_model)
+        # the suite first (cheap), so that the outputs are checked once, for what they will hold,
+        # before the models load
         suite = resolve_suite(args.suite, args.failure, args.seed, args.without_failures)
         n_sc = len(suite["scenarios"][: args.episodes])
         need = n_sc * len(specs) * _BYTES_PER_EPISODE + (_PLOT_BYTES if args.plots else 0)
         _check_outputs(args.out, args.json, need)
+        if args.backend == "ray":  # a dead address fails now, not after minutes of Ray's retries
+            check_ray_address(args.address or os.environ.get("RAY_ADDRESS"))
+        for s in specs:
+            check_policy_spec(s, args.algo, args.trust_model)
     except (PolicyError, SuiteError, FailureError, ParamsError, ValueError) as exc:
         print(f"{ap.prog}: error: {exc}", file=sys.stderr)
         return 2
