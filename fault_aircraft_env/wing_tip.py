@@ -14,7 +14,7 @@ import numpy as np
 
 from .params import AircraftParams
 
-__all__ = ["AILERON_SPAN", "WING_MASS_FRACTION", "tip_loss"]
+__all__ = ["AILERON_SPAN", "WING_MASS_FRACTION", "elliptic_tip", "tip_loss"]
 
 #: the mass of both wings, their structure and fuel, as a share of the aircraft's, spread like
 #: the elliptic chord: NASA's GTM T2 25 % wing-tip loss takes 1.4 % of the mass, and a quarter
@@ -47,14 +47,22 @@ def tip_loss(f: float, params: AircraftParams) -> tuple[float, ...]:
     t = _TIP_TABLE
     fs = t["span_fraction"]
     look = [float(np.interp(f, fs, t[k])) for k in ("lift_lost", "roll_per_lift", "damping_lost", "aileron_lost")]
+    share, eta_c, chord = elliptic_tip(f)
+    c0 = 4.0 * params.S / (math.pi * params.b)  # the root chord of the elliptic wing of area S
+    return (*look, WING_MASS_FRACTION * share, -0.25 * c0 * chord, eta_c)
+
+
+def elliptic_tip(f: float) -> tuple[float, float, float]:
+    """The outer ``f`` of one semi-span of an elliptic wing: its share of both wings' chord
+    area (the strip model's lift lost), its centroid as a fraction of the semi-span, and its
+    mean chord by area (int c^2 / int c) as a fraction of the root chord."""
     e0 = 1.0 - f
     s0 = math.sqrt(max(1.0 - e0 * e0, 0.0))
     area = 0.5 * (math.acos(e0) - e0 * s0)  # int_e0^1 sqrt(1 - e^2) de; pi/4 from 0
-    share = area / (0.5 * math.pi)  # of both wings' chord area
     if area <= 0.0:
-        return (*look, 0.0, 0.0, 1.0)
-    eta_c = ((1.0 - e0 * e0) ** 1.5 / 3.0) / area
-    c0 = 4.0 * params.S / (math.pi * params.b)  # the root chord of the elliptic wing of area S
-    # int c^2 de / int c de over the lost part, c = c0 sqrt(1 - e^2): its mean chord by area
-    chord_c = c0 * ((1.0 - e0) - (1.0 - e0**3) / 3.0) / area
-    return (*look, WING_MASS_FRACTION * share, -0.25 * chord_c, eta_c)
+        return 0.0, 1.0, 0.0
+    return (
+        area / (0.5 * math.pi),
+        ((1.0 - e0 * e0) ** 1.5 / 3.0) / area,
+        ((1.0 - e0) - (1.0 - e0**3) / 3.0) / area,
+    )

@@ -92,6 +92,7 @@ def table() -> dict:
     import aerosandbox as asb
 
     from fault_aircraft_env.params import default_params
+    from fault_aircraft_env.wing_tip import elliptic_tip
 
     p = default_params()
     S, b = p.S, p.b
@@ -128,7 +129,7 @@ def table() -> dict:
                 "roll_per_lift": lift["Cl"] / lift["CL"],
                 "damping_lost": 1.0 - clp / intact["Clp"],
                 "aileron_lost": 1.0 - clda / intact["Clda"],
-                "strip_lift_lost": strip_lift_lost(f),
+                "strip_lift_lost": elliptic_tip(f)[0],
             }
         )
     return {
@@ -138,13 +139,6 @@ def table() -> dict:
         "intact": {"CLa_per_rad": intact["CL"] / math.radians(ALPHA_DEG), "Clp": intact["Clp"], "Clda": intact["Clda"]},
         "rows": rows,
     }
-
-
-def strip_lift_lost(f: float) -> float:
-    """The strip model's lift lost over an elliptic load (the package's model before this table)."""
-    e0 = 1.0 - f
-    a = 0.5 * (math.acos(e0) - e0 * math.sqrt(max(1.0 - e0 * e0, 0.0)))
-    return a / (0.5 * math.pi)
 
 
 def main(argv: list[str] | None = None) -> int:
