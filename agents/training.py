@@ -627,10 +627,11 @@ def resolve_settings(
         raise TrainError(f"--resume {str(resume_path)!r} is a {run_lib} run; --lib {lib} cannot continue it")
     defaulted = lib is None and run_lib is None
     lib = lib or run_lib or default_lib(algo)
+    run_residual = residual if resume_cfg is None else resume_cfg.residual
     lib_note = ""  # why a residual run trains with another library than its algorithm's default
-    if defaulted and lib == "sbx" and (residual if resume_cfg is None else resume_cfg.residual):
+    if defaulted and lib == "sbx" and run_residual:
         lib, lib_note = "sb3", f"{algo.upper()} trains with SB3 here: SBX has no residual agents"
-    check_lib(lib, algo, hp, residual if resume_cfg is None else resume_cfg.residual, defaulted=defaulted)
+    check_lib(lib, algo, hp, run_residual, defaulted=defaulted)
     if seed is None:  # a resumed run keeps its seed unless --seed says otherwise
         seed = _check_seed(resume_cfg.seed if resume_cfg is not None else 0)
     # and its validation, unless the command line says otherwise
