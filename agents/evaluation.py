@@ -39,7 +39,7 @@ from fault_aircraft_env.provenance import git_commit
 from fault_aircraft_env.report import csv_text, format_table, json_safe
 from fault_aircraft_env.runners import check_ray_address
 from fault_aircraft_env.statistics import score_policy
-from fault_aircraft_env.suites import EVAL_SEED_MIN, SEED_LIMIT, THESIS_INIT, load_suite, recoverable
+from fault_aircraft_env.suites import EVAL_SEED_MIN, SEED_LIMIT, THESIS_INIT, label_scenario, load_suite, validate_suite
 
 from .policies import check_policy_spec, make_policy
 
@@ -125,13 +125,14 @@ def resolve_suite(
         if without_failures:
             raise ValueError("--failure and --without-failures contradict each other; give one")
         return _adhoc_suite(failure, seed)
-    doc = json.loads(json.dumps(suite)) if isinstance(suite, Mapping) else load_suite(str(suite))
+    doc = validate_suite(json.loads(json.dumps(suite))) if isinstance(suite, Mapping) else load_suite(str(suite))
     if without_failures:
         doc["name"] = f"{doc['name']}{WITHOUT_FAILURES_SUFFIX}"
         for sc in doc["scenarios"]:
             sc["failure"] = {"type": "none"}
-            sc["recoverable"] = True
+            sc["recoverable"] = sc["trimmable_at_condition"] = True
             sc.pop("unrecoverable_reason", None)
+            sc.pop("recovery_trim", None)
     if seed is not None:
         n = len(doc["scenarios"])
         if seed + n > SEED_LIMIT:
@@ -158,21 +159,13 @@ def _adhoc_suite(failure: Any, seed: int | None) -> dict:
             'or a list of them ({"type": "none"} for no failure)'
         )
     parse_failures(failure)
-    ok, _ = recoverable(failure, THESIS_INIT)
-    return {
-        "name": "adhoc",
-        "version": 0,
-        "env_kwargs": {},
-        "scenarios": [
-            {
-                "id": "adhoc",
-                "failure": failure,
-                "initial": dict(THESIS_INIT),
-                "seed": EVAL_SEED_MIN if seed is None else seed,
-                "recoverable": ok,
-            }
-        ],
+    scenario = {
+        "id": "adhoc",
+        "failure": failure,
+        "initial": dict(THESIS_INIT),
+        "seed": EVAL_SEED_MIN if seed is None else seed,
     }
+    return {"name": "adhoc", "version": 0, "env_kwargs": {}, "scenarios": [label_scenario(scenario, {})]}
 
 
 @dataclass

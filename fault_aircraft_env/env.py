@@ -74,11 +74,11 @@ class FaultAircraftEnv(gym.Env):
     cruise (by default 3500-4500 m, Mach 0.45-0.55, any heading; the thesis' condition
     is 4000 m, Mach 0.5). At a random onset (5-15 s) a failure hits: one engine loses
     all thrust over 5 s (and windmills), the rudder jams (-8..8 deg, including the
-    thesis' 2 deg; beyond about 6.5 deg no post-failure trim exists and
-    ``info["recoverable"]`` is False) or the elevator jams (-2..10 deg, including 8 and
-    0 deg). The policy must hold the pre-failure altitude, airspeed and heading, wings
-    level and with small sideslip, to the end of the episode, with whatever effectors
-    still work.
+    thesis' 2 deg; beyond about 6.5 deg no post-failure trim exists at the
+    pre-failure condition and ``info["trimmable_at_condition"]`` is False) or the
+    elevator jams (-2..10 deg, including 8 and 0 deg). The policy must hold the
+    pre-failure altitude, airspeed and heading, wings level and with small sideslip,
+    to the end of the episode, with whatever effectors still work.
 
     **Timing.** Decisions at ``control_hz`` = 20 Hz; each is ``n_substeps`` = 1 RK4
     step of 0.05 s that sees the effectors where their lags put them at its stage times
@@ -166,9 +166,11 @@ class FaultAircraftEnv(gym.Env):
     nested ones flattened, for batched clients that stack every key such as torchrl:
     ``FaultTask.info_flat_batch``): ``t`` (s), ``state`` (12 SI values, ``state.X``), ``effectors`` (6),
     ``airspeed``, ``alpha``, ``beta``, ``nz``, ``reference``, ``failure`` (the ground truth,
-    a list of specs with onset), ``failure_active``, ``recoverable`` (whether the
-    post-failure trim exists within limits, from the trim solver; with
-    ``recoverable_reason`` if not), ``reward_terms``, ``termination``.
+    a list of specs with onset), ``failure_active``, ``recoverable`` (whether a
+    steady flight exists after the failure anywhere the aircraft can reach, from the trim
+    solver, ``trim.recovery_after``; with ``recoverable_reason`` if not),
+    ``trimmable_at_condition`` (whether it exists at the pre-failure condition),
+    ``reward_terms``, ``termination``.
 
     **Reset options**: ``{"failure": spec | [spec, ...] | {"type": "none"}}`` fixes the
     failure, e.g. ``{"type": "engine_out", "engine": 1, "onset_s": 10.0, "ramp_s": 5.0,
@@ -198,7 +200,7 @@ class FaultAircraftEnv(gym.Env):
     something changed, ``detection_delay_s`` after the first damage, never what). The truth
     (``info["failure"]``, and the aircraft flown, ``env.unwrapped.task.aircraft[0]``) is
     for scoring and analysis, not for a policy. ``info["recoverable"]`` is decided on the
-    damaged, true aircraft's trim.
+    damaged, true aircraft's trims.
 
     **Disturbances**: ``turbulence`` None | "light" | "moderate" | "severe" (Dryden,
     MIL-F-8785C), a constant ``wind_ned_m_s``, sensor noise and bias. All off by default.

@@ -36,10 +36,10 @@ import numpy as np
 
 from .atomic import atomic_write_json, temp_name_ok
 from .checks import short_repr
-from .failures import DAMAGE_TYPES, FailureSampler, combined_second
+from .failures import DAMAGE_TYPES, FailureSampler, combined_second, parse_failures
 from .params import default_params
 from .task import TaskConfig, check_reset_options
-from .trim import FlightCondition, TrimError, recoverable_after, trim_normal
+from .trim import FlightCondition, Recovery, TrimError, recovery_after, trim_normal
 
 __all__ = [
     "DRAWABLE",
@@ -55,8 +55,10 @@ __all__ = [
     "SuiteError",
     "build_suite",
     "draw_suite",
+    "label_scenario",
     "load_suite",
     "recoverable",
+    "validate_suite",
 ]
 
 EVAL_SEED_MIN = 1_000_000_000
@@ -69,20 +71,27 @@ THESIS_INIT = {"altitude_m": 4000.0, "mach": 0.5, "heading_deg": 0.0}
 
 
 _SUITE_KEYS = {"name", "version", "description", "env_kwargs", "master_seed", "scenarios"}
-_SCENARIO_KEYS = {"id", "failure", "initial", "seed", "env_kwargs", "recoverable", "unrecoverable_reason"}
+_LABEL_KEYS = {"recoverable", "trimmable_at_condition", "recovery_trim", "unrecoverable_reason"}
+_SCENARIO_KEYS = {"id", "failure", "initial", "seed", "env_kwargs", *_LABEL_KEYS}
 
 
 class SuiteError(ValueError):
     """A suite name or file that does not exist or does not parse; says what is allowed."""
 
 
-def recoverable(failure: Any, initial: dict[str, float]) -> tuple[bool, str]:
-    """Whether a post-failure trim exists within the limits (the trim solver's verdict)."""
+def recoverable(failure: Any, initial: dict[str, float], env_kwargs: dict[str, Any] | None = None) -> Recovery:
+    """Whether steady flight exists after the failure (:func:`trim.recovery_after`) on the
+    nominal aircraft, for an episode with ``env_kwargs``' length and altitude-loss limit."""
     params = default_params()
+    config = TaskConfig.from_kwargs(env_kwargs or {})
     cond = FlightCondition(
         altitude_m=initial["altitude_m"], mach=initial["mach"], psi=math.radians(initial.get("heading_deg", 0.0))
     )
-    return recoverable_after(params, cond, failure, trim_normal(params, cond))
+    onset = min((f.onset_s for f in parse_failures(failure)), default=config.episode_s)
+    time_left = max(config.episode_s - onset, 0.0)
+    h = initial["altitude_m"]
+    budget = h if config.max_altitude_loss_m is None else min(config.max_altitude_loss_m, h)
+    return recovery_after(params, cond, failure, trim_normal(params, cond), time_left, budget)
 
 
 def _thesis() -> dict[str, Any]:
@@ -95,9 +104,11 @@ def _thesis() -> dict[str, Any]:
         ("elevator_jam_0deg", {"type": "elevator_jam", "angle_deg": 0.0, "onset_s": onset}),
         ("no_failure", {"type": "none"}),
     ]
-    return {
+    suite: dict[str, Any] = {
         "name": "thesis",
-        "version": 2,  # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
+        # v3: labelled recoverable where steady flight exists anywhere in the reachable envelope (0.7)
+        # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
+        "version": 3,
         "description": "The thesis' cases at 4000 m, Mach 0.5, failure at 10 s, 100 s flown after it. As in the "
         "thesis: ideal actuators, the failure known at once, no envelope limits (the uncontrolled "
         "aircraft flies into the ground).",
@@ -114,11 +125,13 @@ def _thesis() -> dict[str, Any]:
                 "failure": f,
                 "initial": dict(THESIS_INIT),
                 "seed": EVAL_SEED_MIN + i,
-                "recoverable": recoverable(f, THESIS_INIT)[0],
             }
             for i, (cid, f) in enumerate(cases)
         ],
     }
+    for sc in suite["scenarios"]:
+        label_scenario(sc, suite["env_kwargs"])
+    return suite
 
 
 def _drawn(
@@ -144,7 +157,7 @@ def _drawn(
             sc["failure"] = failure
             if overrides:
                 sc["env_kwargs"] = overrides
-        scenarios.append(_labelled(sc))
+        scenarios.append(label_scenario(sc, env_kwargs))
     return _suite_doc(name, version, description, env_kwargs, master_seed, scenarios)
 
 
@@ -161,12 +174,17 @@ def _draw_initial(rng: np.random.Generator, ranges: dict[str, tuple[float, float
             return initial
 
 
-def _labelled(sc: dict[str, Any]) -> dict[str, Any]:
-    """The scenario with the trim solver's verdict: ``recoverable``, and the reason if not."""
-    ok, why = recoverable(sc["failure"], sc["initial"])
-    sc["recoverable"] = ok
-    if not ok:
-        sc["unrecoverable_reason"] = why
+def label_scenario(sc: dict[str, Any], env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The scenario with its recovery labels (:func:`recoverable`): ``recoverable``,
+    ``trimmable_at_condition``, and the steady flight found (``recovery_trim``) or why none
+    exists (``unrecoverable_reason``)."""
+    rec = recoverable(sc["failure"], sc["initial"], env_kwargs | sc.get("env_kwargs", {}))
+    sc["recoverable"] = rec.recoverable
+    sc["trimmable_at_condition"] = rec.trimmable_at_condition
+    if rec.recoverable:
+        sc["recovery_trim"] = rec.trim_deg()
+    else:
+        sc["unrecoverable_reason"] = rec.reason
     return sc
 
 
@@ -201,7 +219,9 @@ def _rounded(spec: dict[str, Any] | list[dict[str, Any]]) -> Any:
 def _default() -> dict[str, Any]:
     return _drawn_default(
         "default",
-        2,  # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
+        # v3: labelled recoverable where steady flight exists anywhere in the reachable envelope (0.7)
+        # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
+        3,
         200,
         20261212,
         EVAL_SEED_MIN + 1000,
@@ -291,9 +311,10 @@ VALIDATION_SUITES |= {name: VALIDATION_SUITES[parts[-1]] for name, parts in MIXE
 def _hard() -> dict[str, Any]:
     return _drawn_hard(
         "hard",
+        # v4: labelled recoverable where steady flight exists anywhere in the reachable envelope (0.7)
         # v3: one RK4 step per decision, effectors at its stage times (0.3.0);
         # v2: partial engine losses trimmed at the throttle limit, no windmilling
-        3,
+        4,
         100,
         20261213,
         EVAL_SEED_MIN + 5000,
@@ -372,14 +393,15 @@ def _drawn_damage(name: str, version: int, reps: int, master_seed: int, seed0: i
             if reps > 2 and rep == reps - 1:
                 overrides["model_uncertainty"] = DAMAGE_MODEL_UNCERTAINTY
             sc = {"id": f"{name}-{i:03d}", "failure": failure, "initial": initial, "seed": seed0 + i}
-            scenarios.append(_labelled(sc | {"env_kwargs": overrides}))
+            scenarios.append(label_scenario(sc | {"env_kwargs": overrides}, {"episode_s": HARD_EPISODE_S}))
     return _suite_doc(name, version, description, {"episode_s": HARD_EPISODE_S}, master_seed, scenarios)
 
 
 def _damage() -> dict[str, Any]:
     return _drawn_damage(
         "damage",
-        2,  # v2: the damage physics of 0.6 (Twin Otter icing, vortex-lattice tip loss, GTM masses) relabel it
+        # v3: labelled recoverable where steady flight exists anywhere in the reachable envelope (0.7)
+        3,  # v2: the damage physics of 0.6 (Twin Otter icing, vortex-lattice tip loss, GTM masses) relabel it
         3,
         20261218,
         EVAL_SEED_MIN + 8000,
@@ -387,14 +409,16 @@ def _damage() -> dict[str, Any]:
         "vertical tail loss and wing tip loss alone and with an engine loss, a rudder jam or an elevator jam at "
         "the same onset, in calm air and in turbulence (light to severe), three times over the hard envelope "
         "(1500-8000 m, Mach 0.35-0.65, sensor noise and bias); the third repetition on an aircraft drawn with "
-        "10 % model uncertainty. 90 s episodes. 'recoverable' is judged on the nominal aircraft with the damage.",
+        "10 % model uncertainty. 90 s episodes. 'recoverable' is judged on the nominal aircraft with the damage, "
+        "anywhere in the envelope it can reach.",
     )
 
 
 def _validation_damage() -> dict[str, Any]:
     return _drawn_damage(
         "validation_damage",
-        2,  # v2: relabelled with the damage physics of 0.6, as 'damage' is
+        # v3: labelled recoverable where steady flight exists anywhere in the reachable envelope (0.7)
+        3,  # v2: relabelled with the damage physics of 0.6, as 'damage' is
         3,
         781,
         VALIDATION_SEED_MIN + 8000,
@@ -405,10 +429,11 @@ def _validation_damage() -> dict[str, Any]:
 def _validation() -> dict[str, Any]:
     return _drawn_default(
         "validation",
+        # v4: labelled recoverable where steady flight exists anywhere in the reachable envelope (0.7)
         # v3: 200 scenarios, so that the final selection of a run's model (train.py --select-last) sees
         # failures as rare as the default suite's; the first 30 are v2's
         # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
-        3,
+        4,
         200,
         777,
         VALIDATION_SEED_MIN,
@@ -420,9 +445,10 @@ def _validation() -> dict[str, Any]:
 def _validation_hard() -> dict[str, Any]:
     return _drawn_hard(
         "validation_hard",
+        # v4: labelled recoverable where steady flight exists anywhere in the reachable envelope (0.7)
         # v3: 120 scenarios, so that model selection can tell seeds apart; the first 30 are v2's
         # v2: one RK4 step per decision, effectors at its stage times (0.3.0)
-        3,
+        4,
         120,
         779,
         VALIDATION_SEED_MIN + 5000,
@@ -499,7 +525,9 @@ def build_suite(name: str) -> dict[str, Any]:
     return _BUILDERS[name]()
 
 
-def _validate(suite: Any, source: str) -> dict[str, Any]:
+def validate_suite(suite: Any, source: str = "given") -> dict[str, Any]:
+    """The suite document, checked as a suite file is and with its defaults filled in (a
+    scenario's ``id``, ``initial`` and ``failure``); a SuiteError names what is wrong."""
     if not isinstance(suite, dict) or not isinstance(suite.get("scenarios"), list) or not suite["scenarios"]:
         raise SuiteError(f"suite {source}: must be an object with a non-empty 'scenarios' list")
     for key in ("name", "version"):
@@ -551,7 +579,8 @@ def _validate(suite: Any, source: str) -> dict[str, Any]:
             check_reset_options({"failure": sc["failure"], "initial": sc["initial"]}, config.load_params())
         except ValueError as exc:
             raise SuiteError(f"suite {source}: scenario {sid!r}: {exc}") from None
-        for key, kind in (("recoverable", bool), ("unrecoverable_reason", str)):
+        labels = (("recoverable", bool), ("trimmable_at_condition", bool), ("recovery_trim", dict))
+        for key, kind in (*labels, ("unrecoverable_reason", str)):
             if key in sc and not isinstance(sc[key], kind):
                 raise SuiteError(
                     f"suite {source}: scenario {sid!r} has {key} = {short_repr(sc[key])}; allowed: a {kind.__name__}"
@@ -572,7 +601,7 @@ def load_suite(name_or_path: str | Path) -> dict[str, Any]:
     s = str(name_or_path)
     if s in SUITE_NAMES:
         ref = resources.files("fault_aircraft_env") / "data" / "suites" / f"{s}.json"
-        return _validate(json.loads(ref.read_text(encoding="utf-8")), s)
+        return validate_suite(json.loads(ref.read_text(encoding="utf-8")), s)
     path = Path(s)
     if not path.is_file():
         raise SuiteError(f"unknown suite {s!r}: not a shipped suite ({', '.join(SUITE_NAMES)}) and no such file")
@@ -582,7 +611,7 @@ def load_suite(name_or_path: str | Path) -> dict[str, Any]:
         raise SuiteError(f"suite file {s!r} is not valid JSON: {exc}") from exc
     except RecursionError:
         raise SuiteError(f"suite file {s!r} is nested too deep to be a suite") from None
-    return _validate(suite, s)
+    return validate_suite(suite, s)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -84,7 +84,7 @@ from .task_layout import (
     STATE_ARRAYS,
     TERMINATION_REASONS,
 )
-from .trim import FlightCondition, TrimError, TrimResult, recoverable_after, trim_normal
+from .trim import FlightCondition, TrimError, TrimResult, recovery_after, trim_normal
 from .turbulence import N_GUST_PARAMS, DrydenTurbulence
 
 # the layout's and the config's public names are this module's too (the envs, the baselines and
@@ -334,8 +334,10 @@ class FaultTask:
         if self._turb is not None:
             self.GUST[i] = self._turb[self.TURB_LEVEL[i]].stationary(rng)
         self.WIND[i] = self._wind_mean
-        self.recoverable[i], self.recoverable_reason[i] = recoverable_after(aircraft, cond, failures, tr)
         self.ONSET[i] = min((f.onset_s for f in failures), default=math.inf)
+        rec = recovery_after(aircraft, cond, failures, tr, *self._recovery_budget(h, self.ONSET[i]))
+        self.recoverable[i], self.trimmable_at_condition[i] = rec.recoverable, rec.trimmable_at_condition
+        self.recoverable_reason[i] = rec.reason
         self._spec_obj[i] = self.failure_specs[i]
         self._reason_obj[i] = self.recoverable_reason[i]
         if self._noisy:
@@ -457,6 +459,14 @@ class FaultTask:
         return tr if tr is not None and tr.values["alpha"] <= math.radians(MAX_START_ALPHA_DEG) else None
 
     # -- information ----------------------------------------------------------------------
+    def _recovery_budget(self, altitude_m: float, onset_s: float) -> tuple[float, float]:
+        """What is left of the episode after the failure, s, and the altitude it may lose, m
+        (to the altitude-loss limit or the ground): the steepest descent that counts as
+        recovered."""
+        c = self.config
+        loss = altitude_m if c.max_altitude_loss_m is None else min(c.max_altitude_loss_m, altitude_m)
+        return max(c.episode_s - min(onset_s, c.episode_s), 0.0), loss
+
     def info_batch(self) -> dict[str, Any]:
         """The per-step info of every aircraft, as arrays with a leading batch axis, with
         Gymnasium's ``_key`` masks (True where the key applies to that aircraft). The keys are
@@ -478,6 +488,7 @@ class FaultTask:
             "failure": self._spec_obj.copy(),
             "failure_active": self.T >= self.ONSET,
             "recoverable": self.recoverable.copy(),
+            "trimmable_at_condition": self.trimmable_at_condition.copy(),
             "reward_terms": dict(zip(REWARD_TERMS, terms, strict=True)),
         }
         masks = dict(zip(_INFO_MASKS, np.ones((len(INFO_KEYS), n), dtype=bool), strict=True))
@@ -522,6 +533,7 @@ class FaultTask:
             "reference_heading": self.REF[rows, 2].copy(),
             "failure_active": np.asarray(self.T[rows] >= self.ONSET[rows]),
             "recoverable": self.recoverable[rows].copy(),
+            "trimmable_at_condition": self.trimmable_at_condition[rows].copy(),
             "termination_code": self.CODE[rows].copy(),
         }
         for k, name in enumerate(REWARD_TERMS):
@@ -548,6 +560,7 @@ class FaultTask:
             "failure": self.failure_specs[i],
             "failure_active": t >= self.ONSET.item(i),
             "recoverable": bool(self.recoverable[i]),
+            "trimmable_at_condition": bool(self.trimmable_at_condition[i]),
             "reward_terms": dict(zip(REWARD_TERMS, self.TERMS[i].tolist(), strict=True)),
         }
         if not self.recoverable[i]:
@@ -571,6 +584,7 @@ INFO_KEYS = (
     "failure",
     "failure_active",
     "recoverable",
+    "trimmable_at_condition",
     "reward_terms",
 )
 # present only where they apply (damage_detected: with damage_detection="generic", every step)

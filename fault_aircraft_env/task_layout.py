@@ -155,6 +155,9 @@ STATE_ARRAYS = (
     StateArray("CODE", (), np.int64, 0, True, True, "termination codes (index of TERMINATION_REASONS)"),
     StateArray("ACTIVE", (), np.bool_, 1, True, False, "only these aircraft are stepped"),
     StateArray("DAMAGE_DETECT", (), np.float64, math.inf, False, True, "when the generic damage flag rises"),
-    StateArray("recoverable", (), np.bool_, 1, False, True, "whether the episode's failure is recoverable"),
+    StateArray("recoverable", (), np.bool_, 1, False, True, "whether steady flight exists after the failure"),
+    StateArray(
+        "trimmable_at_condition", (), np.bool_, 1, False, True, "whether it exists at the pre-failure condition"
+    ),
     StateArray("ONSET", (), np.float64, math.inf, False, True, "first failure onset, s"),
 )

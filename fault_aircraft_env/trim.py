@@ -25,11 +25,13 @@ from .state import Ctrl
 __all__ = [
     "TRIM_VARIABLES",
     "FlightCondition",
+    "Recovery",
     "TrimError",
     "TrimLimitError",
     "TrimResult",
     "post_failure_setup",
     "recoverable_after",
+    "recovery_after",
     "trim",
     "trim_elevator_jam",
     "trim_engine_out",
@@ -627,6 +629,119 @@ def recoverable_after(
     failures = parse_failures(failures)
     if not failures:
         return True, ""
+    params, failures, freeze = _post_failure_model(params, failures, pre_failure)
+    try:
+        trim_for_failures(params, condition, failures, pre_failure.u, freeze, pre_failure.values)
+    except TrimError as exc:
+        return False, str(exc)
+    return True, ""
+
+
+@dataclasses.dataclass(frozen=True)
+class Recovery:
+    """Whether steady flight exists after a failure, and where.
+
+    ``recoverable``: a steady flight exists within the limits somewhere the aircraft can
+    still reach (any airspeed of the envelope, level or descending no steeper than the
+    altitude left allows, banked and sideslipping where needed). ``trimmable_at_condition``
+    is the stricter old meaning: such a flight exists at the pre-failure speed, level. The
+    steady flight found (SI, rad) is ``airspeed_m_s``, ``gamma``, ``phi`` and ``beta``; where
+    none exists, ``reason`` says why (the trim solver's reason at the pre-failure condition
+    and the region searched)."""
+
+    recoverable: bool
+    trimmable_at_condition: bool
+    reason: str = ""
+    airspeed_m_s: float | None = None
+    gamma: float | None = None
+    phi: float | None = None
+    beta: float | None = None
+
+    def trim_deg(self) -> dict[str, float] | None:
+        """The steady flight found, rounded, angles in degrees (as suites store it); None if none."""
+        if not self.recoverable:
+            return None
+        assert self.airspeed_m_s is not None and self.gamma is not None  # set with recoverable
+        assert self.phi is not None and self.beta is not None
+        return {
+            "airspeed_m_s": round(self.airspeed_m_s, 2),
+            "gamma_deg": round(math.degrees(self.gamma), 3),
+            "phi_deg": round(math.degrees(self.phi), 3),
+            "beta_deg": round(math.degrees(self.beta), 3),
+        }
+
+
+#: speeds of the recovery search: this many steps across the open speed envelope
+RECOVERY_SPEEDS = 12
+#: flight-path angles of the recovery search: level, then this many steps down to the steepest
+RECOVERY_DESCENTS = 3
+
+
+def recovery_after(
+    params: AircraftParams,
+    condition: FlightCondition,
+    failures,
+    pre_failure: TrimResult,
+    time_left_s: float,
+    altitude_budget_m: float,
+) -> Recovery:
+    """Whether a steady flight exists after ``failures`` strike the cruise ``pre_failure``
+    (:class:`Recovery`), at the pre-failure condition or anywhere the aircraft can reach.
+
+    The search tries the pre-failure condition first, then speeds across the open envelope
+    (``V_min``, ``V_max``) from the nearest outwards, each level and then descending, down
+    to the flight-path angle that loses ``altitude_budget_m`` in ``time_left_s`` (an episode's
+    altitude-loss limit over what is left of it). Each is a post-failure trim with
+    :func:`trim_for_failures`' rules: bank, sideslip and saturated effectors where needed.
+    It is trimmed at the pre-failure altitude; a descent of at most ``altitude_budget_m``
+    changes the air density by a few per cent. The first steady flight found is returned."""
+    failures = parse_failures(failures)
+    if not failures:
+        return Recovery(True, True, "", condition.airspeed, condition.gamma, 0.0, 0.0)
+    params, failures, freeze = _post_failure_model(params, failures, pre_failure)
+    setups = [failures]
+    surfaces = {f.surface for f in failures if isinstance(f, SurfaceJam)}
+    if not surfaces & {"elevator", "stabilizer"}:  # a pilot retrims the stabilizer when the elevator is weak
+        setups.append((*failures, SurfaceJam("elevator", angle_rad=float(pre_failure.u[Ctrl.de]))))
+
+    def steady(cond, initial):
+        for fs in setups:
+            try:
+                return trim_for_failures(params, cond, fs, pre_failure.u, jam_positions=freeze, initial=initial)
+            except TrimError:
+                continue
+        return None
+
+    try:
+        tr = trim_for_failures(params, condition, failures, pre_failure.u, freeze, pre_failure.values)
+    except TrimError as exc:
+        at_condition = str(exc)
+    else:
+        return Recovery(True, True, "", condition.airspeed, condition.gamma, tr.values["phi"], tr.values["beta"])
+    v0, alpha0 = condition.airspeed, pre_failure.values["alpha"]
+    grid = np.linspace(params.V_min, params.V_max, RECOVERY_SPEEDS + 2)[1:-1]
+    speeds = [v0, *sorted(grid, key=lambda v: abs(v - v0))]
+    for v in speeds:
+        sin_min = min(1.0, max(altitude_budget_m, 0.0) / (v * max(time_left_s, 1e-9)))
+        guess = dict(pre_failure.values) | {"alpha": alpha0 * (v0 / v) ** 2}
+        for gamma in np.linspace(0.0, -math.asin(sin_min), RECOVERY_DESCENTS + 1):
+            cond = dataclasses.replace(condition, mach=None, airspeed_m_s=float(v), gamma=float(gamma))
+            tr = steady(cond, guess)
+            if tr is not None:
+                return Recovery(True, False, "", float(v), float(gamma), tr.values["phi"], tr.values["beta"])
+    gamma_steepest = -math.asin(min(1.0, max(altitude_budget_m, 0.0) / (params.V_min * max(time_left_s, 1e-9))))
+    return Recovery(
+        False,
+        False,
+        f"no steady flight at {params.V_min:.0f}-{params.V_max:.0f} m/s, level down to "
+        f"{math.degrees(gamma_steepest):.2g} deg ({altitude_budget_m:.0f} m in {time_left_s:.0f} s); "
+        f"at the pre-failure condition: {at_condition}",
+    )
+
+
+def _post_failure_model(params: AircraftParams, failures, pre_failure: TrimResult):
+    """The damaged aircraft fully developed, the failures with every powerless surface
+    added as one frozen in place, and where the frozen surfaces stand (pre_failure's trim)."""
     params = damaged_params(params, failures)
     jammed = {f.surface for f in failures if isinstance(f, SurfaceJam)}
     powerless = tuple(  # no force or moment left to trim with (effectiveness 0, the whole fin lost)
@@ -640,11 +755,7 @@ def recoverable_after(
         for f in failures
         if isinstance(f, SurfaceJam) and f.angle_rad is None
     }
-    try:
-        trim_for_failures(params, condition, failures, pre_failure.u, jam_positions=freeze, initial=pre_failure.values)
-    except TrimError as exc:
-        return False, str(exc)
-    return True, ""
+    return params, failures, freeze
 
 
 def trim_for_failures(

@@ -538,7 +538,12 @@ def test_single_and_vector_infos_have_one_key_list_and_equal_values():
     n = 3
     opts = [
         {"failure": {"type": "engine_out", "engine": 1, "onset_s": 0.1}},
-        {"failure": {"type": "rudder_jam", "angle_deg": 7.8, "onset_s": 0.1}},  # unrecoverable
+        {  # unrecoverable: no steady flight anywhere in the envelope
+            "failure": [
+                {"type": "rudder_jam", "angle_deg": 8.0, "onset_s": 0.1},
+                {"type": "engine_out", "engine": 1, "onset_s": 0.1},
+            ]
+        },
         {"failure": [{"type": "elevator_jam", "angle_deg": 0.0, "onset_s": 0.2}, {"type": "aileron_jam"}]},
     ]
     venv = FaultAircraftVectorEnv(n)
@@ -563,7 +568,7 @@ def test_single_and_vector_infos_have_one_key_list_and_equal_values():
     assert "recoverable_reason" in sinfos[1]
     # every failure spec has the same keys, so batched clients can stack them, and reads back
     specs = [f for info in sinfos for f in info["failure"]]
-    assert len(specs) == 4 and all(tuple(f) == SPEC_KEYS for f in specs)
+    assert len(specs) == 5 and all(tuple(f) == SPEC_KEYS for f in specs)
     again = FaultAircraftEnv()
     assert again.reset(seed=0, options={"failure": sinfos[2]["failure"]})[1]["failure"] == sinfos[2]["failure"]
 

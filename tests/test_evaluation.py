@@ -109,8 +109,9 @@ def test_shipped_suites_are_what_the_generator_makes_and_seeds_are_disjoint():
             assert not seeds[a] & seeds[b], (a, b)
     default = load_suite("default")
     assert len(default["scenarios"]) == 200
-    labels = [sc["recoverable"] for sc in default["scenarios"]]
-    assert 0 < labels.count(False) < 100  # both groups exist and are reported separately
+    strict = [sc["trimmable_at_condition"] for sc in default["scenarios"]]
+    assert 0 < strict.count(False) < 100  # some need another speed, bank or a descent ...
+    assert all(sc["recoverable"] for sc in default["scenarios"])  # ... and every one has it
     thesis = load_suite("thesis")
     assert thesis["env_kwargs"]["episode_s"] - 10.0 >= 90.0
 
@@ -1085,7 +1086,13 @@ def test_a_suite_without_its_failures_keeps_its_flight_and_loses_what_is_not_the
     assert load_suite("hard")["scenarios"] == hard["scenarios"]  # the shipped suite is untouched
     for sc, orig in zip(bare["scenarios"], hard["scenarios"], strict=True):
         assert sc["failure"] == {"type": "none"} and sc["recoverable"]
-        labels = ("failure", "recoverable", "unrecoverable_reason")  # the failure's, gone with it
+        labels = (
+            "failure",
+            "recoverable",
+            "trimmable_at_condition",
+            "recovery_trim",
+            "unrecoverable_reason",
+        )  # the failure's, gone with it
         assert {k: v for k, v in sc.items() if k not in labels} == {k: v for k, v in orig.items() if k not in labels}
     one = {**hard, "scenarios": [sc for sc in hard["scenarios"] if sc["id"] == "hard-005"]}
     onset = min(f["onset_s"] for f in one["scenarios"][0]["failure"])
@@ -1231,3 +1238,19 @@ def test_every_classical_policy_flies_a_total_hydraulic_freeze_to_the_end():
         (row,) = res.episodes[spec]
         assert "kept the design from before the detection" in row["policy_notes"]["fallback"], spec
     assert all(len(rows) == 1 for rows in res.episodes.values())
+
+
+def test_label_check_lists_a_scenario_labelled_unrecoverable_that_a_policy_flies_through(tmp_path):
+    from script_loader import load_script
+
+    check = load_script("scripts/label_check.py")
+    jam = {"type": "rudder_jam", "angle_deg": 5.0, "onset_s": 1.0}  # lost by none in about 5 s
+    scenarios = [
+        {"id": "mislabelled", "failure": jam, "seed": EVAL_SEED_MIN, "recoverable": False},
+        {"id": "labelled", "failure": jam, "seed": EVAL_SEED_MIN + 1},
+    ]
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({"name": "s", "version": 1, "env_kwargs": {"episode_s": 15.0}, "scenarios": scenarios}))
+    assert check.survived_unrecoverable(str(path), "none,lqr") == [("mislabelled", ["lqr"])]
+    assert check.main(["--suite", str(path), "--policy", "none", "--workers", "1"]) == 0  # none flies nothing through
+    assert check.main(["--suite", str(path), "--policy", "lqr", "--workers", "1"]) == 1

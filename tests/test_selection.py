@@ -98,7 +98,12 @@ def test_train_py_selects_best_and_the_cli_selects_again_from_checkpoints(tmp_pa
     best = RunConfig.read(run / "best")
     assert best.timesteps_done == int(chosen["timesteps"])
     # the chosen model carries its run's cost: the whole run's steps and wall time
-    assert best.selection == {"suite": "validation", "suite_version": 3, "candidates": steps, "run_timesteps": 256}
+    assert best.selection == {
+        "suite": "validation",
+        "suite_version": load_suite("validation")["version"],
+        "candidates": steps,
+        "run_timesteps": 256,
+    }
     assert best.train_wall_s == RunConfig.read(run).train_wall_s > 0 and best.interrupted is False
     assert best.run_timesteps == 256 and best.schema == 2
     assert not (run / "candidates").exists()

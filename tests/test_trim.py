@@ -14,12 +14,16 @@ import math
 import numpy as np
 import pytest
 
+from fault_aircraft_env.damage import damaged_params
 from fault_aircraft_env.dynamics import derivatives
+from fault_aircraft_env.failures import parse_failures
+from fault_aircraft_env.state import Ctrl
 from fault_aircraft_env.trim import (
     FlightCondition,
     TrimError,
     post_failure_setup,
     recoverable_after,
+    recovery_after,
     trim,
     trim_elevator_jam,
     trim_engine_out,
@@ -204,3 +208,41 @@ def test_partial_engine_loss_trims_in_closed_form_and_at_the_throttle_limit(para
     full = trim_engine_out(params, engine=1)
     assert 0.0 < tr.u[1] < full.u[1]
     assert np.sign(tr.values["phi"]) == np.sign(full.values["phi"]) and np.sign(tr.u[4]) == np.sign(full.u[4])
+
+
+def test_recovery_finds_the_steady_flight_a_pilot_would_and_it_is_one(params, normal_trim):
+    # a rudder jammed 7.8 deg has no trim at the cruise condition (the rudder's travel is
+    # spent), but one exists descending 1000 m over 80 s, banked and sideslipping
+    jam = {"type": "rudder_jam", "angle_deg": 7.8, "onset_s": 10.0}
+    cond = normal_trim.condition
+    rec = recovery_after(params, cond, jam, normal_trim, 80.0, 1000.0)
+    assert not recoverable_after(params, cond, jam, normal_trim)[0]
+    assert rec.recoverable and not rec.trimmable_at_condition
+    assert math.asin(1000.0 / (rec.airspeed_m_s * 80.0)) >= -rec.gamma > 0.0
+    # what it records is a steady flight of the jammed aircraft within its limits
+    found = FlightCondition(altitude_m=cond.altitude_m, mach=None, airspeed_m_s=rec.airspeed_m_s, gamma=rec.gamma)
+    tr = trim_for_failures(params, found, jam, normal_trim.u)
+    assert tr.values["phi"] == pytest.approx(rec.phi, abs=1e-6) and tr.values["beta"] == pytest.approx(
+        rec.beta, abs=1e-6
+    )
+    assert tr.u[Ctrl.dr] == pytest.approx(math.radians(7.8))
+    assert np.max(np.abs(derivatives(tr.x, tr.u, params)[:9])) < 1e-8  # straight and steady, descending
+    assert rec.trim_deg()["gamma_deg"] == round(math.degrees(rec.gamma), 3)
+    # a weak elevator with the c.g. a metre aft: no trim with the stabilizer where it was,
+    # one with the stabilizer retrimmed, at the same speed
+    weak = [
+        {"type": "effectiveness_loss", "surface": "elevator", "effectiveness": 0.15, "onset_s": 10.0},
+        {"type": "cg_shift", "dx_m": -1.2, "onset_s": 10.0},
+    ]
+    rec = recovery_after(params, cond, weak, normal_trim, 80.0, 1000.0)
+    assert rec.recoverable and not rec.trimmable_at_condition and rec.airspeed_m_s == cond.airspeed
+    assert not recoverable_after(params, cond, weak, normal_trim)[0]
+    assert damaged_params(params, parse_failures(weak)).Cmde == pytest.approx(0.15 * params.Cmde)
+    # a rudder jammed 8 deg with an engine out: no steady flight anywhere, and the reason says
+    # where it was searched and what stops it at the condition
+    lost = [jam | {"angle_deg": 8.0}, {"type": "engine_out", "engine": 1, "onset_s": 10.0}]
+    rec = recovery_after(params, cond, lost, normal_trim, 80.0, 1000.0)
+    assert not rec.recoverable and rec.trim_deg() is None
+    assert "no steady flight at 60-250 m/s" in rec.reason and "at the pre-failure condition: no trim" in rec.reason
+    # no altitude to lose: only level flight counts
+    assert recovery_after(params, cond, jam, normal_trim, 80.0, 0.0).gamma in (None, 0.0)
