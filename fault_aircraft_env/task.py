@@ -373,6 +373,30 @@ class FaultTask:
             "initial": {"altitude_m": cond.altitude_m, "mach": cond.mach, "heading_deg": math.degrees(cond.psi)},
         }
 
+    # -- state copies -----------------------------------------------------------------------
+    def copy_from(self, source: FaultTask, i: int, rows: Sequence[int] | np.ndarray | slice | None = None) -> None:
+        """Put aircraft ``i`` of ``source`` (a task with the same config) in ``rows`` of this
+        one (all rows by default), with everything its flight depends on: the flight state,
+        actuators and latched jams, its failures and damage, the aircraft flown, its
+        references, integrals, the turbulence filters and the episode's generator key and
+        counter (so the copies meet the same gusts and sensor noise). Each copy then flies bit
+        for bit as the original does under the same actions: what a planner needs to roll the
+        true aircraft forward."""
+        if source.config != self.config:
+            raise ValueError("copy_from needs a source task with the same config (its limits, reward and disturbances)")
+        if isinstance(i, bool) or not isinstance(i, int | np.integer) or not 0 <= i < source.n:
+            raise ValueError(f"aircraft {i!r}: allowed is an integer in [0, {source.n})")
+        idx = np.arange(self.n)[np.s_[:] if rows is None else rows]
+        for spec in STATE_ARRAYS:
+            getattr(self, spec.name)[idx] = getattr(source, spec.name)[i]
+        for name in self._LISTS:
+            values = getattr(self, name)
+            for k in idx:
+                values[k] = getattr(source, name)[i]
+        for k in idx:
+            self._spec_obj[k] = self.failure_specs[k]
+            self._reason_obj[k] = self.recoverable_reason[k]
+
     # -- step -----------------------------------------------------------------------------
     def step(self, actions: np.ndarray, active: np.ndarray | None = None) -> None:
         """Advance the aircraft one decision step; results in OBS, R, CODE, TERMS. With an

@@ -904,3 +904,36 @@ def test_a_tail_first_flight_ends_out_of_the_model_not_as_a_blow_up():
             break
         assert np.all(np.isfinite(task.X[0])) and np.all(np.isfinite(task.Y[0]))
     assert term and info["termination"] == "out_of_model" and np.all(np.isfinite(obs))
+
+
+def test_a_copied_aircraft_flies_bit_for_bit_as_its_original():
+    from fault_aircraft_env.suites import TASKS
+    from fault_aircraft_env.task import FaultTask, TaskConfig
+
+    # the damage task: turbulence, sensor noise and bias, a perturbed aircraft, damage with
+    # a second failure, onsets after the copy; the copy is taken mid-flight
+    venv = FaultAircraftVectorEnv(3, **TASKS["damage"])
+    fail = [
+        {"type": "wing_tip_loss", "side": "left", "span_fraction": 0.2, "onset_s": 6.0},
+        {"type": "engine_out", "engine": 2, "onset_s": 6.0},
+    ]
+    venv.reset(seed=11, options={"envs": [{}, {"failure": fail}, {}]})
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        venv.step(rng.uniform(-0.3, 0.3, (3, 6)))
+    plan = FaultTask(venv.config, 4)
+    plan.copy_from(venv.task, 1)
+    assert plan.failure_specs[3] == venv.task.failure_specs[1] and plan.aircraft[2] is venv.task.aircraft[1]
+    original = venv.task
+    for _ in range(200):
+        a = rng.uniform(-0.5, 0.5, 6)
+        original.step(np.stack([np.zeros(6), a, np.zeros(6)]))
+        plan.step(np.tile(a, (4, 1)))
+        for name in ("X", "ACT", "OBS", "R", "CODE", "GUST", "TERMS", "Y"):
+            for k in range(4):
+                assert np.array_equal(getattr(plan, name)[k], getattr(original, name)[1]), name
+    assert original.T[1] > 6.0 + 5.0 and original.TURB_LEVEL[1] == plan.TURB_LEVEL[0]
+    with pytest.raises(ValueError, match="same config"):
+        FaultTask(TaskConfig(), 2).copy_from(original, 0)
+    with pytest.raises(ValueError, match=r"aircraft 3: allowed is an integer in \[0, 3\)"):
+        plan.copy_from(original, 3)
