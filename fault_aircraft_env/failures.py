@@ -29,7 +29,9 @@ from .state import Ctrl
 from .wing_tip import tip_loss
 
 __all__ = [
+    "COMPOSITE_TYPES",
     "DAMAGE_TYPES",
+    "FRONTIER_FAMILIES",
     "F_CG0",
     "F_EFF0",
     "F_HAS_DAMAGE",
@@ -54,6 +56,8 @@ __all__ = [
     "compile_failures",
     "engine_state",
     "failures_to_spec",
+    "frontier_failure",
+    "hydraulic_loss",
     "jam_travel",
     "parse_failures",
 ]
@@ -96,6 +100,23 @@ FAILURE_TYPES = (
     "stabilizer_jam",
     *DAMAGE_TYPES,
 )
+#: failure families a sampler draws whole (``FailureSampler(types=...)``), each severe damage
+#: with a second failure: the cases that part the references (the frontier suite and task)
+FRONTIER_FAMILIES = (
+    "tip_and_engine",
+    "fin_and_engine",
+    "weak_elevator_aft_cg",
+    "icing_then_elevator_jam",
+    "rudder_and_engine",
+)
+#: failure specs that stand for several failures at once (``parse_failures`` expands them):
+#: ``hydraulic_loss`` (every surface actuator loses its pressure, :func:`hydraulic_loss`)
+COMPOSITE_TYPES = ("hydraulic_loss",)
+#: where a surface without hydraulic pressure floats, rad: its trail position, taken as the
+#: faired one (0). A free surface floats at delta = -(Ch_alpha / Ch_delta) alpha_local (Etkin
+#: and Reid, Dynamics of Flight, the free-elevator hinge moment); this model has no hinge-moment
+#: data, and in trimmed cruise the tail's and the fin's local incidences are near zero.
+HYDRAULIC_TRAIL_RAD = {"elevator": 0.0, "aileron": 0.0, "rudder": 0.0}
 # bounds of the damage specs: beyond them the models leave the range their sources cover
 ICING_ETA_MAX = 0.3  # Bragg et al.'s severity scale; 0.2 is a severe encounter (docs/aircraft.md)
 CG_SHIFT_MAX_M = (2.0, 1.0)  # |dx|, |dy|: about half the mean chord, and a quarter of the fuselage width
@@ -427,7 +448,8 @@ def _one_from_spec(spec: Mapping[str, Any]) -> Failure | None:
         raise FailureError(f"a failure spec must be a dict, got {type(spec).__name__}: {short_repr(spec)}")
     kind = spec.get("type")
     if kind not in FAILURE_TYPES:
-        raise FailureError(f"failure type {kind!r} is unknown; allowed types: {list(FAILURE_TYPES)}")
+        allowed_types = [*FAILURE_TYPES, *COMPOSITE_TYPES]
+        raise FailureError(f"failure type {short_repr(kind)} is unknown; allowed types: {allowed_types}")
     if kind == "none":
         extra = set(spec) - {"type"}
         if extra:
@@ -480,6 +502,12 @@ def parse_failures(spec: Any, _depth: int = 0) -> tuple[Failure, ...]:
         return ()
     if isinstance(spec, EngineFailure | SurfaceJam | Damage):
         return (spec,)
+    if isinstance(spec, Mapping) and spec.get("type") == "hydraulic_loss":
+        extra = sorted(set(spec) - {"type", "onset_s"}, key=str)
+        if extra:
+            allowed = ["onset_s", "type"]
+            raise FailureError(f"unknown key(s) {extra} for failure type 'hydraulic_loss'; allowed: {allowed}")
+        return hydraulic_loss(spec.get("onset_s", 10.0))
     if isinstance(spec, Mapping):
         one = _one_from_spec(spec)
         return () if one is None else (one,)
@@ -491,6 +519,55 @@ def parse_failures(spec: Any, _depth: int = 0) -> tuple[Failure, ...]:
     raise FailureError(
         f"a failure spec must be a dict or a list of dicts, got {type(spec).__name__}: {short_repr(spec)}"
     )
+
+
+def frontier_failure(family: str, onset_s: float, rng: np.random.Generator, ramp_s: float = 5.0) -> list[dict]:
+    """One failure of a ``FRONTIER_FAMILIES`` family at ``onset_s``, drawn from ``rng``:
+
+    - ``tip_and_engine``: a 15-30 % wing tip loss with an engine loss;
+    - ``fin_and_engine``: 50-80 % of the fin lost with an engine loss;
+    - ``weak_elevator_aft_cg``: the elevator at 15-35 % effectiveness with the c.g. moving
+      0.6-1.2 m aft over 0-10 s;
+    - ``icing_then_elevator_jam``: severe icing (eta 0.15-0.2, 10-30 s to build) and 5-15 s
+      later an elevator jam at -2..8 deg;
+    - ``rudder_and_engine``: the rudder jammed 4-8 deg either way with an engine loss.
+    """
+
+    def u(lo: float, hi: float) -> float:
+        return round(float(rng.uniform(lo, hi)), 4)
+
+    onset = round(float(onset_s), 4)
+
+    def engine() -> dict[str, Any]:
+        return {"type": "engine_out", "engine": int(rng.integers(1, 3)), "onset_s": onset, "ramp_s": ramp_s}
+
+    if family == "tip_and_engine":
+        side = WING_SIDES[int(rng.integers(0, 2))]
+        return [{"type": "wing_tip_loss", "side": side, "span_fraction": u(0.15, 0.3), "onset_s": onset}, engine()]
+    if family == "fin_and_engine":
+        return [{"type": "vertical_tail_loss", "fraction": u(0.5, 0.8), "onset_s": onset}, engine()]
+    if family == "weak_elevator_aft_cg":
+        weak = {"type": "effectiveness_loss", "surface": "elevator", "effectiveness": u(0.15, 0.35), "onset_s": onset}
+        return [weak, {"type": "cg_shift", "dx_m": -u(0.6, 1.2), "onset_s": onset, "growth_s": u(0.0, 10.0)}]
+    if family == "icing_then_elevator_jam":
+        ice = {"type": "icing", "eta": u(0.15, 0.2), "growth_s": u(10.0, 30.0), "onset_s": onset}
+        return [ice, {"type": "elevator_jam", "angle_deg": u(-2.0, 8.0), "onset_s": round(onset + u(5.0, 15.0), 4)}]
+    if family == "rudder_and_engine":
+        sign = 1.0 if rng.uniform() < 0.5 else -1.0
+        return [{"type": "rudder_jam", "angle_deg": round(sign * u(4.0, 8.0), 4), "onset_s": onset}, engine()]
+    raise FailureError(f"failure family {short_repr(family)} is unknown; allowed: {list(FRONTIER_FAMILIES)}")
+
+
+def hydraulic_loss(onset_s: float = 10.0) -> tuple[SurfaceJam, ...]:
+    """Total hydraulic loss at ``onset_s`` (``{"type": "hydraulic_loss"}``), as in the DHL
+    Baghdad A300 (2003) and United 232 DC-10 (1989) cases: the elevator, ailerons and rudder
+    float to their trail position (``HYDRAULIC_TRAIL_RAD``), reached at their actuators' rate
+    as the pressure bleeds off; the stabilizer's screw jack holds it where it stands; the
+    throttles are all that is left. Each surface's detection flag rises, as a pressure
+    warning would."""
+    _check_time("onset_s", onset_s)
+    floating = tuple(SurfaceJam(s, onset_s, angle) for s, angle in HYDRAULIC_TRAIL_RAD.items())
+    return (*floating, SurfaceJam("stabilizer", onset_s, None))
 
 
 def failures_to_spec(failures: Iterable[Failure]) -> list[dict[str, Any]]:
@@ -688,8 +765,9 @@ class FailureSampler:
         if not self.types:
             raise FailureError("types is empty: allowed is at least one failure type (or 'none')")
         for t in self.types:
-            if t not in FAILURE_TYPES:
-                raise FailureError(f"failure type {t!r} is unknown; allowed types: {list(FAILURE_TYPES)}")
+            if t not in FAILURE_TYPES and t not in FRONTIER_FAMILIES:
+                allowed = [*FAILURE_TYPES, *FRONTIER_FAMILIES]
+                raise FailureError(f"failure type {short_repr(t)} is unknown; allowed types and families: {allowed}")
         if self.probabilities is not None:
             pr = np.asarray(self.probabilities, dtype=float)
             if pr.shape != (len(self.types),) or np.any(pr < 0) or not np.isclose(pr.sum(), 1.0):
@@ -756,6 +834,8 @@ class FailureSampler:
         onset = float(rng.uniform(*self.onset_range_s))
         if kind == "none":
             return {"type": "none"}
+        if kind in FRONTIER_FAMILIES:
+            return frontier_failure(kind, onset, rng, self.engine_ramp_s)
         if kind == "engine_out":
             first = {
                 "type": "engine_out",

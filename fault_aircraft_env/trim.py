@@ -55,7 +55,9 @@ class TrimLimitError(TrimError):
         self.limit = limit
 
 
-TRIM_VARIABLES = ("alpha", "beta", "phi", "dT", "dT1", "dT2", "de", "da", "dr", "ih")
+# V, the airspeed (m/s), is the flight condition's unless it is free: with no pitch effector
+# left (a hydraulic loss), the speed is what balances the pitching moment
+TRIM_VARIABLES = ("alpha", "beta", "phi", "dT", "dT1", "dT2", "de", "da", "dr", "ih", "V")
 _CTRL_OF = {"dT1": Ctrl.dT1, "dT2": Ctrl.dT2, "de": Ctrl.de, "da": Ctrl.da, "dr": Ctrl.dr, "ih": Ctrl.ih}
 _DEFAULTS = {
     "alpha": 0.05,
@@ -68,6 +70,7 @@ _DEFAULTS = {
     "da": 0.0,
     "dr": 0.0,
     "ih": 0.0,
+    "V": math.nan,  # the condition's airspeed (``_layout``)
 }
 _ANGLES = {"alpha", "beta", "phi", "de", "da", "dr", "ih"}
 
@@ -129,7 +132,7 @@ class TrimResult:
 
 
 _VAR = {name: i for i, name in enumerate(TRIM_VARIABLES)}
-_DT, _DT1, _DT2 = _VAR["dT"], _VAR["dT1"], _VAR["dT2"]
+_DT, _DT1, _DT2, _V = _VAR["dT"], _VAR["dT1"], _VAR["dT2"], _VAR["V"]
 
 
 @njit(cache=True)
@@ -172,10 +175,12 @@ def _assemble_into(v, V, gamma, psi, h, x, u):
         u[c] = v[_DT1 + c]
 
 
-def _layout(free: Sequence[str], fixed: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray, bool]:
-    """The compiled solver's view of a trim problem: the base vector (defaults, then the fixed
-    values), the indices of the free variables, and whether one dT drives both throttles."""
+def _layout(free: Sequence[str], fixed: Mapping[str, float], airspeed: float) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The compiled solver's view of a trim problem: the base vector (defaults and the
+    condition's ``airspeed``, then the fixed values), the indices of the free variables, and
+    whether one dT drives both throttles."""
     base = _DEFAULT_VECTOR.copy()
+    base[_V] = airspeed
     for name, value in fixed.items():
         base[_VAR[name]] = value
     key = tuple(free)
@@ -215,6 +220,11 @@ def _check_limits(params: AircraftParams, vals: Mapping[str, float], free: Seque
                 name,
                 float(lo[c] if v < lo[c] else hi[c]),
             )
+    if "V" in free and not params.V_min < vals["V"] < params.V_max:
+        raise TrimError(
+            f"no trim inside the envelope: the airspeed that balances it, {vals['V']:.4g} m/s, is outside "
+            f"({params.V_min:.4g}, {params.V_max:.4g}) m/s"
+        )
     a = vals["alpha"]
     if not params.alpha_min <= a <= params.alpha_stall:
         raise TrimError(
@@ -241,7 +251,7 @@ def _problem(params, cond, free, fixed, k) -> tuple:
     (:func:`_layout`), the flight condition (V, gamma, psi, h, as floats so that one compiled
     signature serves every call), the engines' thrust availability and windmilling, and the
     packed aircraft data."""
-    base, free_idx, tie = _layout(free, fixed)
+    base, free_idx, tie = _layout(free, fixed, float(cond.airspeed))
     k1, k2 = float(k[0]), float(k[1])
     cond_args = (float(cond.airspeed), float(cond.gamma), float(cond.psi), float(cond.altitude_m))
     return (base, free_idx, tie, *cond_args, k1, k2, steady_windmill(k1), steady_windmill(k2), params.packed())
@@ -270,10 +280,10 @@ def _work():
 @njit(cache=True)
 def _residual(z, prob, eq, work, out):
     """The accelerations ``eq`` of the one model (``dynamics.eom``) at the free variables z."""
-    base, free_idx, tie, V, gamma, psi, h, k1, k2, w1, w2, p = prob
+    base, free_idx, tie, _, gamma, psi, h, k1, k2, w1, w2, p = prob  # the airspeed is base's (or free)
     v, x, u, wind, xdot, y = work
     _expand_into(z, base, free_idx, tie, v)
-    _assemble_into(v, V, gamma, psi, h, x, u)
+    _assemble_into(v, v[_V], gamma, psi, h, x, u)
     eom(x, u, k1, k2, w1, w2, wind, p, xdot, y)
     for i in range(eq.size):
         out[i] = xdot[eq[i]]
@@ -356,13 +366,15 @@ def _newton(params, cond, free, fixed, k, z0, eqs, tol, max_iter):
 
 
 def _finish(params, cond, free, fixed, k, z, res, it, check_limits) -> TrimResult:
-    base, free_idx, tie = _layout(free, fixed)
+    base, free_idx, tie = _layout(free, fixed, float(cond.airspeed))
     v = np.empty(len(TRIM_VARIABLES))
     _expand_into(np.asarray(z, dtype=float), base, free_idx, tie, v)
     vals = dict(zip(TRIM_VARIABLES, v.tolist(), strict=True))
     if check_limits:
         _check_limits(params, vals, free)
     x, u = np.empty(12), np.empty(6)
+    if "V" in free:  # the speed found is the condition's
+        cond = dataclasses.replace(cond, mach=None, airspeed_m_s=float(v[_V]))
     _assemble_into(v, cond.airspeed, cond.gamma, cond.psi, cond.altitude_m, x, u)
     return TrimResult(
         x=x,
@@ -412,7 +424,7 @@ def trim(
     _check_names(free, fixed)
     if len(free) != 6:
         raise TrimError(f"a 6DOF trim needs exactly 6 free variables, got {len(free)}: {list(free)}")
-    init = dict(_DEFAULTS) | dict(initial or {})
+    init = dict(_DEFAULTS) | {"V": condition.airspeed} | dict(initial or {})
     z0 = np.array([init[n] for n in free])
     z, res, it = _newton(params, condition, free, fixed, thrust_available, z0, _EQ_6DOF, tol, max_iter)
     return _finish(params, condition, free, fixed, thrust_available, z, res, it, check_limits)
@@ -555,6 +567,7 @@ def post_failure_setup(
     reference_u: np.ndarray,
     jam_positions: Mapping[int, float] | None = None,
     lateral: str = "auto",
+    free_speed: bool = False,
 ) -> tuple[tuple[str, ...], dict[str, float], tuple[float, float]]:
     """Free variables, fixed values and thrust availability of the trim after ``failures``.
 
@@ -564,6 +577,8 @@ def post_failure_setup(
     jammed, when it takes over pitch; all healthy throttles, aileron and rudder are free;
     phi (engine failures, as Table 4.2) or beta (otherwise, as Table 4.4) fill the six
     unknowns. ``lateral="phi"`` or ``"beta"`` picks which of the two is filled first.
+    With elevator and stabilizer both jammed there is no trim at the condition's speed;
+    ``free_speed`` frees the airspeed instead (the steady flight a hydraulic loss leaves).
     """
     if lateral not in ("auto", "phi", "beta"):
         raise TrimError(f"lateral = {lateral!r}: allowed 'auto', 'phi' or 'beta'")
@@ -593,6 +608,8 @@ def post_failure_setup(
             fixed["ih"] = float(reference_u[Ctrl.ih])
     elif "ih" not in jammed:
         free.append("ih")
+    elif free_speed:  # no pitch effector: the speed balances the pitching moment
+        free.append("V")
     else:
         raise TrimError("elevator and stabilizer are both jammed: no pitch effector is left to trim with")
     free += [n for n in ("dT1", "dT2") if n not in fixed]
@@ -629,7 +646,7 @@ def recoverable_after(
     failures = parse_failures(failures)
     if not failures:
         return True, ""
-    params, failures, freeze = _post_failure_model(params, failures, pre_failure)
+    params, failures, freeze = post_failure_model(params, failures, pre_failure)
     try:
         trim_for_failures(params, condition, failures, pre_failure.u, freeze, pre_failure.values)
     except TrimError as exc:
@@ -656,6 +673,8 @@ class Recovery:
     gamma: float | None = None
     phi: float | None = None
     beta: float | None = None
+    #: the post-failure trim found, on the damaged aircraft (None if none)
+    trim: TrimResult | None = dataclasses.field(default=None, compare=False, repr=False)
 
     def trim_deg(self) -> dict[str, float] | None:
         """The steady flight found, rounded, angles in degrees (as suites store it); None if none."""
@@ -697,17 +716,19 @@ def recovery_after(
     changes the air density by a few per cent. The first steady flight found is returned."""
     failures = parse_failures(failures)
     if not failures:
-        return Recovery(True, True, "", condition.airspeed, condition.gamma, 0.0, 0.0)
-    params, failures, freeze = _post_failure_model(params, failures, pre_failure)
+        return Recovery(True, True, "", condition.airspeed, condition.gamma, 0.0, 0.0, pre_failure)
+    params, failures, freeze = post_failure_model(params, failures, pre_failure)
     setups = [failures]
     surfaces = {f.surface for f in failures if isinstance(f, SurfaceJam)}
     if not surfaces & {"elevator", "stabilizer"}:  # a pilot retrims the stabilizer when the elevator is weak
         setups.append((*failures, SurfaceJam("elevator", angle_rad=float(pre_failure.u[Ctrl.de]))))
 
+    pitchless = {"elevator", "stabilizer"} <= surfaces
+
     def steady(cond, initial):
         for fs in setups:
             try:
-                return trim_for_failures(params, cond, fs, pre_failure.u, jam_positions=freeze, initial=initial)
+                return trim_for_failures(params, cond, fs, pre_failure.u, freeze, initial, free_speed=pitchless)
             except TrimError:
                 continue
         return None
@@ -717,7 +738,7 @@ def recovery_after(
     except TrimError as exc:
         at_condition = str(exc)
     else:
-        return Recovery(True, True, "", condition.airspeed, condition.gamma, tr.values["phi"], tr.values["beta"])
+        return Recovery(True, True, "", condition.airspeed, condition.gamma, tr.values["phi"], tr.values["beta"], tr)
     v0, alpha0 = condition.airspeed, pre_failure.values["alpha"]
     grid = np.linspace(params.V_min, params.V_max, RECOVERY_SPEEDS + 2)[1:-1]
     speeds = [v0, *sorted(grid, key=lambda v: abs(v - v0))]
@@ -728,7 +749,8 @@ def recovery_after(
             cond = dataclasses.replace(condition, mach=None, airspeed_m_s=float(v), gamma=float(gamma))
             tr = steady(cond, guess)
             if tr is not None:
-                return Recovery(True, False, "", float(v), float(gamma), tr.values["phi"], tr.values["beta"])
+                speed = tr.condition.airspeed  # the speed searched, or with no pitch effector the one found
+                return Recovery(True, False, "", speed, float(gamma), tr.values["phi"], tr.values["beta"], tr)
     gamma_steepest = -math.asin(min(1.0, max(altitude_budget_m, 0.0) / (params.V_min * max(time_left_s, 1e-9))))
     return Recovery(
         False,
@@ -739,7 +761,7 @@ def recovery_after(
     )
 
 
-def _post_failure_model(params: AircraftParams, failures, pre_failure: TrimResult):
+def post_failure_model(params: AircraftParams, failures, pre_failure: TrimResult):
     """The damaged aircraft fully developed, the failures with every powerless surface
     added as one frozen in place, and where the frozen surfaces stand (pre_failure's trim)."""
     params = damaged_params(params, failures)
@@ -765,8 +787,10 @@ def trim_for_failures(
     reference_u: np.ndarray,
     jam_positions: Mapping[int, float] | None = None,
     initial: Mapping[str, float] | None = None,
+    free_speed: bool = False,
 ) -> TrimResult:
-    """Post-failure trim for any failure set, with :func:`post_failure_setup`'s rules.
+    """Post-failure trim for any failure set, with :func:`post_failure_setup`'s rules
+    (``free_speed``: the airspeed is free where no pitch effector is left).
 
     If the preferred lateral set-up (phi free for engine failures, beta free otherwise)
     has no trim within the limits, the other is tried; and when an effector runs out of
@@ -777,8 +801,8 @@ def trim_for_failures(
     failures = parse_failures(failures)
     init = {"dT1": 0.45, "dT2": 0.45} | dict(initial or {})
     engine_fail = any(isinstance(f, EngineFailure) for f in failures)
-    setups = [post_failure_setup(failures, reference_u, jam_positions)]
-    other = post_failure_setup(failures, reference_u, jam_positions, "beta" if engine_fail else "phi")
+    setups = [post_failure_setup(failures, reference_u, jam_positions, free_speed=free_speed)]
+    other = post_failure_setup(failures, reference_u, jam_positions, "beta" if engine_fail else "phi", free_speed)
     if other != setups[0]:
         setups.append(other)
     reasons = []

@@ -120,3 +120,41 @@ def test_only_a_shut_down_engine_windmills(params, normal_trim):
     assert engine_state(full, 12.5) == pytest.approx((0.5, 1.0, 0.5, 0.0))
     assert engine_state(full, 20.0) == (0.0, 1.0, 1.0, 0.0)
     assert engine_state(part, 20.0) == pytest.approx((1.0, 0.3, 0.0, 0.0))
+
+
+def test_hydraulic_loss_floats_three_surfaces_freezes_the_stabilizer_and_trims_at_another_speed():
+    from fault_aircraft_env.dynamics import derivatives
+    from fault_aircraft_env.failures import COMPOSITE_TYPES, HYDRAULIC_TRAIL_RAD
+    from fault_aircraft_env.params import default_params
+    from fault_aircraft_env.trim import FlightCondition, TrimError, recovery_after, trim_for_failures, trim_normal
+
+    parts = parse_failures({"type": "hydraulic_loss", "onset_s": 7.0})
+    assert "hydraulic_loss" in COMPOSITE_TYPES and all(isinstance(f, SurfaceJam) and f.onset_s == 7.0 for f in parts)
+    assert {f.surface: f.angle_rad for f in parts} == HYDRAULIC_TRAIL_RAD | {"stabilizer": None}
+    with pytest.raises(FailureError, match=r"unknown key\(s\) \['angle_deg'\] for failure type 'hydraulic_loss'"):
+        parse_failures({"type": "hydraulic_loss", "angle_deg": 2.0})
+    params = default_params()
+    cruise = trim_normal(params, FlightCondition())
+    freeze = {5: float(cruise.u[5])}
+    with pytest.raises(TrimError, match="no pitch effector"):  # not at the cruise speed ...
+        trim_for_failures(params, cruise.condition, parts, cruise.u, freeze)
+    rec = recovery_after(params, cruise.condition, parts, cruise, 80.0, 1000.0)  # ... but at another
+    assert rec.recoverable and not rec.trimmable_at_condition
+    assert params.V_min < rec.airspeed_m_s < cruise.condition.airspeed
+    tr = rec.trim
+    assert tr is not None and tr.condition.airspeed == rec.airspeed_m_s and "V" in tr.free
+    assert np.max(np.abs(derivatives(tr.x, tr.u, params, tr.thrust_available)[:9])) < 1e-8
+    np.testing.assert_allclose(tr.u[2:5], 0.0, atol=1e-12)  # the floating surfaces at their trail position
+    assert tr.u[5] == pytest.approx(cruise.u[5])  # the stabilizer where it stood
+
+
+def test_a_frontier_sampler_draws_each_family_whole():
+    from fault_aircraft_env.failures import FRONTIER_FAMILIES
+
+    rng = np.random.default_rng(5)
+    for family in FRONTIER_FAMILIES:
+        spec = FailureSampler(types=(family,), onset_range_s=(5.0, 20.0)).sample(rng)
+        parts = parse_failures(spec)
+        assert len(parts) == 2 and 5.0 <= parts[0].onset_s <= 20.0
+    with pytest.raises(FailureError, match="allowed types and families"):
+        FailureSampler(types=("tip_and_engines",))
