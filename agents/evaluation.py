@@ -30,7 +30,7 @@ from typing import Any
 
 from fault_aircraft_env import __version__
 from fault_aircraft_env.atomic import atomic_write_files
-from fault_aircraft_env.baselines import PolicyError
+from fault_aircraft_env.baselines import PRIVILEGED, PolicyError
 from fault_aircraft_env.checks import short_repr
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.failures import FailureError, parse_failures
@@ -165,7 +165,7 @@ def _adhoc_suite(failure: Any, seed: int | None) -> dict:
         "initial": dict(THESIS_INIT),
         "seed": EVAL_SEED_MIN if seed is None else seed,
     }
-    return {"name": "adhoc", "version": 0, "env_kwargs": {}, "scenarios": [label_scenario(scenario, {})]}
+    return {"name": "adhoc", "version": 1, "env_kwargs": {}, "scenarios": [label_scenario(scenario, {})]}
 
 
 @dataclass
@@ -242,10 +242,12 @@ class EvaluationResult:
         lines = [
             f"suite {self.suite['name']} v{self.suite['version']}: {n_sc} scenarios x {len(self.specs)} policies, "
             f"{self.wall_s:.1f} s with {where}",
-            format_table({self.labels().get(spec, spec): s for spec, s in self.scored.items()}),
+            format_table({_privileged_mark(self.labels().get(spec, spec)): s for spec, s in self.scored.items()}),
             "score: 100 x mean step reward over the episode, crashes 0; +- is the 95 % t-interval half-width; "
             "|da|: mean command change per step and channel (-1..1 units)",
         ]
+        if any(spec in PRIVILEGED for spec in self.scored):
+            lines.append(f"{PRIVILEGED_MARK}: it knows the true state, failure and aircraft; not a deployable policy")
         if self.configurations is not None:
             lines.append(_format_configurations(self.configurations, self.baseline))
         return "\n".join(lines)
@@ -388,6 +390,13 @@ def evaluate(
         backend=backend,
         command=command,
     )
+
+
+PRIVILEGED_MARK = "(privileged)"
+
+
+def _privileged_mark(label: str) -> str:
+    return f"{label} {PRIVILEGED_MARK}" if label in PRIVILEGED else label
 
 
 def _format_configurations(stats: dict, baseline: str) -> str:

@@ -11,7 +11,11 @@
   control of speed and altitude (Sieberling et al. 2010, Smeur et al. 2016);
 - ``indi_prot``: ``indi`` with an angle-of-attack limiter (envelope protection);
 - ``mpc``: linear MPC at the current trim with travel and rate limits as constraints,
-  switched at detection as ``lqr`` (Maciejowski and Jones 2003).
+  switched at detection as ``lqr`` (Maciejowski and Jones 2003);
+- ``pca``: propulsion-controlled aircraft, throttles only (Burcham et al., NASA 1996-97):
+  flight path from collective and bank from differential thrust;
+- ``planner``: privileged MPPI on copies of the true aircraft around a true-model LQR, the
+  benchmark's ceiling (``PRIVILEGED``; never ranked among deployable policies).
 
 ``RESIDUAL_BASES`` lists what a residual agent can correct: those with an integrator state,
 and ``indi_ref``, INDI whose references (body-rate, bank, flight-path and acceleration
@@ -29,6 +33,8 @@ from .indi import INDIPolicy, INDIProtectedPolicy, INDIProtectedReferencePolicy,
 from .lqr import LQRPolicy, SoftStabilizerLQRPolicy
 from .mpc import MPCPolicy
 from .open_loop import HoldTrimPolicy, OpenLoopTrimPolicy
+from .pca import PCAPolicy
+from .planner import PlannerPolicy
 from .sdre import SDREPolicy
 
 POLICIES: dict[str, type[ClassicalPolicy]] = {
@@ -40,7 +46,12 @@ POLICIES: dict[str, type[ClassicalPolicy]] = {
     "indi": INDIPolicy,
     "indi_prot": INDIProtectedPolicy,
     "mpc": MPCPolicy,
+    "pca": PCAPolicy,
+    "planner": PlannerPolicy,  # type: ignore[dict-item]  # privileged: it reads the plant
 }
+
+#: policies that know what no deployable controller may (the true state, failure and model)
+PRIVILEGED = ("planner",)
 
 #: residual bases that are no policy of their own: their agent corrects their references
 REFERENCE_BASES: dict[str, type[ClassicalPolicy]] = {
@@ -53,6 +64,7 @@ RESIDUAL_BASES = ("lqr", "lqr_soft_stab", "sdre", "indi", "indi_prot", "mpc", *R
 
 __all__ = [
     "POLICIES",
+    "PRIVILEGED",
     "REFERENCE_BASES",
     "RESIDUAL_BASES",
     "ClassicalPolicy",

@@ -275,8 +275,19 @@ def test_riccati_warm_start_and_lyapunov_match_the_schur_solvers():
 
 def test_registry_and_bad_input():
     env = FaultAircraftEnv()
-    assert set(POLICIES) == {"none", "trim", "lqr", "lqr_soft_stab", "sdre", "indi", "indi_prot", "mpc"}
-    known = "indi, indi_prot, lqr, lqr_soft_stab, mpc, none, sdre, trim"
+    assert set(POLICIES) == {
+        "none",
+        "trim",
+        "lqr",
+        "lqr_soft_stab",
+        "sdre",
+        "indi",
+        "indi_prot",
+        "mpc",
+        "pca",
+        "planner",
+    }
+    known = "indi, indi_prot, lqr, lqr_soft_stab, mpc, none, pca, planner, sdre, trim"
     with pytest.raises(PolicyError, match=f"unknown policy 'pid'; available: {known}"):
         make_policy("pid", env)
     for bad in (0.5, float("nan"), "30"):
@@ -524,3 +535,22 @@ def test_indi_prot_constants_are_a_setting_of_the_grid_they_were_chosen_from(cap
     with pytest.raises(SystemExit):
         tune.main(["--grid", "protection", "--suites", "hard"])
     assert "'hard' is not a validation suite" in capsys.readouterr().err
+
+
+def test_the_privileged_planner_survives_what_none_loses_and_refuses_a_copy_of_the_env():
+    from fault_aircraft_env.baselines import PRIVILEGED
+    from fault_aircraft_env.baselines.planner import PlannerPolicy
+
+    jam = {"failure": {"type": "rudder_jam", "angle_deg": 5.0, "onset_s": 1.0}}
+    env = FaultAircraftEnv(episode_s=15.0)
+    lost = fly(env, make_policy("none", env), jam, seed=3)
+    assert lost["info"]["termination"] == "attitude"  # uncontrolled, the jam rolls it over
+    planner = make_policy("planner", env)
+    assert isinstance(planner, PlannerPolicy) and planner.privileged and "planner" in PRIVILEGED
+    flown = fly(env, planner, jam, seed=3)
+    assert "termination" not in flown["info"] and flown["t"][-1] == pytest.approx(15.0)
+    assert planner.diagnostics[0]["planner"] == "planning about the post-failure trim"
+    again = fly(env, make_policy("planner", env), jam, seed=3)  # its samples come from its own seed
+    np.testing.assert_array_equal(again["x"], flown["x"])
+    with pytest.raises(PolicyError, match="privileged"):
+        PlannerPolicy.for_env(object())
