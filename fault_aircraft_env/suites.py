@@ -36,7 +36,7 @@ import numpy as np
 
 from .atomic import atomic_write_json, temp_name_ok
 from .checks import short_repr
-from .failures import DAMAGE_TYPES, FailureSampler, combined_second, parse_failures
+from .failures import DAMAGE_TYPES, FRONTIER_FAMILIES, FailureSampler, combined_second, frontier_failure, parse_failures
 from .params import default_params
 from .task import TaskConfig, check_reset_options
 from .trim import FlightCondition, Recovery, TrimError, recovery_after, trim_normal
@@ -66,7 +66,17 @@ VALIDATION_SEED_MIN = 2_000_000_000
 SEED_MAX = 3_000_000_000
 SEED_LIMIT = 2**32  # numpy seeds a scenario's generator with a non-negative 32-bit integer
 _ID_OK = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")  # ids name output files: no path separators
-SUITE_NAMES = ("thesis", "default", "hard", "damage", "validation", "validation_hard", "validation_damage")
+SUITE_NAMES = (
+    "thesis",
+    "default",
+    "hard",
+    "damage",
+    "frontier",
+    "validation",
+    "validation_hard",
+    "validation_damage",
+    "validation_frontier",
+)
 THESIS_INIT = {"altitude_m": 4000.0, "mach": 0.5, "heading_deg": 0.0}
 
 
@@ -269,6 +279,11 @@ DAMAGE_FAILURES: dict[str, Any] = {
     "jam_range_deg": DAMAGE_COMPANION_JAM_DEG,
 }
 
+# the frontier conditions: severe damage with a second failure (``failures.FRONTIER_FAMILIES``)
+# on an aircraft that is not the one the controllers know, in turbulence with noisy, biased
+# sensors: the cases that separated the references on a harsher held-out draw (docs/frontier.md)
+FRONTIER_MODEL_UNCERTAINTY = (0.05, 0.15)
+
 #: named training tasks (``train.py --task``): env settings that draw episodes as a suite's
 #: scenarios are drawn, from the training seeds only
 TASKS: dict[str, dict[str, Any]] = {
@@ -290,6 +305,15 @@ TASKS: dict[str, dict[str, Any]] = {
         "model_uncertainty": DAMAGE_MODEL_UNCERTAINTY,
         "episode_s": HARD_EPISODE_S,
     },
+    "frontier": {
+        "failure_types": FRONTIER_FAMILIES,
+        "onset_range_s": HARD_FAILURES["onset_range_s"],
+        **HARD_START,
+        **HARD_SENSORS,
+        "turbulence": HARD_TURBULENCE,
+        "model_uncertainty": float(np.mean(FRONTIER_MODEL_UNCERTAINTY)),
+        "episode_s": HARD_EPISODE_S,
+    },
 }
 
 
@@ -304,7 +328,12 @@ TRAINING_TASKS: tuple[str, ...] = (*TASKS, *MIXED_TASKS)
 
 #: the suite that scores training on each task (``ValidationCallback``): drawn as the task's
 #: evaluation suite is, from the validation seeds
-VALIDATION_SUITES: dict[str, str] = {"default": "validation", "hard": "validation_hard", "damage": "validation_damage"}
+VALIDATION_SUITES: dict[str, str] = {
+    "default": "validation",
+    "hard": "validation_hard",
+    "damage": "validation_damage",
+    "frontier": "validation_frontier",
+}
 VALIDATION_SUITES |= {name: VALIDATION_SUITES[parts[-1]] for name, parts in MIXED_TASKS.items()}
 
 
@@ -457,6 +486,53 @@ def _validation_hard() -> dict[str, Any]:
     )
 
 
+def _drawn_frontier(name: str, version: int, reps: int, master_seed: int, seed0: int, description: str) -> dict:
+    """Every frontier family ``reps`` times over the hard envelope, in turbulence (light to
+    severe) with the hard sensors and a model mismatch drawn from ``FRONTIER_MODEL_UNCERTAINTY``."""
+    rng = np.random.default_rng(master_seed)
+    scenarios: list[dict[str, Any]] = []
+    for _ in range(reps):
+        for family in FRONTIER_FAMILIES:
+            i = len(scenarios)
+            initial = _draw_initial(rng, _hard_ranges())
+            onset = float(rng.uniform(*HARD_FAILURES["onset_range_s"]))
+            failure = frontier_failure(family, onset, rng)
+            overrides = {
+                **HARD_SENSORS,
+                "turbulence": HARD_TURBULENCE[int(rng.integers(0, 3))],
+                "model_uncertainty": round(float(rng.uniform(*FRONTIER_MODEL_UNCERTAINTY)), 4),
+            }
+            sc = {"id": f"{name}-{i:03d}", "failure": failure, "initial": initial, "seed": seed0 + i}
+            scenarios.append(label_scenario(sc | {"env_kwargs": overrides}, {"episode_s": HARD_EPISODE_S}))
+    return _suite_doc(name, version, description, {"episode_s": HARD_EPISODE_S}, master_seed, scenarios)
+
+
+def _frontier() -> dict[str, Any]:
+    return _drawn_frontier(
+        "frontier",
+        1,
+        24,
+        20261225,
+        EVAL_SEED_MIN + 12000,
+        "120 scenarios of severe damage with a second failure, where the references part: a 15-30 % wing tip "
+        "loss or 50-80 % of the fin with an engine loss, an elevator at 15-35 % effectiveness with the c.g. "
+        "0.6-1.2 m aft, severe icing followed by an elevator jam, a rudder jammed 4-8 deg with an engine loss; "
+        "each on an aircraft drawn with 5-15 % model uncertainty, in turbulence (light to severe) with sensor "
+        "noise and bias, over the hard envelope. 90 s episodes.",
+    )
+
+
+def _validation_frontier() -> dict[str, Any]:
+    return _drawn_frontier(
+        "validation_frontier",
+        1,
+        24,
+        783,
+        VALIDATION_SEED_MIN + 12000,
+        "120 scenarios drawn as 'frontier' is, with seeds of their own, scored during --task frontier training.",
+    )
+
+
 _BUILDERS = {
     "thesis": _thesis,
     "default": _default,
@@ -465,6 +541,8 @@ _BUILDERS = {
     "validation": _validation,
     "validation_hard": _validation_hard,
     "validation_damage": _validation_damage,
+    "frontier": _frontier,
+    "validation_frontier": _validation_frontier,
 }
 
 

@@ -19,7 +19,7 @@ sys.path[:0] = [str(ROOT)]
 from fault_aircraft_env.agents.evaluation import evaluate  # noqa: E402
 from fault_aircraft_env.suites import SUITE_NAMES, SuiteError, load_suite  # noqa: E402
 
-CLASSICAL_ALL = "trim,lqr,lqr_soft_stab,sdre,indi,indi_prot,mpc"
+CLASSICAL_ALL = "trim,lqr,lqr_soft_stab,sdre,indi,indi_prot,mpc,pca"
 
 
 def survived_unrecoverable(suite: str, policies: str = CLASSICAL_ALL, workers: int | str = 1) -> list[tuple]:

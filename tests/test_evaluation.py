@@ -232,7 +232,7 @@ def test_thesis_suite_survival_pattern(tmp_path):
     [
         (
             ["--policy", "pid"],
-            "unknown policy 'pid'; available: indi, indi_prot, lqr, lqr_soft_stab, mpc, none, sdre, trim",
+            "unknown policy 'pid'; available: indi, indi_prot, lqr, lqr_soft_stab, mpc, none, pca, planner, sdre, trim",
         ),
         (["--policy", "runs/missing/model.zip"], "does not exist"),
         (["--failure", '{"type": "rudder_jam", "angle_deg": }'], "--failure is not valid JSON"),
