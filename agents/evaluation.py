@@ -31,6 +31,7 @@ from typing import Any
 from fault_aircraft_env import __version__
 from fault_aircraft_env.atomic import atomic_write_files
 from fault_aircraft_env.baselines import PRIVILEGED, PolicyError
+from fault_aircraft_env.ceiling import ceiling, normalized
 from fault_aircraft_env.checks import short_repr
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.failures import FailureError, parse_failures
@@ -204,6 +205,7 @@ class EvaluationResult:
             "commit": git_commit(),
             "command": self.command,
             "policies": {p: {**self.scored[p], "episodes": [_strip(r) for r in self.episodes[p]]} for p in specs},
+            "ceiling": self.ceiling(),
             "configurations": None
             if self.configurations is None
             else {name: {"members": self.groups[name], **stats} for name, stats in self.configurations.items()},
@@ -216,6 +218,19 @@ class EvaluationResult:
             },
         }
         return json_safe(doc)
+
+    def ceiling(self) -> dict[str, Any] | None:
+        """The suite's ceiling (``fault_aircraft_env.ceiling``) and each policy's score on its
+        scale (``none`` 0, ``planner`` 100), or None where the suite has no stored ceiling."""
+        doc = ceiling(self.suite["name"], self.suite["version"])
+        if doc is None:
+            return None
+        return {
+            "none_score": doc["none"]["score"],
+            "planner_score": doc["planner"]["score"],
+            "planner_survival_rate": doc["planner"]["survival_rate"],
+            "normalized_score": {p: normalized(s["score"], doc) for p, s in self.scored.items()},
+        }
 
     def episodes_csv(self) -> str:
         """One row per (policy, scenario) with every metric (``episodes.csv``)."""
@@ -246,6 +261,13 @@ class EvaluationResult:
             "score: 100 x mean step reward over the episode, crashes 0; +- is the 95 % t-interval half-width; "
             "|da|: mean command change per step and channel (-1..1 units)",
         ]
+        top = self.ceiling()
+        if top is not None:
+            scores = ", ".join(f"{self.labels().get(p, p)} {v:.1f}" for p, v in top["normalized_score"].items())
+            lines.append(
+                f"normalized score (none 0, planner 100: {top['planner_score']:.1f}, "
+                f"{top['planner_survival_rate']:.0%} survival): {scores}"
+            )
         if any(spec in PRIVILEGED for spec in self.scored):
             lines.append(f"{PRIVILEGED_MARK}: it knows the true state, failure and aircraft; not a deployable policy")
         if self.configurations is not None:

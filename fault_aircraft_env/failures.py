@@ -100,14 +100,16 @@ FAILURE_TYPES = (
     "stabilizer_jam",
     *DAMAGE_TYPES,
 )
-#: failure families a sampler draws whole (``FailureSampler(types=...)``), each severe damage
-#: with a second failure: the cases that part the references (the frontier suite and task)
+#: failure families a sampler draws whole (``FailureSampler(types=...)``): severe damage with
+#: a second failure, and the total hydraulic loss: the cases that part the references (the
+#: frontier suite and task)
 FRONTIER_FAMILIES = (
     "tip_and_engine",
     "fin_and_engine",
     "weak_elevator_aft_cg",
     "icing_then_elevator_jam",
     "rudder_and_engine",
+    "hydraulic_loss",
 )
 #: failure specs that stand for several failures at once (``parse_failures`` expands them):
 #: ``hydraulic_loss`` (every surface actuator loses its pressure, :func:`hydraulic_loss`)
@@ -530,7 +532,8 @@ def frontier_failure(family: str, onset_s: float, rng: np.random.Generator, ramp
       0.6-1.2 m aft over 0-10 s;
     - ``icing_then_elevator_jam``: severe icing (eta 0.15-0.2, 10-30 s to build) and 5-15 s
       later an elevator jam at -2..8 deg;
-    - ``rudder_and_engine``: the rudder jammed 4-8 deg either way with an engine loss.
+    - ``rudder_and_engine``: the rudder jammed 4-8 deg either way with an engine loss;
+    - ``hydraulic_loss``: a total hydraulic loss (:func:`hydraulic_loss`), the throttles left.
     """
 
     def u(lo: float, hi: float) -> float:
@@ -555,6 +558,8 @@ def frontier_failure(family: str, onset_s: float, rng: np.random.Generator, ramp
     if family == "rudder_and_engine":
         sign = 1.0 if rng.uniform() < 0.5 else -1.0
         return [{"type": "rudder_jam", "angle_deg": round(sign * u(4.0, 8.0), 4), "onset_s": onset}, engine()]
+    if family == "hydraulic_loss":
+        return [{"type": "hydraulic_loss", "onset_s": onset}]
     raise FailureError(f"failure family {short_repr(family)} is unknown; allowed: {list(FRONTIER_FAMILIES)}")
 
 

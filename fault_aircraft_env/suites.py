@@ -511,14 +511,14 @@ def _frontier() -> dict[str, Any]:
     return _drawn_frontier(
         "frontier",
         1,
-        24,
+        20,
         20261225,
         EVAL_SEED_MIN + 12000,
-        "120 scenarios of severe damage with a second failure, where the references part: a 15-30 % wing tip "
-        "loss or 50-80 % of the fin with an engine loss, an elevator at 15-35 % effectiveness with the c.g. "
-        "0.6-1.2 m aft, severe icing followed by an elevator jam, a rudder jammed 4-8 deg with an engine loss; "
-        "each on an aircraft drawn with 5-15 % model uncertainty, in turbulence (light to severe) with sensor "
-        "noise and bias, over the hard envelope. 90 s episodes.",
+        "120 scenarios where the references part: a 15-30 % wing tip loss or 50-80 % of the fin with an engine "
+        "loss, an elevator at 15-35 % effectiveness with the c.g. 0.6-1.2 m aft, severe icing followed by an "
+        "elevator jam, a rudder jammed 4-8 deg with an engine loss, a total hydraulic loss; each on an aircraft "
+        "drawn with 5-15 % model uncertainty, in turbulence (light to severe) with sensor noise and bias, over "
+        "the hard envelope. 90 s episodes.",
     )
 
 
@@ -526,7 +526,7 @@ def _validation_frontier() -> dict[str, Any]:
     return _drawn_frontier(
         "validation_frontier",
         1,
-        24,
+        20,
         783,
         VALIDATION_SEED_MIN + 12000,
         "120 scenarios drawn as 'frontier' is, with seeds of their own, scored during --task frontier training.",

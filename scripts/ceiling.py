@@ -1,15 +1,20 @@
 """The ceiling of a shipped suite: ``python scripts/ceiling.py --suite frontier``.
 
 Flies ``none`` and the privileged ``planner`` through the suite (``--backend ray`` for large
-ones, as evaluate.py's) and writes ``fault_aircraft_env/data/ceiling/SUITE.json``: both
-summaries, the planner's per-scenario results, the suite's version, the physics version, the
-command and the commit. evaluate.py and the leaderboard read it to put scores on the scale
-where ``none`` is 0 and the planner 100 (``fault_aircraft_env.ceiling``).
+ones, as evaluate.py's), and the deployable classical policies (or reads their results from
+``--deployable FILE``, an evaluate.py ``--json`` of the same suite version), and writes
+``fault_aircraft_env/data/ceiling/SUITE.json``: the summaries, per scenario the planner's
+result beside the best deployable policy's, how far the planner is from the issue's aim
+(it survives every scenario a deployable policy survives, and scores at least the best of
+them on 90 % of the scenarios), the suite's and physics' versions, the command and the
+commit. evaluate.py and the leaderboard read it to put scores on the scale where ``none`` is
+0 and the planner 100 (``fault_aircraft_env.ceiling``).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import sys
 from pathlib import Path
@@ -23,12 +28,39 @@ from fault_aircraft_env.suites import SUITE_NAMES  # noqa: E402
 
 OUT = ROOT / "fault_aircraft_env" / "data" / "ceiling"
 KEEP = ("scenario", "survived", "termination", "score", "steps")
+DEPLOYABLE = "trim,lqr,lqr_soft_stab,sdre,indi,indi_prot,mpc,pca"
 
 
-def ceiling_doc(results: dict) -> dict:
-    """The stored ceiling from an evaluate results document with ``none`` and ``planner``."""
+def best_deployable(results: dict) -> dict[str, dict]:
+    """Per scenario, the best deployable policy's score, which policy it was, and whether any survived."""
+    best: dict[str, dict] = {}
+    for policy, res in results["policies"].items():
+        if policy in ("none", "planner"):
+            continue
+        for e in res["episodes"]:
+            b = best.setdefault(e["scenario"], {"score": -1.0, "policy": None, "survived": False})
+            b["survived"] |= bool(e["survived"])
+            if e["score"] > b["score"]:
+                b.update(score=e["score"], policy=policy)
+    return best
+
+
+def ceiling_doc(results: dict, deployable: dict) -> dict:
+    """The stored ceiling from an evaluate results document with ``none`` and ``planner``, and
+    one with the deployable policies."""
     pols = results["policies"]
     summary = {p: {k: pols[p]["summary"][k] for k in ("survival_rate", "score")} for p in ("none", "planner")}
+    best = best_deployable(deployable)
+    episodes = []
+    for e in pols["planner"]["episodes"]:
+        b = best[e["scenario"]]
+        episodes.append(
+            {k: e[k] for k in KEEP}
+            | {"best_deployable": b["policy"], "best_deployable_score": b["score"]}
+            | {"any_deployable_survived": b["survived"]}
+        )
+    missed = [e["scenario"] for e in episodes if e["any_deployable_survived"] and not e["survived"]]
+    at_least = sum(e["score"] >= e["best_deployable_score"] for e in episodes)
     return {
         "suite": results["suite"],
         "suite_version": results["suite_version"],
@@ -36,7 +68,18 @@ def ceiling_doc(results: dict) -> dict:
         "commit": results["commit"],
         "command": results["command"],
         **summary,
-        "planner_episodes": [{k: e[k] for k in KEEP} for e in pols["planner"]["episodes"]],
+        "deployable": {
+            "policies": [p for p in deployable["policies"] if p not in ("none", "planner")],
+            "survival_rate_any": sum(b["survived"] for b in best.values()) / len(best),
+            "score_best_mean": sum(b["score"] for b in best.values()) / len(best),
+            "commit": deployable["commit"],
+            "command": deployable["command"],
+        },
+        "aim": {
+            "survived_by_a_deployable_policy_lost_by_the_planner": missed,
+            "planner_at_least_the_best_deployable_share": at_least / len(episodes),
+        },
+        "planner_episodes": episodes,
         "planner_wall_s": sum(e["wall_time_s"] for e in pols["planner"]["episodes"]),
     }
 
@@ -47,7 +90,15 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", default="auto", help="as evaluate.py's")
     ap.add_argument("--backend", default="process", choices=("process", "ray"))
     ap.add_argument("--address", default=None, help="--backend ray: the cluster")
+    ap.add_argument("--deployable", type=Path, help=f"an evaluate.py --json of {DEPLOYABLE} on the suite")
     args = ap.parse_args(argv)
+    deployable = None
+    if args.deployable is not None:
+        deployable = json.loads(args.deployable.read_text(encoding="utf-8"))
+        if deployable.get("suite") != args.suite:
+            ap.error(
+                f"--deployable {str(args.deployable)!r} is of suite {deployable.get('suite')!r}, not {args.suite!r}"
+            )
     command = "python scripts/ceiling.py " + shlex.join(argv if argv is not None else sys.argv[1:])
     try:
         res = evaluate(
@@ -60,7 +111,13 @@ def main(argv=None) -> int:
         )
     except ValueError as exc:
         ap.error(str(exc))
-    doc = ceiling_doc(res.to_json())
+    results = res.to_json()
+    if deployable is None:
+        deployable = evaluate(args.suite, DEPLOYABLE, workers=args.workers, backend=args.backend, command=command)
+        deployable = deployable.to_json()
+    if deployable["suite_version"] != results["suite_version"]:
+        ap.error(f"--deployable is of {args.suite} v{deployable['suite_version']}, not v{results['suite_version']}")
+    doc = ceiling_doc(results, deployable)
     OUT.mkdir(exist_ok=True)
     atomic_write_json(OUT / f"{args.suite}.json", doc)
     print(

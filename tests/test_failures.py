@@ -155,6 +155,6 @@ def test_a_frontier_sampler_draws_each_family_whole():
     for family in FRONTIER_FAMILIES:
         spec = FailureSampler(types=(family,), onset_range_s=(5.0, 20.0)).sample(rng)
         parts = parse_failures(spec)
-        assert len(parts) == 2 and 5.0 <= parts[0].onset_s <= 20.0
+        assert len(parts) == (4 if family == "hydraulic_loss" else 2) and 5.0 <= parts[0].onset_s <= 20.0
     with pytest.raises(FailureError, match="allowed types and families"):
         FailureSampler(types=("tip_and_engines",))
