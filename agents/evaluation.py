@@ -229,7 +229,7 @@ class EvaluationResult:
             "none_score": doc["none"]["score"],
             "planner_score": doc["planner"]["score"],
             "planner_survival_rate": doc["planner"]["survival_rate"],
-            "normalized_score": {p: normalized(s["score"], doc) for p, s in self.scored.items()},
+            "normalized_score": {p: normalized(s["summary"]["score"], doc) for p, s in self.scored.items()},
         }
 
     def episodes_csv(self) -> str:

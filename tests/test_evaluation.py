@@ -1254,3 +1254,35 @@ def test_label_check_lists_a_scenario_labelled_unrecoverable_that_a_policy_flies
     assert check.survived_unrecoverable(str(path), "none,lqr") == [("mislabelled", ["lqr"])]
     assert check.main(["--suite", str(path), "--policy", "none", "--workers", "1"]) == 0  # none flies nothing through
     assert check.main(["--suite", str(path), "--policy", "lqr", "--workers", "1"]) == 1
+
+
+def test_scores_read_on_the_ceiling_scale_where_a_suite_has_one(monkeypatch):
+    import fault_aircraft_env.agents.evaluation as ev
+    from fault_aircraft_env.ceiling import normalized
+
+    top = {"none": {"score": 20.0}, "planner": {"score": 80.0, "survival_rate": 0.9}}
+    assert normalized(20.0, top) == 0.0 and normalized(80.0, top) == 100.0 and normalized(50.0, top) == 50.0
+    monkeypatch.setattr(ev, "ceiling", lambda suite, version: top if suite == "default" else None)
+    res = ev.evaluate("default", "none,lqr", episodes=2, baseline="")
+    doc = res.to_json()["ceiling"]
+    for p in ("none", "lqr"):
+        assert doc["normalized_score"][p] == pytest.approx(100.0 * (res.scored[p]["summary"]["score"] - 20.0) / 60.0)
+    line = next(x for x in res.table().splitlines() if x.startswith("normalized score"))
+    assert "planner 100: 80.0, 90% survival" in line and f"lqr {doc['normalized_score']['lqr']:.1f}" in line
+    assert ev.evaluate("hard", "none", episodes=1, baseline="").to_json()["ceiling"] is None
+
+
+def test_a_stored_ceiling_matches_its_suite_and_its_own_episodes():
+    from importlib import resources
+
+    folder = resources.files("fault_aircraft_env") / "data" / "ceiling"
+    for ref in folder.iterdir() if folder.is_dir() else []:
+        doc = json.loads(ref.read_text(encoding="utf-8"))
+        suite = load_suite(doc["suite"])
+        assert doc["suite_version"] == suite["version"], f"{ref.name}: regenerate it (scripts/ceiling.py)"
+        episodes = doc["planner_episodes"]
+        assert [e["scenario"] for e in episodes] == [sc["id"] for sc in suite["scenarios"]]
+        assert doc["planner"]["score"] == pytest.approx(np.mean([e["score"] for e in episodes]))
+        assert doc["planner"]["survival_rate"] == pytest.approx(np.mean([e["survived"] for e in episodes]))
+        lost = [e["scenario"] for e in episodes if e["any_deployable_survived"] and not e["survived"]]
+        assert doc["aim"]["survived_by_a_deployable_policy_lost_by_the_planner"] == lost
