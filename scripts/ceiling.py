@@ -80,7 +80,7 @@ def ceiling_doc(results: dict, deployable: dict) -> dict:
             "planner_at_least_the_best_deployable_share": at_least / len(episodes),
         },
         "planner_episodes": episodes,
-        "planner_wall_s": sum(e["wall_time_s"] for e in pols["planner"]["episodes"]),
+        "planner_wall_s": results["timing"]["episode_wall_time_s"]["planner"],
     }
 
 
@@ -91,7 +91,10 @@ def main(argv=None) -> int:
     ap.add_argument("--backend", default="process", choices=("process", "ray"))
     ap.add_argument("--address", default=None, help="--backend ray: the cluster")
     ap.add_argument("--deployable", type=Path, help=f"an evaluate.py --json of {DEPLOYABLE} on the suite")
+    ap.add_argument("--keep", type=Path, help="a folder to keep the flights' whole results in (SUITE_*.json)")
     args = ap.parse_args(argv)
+    if args.keep is not None and not args.keep.is_dir():
+        ap.error(f"--keep {str(args.keep)!r}: allowed is an existing folder")
     deployable = None
     if args.deployable is not None:
         deployable = json.loads(args.deployable.read_text(encoding="utf-8"))
@@ -112,9 +115,13 @@ def main(argv=None) -> int:
     except ValueError as exc:
         ap.error(str(exc))
     results = res.to_json()
+    if args.keep is not None:
+        res.write_results(json_path=args.keep / f"{args.suite}_planner.json")
     if deployable is None:
-        deployable = evaluate(args.suite, DEPLOYABLE, workers=args.workers, backend=args.backend, command=command)
-        deployable = deployable.to_json()
+        flown = evaluate(args.suite, DEPLOYABLE, workers=args.workers, backend=args.backend, command=command)
+        deployable = flown.to_json()
+        if args.keep is not None:
+            flown.write_results(json_path=args.keep / f"{args.suite}_deployable.json")
     if deployable["suite_version"] != results["suite_version"]:
         ap.error(f"--deployable is of {args.suite} v{deployable['suite_version']}, not v{results['suite_version']}")
     doc = ceiling_doc(results, deployable)
