@@ -44,9 +44,10 @@ sys.path.insert(0, str(ROOT))
 from fault_aircraft_env.agents.evaluation import evaluate  # noqa: E402
 from fault_aircraft_env.agents.run_config import RunConfig  # noqa: E402
 from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # noqa: E402
+from fault_aircraft_env.ceiling import ceiling  # noqa: E402
 from fault_aircraft_env.report import survival_text  # noqa: E402
 
-SUITES = ("thesis", "default", "hard", "damage")
+SUITES = ("thesis", "default", "hard", "damage", "frontier")
 CLASSICAL = ("none", "trim", "lqr", "lqr_soft_stab", "sdre", "indi", "indi_prot", "mpc")
 README_CLASSICAL = ("none", "trim", "lqr", "indi", "indi_prot", "mpc")  # the short table's; the docs' has all
 START, END = "<!-- leaderboard:start -->", "<!-- leaderboard:end -->"
@@ -146,7 +147,11 @@ def suite_cells(
     if matrices_out is not None:
         matrices_out.update(matrices)
     stats = configuration_statistics(matrices, baseline=None, reps=reps)
-    lo_ref, hi_ref = stats["none"]["mean"], stats[REFERENCE]["mean"]
+    top = ceiling(res["suite"], res["suite_version"])
+    # the scale: none at 0 and the suite's ceiling (the privileged planner's stored score) at 100,
+    # or LQR at 100 where the suite has no stored ceiling
+    lo_ref = stats["none"]["mean"]
+    hi_ref = top["planner"]["score"] if top is not None else stats[REFERENCE]["mean"]
     span = hi_ref - lo_ref
 
     def norm(x: float | None) -> float | None:
@@ -168,6 +173,8 @@ def suite_cells(
             "score_ci95": [lo, hi],
             "normalized": norm(s["mean"]),
             "normalized_ci95": [norm(lo), norm(hi)],
+            "normalized_to": "planner" if top is not None else REFERENCE,
+            "gap_to_ceiling": None if top is None or norm(s["mean"]) is None else 100.0 - norm(s["mean"]),
             "iqm": s["iqm"],
             "p_improvement_over_lqr": None
             if name == REFERENCE
@@ -243,6 +250,17 @@ def _suite_cell(suite: str, c: dict[str, Any]) -> str:
     return f"{survival_text(c['survival'])}, {norm}"
 
 
+def _scale(board: dict, suite: str) -> str:
+    """What the suite's normalized scores put at 100: "planner" or "lqr" (boards before the ceiling: lqr)."""
+    cells = [row["suites"][suite] for row in board["rows"].values() if suite in row["suites"]]
+    return cells[0].get("normalized_to", REFERENCE) if cells else REFERENCE
+
+
+def _gap(c: dict[str, Any]) -> str:
+    g = c.get("gap_to_ceiling")
+    return "-" if g is None else f"{g:.0f}"
+
+
 def _poi(c: dict[str, Any]) -> str:
     p = c.get("p_improvement_over_lqr")
     return "-" if p is None else f"{p:.2f}"
@@ -295,6 +313,8 @@ def table(board: dict, names: list[str] | None = None) -> str:
     head = ["policy"]
     for s in suites:
         head.append("thesis: survived" if s == "thesis" else f"{s}: survival, normalized score")
+    ceilinged = [s for s in suites if s != "thesis" and _scale(board, s) == "planner"]
+    head += [f"{s}: gap to ceiling" for s in ceilinged]
     head += [f"{s}: P(better than LQR)" for s in suites if s in ("hard", "damage")]
     rate_suite = "default" if "default" in suites else suites[0]
     head += ["env steps x runs", "wall time per run", "trained on", f"`|da|`, {rate_suite}"]
@@ -302,13 +322,25 @@ def table(board: dict, names: list[str] | None = None) -> str:
     for name in names:
         row = board["rows"][name]
         cells = [f"`{name}`"] + [_suite_cell(s, row["suites"][s]) for s in suites]
+        cells += [_gap(row["suites"][s]) for s in ceilinged]
         cells += [_poi(row["suites"][s]) for s in suites if s in ("hard", "damage")]
         cost = row.get("cost")
         cells += [_steps(row), _wall(row), cost["package_version"] if cost else "-"]
         cells.append(f"{row['suites'][rate_suite]['action_rate']:.3f}")
         lines.append("| " + " | ".join(cells) + " |")
+    scales = {s: _scale(board, s) for s in suites if s != "thesis"}
+    on_planner = [s for s, v in scales.items() if v == "planner"]
+    on_lqr = [s for s, v in scales.items() if v != "planner"]
+    scale_text = (f"`100 (mean - none) / (planner - none)` on {', '.join(on_planner)} " if on_planner else "") + (
+        f"{'and ' if on_planner else ''}`100 (mean - none) / (lqr - none)` on {', '.join(on_lqr)} " if on_lqr else ""
+    )
+    planner_text = (
+        "(planner: the privileged planner's stored score, docs/frontier.md; gap to ceiling: 100 minus it) "
+        if on_planner
+        else ""
+    )
     foot = (
-        "\nSurvival, then the normalized score `100 (mean - none) / (lqr - none)` of the mean score "
+        f"\nSurvival, then the normalized score {scale_text}{planner_text}of the mean score "
         "(100 x mean step reward, crashes 0) with its 95 % stratified-bootstrap interval over runs and "
         f"scenarios ({board.get('bootstrap_reps', 2000)} replicates; a classical policy is one run). "
         "P(better than LQR): the probability that the policy scores above LQR on a scenario. "

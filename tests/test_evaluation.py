@@ -540,10 +540,16 @@ def test_leaderboard_script_end_to_end(tmp_path, monkeypatch, tiny_ppo_runs):
     assert reps == [50]  # the profiles' bands too (they once took 2000 whatever was asked)
     board = json.loads((out / "leaderboard.json").read_text())
     assert set(lb.CLASSICAL) | {"tiny"} == set(board["rows"])
+    from fault_aircraft_env.ceiling import ceiling
+
     for suite in ("thesis", "hard"):  # the normalization's anchors, on every suite
-        assert board["rows"]["lqr"]["suites"][suite]["normalized"] == pytest.approx(100.0)
-        assert board["rows"]["none"]["suites"][suite]["normalized"] == pytest.approx(0.0)
-        assert board["rows"]["lqr"]["suites"][suite]["p_improvement_over_lqr"] is None
+        lqr, none = board["rows"]["lqr"]["suites"][suite], board["rows"]["none"]["suites"][suite]
+        top = ceiling(suite, board["suite_versions"][suite])
+        assert lqr["normalized_to"] == ("lqr" if top is None else "planner")
+        hundred = lqr["score"] if top is None else top["planner"]["score"]  # the stored ceiling's, not this run's
+        assert lqr["normalized"] == pytest.approx(100.0 * (lqr["score"] - none["score"]) / (hundred - none["score"]))
+        assert none["normalized"] == pytest.approx(0.0)
+        assert lqr["p_improvement_over_lqr"] is None
     lqr = board["rows"]["lqr"]["suites"]["thesis"]
     assert lqr["survival"] == 1.0 and lqr["survived"] == 2 and 0.0 <= lqr["action_rate"] < 0.01
     tiny = board["rows"]["tiny"]
@@ -615,7 +621,7 @@ def _row(normalized, residual=None, algo=None):
         "p_improvement_over_lqr": 0.5,
         "action_rate": 0.001,
     }
-    row = {"suites": dict.fromkeys(("thesis", "default", "hard", "damage"), cell), "cost": None}
+    row = {"suites": dict.fromkeys(("thesis", "default", "hard", "damage", "frontier"), cell), "cost": None}
     if algo:
         row["cost"] = {"env_steps": 1e6, "runs": 5, "package_version": "0.4.0"}
         row["config"] = {"algo": algo, "residual": residual, "task": "hard"}
