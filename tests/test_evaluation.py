@@ -1292,3 +1292,19 @@ def test_a_stored_ceiling_matches_its_suite_and_its_own_episodes():
         assert doc["planner"]["survival_rate"] == pytest.approx(np.mean([e["survived"] for e in episodes]))
         lost = [e["scenario"] for e in episodes if e["any_deployable_survived"] and not e["survived"]]
         assert doc["aim"]["survived_by_a_deployable_policy_lost_by_the_planner"] == lost
+
+
+def test_every_classical_policy_flies_a_hydraulic_loss_to_the_end_of_the_evaluation():
+    from fault_aircraft_env.agents.evaluation import evaluate as run
+    from fault_aircraft_env.baselines import POLICIES, PRIVILEGED
+
+    classical = ",".join(p for p in POLICIES if p not in PRIVILEGED)
+    scenario = {"id": "h", "failure": {"type": "hydraulic_loss", "onset_s": 2.0}, "seed": EVAL_SEED_MIN}
+    res = run({"name": "h", "version": 1, "env_kwargs": {"episode_s": 20.0}, "scenarios": [scenario]}, classical)
+    assert set(res.episodes) == set(classical.split(","))
+    rows = {p: r[0] for p, r in res.episodes.items()}
+    assert all(r["termination"] != "policy_error" for r in rows.values())
+    assert rows["pca"]["survived"] and rows["none"]["survived"]  # surfaces frozen at the trim leave a trim
+    # a policy with no design for what is left says so and flies on with the design it had
+    for p in ("lqr", "mpc"):  # only the throttles are left: no LQR design, so the cruise one flies on
+        assert rows[p]["policy_notes"]["fallback"].endswith("kept the design from before the detection")
