@@ -36,6 +36,7 @@ __all__ = [
     "LQRDesign",
     "LQRPolicy",
     "SoftStabilizerLQRPolicy",
+    "allowed_for",
     "check_stabilizer_restraint",
     "design_lqr",
     "effective_lags",
@@ -91,6 +92,17 @@ def relaxed_pitch(allowed: dict, factor: float) -> dict:
     out = {k: np.array(v, dtype=float) for k, v in allowed.items()}
     out["state"][[4, 7, 9]] *= factor  # q, theta, h in the rigid-state order
     out["integral"][0] *= factor
+    return out
+
+
+def allowed_for(allowed: dict, healthy, slow_pitch_relax: float, stabilizer_restraint: float) -> dict:
+    """The allowed deviations of a design with the ``healthy`` effectors: without the elevator
+    pitch is left to the rate-limited stabilizer and the throttles, so the pitch loop is
+    relaxed and the stabilizer's motion restrained."""
+    if 2 in healthy:
+        return allowed
+    out = relaxed_pitch(allowed, slow_pitch_relax)
+    out["effector"][5] /= stabilizer_restraint
     return out
 
 
@@ -250,10 +262,7 @@ class LQRPolicy(ClassicalPolicy):
         if key not in self._cache:
             if len(self._cache) > 256:
                 self._cache.clear()
-            allowed = self.allowed
-            if 2 not in healthy:  # pitch left to the rate-limited stabilizer and throttles: a slower pitch loop
-                allowed = relaxed_pitch(allowed, self.slow_pitch_relax)
-                allowed["effector"][5] /= self.stabilizer_restraint
+            allowed = allowed_for(self.allowed, healthy, self.slow_pitch_relax, self.stabilizer_restraint)
             self._cache[key] = design_lqr(self.params, trim, healthy, self.dt, self.lags, allowed)
         return self._cache[key]
 

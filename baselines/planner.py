@@ -45,23 +45,33 @@ from fault_aircraft_env.task import ACTION_AUTHORITY, FaultTask
 from fault_aircraft_env.trim import TrimError, post_failure_model, trim_for_failures
 
 from .base import PolicyError
-from .lqr import _RIGID, ALLOWED, LQRDesign, design_lqr, effective_lags
+from .lqr import _RIGID, ALLOWED, LQRDesign, SoftStabilizerLQRPolicy, allowed_for, design_lqr, effective_lags
+from .pca import PCAPolicy, pca_throttles
+
+#: the pitch-loop relaxation of the LQR prior's design without the elevator (``lqr``'s)
+SLOW_PITCH_RELAX = 2.0
 
 __all__ = ["PlannerPolicy"]
 
 
 @dataclasses.dataclass
 class _Prior:
-    """One LQR law in batch form: ``cmd = u0 - K [x_rigid - x0, u_act - u0, z]``."""
+    """One LQR law in batch form: ``cmd = u0 - K [x_rigid - x0, u_act - u0, z]``; or, with
+    ``pca`` set, the propulsion-only law of ``baselines.pca`` (z[:, 0] its integral)."""
 
     K: np.ndarray  # (6, 19)
     x0: np.ndarray  # (10,)
     u0: np.ndarray  # (6,)
     lim: np.ndarray  # (3,) integrator limits
+    pca: dict[str, float] | None = None
 
     @classmethod
     def of(cls, des: LQRDesign) -> _Prior:
         return cls(des.padded_gain(), des.x0[list(_RIGID)].copy(), des.u0.copy(), 5.0 * des.allowed_integral)
+
+    @classmethod
+    def propulsion_only(cls) -> _Prior:
+        return cls(np.zeros((6, 19)), np.zeros(10), np.zeros(6), np.zeros(3), PCAPolicy.DEFAULT_GAINS)
 
 
 class PlannerPolicy:
@@ -79,7 +89,7 @@ class PlannerPolicy:
         samples: int = 32,
         horizon_s: float = 2.5,
         replan_every: int = 4,
-        noise: float = 0.05,
+        noise: float = 0.2,
         temperature: float = 0.02,
         smoothing: float = 0.8,
         tail_s: float = 10.0,
@@ -194,6 +204,11 @@ class PlannerPolicy:
         out = {f.channel for f in failures if isinstance(f, SurfaceJam)}
         out |= {f.engine - 1 for f in failures if isinstance(f, EngineFailure) and f.thrust_remaining == 0.0}
         healthy = np.array([c for c in range(6) if c not in out])
+        if set(healthy.tolist()) <= {0, 1}:  # the throttles are all that is left: fly it as NASA's PCA
+            self._prior[i] = _Prior.propulsion_only()
+            self._z[i] = 0.0
+            self.diagnostics[i]["planner"] = "only the throttles are left: planning about the propulsion-only law"
+            return
         try:
             post = trim_for_failures(damaged, pre.condition, failures, pre.u, freeze, pre.values)
             note = "planning about the post-failure trim"
@@ -210,8 +225,10 @@ class PlannerPolicy:
         self.diagnostics[i]["planner"] = note
 
     def _design(self, params, trim, healthy) -> LQRDesign:
+        # the weights of lqr_soft_stab, the strongest LQR where the elevator is lost
+        allowed = allowed_for(ALLOWED, healthy, SLOW_PITCH_RELAX, SoftStabilizerLQRPolicy.STABILIZER_RESTRAINT)
         try:
-            return design_lqr(params, trim, healthy, self.config.dt, self._lags, ALLOWED)
+            return design_lqr(params, trim, healthy, self.config.dt, self._lags, allowed)
         except (PolicyError, ValueError, np.linalg.LinAlgError) as exc:
             raise PolicyError(f"planner: no LQR prior with effectors {list(healthy)}: {exc}") from None
 
@@ -257,6 +274,8 @@ def _prior_actions(prior: _Prior, task: FaultTask, rows, z: np.ndarray, table: n
     integrators after this step."""
     X = task.X[rows]
     ref = task.REF[rows]
+    if prior.pca is not None:
+        return _pca_actions(prior.pca, task, rows, X, ref, z, table)
     dx = X[:, list(_RIGID)] - prior.x0
     psi_err = (X[:, 8] - ref[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
     dx[:, 8] = psi_err
@@ -271,3 +290,31 @@ def _prior_actions(prior: _Prior, task: FaultTask, rows, z: np.ndarray, table: n
     else:
         a = (cmd - task.A_TRIM[rows]) / ACTION_AUTHORITY
     return a, z_next
+
+
+def _pca_actions(gains, task: FaultTask, rows, X, ref, z, table):
+    """The propulsion-only law's actions: the throttles of ``pca_throttles``, the surfaces at the trim."""
+    Yr = task.Y[rows]
+    psi_err = (X[:, 8] - ref[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
+    u_trim = task.A_TRIM[rows]
+    thr, gi = pca_throttles(
+        gains,
+        u_trim,
+        Yr[:, Y.V],
+        Yr[:, Y.gamma],
+        X[:, 11] - ref[:, 0],
+        psi_err,
+        X[:, 3],
+        X[:, 4],
+        X[:, 5],
+        X[:, 6],
+        z[:, 0],
+        task.config.dt,
+    )
+    cmd = u_trim.copy()
+    cmd[:, :2] = thr
+    z_next = z.copy()
+    z_next[:, 0] = gi
+    if task.config.action_mode == "absolute":
+        return 2.0 * (cmd - table[:, 0]) / (table[:, 1] - table[:, 0]) - 1.0, z_next
+    return (cmd - u_trim) / ACTION_AUTHORITY, z_next
