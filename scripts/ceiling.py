@@ -7,7 +7,9 @@ ones, as evaluate.py's), and the deployable classical policies (or reads their r
 result beside the best deployable policy's, how far the planner is from the issue's aim
 (it survives every scenario a deployable policy survives, and scores at least the best of
 them on 90 % of the scenarios), the suite's and physics' versions, the command and the
-commit. evaluate.py and the leaderboard read it to put scores on the scale where ``none`` is
+commit. ``--keep DIR`` keeps the flights' whole results, and ``--planner-results FILE
+--deployable FILE`` writes the stored figures again from kept results without flying.
+evaluate.py and the leaderboard read it to put scores on the scale where ``none`` is
 0 and the planner 100 (``fault_aircraft_env.ceiling``).
 """
 
@@ -51,6 +53,13 @@ def ceiling_doc(results: dict, deployable: dict) -> dict:
     pols = results["policies"]
     summary = {p: {k: pols[p]["summary"][k] for k in ("survival_rate", "score")} for p in ("none", "planner")}
     best = best_deployable(deployable)
+    single = max(
+        (p for p in deployable["policies"] if p not in ("none", "planner")),
+        key=lambda p: (
+            deployable["policies"][p]["summary"]["survival_rate"],
+            deployable["policies"][p]["summary"]["score"],
+        ),
+    )
     episodes = []
     for e in pols["planner"]["episodes"]:
         b = best[e["scenario"]]
@@ -70,6 +79,8 @@ def ceiling_doc(results: dict, deployable: dict) -> dict:
         **summary,
         "deployable": {
             "policies": [p for p in deployable["policies"] if p not in ("none", "planner")],
+            "best": {k: deployable["policies"][single]["summary"][k] for k in ("survival_rate", "score")}
+            | {"policy": single},
             "survival_rate_any": sum(b["survived"] for b in best.values()) / len(best),
             "score_best_mean": sum(b["score"] for b in best.values()) / len(best),
             "commit": deployable["commit"],
@@ -92,6 +103,9 @@ def main(argv=None) -> int:
     ap.add_argument("--address", default=None, help="--backend ray: the cluster")
     ap.add_argument("--deployable", type=Path, help=f"an evaluate.py --json of {DEPLOYABLE} on the suite")
     ap.add_argument("--keep", type=Path, help="a folder to keep the flights' whole results in (SUITE_*.json)")
+    ap.add_argument(
+        "--planner-results", type=Path, help="reduce this kept none,planner results file instead of flying them"
+    )
     args = ap.parse_args(argv)
     if args.keep is not None and not args.keep.is_dir():
         ap.error(f"--keep {str(args.keep)!r}: allowed is an existing folder")
@@ -103,6 +117,11 @@ def main(argv=None) -> int:
                 f"--deployable {str(args.deployable)!r} is of suite {deployable.get('suite')!r}, not {args.suite!r}"
             )
     command = "python scripts/ceiling.py " + shlex.join(argv if argv is not None else sys.argv[1:])
+    if args.planner_results is not None:  # the stored figures again, from flights already made
+        results = json.loads(args.planner_results.read_text(encoding="utf-8"))
+        if deployable is None or results.get("suite") != args.suite:
+            ap.error("--planner-results needs --deployable, both of the suite")
+        return _write(ap, args.suite, results, deployable)
     try:
         res = evaluate(
             args.suite,
@@ -122,14 +141,20 @@ def main(argv=None) -> int:
         deployable = flown.to_json()
         if args.keep is not None:
             flown.write_results(json_path=args.keep / f"{args.suite}_deployable.json")
+    return _write(ap, args.suite, results, deployable)
+
+
+def _write(ap, suite: str, results: dict, deployable: dict) -> int:
     if deployable["suite_version"] != results["suite_version"]:
-        ap.error(f"--deployable is of {args.suite} v{deployable['suite_version']}, not v{results['suite_version']}")
+        ap.error(
+            f"the deployable results are of {suite} v{deployable['suite_version']}, not v{results['suite_version']}"
+        )
     doc = ceiling_doc(results, deployable)
     OUT.mkdir(exist_ok=True)
-    atomic_write_json(OUT / f"{args.suite}.json", doc)
+    atomic_write_json(OUT / f"{suite}.json", doc)
     print(
-        f"{args.suite} v{doc['suite_version']}: planner {doc['planner']['survival_rate']:.0%} survival, score "
-        f"{doc['planner']['score']:.1f}; none {doc['none']['score']:.1f} -> {OUT / (args.suite + '.json')}"
+        f"{suite} v{doc['suite_version']}: planner {doc['planner']['survival_rate']:.0%} survival, score "
+        f"{doc['planner']['score']:.1f}; none {doc['none']['score']:.1f} -> {OUT / (suite + '.json')}"
     )
     return 0
 
