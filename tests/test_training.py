@@ -817,7 +817,7 @@ def test_the_mixed_task_refuses_what_it_cannot_split(tmp_path):
         resolve_settings("ppo", task="mixed", n_envs=7, log_dir=tmp_path)
     with pytest.raises(TrainError, match=r"scenario_replay = 0.25 with --task mixed"):
         resolve_settings("ppo", task="mixed", n_envs=8, hyperparams={"scenario_replay": 0.25}, log_dir=tmp_path)
-    with pytest.raises(TrainError, match=r"--task 'mix': allowed default, hard, damage, mixed"):
+    with pytest.raises(TrainError, match=r"--task 'mix': allowed default, hard, damage, frontier, mixed"):
         resolve_settings("ppo", task="mix", log_dir=tmp_path)
     assert list(tmp_path.iterdir()) == []
 
