@@ -24,17 +24,24 @@ CLASSICAL_ALL = "trim,lqr,lqr_soft_stab,sdre,indi,indi_prot,mpc,pca"
 
 def survived_unrecoverable(suite: str, policies: str = CLASSICAL_ALL, workers: int | str = 1) -> list[tuple]:
     """(scenario id, the policies that flew it through) for each scenario of ``suite``
-    labelled unrecoverable that one of ``policies`` survives."""
+    labelled unrecoverable that one of ``policies`` survives; :func:`flown_through` has how
+    they ended."""
+    return [(sid, [p for p, _ in flown]) for sid, flown in flown_through(suite, policies, workers)]
+
+
+def flown_through(suite: str, policies: str = CLASSICAL_ALL, workers: int | str = 1) -> list[tuple]:
+    """(scenario id, [(policy, its episode row)]) for each scenario of ``suite`` labelled
+    unrecoverable that one of ``policies`` survives."""
     doc = load_suite(suite)
     doc["scenarios"] = [sc for sc in doc["scenarios"] if not sc.get("recoverable", True)]
     if not doc["scenarios"]:
         return []
     res = evaluate(doc, policies, workers=workers, baseline="")
-    through: dict[str, list[str]] = {}
+    through: dict[str, list] = {}
     for policy, rows in res.episodes.items():
         for row in rows:
             if row["survived"]:
-                through.setdefault(row["scenario"], []).append(policy)
+                through.setdefault(row["scenario"], []).append((policy, row))
     return sorted(through.items())
 
 
@@ -48,12 +55,17 @@ def main(argv=None) -> int:
     for suite in args.suite or SUITE_NAMES:
         try:
             n = sum(not sc.get("recoverable", True) for sc in load_suite(suite)["scenarios"])
-            found = survived_unrecoverable(suite, args.policy, args.workers)
+            found = flown_through(suite, args.policy, args.workers)
         except (SuiteError, ValueError) as exc:
             ap.error(str(exc))
         print(f"{suite}: {n} labelled unrecoverable, {len(found)} of them flown through")
-        for sid, policies in found:
-            print(f"  {sid}: {', '.join(policies)}")
+        for sid, flown in found:
+            ends = ", ".join(
+                f"{p} (at the end {r['final_airspeed_err_m_s']:.0f} m/s off its speed, "
+                f"{r['max_altitude_loss_m']:.0f} m lost at most)"
+                for p, r in flown
+            )
+            print(f"  {sid}: {ends}")
         wrong += len(found)
     return 1 if wrong else 0
 
