@@ -1,9 +1,10 @@
 """Trim: Newton-Raphson (6DOF and 3DOF) and Gauss-Seidel (3DOF), thesis section 3.1.
 
 All trims drive the accelerations of the one model (``dynamics.derivatives``) to zero.
-The caller picks which of alpha, beta, phi, dT1, dT2 (or a shared dT), de, da, dr, ih are
-free; the rest are fixed. A trim either converges within the travel limits and the
-flight envelope or raises :class:`TrimError` saying which variable or limit stops it.
+The caller picks which of alpha, beta, phi, dT1, dT2 (or a shared dT), de, da, dr, ih and
+the airspeed V are free; the rest are fixed (V at the flight condition's). A trim either
+converges within the travel limits and the flight envelope or raises :class:`TrimError`
+saying which variable or limit stops it.
 """
 
 from __future__ import annotations
@@ -248,7 +249,8 @@ _EQ_3DOF = (0, 2, 4)  # u_dot, w_dot, q_dot
 
 def _problem(params, cond, free, fixed, k) -> tuple:
     """The compiled solver's arguments for a trim problem, as one tuple: the layout
-    (:func:`_layout`), the flight condition (V, gamma, psi, h, as floats so that one compiled
+    (:func:`_layout`, whose base holds the airspeed), the flight condition (V, unused by the
+    residual, gamma, psi, h, as floats so that one compiled
     signature serves every call), the engines' thrust availability and windmilling, and the
     packed aircraft data."""
     base, free_idx, tie = _layout(free, fixed, float(cond.airspeed))
@@ -454,7 +456,7 @@ def trim_longitudinal(
     if len(free) != 3 or "alpha" not in free:
         raise TrimError(f"a 3DOF trim needs alpha, a throttle and a pitch effector free, got {list(free)}")
     k = (1.0, 1.0)
-    z0 = np.array([_DEFAULTS[n] for n in free])
+    z0 = np.array([(condition.airspeed if n == "V" else _DEFAULTS[n]) for n in free])
     if method == "newton":
         z, res, it = _newton(params, condition, free, fixed, k, z0, _EQ_3DOF, tol, max_iter)
     elif method == "gauss_seidel":
