@@ -39,7 +39,7 @@ from .checks import short_repr
 from .failures import DAMAGE_TYPES, FRONTIER_FAMILIES, FailureSampler, combined_second, frontier_failure, parse_failures
 from .params import default_params
 from .task import TaskConfig, check_reset_options
-from .trim import FlightCondition, Recovery, TrimError, recovery_after, trim_normal
+from .trim import FlightCondition, Recovery, TrimError, recovery_after, recovery_budget, trim_normal
 
 __all__ = [
     "DRAWABLE",
@@ -98,10 +98,8 @@ def recoverable(failure: Any, initial: dict[str, float], env_kwargs: dict[str, A
         altitude_m=initial["altitude_m"], mach=initial["mach"], psi=math.radians(initial.get("heading_deg", 0.0))
     )
     onset = min((f.onset_s for f in parse_failures(failure)), default=config.episode_s)
-    time_left = max(config.episode_s - onset, 0.0)
-    h = initial["altitude_m"]
-    budget = h if config.max_altitude_loss_m is None else min(config.max_altitude_loss_m, h)
-    return recovery_after(params, cond, failure, trim_normal(params, cond), time_left, budget)
+    budget = recovery_budget(config.episode_s, onset, initial["altitude_m"], config.max_altitude_loss_m)
+    return recovery_after(params, cond, failure, trim_normal(params, cond), *budget)
 
 
 def _thesis() -> dict[str, Any]:

@@ -84,7 +84,7 @@ from .task_layout import (
     STATE_ARRAYS,
     TERMINATION_REASONS,
 )
-from .trim import FlightCondition, TrimError, TrimResult, recovery_after, trim_normal
+from .trim import FlightCondition, TrimError, TrimResult, recovery_after, recovery_budget, trim_normal
 from .turbulence import N_GUST_PARAMS, DrydenTurbulence
 
 # the layout's and the config's public names are this module's too (the envs, the baselines and
@@ -335,7 +335,8 @@ class FaultTask:
             self.GUST[i] = self._turb[self.TURB_LEVEL[i]].stationary(rng)
         self.WIND[i] = self._wind_mean
         self.ONSET[i] = min((f.onset_s for f in failures), default=math.inf)
-        rec = recovery_after(aircraft, cond, failures, tr, *self._recovery_budget(h, self.ONSET[i]))
+        budget = recovery_budget(c.episode_s, self.ONSET[i], h, c.max_altitude_loss_m)
+        rec = recovery_after(aircraft, cond, failures, tr, *budget)
         self.recoverable[i], self.trimmable_at_condition[i] = rec.recoverable, rec.trimmable_at_condition
         self.recoverable_reason[i] = rec.reason
         self._spec_obj[i] = self.failure_specs[i]
@@ -483,14 +484,6 @@ class FaultTask:
         return tr if tr is not None and tr.values["alpha"] <= math.radians(MAX_START_ALPHA_DEG) else None
 
     # -- information ----------------------------------------------------------------------
-    def _recovery_budget(self, altitude_m: float, onset_s: float) -> tuple[float, float]:
-        """What is left of the episode after the failure, s, and the altitude it may lose, m
-        (to the altitude-loss limit or the ground): the steepest descent that counts as
-        recovered."""
-        c = self.config
-        loss = altitude_m if c.max_altitude_loss_m is None else min(c.max_altitude_loss_m, altitude_m)
-        return max(c.episode_s - min(onset_s, c.episode_s), 0.0), loss
-
     def info_batch(self) -> dict[str, Any]:
         """The per-step info of every aircraft, as arrays with a leading batch axis, with
         Gymnasium's ``_key`` masks (True where the key applies to that aircraft). The keys are

@@ -33,6 +33,7 @@ __all__ = [
     "post_failure_setup",
     "recoverable_after",
     "recovery_after",
+    "recovery_budget",
     "trim",
     "trim_elevator_jam",
     "trim_engine_out",
@@ -696,6 +697,16 @@ class Recovery:
 RECOVERY_SPEEDS = 12
 #: flight-path angles of the recovery search: level, then this many steps down to the steepest
 RECOVERY_DESCENTS = 3
+
+
+def recovery_budget(
+    episode_s: float, onset_s: float, altitude_m: float, max_altitude_loss_m: float | None
+) -> tuple[float, float]:
+    """What is left of an episode after its failure's onset, s, and the altitude the aircraft
+    may lose in it, m (to the altitude-loss limit, or the ground without one): the steepest
+    descent :func:`recovery_after` counts as recovered."""
+    loss = altitude_m if max_altitude_loss_m is None else min(max_altitude_loss_m, altitude_m)
+    return max(episode_s - min(onset_s, episode_s), 0.0), loss
 
 
 def recovery_after(
