@@ -277,9 +277,9 @@ DAMAGE_FAILURES: dict[str, Any] = {
     "jam_range_deg": DAMAGE_COMPANION_JAM_DEG,
 }
 
-# the frontier conditions: severe damage with a second failure (``failures.FRONTIER_FAMILIES``)
-# on an aircraft that is not the one the controllers know, in turbulence with noisy, biased
-# sensors: the cases that separated the references on a harsher held-out draw (docs/frontier.md)
+# the frontier conditions: severe damage with a second failure and the total hydraulic loss
+# (``failures.FRONTIER_FAMILIES``) on an aircraft that is not the one the controllers know, in
+# turbulence with noisy, biased sensors: the cases that part the references (docs/frontier.md)
 FRONTIER_MODEL_UNCERTAINTY = (0.05, 0.15)
 
 #: named training tasks (``train.py --task``): env settings that draw episodes as a suite's

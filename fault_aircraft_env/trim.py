@@ -737,33 +737,32 @@ def recovery_after(
         setups.append((*failures, SurfaceJam("elevator", angle_rad=float(pre_failure.u[Ctrl.de]))))
 
     pitchless = {"elevator", "stabilizer"} <= surfaces
-
-    def steady(cond, initial):
-        for fs in setups:
-            try:
-                return trim_for_failures(params, cond, fs, pre_failure.u, freeze, initial, free_speed=pitchless)
-            except TrimError:
-                continue
-        return None
-
-    try:
-        tr = trim_for_failures(params, condition, failures, pre_failure.u, freeze, pre_failure.values)
-    except TrimError as exc:
-        at_condition = str(exc)
-    else:
-        return Recovery(True, True, "", condition.airspeed, condition.gamma, tr.values["phi"], tr.values["beta"], tr)
     v0, alpha0 = condition.airspeed, pre_failure.values["alpha"]
     grid = np.linspace(params.V_min, params.V_max, RECOVERY_SPEEDS + 2)[1:-1]
     speeds = [v0, *sorted(grid, key=lambda v: abs(v - v0))]
-    for v in speeds:
-        sin_min = min(1.0, max(altitude_budget_m, 0.0) / (v * max(time_left_s, 1e-9)))
-        guess = dict(pre_failure.values) | {"alpha": alpha0 * (v0 / v) ** 2}
-        for gamma in np.linspace(0.0, -math.asin(sin_min), RECOVERY_DESCENTS + 1):
-            cond = dataclasses.replace(condition, mach=None, airspeed_m_s=float(v), gamma=float(gamma))
-            tr = steady(cond, guess)
-            if tr is not None:
-                speed = tr.condition.airspeed  # the speed searched, or with no pitch effector the one found
-                return Recovery(True, False, "", speed, float(gamma), tr.values["phi"], tr.values["beta"], tr)
+
+    def attempts():
+        """(condition, failures, free speed, initial guess) of each trim, the condition's own first."""
+        yield condition, failures, False, pre_failure.values
+        for v in speeds:
+            sin_min = min(1.0, max(altitude_budget_m, 0.0) / (v * max(time_left_s, 1e-9)))
+            guess = dict(pre_failure.values) | {"alpha": alpha0 * (v0 / v) ** 2}
+            for gamma in np.linspace(0.0, -math.asin(sin_min), RECOVERY_DESCENTS + 1):
+                cond = dataclasses.replace(condition, mach=None, airspeed_m_s=float(v), gamma=float(gamma))
+                for k, fs in enumerate(setups):
+                    if v == v0 and gamma == 0.0 and k == 0 and not pitchless:
+                        continue  # the condition's own trim, tried first
+                    yield cond, fs, pitchless, guess
+
+    at_condition = ""
+    for n, (cond, fs, free_speed, initial) in enumerate(attempts()):
+        try:
+            tr = trim_for_failures(params, cond, fs, pre_failure.u, freeze, initial, free_speed=free_speed)
+        except TrimError as exc:
+            at_condition = at_condition or str(exc)
+            continue
+        speed = tr.condition.airspeed  # the speed searched, or with no pitch effector the one found
+        return Recovery(True, n == 0, "", speed, cond.gamma, tr.values["phi"], tr.values["beta"], tr)
     gamma_steepest = -math.asin(min(1.0, max(altitude_budget_m, 0.0) / (params.V_min * max(time_left_s, 1e-9))))
     return Recovery(
         False,
