@@ -285,11 +285,14 @@ def _prior_actions(prior: _Prior, task: FaultTask, rows, z: np.ndarray, table: n
     z_next = np.clip(z + err * task.config.dt, -prior.lim, prior.lim)
     v = np.concatenate([dx, task.ACT[rows] - prior.u0, z], axis=1)
     cmd = prior.u0 - v @ prior.K.T  # with the integrators before this step, as ``lqr``
+    return _actions(task, rows, cmd, table), z_next
+
+
+def _actions(task: FaultTask, rows, cmd: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """The env's actions (unclipped) for effector commands ``cmd`` of ``rows``, in its action mode."""
     if task.config.action_mode == "absolute":
-        a = 2.0 * (cmd - table[:, 0]) / (table[:, 1] - table[:, 0]) - 1.0
-    else:
-        a = (cmd - task.A_TRIM[rows]) / ACTION_AUTHORITY
-    return a, z_next
+        return 2.0 * (cmd - table[:, 0]) / (table[:, 1] - table[:, 0]) - 1.0
+    return (cmd - task.A_TRIM[rows]) / ACTION_AUTHORITY
 
 
 def _pca_actions(gains, task: FaultTask, rows, X, ref, z, table):
@@ -315,6 +318,4 @@ def _pca_actions(gains, task: FaultTask, rows, X, ref, z, table):
     cmd[:, :2] = thr
     z_next = z.copy()
     z_next[:, 0] = gi
-    if task.config.action_mode == "absolute":
-        return 2.0 * (cmd - table[:, 0]) / (table[:, 1] - table[:, 0]) - 1.0, z_next
-    return (cmd - u_trim) / ACTION_AUTHORITY, z_next
+    return _actions(task, rows, cmd, table), z_next
