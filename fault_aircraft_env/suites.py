@@ -36,10 +36,11 @@ import numpy as np
 
 from .atomic import atomic_write_json, temp_name_ok
 from .checks import short_repr
-from .failures import DAMAGE_TYPES, FRONTIER_FAMILIES, FailureSampler, combined_second, frontier_failure, parse_failures
+from .env import FaultAircraftEnv
+from .failures import DAMAGE_TYPES, FRONTIER_FAMILIES, FailureSampler, combined_second, frontier_failure
 from .params import default_params
 from .task import TaskConfig, check_reset_options
-from .trim import FlightCondition, Recovery, TrimError, recovery_after, recovery_budget, trim_normal
+from .trim import FlightCondition, Recovery, TrimError, trim_normal
 
 __all__ = [
     "DRAWABLE",
@@ -89,17 +90,16 @@ class SuiteError(ValueError):
     """A suite name or file that does not exist or does not parse; says what is allowed."""
 
 
-def recoverable(failure: Any, initial: dict[str, float], env_kwargs: dict[str, Any] | None = None) -> Recovery:
-    """Whether steady flight exists after the failure (:func:`trim.recovery_after`) on the
-    nominal aircraft, for an episode with ``env_kwargs``' length and altitude-loss limit."""
-    params = default_params()
-    config = TaskConfig.from_kwargs(env_kwargs or {})
-    cond = FlightCondition(
-        altitude_m=initial["altitude_m"], mach=initial["mach"], psi=math.radians(initial.get("heading_deg", 0.0))
-    )
-    onset = min((f.onset_s for f in parse_failures(failure)), default=config.episode_s)
-    budget = recovery_budget(config.episode_s, onset, initial["altitude_m"], config.max_altitude_loss_m)
-    return recovery_after(params, cond, failure, trim_normal(params, cond), *budget)
+def recoverable(scenario: dict[str, Any], env_kwargs: dict[str, Any] | None = None) -> Recovery:
+    """Whether steady flight exists after the scenario's failure (:func:`trim.recovery_after`)
+    for the aircraft it flies: the scenario is reset as an evaluation resets it (its seed,
+    failure, start and the suite's ``env_kwargs`` with its own), so that under
+    ``model_uncertainty`` the label is the perturbed aircraft's, as the env's ``info`` is."""
+    env = FaultAircraftEnv(**(env_kwargs or {}) | scenario.get("env_kwargs", {}))
+    env.reset(seed=int(scenario["seed"]), options={"failure": scenario["failure"], "initial": scenario["initial"]})
+    rec = env.task.recoveries[0]
+    assert rec is not None  # every reset records one
+    return rec
 
 
 def _thesis() -> dict[str, Any]:
@@ -186,7 +186,7 @@ def label_scenario(sc: dict[str, Any], env_kwargs: dict[str, Any]) -> dict[str, 
     """The scenario with its recovery labels (:func:`recoverable`): ``recoverable``,
     ``trimmable_at_condition``, and the steady flight found (``recovery_trim``) or why none
     exists (``unrecoverable_reason``)."""
-    rec = recoverable(sc["failure"], sc["initial"], env_kwargs | sc.get("env_kwargs", {}))
+    rec = recoverable(sc, env_kwargs)
     sc["recoverable"] = rec.recoverable
     sc["trimmable_at_condition"] = rec.trimmable_at_condition
     if rec.recoverable:
@@ -427,8 +427,9 @@ def _drawn_damage(name: str, version: int, reps: int, master_seed: int, seed0: i
 def _damage() -> dict[str, Any]:
     return _drawn_damage(
         "damage",
+        # v4: labelled on the aircraft flown, model mismatch included, as the env's info is
         # v3: labelled recoverable where steady flight exists anywhere in the reachable envelope (0.7)
-        3,  # v2: the damage physics of 0.6 (Twin Otter icing, vortex-lattice tip loss, GTM masses) relabel it
+        4,  # v2: the damage physics of 0.6 (Twin Otter icing, vortex-lattice tip loss, GTM masses) relabel it
         3,
         20261218,
         EVAL_SEED_MIN + 8000,
@@ -436,7 +437,7 @@ def _damage() -> dict[str, Any]:
         "vertical tail loss and wing tip loss alone and with an engine loss, a rudder jam or an elevator jam at "
         "the same onset, in calm air and in turbulence (light to severe), three times over the hard envelope "
         "(1500-8000 m, Mach 0.35-0.65, sensor noise and bias); the third repetition on an aircraft drawn with "
-        "10 % model uncertainty. 90 s episodes. 'recoverable' is judged on the nominal aircraft with the damage, "
+        "10 % model uncertainty. 90 s episodes. 'recoverable' is judged on the aircraft flown, with the damage, "
         "anywhere in the envelope it can reach.",
     )
 
@@ -444,8 +445,9 @@ def _damage() -> dict[str, Any]:
 def _validation_damage() -> dict[str, Any]:
     return _drawn_damage(
         "validation_damage",
+        # v4: labelled on the aircraft flown, model mismatch included, as the env's info is
         # v3: labelled recoverable where steady flight exists anywhere in the reachable envelope (0.7)
-        3,  # v2: relabelled with the damage physics of 0.6, as 'damage' is
+        4,  # v2: relabelled with the damage physics of 0.6, as 'damage' is
         3,
         781,
         VALIDATION_SEED_MIN + 8000,
@@ -508,7 +510,7 @@ def _drawn_frontier(name: str, version: int, reps: int, master_seed: int, seed0:
 def _frontier() -> dict[str, Any]:
     return _drawn_frontier(
         "frontier",
-        1,
+        2,  # v2: labelled on the aircraft flown, model mismatch included, as the env's info is
         20,
         20261225,
         EVAL_SEED_MIN + 12000,
@@ -523,7 +525,7 @@ def _frontier() -> dict[str, Any]:
 def _validation_frontier() -> dict[str, Any]:
     return _drawn_frontier(
         "validation_frontier",
-        1,
+        2,  # v2: labelled on the aircraft flown, model mismatch included, as the env's info is
         20,
         783,
         VALIDATION_SEED_MIN + 12000,

@@ -84,7 +84,7 @@ from .task_layout import (
     STATE_ARRAYS,
     TERMINATION_REASONS,
 )
-from .trim import FlightCondition, TrimError, TrimResult, recovery_after, recovery_budget, trim_normal
+from .trim import FlightCondition, Recovery, TrimError, TrimResult, recovery_after, recovery_budget, trim_normal
 from .turbulence import N_GUST_PARAMS, DrydenTurbulence
 
 # the layout's and the config's public names are this module's too (the envs, the baselines and
@@ -202,6 +202,9 @@ class FaultTask:
         self.failures: list[tuple] = [()] * n
         self.failure_specs: list[list[dict]] = [[] for _ in range(n)]
         self.recoverable_reason: list[str] = [""] * n
+        # the steady flight found after each episode's failure, or why none exists: the labels
+        # a suite records are these, judged on the aircraft flown (suites.recoverable)
+        self.recoveries: list[Recovery | None] = [None] * n
         # the per-episode facts the infos hand out (ONSET, recoverable) are kept up to date by
         # reset_one, so that a step's info costs no Python loop over the aircraft
         self._spec_obj = _object_array(self.failure_specs)
@@ -218,7 +221,7 @@ class FaultTask:
 
     # -- reset ----------------------------------------------------------------------------
     _ARRAYS = tuple(spec.name for spec in STATE_ARRAYS if spec.restored)
-    _LISTS = ("trims", "failures", "failure_specs", "recoverable_reason", "aircraft")
+    _LISTS = ("trims", "failures", "failure_specs", "recoverable_reason", "recoveries", "aircraft")
 
     def reset_many(
         self,
@@ -339,6 +342,7 @@ class FaultTask:
         rec = recovery_after(aircraft, cond, failures, tr, *budget)
         self.recoverable[i], self.trimmable_at_condition[i] = rec.recoverable, rec.trimmable_at_condition
         self.recoverable_reason[i] = rec.reason
+        self.recoveries[i] = rec
         self._spec_obj[i] = self.failure_specs[i]
         self._reason_obj[i] = self.recoverable_reason[i]
         if self._noisy:

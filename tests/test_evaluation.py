@@ -11,6 +11,7 @@ from script_loader import ROOT, load_script
 
 from fault_aircraft_env.agents import evaluate_cli as evaluate
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
+from fault_aircraft_env.env import FaultAircraftEnv
 from fault_aircraft_env.evaluation import episode_metrics
 from fault_aircraft_env.suites import (
     EVAL_SEED_MIN,
@@ -1260,6 +1261,21 @@ def test_label_check_lists_a_scenario_labelled_unrecoverable_that_a_policy_flies
     assert check.survived_unrecoverable(str(path), "none,lqr") == [("mislabelled", ["lqr"])]
     assert check.main(["--suite", str(path), "--policy", "none", "--workers", "1"]) == 0  # none flies nothing through
     assert check.main(["--suite", str(path), "--policy", "lqr", "--workers", "1"]) == 1
+
+
+@pytest.mark.parametrize("name", ["frontier", "damage"])
+def test_suite_labels_are_the_envs_own_for_the_aircraft_flown(name):
+    """A suite's label is what the env's info says at the scenario's reset, on the aircraft
+    drawn with its model mismatch (judged on the nominal aircraft instead, 7 frontier
+    scenarios disagreed, among them one every classical policy flies through)."""
+    suite = load_suite(name)
+    for sc in suite["scenarios"]:
+        env = FaultAircraftEnv(**suite["env_kwargs"] | sc.get("env_kwargs", {}))
+        _, info = env.reset(seed=sc["seed"], options={"failure": sc["failure"], "initial": sc["initial"]})
+        assert (info["recoverable"], info["trimmable_at_condition"]) == (
+            sc["recoverable"],
+            sc["trimmable_at_condition"],
+        ), sc["id"]
 
 
 def test_scores_read_on_the_ceiling_scale_where_a_suite_has_one(monkeypatch):
