@@ -12,7 +12,8 @@ never unpickles:
 - the ``.pth`` weights are read by SB3 with ``torch.load(weights_only=True)``;
 - SBX keeps its weights in the pickled policy, so :func:`save_model` writes them a second
   time as flax msgpack (:data:`SBX_STATES`, arrays only), which the loader restores into a
-  freshly built policy. The pickled copy stays, so that ``sbx.SAC.load`` still reads the file.
+  freshly built policy. The pickled copy stays, so that ``sbx.SAC.load`` still reads the file,
+  unless :func:`compact` dropped it (the zoo's files: then only this loader reads them).
 
 ``trust=True`` (``--trust-model``) loads an archive the old way, with a warning: for a file of
 your own that predates the safe form (an SBX model saved before it), to be saved again.
@@ -34,12 +35,13 @@ import numpy as np
 
 from fault_aircraft_env.baselines import PolicyError
 
-__all__ = ["SBX_STATES", "UnsafeModelError", "load_model", "save_model", "schedule"]
+__all__ = ["SBX_STATES", "UnsafeModelError", "compact", "load_model", "save_model", "schedule"]
 
 SBX_STATES = "sbx_states.msgpack"  # SBX's train states and random keys, flax msgpack (arrays only)
 _MAX_DATA_BYTES = 64 * 2**20  # the JSON entry; a zoo SBX model's is about 1.2 MB
 # buffers the algorithms build by themselves when the entry is None (their _setup_model)
 _STANDARD_BUFFERS = {"ReplayBuffer", "NStepReplayBuffer", "RolloutBuffer"}
+_PICKLED_NONE = "gAROLg=="  # base64 of pickle.dumps(None): what compact() leaves of a module
 _INIT_NAME = re.compile(r"<function (\w+)\.__init__ at ")
 
 
@@ -328,6 +330,27 @@ def _restore_sbx_states(model: Any, path: Path) -> None:
         setattr(owner, dotted.removeprefix("policy."), value)
 
 
+def compact(path: str | Path) -> int:
+    """Rewrite an SBX model archive with its pickled modules (the policy and its parts, which
+    :func:`load_model` builds afresh and fills from :data:`SBX_STATES`) pickled as None; every
+    other entry stays. For files that ship (the zoo's): the pickled policy holds the weights a
+    second time, at four times the size of :data:`SBX_STATES`. Afterwards only
+    :func:`load_model` without ``trust`` loads the file whole. Returns the bytes saved."""
+    from fault_aircraft_env.atomic import atomic_open
+
+    path = Path(path)
+    data, _ = _read_data(path)
+    for key, entry in data.items():
+        if isinstance(entry, dict) and ":serialized:" in entry and key in _SBX_REBUILT_BY_SETUP:
+            entry[":serialized:"] = _PICKLED_NONE
+    before = path.stat().st_size
+    with zipfile.ZipFile(path) as src, atomic_open(path, "wb") as fh:
+        with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as dst:
+            for info in src.infolist():
+                dst.writestr(info, json.dumps(data, indent=4) if info.filename == "data" else src.read(info))
+    return before - path.stat().st_size
+
+
 def upgrade(path: str | Path, cls: type) -> bool:
     """Rewrite an SBX archive of your own with :data:`SBX_STATES`, loading it once the old way
     (which unpickles it: only for files you trust). False if it had them already."""
@@ -346,8 +369,10 @@ def upgrade(path: str | Path, cls: type) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m fault_aircraft_env.agents.archive --trust-model RUN/model.zip ...``: give SBX models saved before
-    the safe form their :data:`SBX_STATES` (each is unpickled once, so only files you trust)."""
+    """``python -m fault_aircraft_env.agents.archive --trust-model RUN/model.zip ...``: give SBX
+    models saved before the safe form their :data:`SBX_STATES` (each is unpickled once, so only
+    files you trust). ``--compact``: drop the pickled blobs the safe loader never reads
+    (:func:`compact`), checking that the loaded policy acts as before, to the bit."""
     import argparse
 
     from .algos import algo_class
@@ -355,18 +380,42 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(prog="python -m fault_aircraft_env.agents.archive", description=main.__doc__)
     ap.add_argument("models", nargs="+", type=Path, help="model.zip files of train.py runs (config.json beside)")
-    ap.add_argument("--trust-model", action="store_true", required=True, help="you trust these files' authors")
+    mode = ap.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--trust-model", action="store_true", help="you trust these files' authors: upgrade them")
+    mode.add_argument("--compact", action="store_true", help="drop the pickled copies the safe loader rebuilds")
     args = ap.parse_args(argv)
     for p in args.models:
         try:
             cfg = RunConfig.read(p.parent)
             if cfg is None:
                 raise PolicyError(f"{str(p)!r}: no config.json beside it")
-            done = upgrade(p, algo_class(cfg.algo, cfg.lib))
+            cls = algo_class(cfg.algo, cfg.lib)
+            if args.compact:
+                print(f"{p}: {_compact_checked(p, cls, cfg)} bytes smaller, its actions unchanged")
+                continue
+            done = upgrade(p, cls)
         except PolicyError as exc:
             ap.error(str(exc))
         print(f"{p}: {'rewritten with ' + SBX_STATES if done else 'nothing to do'}")
     return 0
+
+
+def _compact_checked(path: Path, cls: type, cfg: Any) -> int:
+    """:func:`compact`, with the policy's deterministic actions on random observations equal
+    before and after (else the file is put back and the run stops)."""
+    original = path.read_bytes()
+
+    def actions() -> np.ndarray:
+        model = load_model(cls, path, hyperparams=cfg.hyperparams, seed=cfg.seed, device="cpu")
+        obs = np.random.default_rng(0).uniform(-1, 1, (16, *model.observation_space.shape))
+        return model.predict(obs.astype(model.observation_space.dtype), deterministic=True)[0]
+
+    before = actions()
+    saved = compact(path)
+    if not np.array_equal(before, actions()):
+        path.write_bytes(original)
+        raise PolicyError(f"{str(path)!r}: compacted, it acted otherwise; left as it was")
+    return saved
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 ``agents/zoo/NAME/sK/`` holds seed K of configuration NAME as ``train.py`` wrote it
 (``model.zip``, ``config.json``, ``normalization.json``, ``eval.csv``), and
 ``agents/zoo/manifest.json`` describes each configuration: env id, algorithm and library,
-task, residual base, the package version and commit it was trained on, a hash of its
+task, residual base, the package and physics versions and commit it was trained on, a hash of its
 hyperparameters, the sha256 of every file, each seed's validation result, the seed chosen
 on it (``default_seed``), and its per-suite results from the leaderboard.
 
@@ -32,6 +32,7 @@ from typing import Any
 
 from fault_aircraft_env.atomic import atomic_write_json
 from fault_aircraft_env.baselines import PolicyError
+from fault_aircraft_env.physics import physics_of
 
 from .run_config import RunConfig
 from .zoo_manifest import MANIFEST, SCHEMA, ZOO, _sha256, load_manifest, resolve
@@ -41,25 +42,12 @@ __all__ = ["CONFIGS", "MANIFEST", "ZOO", "build_manifest", "load_manifest", "res
 # the configurations the documentation reports: name -> what it is
 CONFIGS: dict[str, str] = {
     "ppo": "PPO on the default task (agents/hyperparams/ppo.yml: CAPS smoothing)",
-    "ppo_no_caps": "PPO on the default task, ppo.yml as it was before CAPS (package 0.2.0)",
-    "sac": "SAC on the default task with SB3 (torch, --lib sb3): sac.yml before its trim_offset_penalty",
-    "sac_sbx": "SAC on the default task with SBX (JAX): sac.yml before its trim_offset_penalty, CAPS in JAX",
-    "sac_sbx_replay": "SAC on the default task with SBX: sac.yml before its trim_offset_penalty, scenario_replay 0.25",
-    "sac_sbx_selected": (
-        "SAC on the default task with SBX: sac.yml before its trim_offset_penalty, each seed's best/ of the final "
-        "selection"
-    ),
-    "sac_sbx_trim_offset": "SAC on the default task with SBX: sac.yml as it is (trim_offset_penalty 0.5), best/",
+    "sac": "SAC on the default task with SBX: what python train.py --algo sac trains (sac.yml), best/",
     "tqc": "TQC on the default task with SBX: tqc.yml as it is (CAPS in JAX), 0.6M steps",
     "ppo_residual_lqr_soft_stab_hard": "residual PPO on lqr_soft_stab, hard task, 16M steps (8M resumed for 8M more)",
     "sac_residual_lqr_hard": "residual SAC on lqr at scale 0.3, hard task, 0.6M steps",
     "ppo_residual_lqr_soft_stab_damage": "residual PPO on lqr_soft_stab, damage task, 4M steps",
     "ppo_residual_indi_hard": "residual PPO on indi, hard task, 4M steps",
-    "ppo_residual_indi_hard_cl": "residual PPO on indi, hard task, 4M steps, correction_loss 0.01",
-    "ppo_residual_indi_prot_ref_sde_hard": (
-        "residual PPO on indi_prot's references, hard task, 2M steps, gSDE held per rollout, "
-        "residual_deadband 0.1, correction_loss 0.003"
-    ),
 }
 
 
@@ -125,6 +113,7 @@ def build_manifest(
         # as a run's own final selection chooses (agents/selection.py): what survives most, then scores most
         default = max(scored, key=lambda s: (scored[s]["survival"], scored[s]["score"])) if scored else seeds[0].name
         versions = sorted({c.package_version for c in cfgs.values()}, key=str)
+        physics = sorted({str(physics_of(c.physics_version, c.package_version)) for c in cfgs.values()})
         out[name] = {
             "description": description,
             "env_id": first.env_id,
@@ -134,6 +123,7 @@ def build_manifest(
             "residual": first.residual,
             "residual_scale": first.residual_scale,
             "package_version": versions[0] if len(versions) == 1 else versions,
+            "physics_version": physics[0] if len(physics) == 1 else physics,
             "commit": sorted({str(c.commit) for c in cfgs.values()}),
             "hyperparams_sha256": hashes.pop(),
             "timesteps": max(int(c.run_timesteps or 0) for c in cfgs.values()),

@@ -8,8 +8,26 @@ when their physics version is the same.
 
 from __future__ import annotations
 
-__all__ = ["PHYSICS_VERSION"]
+__all__ = ["PHYSICS_VERSION", "PHYSICS_VERSIONS", "physics_of"]
 
-#: the package version whose physics this is (0.1-0.4 changed it; 0.5 did not): see the env's
+#: the package versions that changed the physics, oldest first (0.5 did not): see the env's
 #: version history for what each changed
-PHYSICS_VERSION = "0.6"
+PHYSICS_VERSIONS = ("0.1", "0.2", "0.3", "0.4", "0.6")
+#: the physics of this package
+PHYSICS_VERSION = PHYSICS_VERSIONS[-1]
+
+
+def physics_of(recorded: str | None, package_version: str | None) -> str | None:
+    """The physics a run was trained on: as its ``config.json`` recorded it (0.6 onwards), else
+    the last physics change at or before the package version it recorded; None if neither
+    says."""
+    if recorded:
+        return recorded
+    if not package_version:
+        return None
+
+    def key(v: str) -> tuple[int, ...]:
+        return tuple(int(part) for part in v.split(".")[:2] if part.isdigit())
+
+    known = [v for v in PHYSICS_VERSIONS if key(v) <= key(package_version)]
+    return known[-1] if known else None

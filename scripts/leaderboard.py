@@ -21,7 +21,8 @@ classical policy is a group of one run), 95 % intervals. Per suite:
 - the probability of improvement over ``lqr`` (P(score > LQR's) on a scenario, ties half).
 
 The cost to train is the env steps each run took and its wall time (``config.json``), and the
-package version it was trained on. Rows are sorted by the hard suite's normalized score.
+package and physics versions it was trained on (a row learned on other physics than it is
+flown on is marked). Rows are sorted by the hard suite's normalized score.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ from fault_aircraft_env.agents.evaluation import evaluate  # noqa: E402
 from fault_aircraft_env.agents.run_config import RunConfig  # noqa: E402
 from fault_aircraft_env.atomic import atomic_write_files, atomic_write_text  # noqa: E402
 from fault_aircraft_env.ceiling import ceiling  # noqa: E402
+from fault_aircraft_env.physics import PHYSICS_VERSION, physics_of  # noqa: E402
 from fault_aircraft_env.report import survival_text  # noqa: E402
 
 SUITES = ("thesis", "default", "hard", "damage", "frontier")
@@ -94,10 +96,12 @@ def _cost(model_paths: list[str]) -> dict[str, Any]:
     steps = [c.run_timesteps if c else None for c in cfgs]  # a best/ costs its whole run's
     mean_steps = None if not steps or None in steps else sum(steps) / len(steps)
     versions = sorted({str((c.package_version if c else None) or "?") for c in cfgs})
+    physics = sorted({str((physics_of(c.physics_version, c.package_version) if c else None) or "?") for c in cfgs})
     return {
         "env_steps": mean_steps,
         "runs": len(cfgs),
         "package_version": ", ".join(versions),
+        "physics_version": ", ".join(physics),
         "train_wall_s": [c.train_wall_s if c else None for c in cfgs],
         "train_wall_total_s": [c.train_wall_total_s if c else None for c in cfgs],
         "resumed": [bool(c and c.resumed_from) for c in cfgs],
@@ -218,6 +222,7 @@ def build(
         "suites": list(suites),
         "commands": commands,
         "suite_versions": versions,
+        "physics_version": PHYSICS_VERSION,
         "reference": REFERENCE,
         "bootstrap_reps": reps,
     }
@@ -307,6 +312,14 @@ def readme_rows(board: dict) -> list[str]:
     return [n for n in board["rows"] if n in names]  # in the board's order (by the hard suite)
 
 
+def _physics(cost: dict[str, Any] | None) -> str:
+    """The physics a row was trained on, marked * where it is not the physics it is flown on."""
+    if cost is None:
+        return PHYSICS_VERSION
+    trained = cost.get("physics_version", "?")
+    return trained if trained == PHYSICS_VERSION else f"{trained} *"
+
+
 def table(board: dict, names: list[str] | None = None) -> str:
     suites = board["suites"]
     names = list(board["rows"]) if names is None else names
@@ -317,7 +330,7 @@ def table(board: dict, names: list[str] | None = None) -> str:
     head += [f"{s}: gap to ceiling" for s in ceilinged]
     head += [f"{s}: P(better than LQR)" for s in suites if s in ("hard", "damage")]
     rate_suite = "default" if "default" in suites else suites[0]
-    head += ["env steps x runs", "wall time per run", "trained on", f"`|da|`, {rate_suite}"]
+    head += ["env steps x runs", "wall time per run", "trained on: package", "physics", f"`|da|`, {rate_suite}"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name in names:
         row = board["rows"][name]
@@ -325,7 +338,7 @@ def table(board: dict, names: list[str] | None = None) -> str:
         cells += [_gap(row["suites"][s]) for s in ceilinged]
         cells += [_poi(row["suites"][s]) for s in suites if s in ("hard", "damage")]
         cost = row.get("cost")
-        cells += [_steps(row), _wall(row), cost["package_version"] if cost else "-"]
+        cells += [_steps(row), _wall(row), cost["package_version"] if cost else "-", _physics(cost)]
         cells.append(f"{row['suites'][rate_suite]['action_rate']:.3f}")
         lines.append("| " + " | ".join(cells) + " |")
     scales = {s: _scale(board, s) for s in suites if s != "thesis"}
@@ -346,6 +359,9 @@ def table(board: dict, names: list[str] | None = None) -> str:
         "P(better than LQR): the probability that the policy scores above LQR on a scenario. "
         "Wall time per run: the median run's, as train.py recorded it (the zoo's on the 2-core "
         "development machine, often beside other runs; † the last leg of a resumed run, its first unrecorded). "
+        f"Every row is flown on physics {PHYSICS_VERSION}; a learned row's physics is the one it was trained on, and "
+        "one marked * learned on other physics than it is scored on, so its rank is not a like-for-like one "
+        "(docs/zoo.md). "
         "`|da|`: mean command change per step and channel. Suite versions: "
         + ", ".join(f"{s} v{v}" for s, v in board["suite_versions"].items())
         + ".\n"

@@ -123,7 +123,7 @@ def test_evaluate_py_never_runs_a_planted_model(tmp_path):
     marker = tmp_path / "PWNED"
     a = plant(ZOO / "ppo" / "s0", tmp_path / "a", marker)
     plant(ZOO / "ppo" / "s1", tmp_path / "b", marker)
-    bare = plant(ZOO / "ppo_no_caps" / "s0", tmp_path / "bare", marker, with_config=False)
+    bare = plant(ZOO / "ppo" / "s1", tmp_path / "bare", marker, with_config=False)
     for policy in (str(a), f"mine={tmp_path}/[ab]/model.zip"):
         assert main(["--policy", policy, "--episodes", "1", "--no-progress", "--baseline", ""]) == 0
     # no config.json: the normalization statistics are unknown, so this flies it unnormalised

@@ -13,6 +13,7 @@ from fault_aircraft_env.agents import evaluate_cli as evaluate
 from fault_aircraft_env.atomic import atomic_open, atomic_write_json
 from fault_aircraft_env.env import FaultAircraftEnv
 from fault_aircraft_env.evaluation import episode_metrics
+from fault_aircraft_env.physics import PHYSICS_VERSION
 from fault_aircraft_env.suites import (
     EVAL_SEED_MIN,
     HARD_FAILURES,
@@ -624,7 +625,7 @@ def _row(normalized, residual=None, algo=None):
     }
     row = {"suites": dict.fromkeys(("thesis", "default", "hard", "damage", "frontier"), cell), "cost": None}
     if algo:
-        row["cost"] = {"env_steps": 1e6, "runs": 5, "package_version": "0.4.0"}
+        row["cost"] = {"env_steps": 1e6, "runs": 5, "package_version": "0.4.0", "physics_version": "0.4"}
         row["config"] = {"algo": algo, "residual": residual, "task": "hard"}
     return row
 
@@ -650,7 +651,10 @@ def test_leaderboard_readme_table_is_one_row_per_family(tmp_path, monkeypatch):
     text = readme.read_text()
     assert "old" not in text and text.endswith("rest\n")
     assert "| `res_ppo_a` | 6/6 | 100 %, 130 [129, 131] |" in text and "`res_ppo_b`" not in text
-    assert "`res_ppo_b`" in (tmp_path / "lb" / "leaderboard.md").read_text()  # the full table has every row
+    full = (tmp_path / "lb" / "leaderboard.md").read_text()
+    assert "`res_ppo_b`" in full  # the full table has every row
+    # each row says the physics it learned on, marked where it is not the physics it is flown on
+    assert "| 0.4.0 | 0.4 * | 0.001 |" in full and f"| - | - | - | {PHYSICS_VERSION} | 0.001 |" in full
     assert (tmp_path / "docs/figures/leaderboard.png").is_file()
     readme.write_text("no markers\n")
     with pytest.raises(SystemExit):

@@ -85,6 +85,14 @@ def test_an_sbx_run_trains_reloads_evaluates_and_resumes_only_as_sbx(tmp_path, a
     assert SBX_STATES in __import__("zipfile").ZipFile(run / "model.zip").namelist()
     assert train.main([*resume, "--hyperparams", "caps=null", "--no-progress"]) == 0
 
+    # compacted as the zoo's files are, it loads and acts the same to the bit, and is smaller
+    from fault_aircraft_env.agents.archive import main as archive_main
+
+    size = (run / "model.zip").stat().st_size
+    assert archive_main(["--compact", str(run / "model.zip")]) == 0
+    assert (run / "model.zip").stat().st_size < size
+    np.testing.assert_array_equal(load_agent(run / "model.zip", env=env).predict(obs)[0], a)
+
 
 def test_an_sbx_model_is_read_without_unpickling_its_policy_or_anything_else(tmp_path):
     """SBX keeps its weights in the pickled policy: the loader never unpickles it, and builds the
@@ -93,7 +101,7 @@ def test_an_sbx_model_is_read_without_unpickling_its_policy_or_anything_else(tmp
     from test_archive import ZOO, plant
 
     marker = tmp_path / "PWNED"
-    run = ZOO / "sac_sbx_trim_offset" / "s112"
+    run = ZOO / "sac" / "s112"
     env = gym.make("FaultAircraft-v0")
     obs, _ = env.reset(seed=5)
     want = load_agent(run / "model.zip", env=env).predict(obs)[0]

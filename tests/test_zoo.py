@@ -135,7 +135,7 @@ def test_a_refused_selection_exits_2_on_stderr_and_leaves_the_manifest(tmp_path,
     )
 
 
-@pytest.mark.parametrize("name", ["ppo/s3", "sac_sbx_trim_offset/s112"])
+@pytest.mark.parametrize("name", ["ppo/s3", "sac/s112"])
 def test_an_agents_action_does_not_depend_on_how_many_rows_share_its_batch(name):
     """torch's and JAX's CPU kernels for a few rows differ from those for many in the last
     digits, which once made a learned agent's flight depend on how the evaluator chunked the
@@ -175,3 +175,14 @@ def test_an_installed_package_reads_the_zoo_from_FAE_ZOO_or_says_in_one_line_whe
     assert load_agent("zoo:tiny", check_only=True) is None
     (tiny_zoo / "manifest.json").unlink()  # the package's manifest then vouches for the folder's files
     assert zoo.resolve("zoo:tiny/s1") == tiny_zoo / "tiny/s1/model.zip"
+
+
+def test_a_runs_physics_is_what_it_recorded_else_the_last_change_before_its_package():
+    from fault_aircraft_env.physics import PHYSICS_VERSION, physics_of
+
+    assert physics_of("0.6", "0.5.0") == "0.6"  # recorded (0.6 onwards) wins
+    assert [physics_of(None, v) for v in ("0.2.0", "0.3.0", "0.4.0", "0.5.0")] == ["0.2", "0.3", "0.4", "0.4"]
+    assert physics_of(None, None) is None and physics_of(None, "0.0.9") is None
+    manifest = zoo.load_manifest()
+    for name, entry in manifest["configs"].items():  # the shipped zoo: learned on older physics, and says so
+        assert entry["physics_version"] in ("0.3", "0.4", PHYSICS_VERSION), name
