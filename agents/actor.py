@@ -34,16 +34,6 @@ the minibatch holds. Their gradients are added to the minibatch's after SB3 has 
 and the sum is clipped again to ``max_grad_norm``, so that the step's size stays bounded. The
 PPO loss is one of normalised advantages, orders of magnitude below SAC's action values, so
 its weights are of another scale (agents/hyperparams/ppo.yml).
-
-**A correction penalised in the loss** (``correction_loss = W``; PPO and A2C residual agents).
-A residual agent starts as its base (``agents/residual.py``), but PPO's first updates, made
-from advantages estimated around a controller that already flies most scenarios, move the
-correction away from zero where nothing is to be gained (residual PPO on INDI lost survival
-and score that way; docs/learned_agents.md). The reward-side ``residual_penalty`` charges the
-sampled corrections, noise included. This term charges the policy's mean correction itself:
-``W * mean ||mu(s)||`` over the same rollout states as CAPS's, added to each minibatch's loss
-in the same way. A Euclidean norm, not its square, so that a correction which gains less than
-``W`` per unit stays at exactly zero: the base flies alone where it needs no help.
 """
 
 from __future__ import annotations
@@ -139,10 +129,9 @@ class _ActorOptions:
 
 class _PolicyOptions:
     caps: dict[str, float] | None = None  # CAPS weights, see the module docstring
-    correction_loss = 0.0  # weight of the mean correction's norm, see the module docstring
 
     def train(self) -> None:
-        if _caps_on(self.caps) or self.correction_loss > 0:
+        if _caps_on(self.caps):
             self._caps_pairs = self._consecutive_states()
             self._install_loss_terms()
         super().train()  # type: ignore[misc]
@@ -162,7 +151,7 @@ class _PolicyOptions:
         return tuple(torch.as_tensor(x[linked], dtype=torch.float32, device=device) for x in (obs[:-1], obs[1:]))
 
     def _install_loss_terms(self) -> None:
-        """Add the CAPS terms' and the correction loss's gradients to each minibatch's just
+        """Add the CAPS terms' gradients to each minibatch's just
         before its optimizer step (SB3 has computed and clipped them), clip again, and step.
         Wrapped once per optimizer (a loaded model has a new one)."""
         import torch
@@ -182,18 +171,11 @@ class _PolicyOptions:
             if len(states):
                 n = min(len(states), int(getattr(self, "batch_size", None) or len(states)))
                 pick = torch.randint(len(states), (n,), device=states.device)
-                terms = {}
-                if _caps_on(self.caps):  # its pass gives the mean commands the correction loss needs too
-                    terms["caps_loss"], mu = _caps_loss(self, mean_command, states[pick], following[pick])
-                else:
-                    mu = mean_command(states[pick])
-                if self.correction_loss > 0:
-                    terms["correction_loss"] = self.correction_loss * mu.norm(dim=1).mean()
-                sum(terms.values()).backward()
+                loss, _ = _caps_loss(self, mean_command, states[pick], following[pick])
+                loss.backward()
                 if self.max_grad_norm:  # type: ignore[attr-defined]
                     torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)  # type: ignore[attr-defined]
-                for name, term in terms.items():
-                    self.logger.record(f"train/{name}", term.item())  # type: ignore[attr-defined]
+                self.logger.record("train/caps_loss", loss.item())  # type: ignore[attr-defined]
             return step(*args, **kwargs)
 
         opt.step, opt._caps_wrapped = step_with_terms, True
@@ -201,8 +183,8 @@ class _PolicyOptions:
 
 def actor_options_class(cls: type) -> type:
     """``cls`` whose instances take the options above (instance attributes, saved with the
-    model): ``critic_warmup`` and ``caps`` for SAC, TQC, TD3 and DDPG, ``caps`` and
-    ``correction_loss`` for PPO and A2C; ``caps`` alone for SBX's SAC and TQC. Models it saves load
+    model): ``critic_warmup`` and ``caps`` for SAC, TQC, TD3 and DDPG, ``caps`` for PPO and A2C and for
+    SBX's SAC and TQC. Models it saves load
     with ``cls`` itself."""
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 

@@ -28,6 +28,7 @@ from fault_aircraft_env.physics import PHYSICS_VERSION
 
 from .algos import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, algo_class, default_lib
 from .archive import load_model
+from .options import removed_in_use
 from .run_config import RunConfig
 
 __all__ = [
@@ -109,8 +110,6 @@ class AgentPolicy:
         residual_scale: float = 0.0,
         name: str = "agent",
         notes=None,
-        band: float = 0.0,  # the run's residual_deadband (agents/residual.py)
-        gate: Any = None,  # the run's residual_gate (agents/gate.py)
     ):
         self.model = model
         self.stats = stats  # normalization.NormStats, or None
@@ -122,7 +121,7 @@ class AgentPolicy:
         if base is not None:
             from .residual import Composition
 
-            self._composition = Composition(base, residual_scale, band, gate)
+            self._composition = Composition(base, residual_scale)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         st = self.stats
@@ -249,23 +248,18 @@ def load_agent(
             diff = env_differences(cfg.env_kwargs, env_setup(env)[0])
             if diff:
                 notes["env_differs_from_training"] = diff
+    removed = removed_in_use(cfg.hyperparams) if cfg else None
+    if removed:
+        raise PolicyError(
+            f"run {str(path.parent)!r} was trained with {removed}, an option that left the product "
+            "(docs/experiments.md names the commit that has it): load it in a checkout of that commit"
+        )
     base = None
-    scale = band = 0.0
-    gate = None
+    scale = 0.0
     if cfg and cfg.residual:
         base = make_policy(cfg.residual, env)
         scale = float(cfg.residual_scale if cfg.residual_scale is not None else 0.1)
-        from .deadband import check_deadband
-        from .gate import check_gate
-
-        # runs made before these settings existed have neither
-        band, gate = cfg.hyperparams.get("residual_deadband", 0.0), cfg.hyperparams.get("residual_gate")
-        try:
-            band = check_deadband(band)
-            check_gate(gate)
-        except ValueError as exc:
-            raise PolicyError(f"run config of {str(path)!r}: {exc}") from None
-    return AgentPolicy(model, stats, base, scale, name=f"{name}:{path}", notes=notes, band=band, gate=gate)
+    return AgentPolicy(model, stats, base, scale, name=f"{name}:{path}", notes=notes)
 
 
 def _check_env(path: Path, cfg: RunConfig | None, model, env) -> None:

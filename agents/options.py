@@ -6,21 +6,31 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["run_settings"]
+__all__ = ["REMOVED_OPTIONS", "removed_in_use", "run_settings"]
 
 # coefficients of the training-only reward terms (agents/shaping.py)
 _REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty", "trim_offset_penalty")
 # the run's own training-only settings, which a resume keeps, with their "off" values
-# (the reward terms: agents/shaping.py; the actor's options: agents/actor.py; which
-# episodes are drawn: agents/replay.py)
-_ACTOR_OPTIONS: dict[str, Any] = {"critic_warmup": 0, "caps": None, "correction_loss": 0.0}
-_SAMPLING_OPTIONS: dict[str, Any] = {"scenario_replay": 0.0}
-# how a residual agent's output becomes its correction (agents/residual.py); the evaluated
-# agent reads it from the run's config.json, so a resume cannot change it either
-_RESIDUAL_OPTIONS: dict[str, Any] = {"residual_deadband": 0.0, "residual_gate": None}
-_KEPT_ON_RESUME: dict[str, Any] = (
-    dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPTIONS | _SAMPLING_OPTIONS | _RESIDUAL_OPTIONS
-)
+# (the reward terms: agents/shaping.py; the actor's options: agents/actor.py)
+_ACTOR_OPTIONS: dict[str, Any] = {"critic_warmup": 0, "caps": None}
+#: options that measured no gain and left the product (docs/experiments.md has what each
+#: did and the commit that had it), with their "off" values: a run's config.json may still
+#: record them off, and one trained with them on is refused by name
+REMOVED_OPTIONS: dict[str, Any] = {
+    "correction_loss": 0.0,
+    "scenario_replay": 0.0,
+    "residual_deadband": 0.0,
+    "residual_gate": None,
+}
+_KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPTIONS | REMOVED_OPTIONS
+
+
+def removed_in_use(hp: dict[str, Any]) -> str | None:
+    """What a run's hyperparameters set of a removed option, as ``"key = value"``; None if none."""
+    for key, off in REMOVED_OPTIONS.items():
+        if key in hp and hp[key] != off and not (off == 0.0 and hp[key] == 0):
+            return f"{key} = {hp[key]!r}"
+    return None
 
 
 def run_settings(hp: dict[str, Any]) -> dict[str, Any]:

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from fault_aircraft_env.baselines import POLICIES, REFERENCE_BASES, PolicyError, uncorrected
+from fault_aircraft_env.baselines import POLICIES, PolicyError
 from fault_aircraft_env.baselines import make_policy as make_classical
 
 __all__ = ["check_policy_spec", "make_policy"]
@@ -30,12 +30,8 @@ def check_policy_spec(spec: str, algo: str | None = None, trust_model: bool = Fa
 
         load_agent(path, algo=algo, check_only=True, trust_model=trust_model)
         return
-    alone = ""
-    if spec in REFERENCE_BASES:
-        plain = uncorrected(spec)
-        alone = " (a residual base only, for train.py --residual" + (f": uncorrected it is {plain})" if plain else ")")
     raise PolicyError(
-        f"unknown policy {spec!r}{alone}; available: {', '.join(sorted(POLICIES))}, zoo:NAME (a shipped agent), "
+        f"unknown policy {spec!r}; available: {', '.join(sorted(POLICIES))}, zoo:NAME (a shipped agent), "
         "or a path to a trained SB3 model .zip"
     )
 

@@ -12,20 +12,8 @@ initialised output layer push the correction away from zero. So:
 - the exploration noise starts small (``residual_log_std``, default -3: std 0.05 of the
   already small ``scale``), and the YAML files use conservative learning rates.
 
-A deadband (``residual_deadband = d``, off by default) soft-thresholds the agent's output
-before it is scaled, per channel: ``sign(a) max(|a| - d, 0) / (1 - d)``. An output within
-``d`` of zero sends no correction at all, so that where the agent has learned nothing
-confident the base flies alone, to the bit, rather than beside a small correction; beyond it
-the full authority stays reachable. Soft thresholding is the proximal step of an L1 penalty:
-the correction loss (``agents/actor.py``) keeps the mean small, the deadband makes small exactly
-zero. A gate (``residual_gate``, off by default; ``agents/gate.py``) weights the correction by
-how near the aircraft is to the edges of its envelope, so that it acts only where the base's
-failures happen and the base flies alone everywhere else.
-
-A base with ``reference_input`` (``indi_ref``) is corrected upstream instead: the agent acts
-first, on the observation, the base's state and the last action sent, and its scaled output
-offsets the base's references (``INDIReferencePolicy.set_correction``); the base then flies.
-:class:`Composition` holds both forms, for the training wrapper and the evaluated policy alike.
+:class:`Composition` holds the combination, for the training wrapper and the evaluated policy
+alike.
 """
 
 from __future__ import annotations
@@ -41,16 +29,11 @@ from fault_aircraft_env.baselines import make_policy
 from fault_aircraft_env.baselines.base import ClassicalPolicy
 from fault_aircraft_env.task import OBS_CLIP
 
-from .deadband import check_deadband, deadband
-from .gate import EnvelopeGate, check_gate
-
 __all__ = [
     "RESIDUAL_EXTRA",
     "Composition",
     "ResidualVecEnv",
     "augmented_observation",
-    "check_deadband",
-    "deadband",
     "zero_init_output",
 ]
 
@@ -67,58 +50,22 @@ def augmented_observation(obs: np.ndarray, base_action: np.ndarray, base_state: 
 
 class Composition:
     """A residual agent's correction and its base, combined for a batch of envs:
-    :meth:`observe` gives what the agent sees, :meth:`act` the env's action for the agent's output.
+    :meth:`observe` gives what the agent sees (the base acts on the observation first, and the
+    agent sees its action), :meth:`act` the env's action for the agent's output,
+    ``clip(base(obs) + scale * agent, -1, 1)``."""
 
-    On commands (the default), the base acts on the observation first and the agent sees its
-    action: ``clip(base(obs) + scale * agent, -1, 1)``. On references (a base with
-    ``reference_input``), the base cannot act before the agent has: the agent sees the action
-    last sent and the base's state after its last decision (zeros where an episode starts), and
-    the base flies with its references offset by ``scale * agent``. Either way the agent's
-    output passes :func:`deadband` first (``band``, 0: off), and the correction is weighted by
-    the envelope gate on the observation it answers (``gate``, a ``residual_gate`` spec; None: off).
-    """
-
-    def __init__(self, base, scale: float, band: float = 0.0, gate: Any = None):
+    def __init__(self, base, scale: float):
         self.base = base
         self.scale = float(scale)
-        self.band = check_deadband(band)
-        self.gate = None if gate is None else EnvelopeGate(check_gate(gate), base.dt)
-        self._weight: np.ndarray | None = None  # the gate's, for the observation last seen
-        self.on_reference = bool(getattr(base, "reference_input", False))
         self._base_action: np.ndarray | None = None
-        self._obs: np.ndarray | None = None
-        self._starts: np.ndarray | None = None
-        self._sent: np.ndarray | None = None  # the last actions, on references
 
     def observe(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
-        n = obs.shape[0]
-        starts = np.asarray(starts, dtype=bool).reshape(n)
-        if self.gate is not None:
-            self._weight = self.gate.weight(obs, starts)[:, None]
-        if not self.on_reference:
-            self._base_action, _ = self.base.predict(obs, episode_start=starts)
-            return augmented_observation(obs, self._base_action, self.base.controller_state())
-        state = self.base.controller_state()
-        if state.shape[0] != n:  # the base has not flown this batch yet
-            state = np.zeros((n, state.shape[1]), dtype=np.float32)
-        if self._sent is None or self._sent.shape[0] != n:
-            self._sent = np.zeros((n, 6), dtype=np.float32)
-        sent = self._sent.copy()
-        sent[starts] = 0.0
-        state[starts] = 0.0
-        self._obs, self._starts = obs, starts
-        return augmented_observation(obs, sent, state)
+        starts = np.asarray(starts, dtype=bool).reshape(obs.shape[0])
+        self._base_action, _ = self.base.predict(obs, episode_start=starts)
+        return augmented_observation(obs, self._base_action, self.base.controller_state())
 
     def act(self, agent_action: np.ndarray) -> np.ndarray:
-        correction = self.scale * deadband(agent_action, self.band)
-        if self._weight is not None:
-            correction = correction * self._weight
-        if not self.on_reference:
-            return np.clip(self._base_action + correction, -1, 1).astype(np.float32)
-        self.base.set_correction(correction)
-        a, _ = self.base.predict(self._obs, episode_start=self._starts)
-        self._sent = np.asarray(a, dtype=np.float32).copy()
-        return self._sent.copy()
+        return np.clip(self._base_action + self.scale * agent_action, -1, 1).astype(np.float32)
 
 
 class ResidualVecEnv(VecEnvWrapper):
@@ -133,7 +80,7 @@ class ResidualVecEnv(VecEnvWrapper):
     next episode); SB3 uses it only to bootstrap values at the time limit.
     """
 
-    def __init__(self, venv, base: str, scale: float, band: float = 0.0, gate: Any = None):
+    def __init__(self, venv, base: str, scale: float):
         if not 0.0 < scale <= 1.0:
             raise ValueError(f"residual scale = {scale!r} must be in (0, 1]")
         space = venv.observation_space
@@ -143,7 +90,7 @@ class ResidualVecEnv(VecEnvWrapper):
         self.base_name = base
         self.base = make_policy(base, venv)
         self.scale = float(scale)
-        self.composition = Composition(self.base, self.scale, band, gate)
+        self.composition = Composition(self.base, self.scale)
         self._extra: np.ndarray | None = None
 
     def _observe(self, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:

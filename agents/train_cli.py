@@ -62,9 +62,9 @@ def add_run_arguments(ap: argparse.ArgumentParser, resumable: bool = False) -> N
         help="the conditions episodes are drawn from: default (the env's defaults), hard (as the hard suite: "
         "turbulence light to severe, sensor noise and bias, jams of every surface, partial and combined failures, "
         "1500-8000 m, Mach 0.35-0.65, 90 s) or damage (as the damage suite: undetected damage alone or with an "
-        "engine loss or jam, over the hard envelope, on an aircraft drawn with 10 %% model uncertainty), or mixed "
-        "(half the batch on default's episodes, half on hard's, scored on hard's validation), from "
-        "training seeds only; --env-kwargs go on top (default: default)",
+        "engine loss or jam, over the hard envelope, on an aircraft drawn with 10 %% model uncertainty) or frontier "
+        "(as the frontier suite's families: severe damage with a second failure, hydraulic loss), from training "
+        "seeds only; --env-kwargs go on top (default: default)",
     )
     ap.add_argument(
         "--total-timesteps", type=_int_at_least(1), default=None, help="env steps (default: the YAML n_timesteps)"

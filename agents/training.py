@@ -53,8 +53,6 @@ from fault_aircraft_env.task import TaskConfig
 from .actor import CAPS_KEYS
 from .algos import ALGOS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, SBX_ONLY, algo_class, default_lib
 from .archive import load_model, save_model, schedule
-from .deadband import DEADBAND_ALLOWED, is_deadband
-from .gate import GATE_ALLOWED, is_gate
 from .loading import AgentPolicy
 from .normalization import FILE_NAME as NORM_FILE
 from .normalization import NormStats, load_stats, save_stats, to_vecnormalize
@@ -62,10 +60,11 @@ from .options import (
     _ACTOR_OPTIONS,
     _KEPT_ON_RESUME,
     _REWARD_TERMS,
+    REMOVED_OPTIONS,
 )
 from .run_config import EVAL_DEFAULTS, MAX_N_ENVS, RunConfig
 from .selection import CANDIDATES, SELECT_LAST, replace_best, select_best, select_pool
-from .tasks import part_env_kwargs, task_parts, task_settings, validation_setup
+from .tasks import task_settings, validation_setup
 
 __all__ = [
     "Interrupted",
@@ -77,10 +76,8 @@ __all__ = [
     "load_hyperparams",
     "make_callbacks",
     "parse_overrides",
-    "part_env_kwargs",
     "resolve_settings",
     "run",
-    "task_parts",
     "task_settings",
     "train",
     "validation_setup",
@@ -228,13 +225,15 @@ _HP_CHECKS: dict[str, tuple[Any, str]] = {
     "residual_log_std": (_num, "a number"),
     **dict.fromkeys(_REWARD_TERMS, (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)")),
     "critic_warmup": (lambda v: _int(v) and v >= 0, "an integer >= 0 (gradient steps; 0: off)"),
-    "correction_loss": (lambda v: _num(v) and v >= 0, "a number >= 0 (0: off)"),
-    "residual_deadband": (is_deadband, DEADBAND_ALLOWED),
-    "residual_gate": (is_gate, GATE_ALLOWED),
-    "scenario_replay": (
-        lambda v: _num(v) and 0 <= v <= 1,
-        "a probability in [0, 1]: the share of episodes that replay a lost scenario (0: off)",
-    ),
+    # left the product (measured no gain): a run's config may record them off, nothing more
+    **{
+        key: (
+            lambda v, off=off: _same(v, off),
+            f"{'null' if off is None else off} only: the option left the product "
+            "(docs/experiments.md names the commit that has it)",
+        )
+        for key, off in REMOVED_OPTIONS.items()
+    },
     "caps": (
         lambda v: (
             v is None
@@ -294,38 +293,18 @@ def _same(a: Any, b: Any) -> bool:
     return a == b
 
 
-def _make_env(
-    n_envs: int,
-    env_kwargs: dict[str, Any] | list[dict[str, Any]],
-    seed: int,
-    residual: str | None,
-    scale: float,
-    replay: float = 0.0,
-    band: float = 0.0,
-    gate: Any = None,
-):
-    """The training env; ``env_kwargs`` a list (a mixed task's parts, :func:`part_env_kwargs`)
-    splits the ``n_envs`` sub-envs evenly between them, seeded straight through."""
+def _make_env(n_envs: int, env_kwargs: dict[str, Any], seed: int, residual: str | None, scale: float):
+    """The training env: the batched env through SB3's adapter, seeded, under the residual
+    wrapper (whose base reads the env's settings, such as the sensor noise its jam
+    re-identification allows for) and a VecMonitor."""
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from .replay import ScenarioReplayVecEnv
     from .residual import ResidualVecEnv
-    from .vec_env import ConcatVecEnv, make_sb3_vec_env
+    from .vec_env import make_sb3_vec_env
 
-    kwargs = env_kwargs if isinstance(env_kwargs, list) else [env_kwargs]
-    if n_envs % len(kwargs):
-        raise ValueError(f"{n_envs} envs do not split evenly between {len(kwargs)} parts")
-    size = n_envs // len(kwargs)
-    parts = []
-    for k, kw in enumerate(kwargs):
-        part = make_sb3_vec_env(size, kw)
-        part.seed(seed + k * size)
-        # a base per part: it reads its part's settings (the sensor noise its jam re-identification allows for)
-        parts.append(ResidualVecEnv(part, residual, scale, band, gate) if residual else part)
-    venv = parts[0] if len(parts) == 1 else ConcatVecEnv(parts)
-    if replay > 0.0:  # its own generator, from the run's seed: the env's draws stay as they were
-        venv = ScenarioReplayVecEnv(venv, replay, seed)
-    return VecMonitor(venv)
+    venv = make_sb3_vec_env(n_envs, env_kwargs)
+    venv.seed(seed)
+    return VecMonitor(ResidualVecEnv(venv, residual, scale) if residual else venv)
 
 
 def _save_folder(folder: Path, model, vecnorm, config: RunConfig) -> None:
@@ -340,16 +319,15 @@ def _save_folder(folder: Path, model, vecnorm, config: RunConfig) -> None:
 class _LiveAgent:
     """The model being trained, as a ``predict`` policy for the validation callback."""
 
-    def __init__(self, model, vecnorm, residual: str | None, scale: float, band: float = 0.0, gate: Any = None):
+    def __init__(self, model, vecnorm, residual: str | None, scale: float):
         self.model, self.vecnorm, self.residual, self.scale = model, vecnorm, residual, scale
-        self.band, self.gate = band, gate
 
     def for_env(self, env) -> AgentPolicy:
         from fault_aircraft_env.baselines import make_policy
 
         stats = None if self.vecnorm is None else NormStats.from_vecnormalize(self.vecnorm)
         base = make_policy(self.residual, env) if self.residual else None
-        return AgentPolicy(self.model, stats, base, self.scale, band=self.band, gate=self.gate)
+        return AgentPolicy(self.model, stats, base, self.scale)
 
 
 def _check_seed(seed: Any) -> int:
@@ -552,9 +530,6 @@ class RunSetup:
     rate_penalty: float
     residual_penalty: float
     trim_offset_penalty: float
-    scenario_replay: float
-    residual_deadband: float
-    residual_gate: dict[str, Any] | None
     actor_options: dict[str, Any]
     resume_path: Path | None
     resume_cfg: RunConfig | None
@@ -674,8 +649,6 @@ def resolve_settings(
         )
     residual_scale = 0.1 if settings["residual_scale"] is None else settings["residual_scale"]
     task_config = TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
-    for kw in part_env_kwargs(task, env_kwargs)[:-1]:  # a mixed task's other parts too
-        TaskConfig.from_kwargs(kw)
     validation_suite, validation_env_kwargs = validation_setup(task, env_kwargs)
     if residual not in (None, *RESIDUAL_BASES):
         raise TrainError(f"--residual {residual!r}: choose one of {', '.join(RESIDUAL_BASES)}")
@@ -696,33 +669,14 @@ def resolve_settings(
     rate_penalty = float(hp.pop("action_rate_penalty", 0.0))
     residual_penalty = float(hp.pop("residual_penalty", 0.0))
     trim_offset_penalty = float(hp.pop("trim_offset_penalty", 0.0))
-    scenario_replay = float(hp.pop("scenario_replay", 0.0))
-    parts = task_parts(task)
-    if len(parts) > 1 and n_envs % len(parts):
-        raise TrainError(
-            f"--task {task} splits the batch evenly between {' and '.join(parts)}: n_envs = {n_envs} is not a "
-            f"multiple of {len(parts)} (give --n-envs a multiple)"
-        )
-    if len(parts) > 1 and scenario_replay:
-        raise TrainError(
-            f"scenario_replay = {scenario_replay!r} with --task {task}: replay poses lost scenarios again within "
-            "one task; leave it out or train on one task"
-        )
-    residual_deadband = float(hp.pop("residual_deadband", 0.0))
-    residual_gate = hp.pop("residual_gate", None)
+    for key in REMOVED_OPTIONS:  # checked above to be off
+        hp.pop(key, None)
     actor_options = {key: hp.pop(key, off) for key, off in _ACTOR_OPTIONS.items()}  # checked on load
-    own_terms = (
-        ("residual_penalty", residual_penalty, "penalises"),
-        ("correction_loss", actor_options["correction_loss"], "penalises"),
-        ("residual_deadband", residual_deadband, "thresholds"),
-        ("residual_gate", residual_gate, "gates"),
-    )
-    for key, value, does in own_terms:
-        if value and not residual:
-            raise TrainError(
-                f"{key} = {value!r} without --residual: it {does} a residual agent's correction "
-                f"(give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
-            )
+    if residual_penalty and not residual:
+        raise TrainError(
+            f"residual_penalty = {residual_penalty!r} without --residual: it penalises a residual agent's correction "
+            f"(give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
+        )
     # the YAML's penalty is a plain agent's control weight: a residual agent, or one commanding
     # absolute deflections, trains without it; given on the command line it is refused below
     left_out = ""  # why the YAML's value is left out, for the run's warnings
@@ -743,11 +697,6 @@ def resolve_settings(
         raise TrainError(
             f"trim_offset_penalty = {trim_offset_penalty!r} with action_mode = {task_config.action_mode!r}: it "
             "charges the action as an offset from the trim, which it is only with action_mode = 'trim_offset'"
-        )
-    if actor_options["correction_loss"] and algo in _OFF_POLICY:
-        raise TrainError(
-            f"correction_loss = {actor_options['correction_loss']!r} for {algo.upper()}: it is an option of "
-            "PPO and A2C residual agents; leave it out"
         )
     if actor_options["critic_warmup"] and algo not in _OFF_POLICY:
         raise TrainError(
@@ -834,9 +783,6 @@ def resolve_settings(
         rate_penalty=rate_penalty,
         residual_penalty=residual_penalty,
         trim_offset_penalty=trim_offset_penalty,
-        scenario_replay=scenario_replay,
-        residual_deadband=residual_deadband,
-        residual_gate=residual_gate,
         actor_options=actor_options,
         resume_path=resume_path,
         resume_cfg=resume_cfg,
@@ -858,13 +804,10 @@ def build_env(setup: RunSetup):
     set_random_seed(cfg.seed)
     venv = _make_env(
         cfg.n_envs,
-        part_env_kwargs(cfg.task, cfg.env_kwargs),
+        cfg.env_kwargs,
         cfg.seed,
         cfg.residual,
         cfg.residual_scale or 0.1,
-        setup.scenario_replay,
-        setup.residual_deadband,
-        setup.residual_gate,
     )
     if setup.shaping > 0.0:  # outside the VecMonitor: the logged returns stay the env's own
         from .shaping import PotentialShapingVecEnv
@@ -979,29 +922,22 @@ def make_callbacks(setup: RunSetup, model, vecnorm) -> list:
     """Validation (eval.csv, best/) and, with ``checkpoint_freq``, checkpoints: each saves a
     model folder of the run's form."""
     from stable_baselines3.common.callbacks import CheckpointCallback
-    from stable_baselines3.common.vec_env import unwrap_vec_wrapper
 
     from .callbacks import ValidationCallback
-    from .replay import ScenarioReplayVecEnv
 
     cfg, run_dir = setup.config, setup.run_dir
-    replay = unwrap_vec_wrapper(model.get_env(), ScenarioReplayVecEnv)
     callbacks = [
         ValidationCallback(
             run_dir,
             cfg.eval_freq,
             cfg.eval_scenarios,
-            lambda: _LiveAgent(
-                model, vecnorm, cfg.residual, cfg.residual_scale or 0.1, setup.residual_deadband, setup.residual_gate
-            ),
+            lambda: _LiveAgent(model, vecnorm, cfg.residual, cfg.residual_scale or 0.1),
             lambda folder: _save_folder(folder, model, vecnorm, cfg),
             setup.validation_env_kwargs,
             # a line per score, on a terminal too (above the progress bar): a run silent for 20 minutes
             # but for its bar tells its user nothing of how it learns
             verbose=max(setup.verbose, 1),
             suite=cfg.validation_suite,
-            # what the replay did by then, beside each score (replay_episodes, ...)
-            columns=None if replay is None else lambda: {f"replay_{k}": v for k, v in replay.stats().items()},
             keep_last=cfg.select_last,
         )
     ]

@@ -18,7 +18,7 @@ from stable_baselines3.common.vec_env import VecEnv
 import fault_aircraft_env  # registers the env
 from fault_aircraft_env.vector_env import FaultAircraftVectorEnv
 
-__all__ = ["ConcatVecEnv", "FaultAircraftSB3VecEnv", "make_sb3_vec_env"]
+__all__ = ["FaultAircraftSB3VecEnv", "make_sb3_vec_env"]
 
 
 class FaultAircraftSB3VecEnv(VecEnv):
@@ -102,83 +102,3 @@ def make_sb3_vec_env(
     if max_episode_steps is not None:
         kw["max_episode_steps"] = max_episode_steps
     return FaultAircraftSB3VecEnv(fault_aircraft_env.make_vec(n_envs, **kw))
-
-
-class ConcatVecEnv(VecEnv):
-    """Several SB3 VecEnvs with the same spaces as one: sub-env ``i`` of the whole is the
-    parts' sub-envs in order (a mixed training task: ``train.py --task mixed``). Each part
-    keeps its own configuration, episode length and random streams; ``seed(s)`` seeds the
-    parts' sub-envs ``s, s + 1, ...`` straight through, as one batch of their total size would be."""
-
-    def __init__(self, parts: Sequence[VecEnv]):
-        if len(parts) < 1:
-            raise ValueError("ConcatVecEnv needs at least one part")
-        first = parts[0]
-        for part in parts[1:]:
-            if part.observation_space != first.observation_space or part.action_space != first.action_space:
-                raise ValueError(
-                    f"the parts' spaces differ: {part.observation_space}, {part.action_space} against "
-                    f"{first.observation_space}, {first.action_space}"
-                )
-        self.parts = list(parts)
-        self._bounds = np.cumsum([0] + [p.num_envs for p in self.parts])
-        self.render_mode = None
-        super().__init__(int(self._bounds[-1]), first.observation_space, first.action_space)
-
-    def seed(self, seed: int | None = None):
-        if seed is None:
-            return [s for p in self.parts for s in p.seed(None)]
-        return [s for p, lo in zip(self.parts, self._bounds[:-1], strict=False) for s in p.seed(seed + int(lo))]
-
-    def reset(self) -> np.ndarray:
-        return np.concatenate([p.reset() for p in self.parts])
-
-    def step_async(self, actions: np.ndarray) -> None:
-        actions = np.asarray(actions)
-        for p, lo, hi in zip(self.parts, self._bounds[:-1], self._bounds[1:], strict=False):
-            p.step_async(actions[lo:hi])
-
-    def step_wait(self):
-        out = [p.step_wait() for p in self.parts]
-        obs = np.concatenate([o[0] for o in out])
-        rewards = np.concatenate([o[1] for o in out])
-        dones = np.concatenate([o[2] for o in out])
-        infos = [info for o in out for info in o[3]]
-        return obs, rewards, dones, infos
-
-    def close(self) -> None:
-        for p in self.parts:
-            p.close()
-
-    def _split(self, indices) -> list[tuple[VecEnv, list[int]]]:
-        """The parts and their own sub-env indices that ``indices`` (of the whole) name."""
-        if indices is None:
-            indices = range(self.num_envs)
-        elif isinstance(indices, int):
-            indices = [indices]
-        out: list[tuple[VecEnv, list[int]]] = []
-        for i in indices:
-            if not 0 <= i < self.num_envs:
-                raise IndexError(f"sub-env {i} of {self.num_envs}")
-            k = int(np.searchsorted(self._bounds, i, side="right")) - 1
-            if out and out[-1][0] is self.parts[k]:
-                out[-1][1].append(i - int(self._bounds[k]))
-            else:
-                out.append((self.parts[k], [i - int(self._bounds[k])]))
-        return out
-
-    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [v for p, idx in self._split(indices) for v in p.get_attr(attr_name, idx)]
-
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        for p, idx in self._split(indices):
-            p.set_attr(attr_name, value, idx)
-
-    def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
-        return [v for p, idx in self._split(indices) for v in p.env_method(method_name, *args, indices=idx, **kwargs)]
-
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [v for p, idx in self._split(indices) for v in p.env_is_wrapped(wrapper_class, idx)]
-
-    def get_images(self):
-        raise NotImplementedError("the batched env does not render")

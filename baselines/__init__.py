@@ -17,11 +17,8 @@
 - ``planner``: privileged MPPI on copies of the true aircraft around a true-model LQR, the
   benchmark's ceiling (``PRIVILEGED``; never ranked among deployable policies).
 
-``RESIDUAL_BASES`` lists what a residual agent can correct: those with an integrator state,
-and ``indi_ref``, INDI whose references (body-rate, bank, flight-path and acceleration
-demands) the agent corrects instead of its commands, and ``indi_prot_ref``, the same for
-``indi_prot``. They are bases only: alone they are ``indi`` and ``indi_prot``, so they are no
-policies of their own.
+``RESIDUAL_BASES`` lists what a residual agent can correct: the policies with an integrator
+state.
 """
 
 from __future__ import annotations
@@ -29,7 +26,7 @@ from __future__ import annotations
 from typing import Any
 
 from .base import ClassicalPolicy, PolicyError
-from .indi import INDIPolicy, INDIProtectedPolicy, INDIProtectedReferencePolicy, INDIReferencePolicy
+from .indi import INDIPolicy, INDIProtectedPolicy
 from .lqr import LQRPolicy, SoftStabilizerLQRPolicy
 from .mpc import MPCPolicy
 from .open_loop import HoldTrimPolicy, OpenLoopTrimPolicy
@@ -53,44 +50,23 @@ POLICIES: dict[str, type[ClassicalPolicy]] = {
 #: policies that know what no deployable controller may (the true state, failure and model)
 PRIVILEGED = ("planner",)
 
-#: residual bases that are no policy of their own: their agent corrects their references
-REFERENCE_BASES: dict[str, type[ClassicalPolicy]] = {
-    "indi_ref": INDIReferencePolicy,
-    "indi_prot_ref": INDIProtectedReferencePolicy,
-}
-
 #: the policies a residual agent can learn a correction to (they keep an error-integrator state)
-RESIDUAL_BASES = ("lqr", "lqr_soft_stab", "sdre", "indi", "indi_prot", "mpc", *REFERENCE_BASES)
+RESIDUAL_BASES = ("lqr", "lqr_soft_stab", "sdre", "indi", "indi_prot", "mpc")
 
 __all__ = [
     "POLICIES",
     "PRIVILEGED",
-    "REFERENCE_BASES",
     "RESIDUAL_BASES",
     "ClassicalPolicy",
     "PolicyError",
     "make_policy",
-    "uncorrected",
 ]
-
-
-def uncorrected(base: str) -> str | None:
-    """The policy of :data:`POLICIES` that residual base ``base`` is with no correction: itself,
-    or for a reference base the policy its class extends (``indi_prot_ref``: ``indi_prot``);
-    None if there is none."""
-    if base in POLICIES:
-        return base
-    if base in REFERENCE_BASES:  # named by the class it extends, so this follows the registry
-        parents = REFERENCE_BASES[base].__bases__
-        return next((name for name, cls in POLICIES.items() if cls in parents), None)
-    return None
 
 
 def make_policy(name: str, env: Any, **kwargs: Any) -> ClassicalPolicy:
     """The classical policy ``name`` for ``env`` (a FaultAircraft-v0 env, batched env or
-    SB3 adapter), or the residual base ``name`` of :data:`REFERENCE_BASES`; ``kwargs`` go to
-    its constructor."""
-    cls = POLICIES.get(name) or REFERENCE_BASES.get(name)
+    SB3 adapter); ``kwargs`` go to its constructor."""
+    cls = POLICIES.get(name)
     if cls is None:
         raise PolicyError(f"unknown policy {name!r}; available: {', '.join(sorted(POLICIES))}")
     return cls.for_env(env, **kwargs)

@@ -189,10 +189,6 @@ class ClassicalPolicy:
 
     name = "classical"
     oracle = False  # classical baselines never read the plant's hidden failure truth
-    #: True for a residual base whose agent corrects its references (``set_correction``), not
-    #: its commands (``agents.residual.Composition``)
-    reference_input = False
-    reference_labels: tuple[str, ...] = ()  # the references a correction offsets, in order
 
     def __init__(self, config: TaskConfig, params: AircraftParams):
         self.config = config

@@ -63,12 +63,9 @@ from .base import ClassicalPolicy, Decoded, DecodedBatch, EpisodeContext
 __all__ = [
     "GAINS",
     "PROTECTION",
-    "REFERENCE_AUTHORITY",
     "REFERENCE_LABELS",
     "INDIPolicy",
     "INDIProtectedPolicy",
-    "INDIProtectedReferencePolicy",
-    "INDIReferencePolicy",
     "second_order_filter",
 ]
 
@@ -112,12 +109,9 @@ PROTECTION: dict[str, float] = {"alpha_prot": math.radians(9.0), "k_alpha": 2.0}
 _ALLOWED = np.array([math.radians(3.0), math.radians(5.0), math.radians(5.0), math.radians(1.0), 0.1])
 _MOMENT = (2, 3, 4, 5)  # de, da, dr, ih: the surfaces INDI allocates (then the differential throttle)
 _N_FILT = 10  # p, q, r, the six effector positions, V
-#: what a unit correction moves each of INDI's references by (``INDIReferencePolicy``): the
-#: body-rate demands p, q, r (rad/s), the bank demand (rad), and TECS's flight-path (rad) and
-#: acceleration (m/s^2) demands. Only references no integrator acts behind: an offset on the
-#: pitch demand or the throttles is what TECS's integrators exist to remove. Sized so that a
-#: full correction is a deliberate manoeuvre, not a new law
-REFERENCE_AUTHORITY = np.array([0.2, 0.1, 0.1, math.radians(10.0), math.radians(3.0), 0.5])
+#: the references :meth:`INDIPolicy.set_reference` offsets, in order: the body-rate demands
+#: p, q, r (rad/s), the bank demand (rad), and TECS's flight-path (rad) and acceleration
+#: (m/s^2) demands
 REFERENCE_LABELS = ("p_cmd", "q_cmd", "r_cmd", "phi_cmd", "gamma_cmd", "vdot_cmd")
 
 
@@ -380,31 +374,3 @@ class INDIProtectedPolicy(INDIPolicy):
 
     def __init__(self, config, params, gains: dict[str, float] | None = None):
         super().__init__(config, params, PROTECTION | dict(gains or {}))
-
-
-class INDIReferencePolicy(INDIPolicy):
-    """``indi_ref``: INDI as the base of a residual agent that corrects its references
-    (``set_correction``) rather than its effector commands. INDI takes increments from its own
-    actuator model and cancels every angular acceleration it did not ask for, so it rejects a
-    slow correction added to its commands as an actuator disturbance
-    (``scripts/offset_rejection.py``); a correction of what it is asked to fly passes through its
-    loop instead. A residual base only: with no correction it is ``indi``."""
-
-    name = "indi_ref"
-    reference_input = True
-    reference_labels = REFERENCE_LABELS
-
-    def set_correction(self, correction: np.ndarray) -> None:
-        """The agent's scaled correction, (n, 6) in [-1, 1] per unit of
-        :data:`REFERENCE_AUTHORITY`, for the next decision."""
-        self.set_reference(np.asarray(correction, dtype=np.float64) * REFERENCE_AUTHORITY)
-
-
-class INDIProtectedReferencePolicy(INDIReferencePolicy, INDIProtectedPolicy):
-    """``indi_prot_ref``: ``indi_prot`` as the base of a residual agent that corrects its
-    references, as ``indi_ref`` corrects ``indi``'s. The body-rate offsets enter after the
-    alpha limiter's bound, so a correction can lift the limiter where it costs tracking (and
-    take the stall margin with it). A residual base only: with no correction it is
-    ``indi_prot``."""
-
-    name = "indi_prot_ref"

@@ -81,7 +81,6 @@ class PlannerPolicy:
     name = "planner"
     privileged = True
     oracle = True
-    reference_input = False
 
     def __init__(
         self,

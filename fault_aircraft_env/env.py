@@ -154,10 +154,7 @@ class FaultAircraftEnv(gym.Env):
     None disables it), "out_of_model" (the body x airspeed reached 0: tail first, alpha
     beyond +-90 deg, where the linear aerodynamics mean nothing) and "nonfinite" (the state
     blew up). ``envelope_limits=False`` keeps only ground impact, altitude loss, leaving the
-    model and blow-ups (the thesis runs fly to the ground); ``envelope_margin`` (a fraction,
-    at most 0.5) moves every limit but ground impact that part of the way towards level
-    flight (alpha 0, 1 g, wings and pitch level, the middle of the speed range, no altitude
-    loss), for training with room to spare.
+    model and blow-ups (the thesis runs fly to the ground).
     The episode is truncated after ``episode_s`` by the env itself: the id is registered
     without a ``TimeLimit``, so ``gym.make("FaultAircraft-v0", episode_s=90)`` runs 90 s,
     and ``env.spec.max_episode_steps`` reports the episode's steps.

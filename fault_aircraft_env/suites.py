@@ -46,7 +46,6 @@ __all__ = [
     "DRAWABLE",
     "EVAL_SEED_MIN",
     "HELD_OUT_SEED0",
-    "MIXED_TASKS",
     "SEED_LIMIT",
     "SUITE_NAMES",
     "TASKS",
@@ -315,14 +314,8 @@ TASKS: dict[str, dict[str, Any]] = {
 }
 
 
-#: mixed training tasks (``train.py --task``): the batch's sub-envs split evenly between the
-#: named tasks, each sub-env drawing its own task's episodes all run long. The last task is
-#: the one the run is scored on and records as its settings: a mixture asks whether episodes
-#: of another task help on that one.
-MIXED_TASKS: dict[str, tuple[str, ...]] = {"mixed": ("default", "hard")}
-
 #: every name ``train.py --task`` takes
-TRAINING_TASKS: tuple[str, ...] = (*TASKS, *MIXED_TASKS)
+TRAINING_TASKS: tuple[str, ...] = tuple(TASKS)
 
 #: the suite that scores training on each task (``ValidationCallback``): drawn as the task's
 #: evaluation suite is, from the validation seeds
@@ -332,7 +325,6 @@ VALIDATION_SUITES: dict[str, str] = {
     "damage": "validation_damage",
     "frontier": "validation_frontier",
 }
-VALIDATION_SUITES |= {name: VALIDATION_SUITES[parts[-1]] for name, parts in MIXED_TASKS.items()}
 
 
 def _hard() -> dict[str, Any]:

@@ -172,17 +172,6 @@ class FaultTask:
         cfg[_C_VMAX], cfg[_C_VMIN] = pr.V_max, pr.V_min
         cfg[_C_NZMAX], cfg[_C_NZMIN] = pr.nz_max, pr.nz_min
         cfg[_C_PHIMAX], cfg[_C_THMAX] = pr.phi_max, pr.theta_max
-        if c.envelope_margin > 0.0:  # each limit a fraction of its distance nearer level flight
-            keep = 1.0 - c.envelope_margin
-            cfg[_C_ALTLOSS] *= keep
-            cfg[_C_ALPHA_MAX] *= keep
-            cfg[_C_ALPHA_MIN] *= keep
-            mid, half = 0.5 * (pr.V_max + pr.V_min), 0.5 * (pr.V_max - pr.V_min)
-            cfg[_C_VMAX], cfg[_C_VMIN] = mid + keep * half, mid - keep * half
-            cfg[_C_NZMAX] = 1.0 + keep * (pr.nz_max - 1.0)
-            cfg[_C_NZMIN] = 1.0 + keep * (pr.nz_min - 1.0)
-            cfg[_C_PHIMAX] *= keep
-            cfg[_C_THMAX] *= keep
         cfg[_C_NOISE] = c.sensor_noise
         cfg[_C_TURB] = 0.0 if c.turbulence_levels is None else 1.0
         cfg[_C_WIND : _C_WIND + 3] = c.wind_ned_m_s

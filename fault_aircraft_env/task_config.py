@@ -168,14 +168,6 @@ class TaskConfig:
     envelope_limits : bool, default True
         False keeps only ground impact, altitude loss and blow-ups as terminations (the
         thesis' runs fly to the ground).
-    envelope_margin : float, default 0.0
-        Fraction in [0, 0.5] by which every termination limit but ground impact moves
-        towards level flight: the stall angles towards alpha = 0, the load factors towards
-        1 g, the bank and pitch limits towards 0, the speed limits towards their midpoint
-        and ``max_altitude_loss_m`` towards 0. For training with a safety margin
-        (constraint tightening): an agent that learns to keep it survives the true limits
-        with room to spare. A margin that puts a limit inside the trimmed cruise (the stall
-        angle, at slow starts) ends those episodes on their first step.
     """
 
     aircraft: str | None = None
@@ -217,7 +209,6 @@ class TaskConfig:
     crash_penalty: float | None = None
     max_altitude_loss_m: float | None = 1000.0
     envelope_limits: bool = True
-    envelope_margin: float = 0.0
 
     @classmethod
     def from_kwargs(cls, kwargs: Mapping[str, Any]) -> TaskConfig:
@@ -341,10 +332,6 @@ class TaskConfig:
             math.isfinite(self.max_altitude_loss_m) and self.max_altitude_loss_m > 0
         ):
             raise ValueError(f"max_altitude_loss_m = {self.max_altitude_loss_m!r} must be positive or None")
-        if not (math.isfinite(self.envelope_margin) and 0.0 <= self.envelope_margin <= MAX_ENVELOPE_MARGIN):
-            raise ValueError(
-                f"envelope_margin = {self.envelope_margin!r} must be a fraction in [0, {MAX_ENVELOPE_MARGIN}]"
-            )
         if (
             isinstance(self.wind_ned_m_s, str)
             or not isinstance(self.wind_ned_m_s, Sequence)
@@ -448,16 +435,12 @@ _NUMBER_FIELDS = (
     "engine_ramp_s",
     "detection_delay_s",
     "model_uncertainty",
-    "envelope_margin",
     *_NONNEGATIVE_FIELDS,
     *_SCALE_FIELDS,
 )
 _OPTIONAL_NUMBER_FIELDS = ("substep_s", "crash_penalty", "max_altitude_loss_m")
 MAX_SUBSTEP_S = 0.05
 MAX_EPISODE_S = 3600.0  # an hour: a longer episode's histories no longer fit the evaluator's memory
-# half-way to level flight; already there the stall limit (7 deg) lies below the trimmed
-# cruise of the hard task's slowest starts (6-10 deg), whose episodes then end at once
-MAX_ENVELOPE_MARGIN = 0.5
 MAX_MODEL_UNCERTAINTY = 0.3  # beyond it, clipped 2-sigma draws could flip a derivative's sign
 # observations are scaled to order 1 and clipped at task_layout.OBS_CLIP = 10: noise or bias
 # wider than that whole range is no longer a sensor's

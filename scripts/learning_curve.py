@@ -24,7 +24,6 @@ from fault_aircraft_env.agents.policies import make_policy
 from fault_aircraft_env.agents.run_config import RunConfig
 from fault_aircraft_env.agents.tasks import validation_setup
 from fault_aircraft_env.atomic import atomic_save
-from fault_aircraft_env.baselines import uncorrected
 from fault_aircraft_env.evaluation import run_suite, score_policy
 from fault_aircraft_env.suites import load_suite
 
@@ -65,7 +64,7 @@ def main(argv=None) -> int:
             label += ", resumed"
         elif cfg.residual:
             label += f", exploration log-std {hp.get('residual_log_std', -3.0)}"
-        for key in ("correction_loss", "trim_offset_penalty"):  # the training costs the curves differ by
+        for key in ("trim_offset_penalty",):  # the training cost the curves differ by
             if hp.get(key):
                 label += f", {key} {hp[key]}"
         label += f" (seed {cfg.seed})"
@@ -114,10 +113,9 @@ def main(argv=None) -> int:
 
 def _reference_lines(configs: list[RunConfig]) -> list[tuple[str, str]]:
     """(policy, matplotlib colour + line style) of the horizontal lines: LQR and SDRE, and the
-    base of any residual run that is neither (``lqr_soft_stab``; a reference base's policy
-    uncorrected, ``indi_prot`` for ``indi_prot_ref``), so that a residual agent's curve can be
-    read against the controller it corrects."""
-    bases = sorted({uncorrected(c.residual) or c.residual for c in configs if c.residual} - {"lqr", "sdre"})
+    base of any residual run that is neither (``lqr_soft_stab``), so that a residual agent's
+    curve can be read against the controller it corrects."""
+    bases = sorted({c.residual for c in configs if c.residual} - {"lqr", "sdre"})
     return [("lqr", "k--"), ("sdre", "r:")] + [(b, f"{'gmc'[i % 3]}-.") for i, b in enumerate(bases)]
 
 

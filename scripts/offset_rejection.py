@@ -7,9 +7,7 @@ of ``validation_damage``, the damage task's validation seeds) with a constant ``
 added to one command channel at a time, and prints the mean score and survival against the
 base alone. A base whose figures do not move rejects such a correction as an input
 disturbance: INDI, whose increments cancel any moment it measures but did not ask for, is
-the case in point (docs/learned_agents.md). A base that takes its corrections on its
-references (``indi_ref``) gets the offset there, on ``--reference-channels``: what it lets
-through is what a residual agent on it can move.
+the case in point (docs/learned_agents.md).
 """
 
 from __future__ import annotations
@@ -22,8 +20,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from fault_aircraft_env.baselines import REFERENCE_BASES, RESIDUAL_BASES, make_policy
-from fault_aircraft_env.baselines.indi import REFERENCE_LABELS
+from fault_aircraft_env.baselines import RESIDUAL_BASES, make_policy
 from fault_aircraft_env.evaluation import run_suite
 from fault_aircraft_env.report import survival_text
 from fault_aircraft_env.state import CONTROL_LABELS as CHANNELS
@@ -31,8 +28,7 @@ from fault_aircraft_env.suites import load_suite
 
 
 class Offset:
-    """``base``'s commands plus a constant offset on one channel, clipped to the action box;
-    for a base with ``reference_input``, the offset as its correction on one reference."""
+    """``base``'s commands plus a constant offset on one channel, clipped to the action box."""
 
     def __init__(self, base, channel: int, offset: float):
         self.base = base
@@ -40,17 +36,8 @@ class Offset:
         self.shift[channel] = offset
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        if getattr(self.base, "reference_input", False):
-            self.base.set_correction(np.tile(self.shift, (np.atleast_2d(observation).shape[0], 1)))
-            return self.base.predict(observation, state, episode_start, deterministic)
         action, state = self.base.predict(observation, state, episode_start, deterministic)
         return np.clip(action + self.shift, -1.0, 1.0), state
-
-
-def _channels(base: str) -> tuple[str, ...]:
-    """What ``base`` takes an offset on: its references' names or the command channels."""
-    cls = REFERENCE_BASES.get(base)
-    return cls.reference_labels if cls is not None else CHANNELS
 
 
 def offset_policy(spec: str, env):
@@ -61,7 +48,7 @@ def offset_policy(spec: str, env):
     if not shift:
         return base
     channel, offset = shift.split("@")
-    return Offset(base, _channels(name).index(channel), float(offset))
+    return Offset(base, CHANNELS.index(channel), float(offset))
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -70,20 +57,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--episodes", type=int, default=40, help="the suite's first N scenarios (default 40)")
     ap.add_argument("--bases", default="indi,lqr_soft_stab", help=f"comma-separated, of {', '.join(RESIDUAL_BASES)}")
     ap.add_argument("--channels", default="dT1,de,da,dr", help=f"comma-separated, of {', '.join(CHANNELS)}")
-    ap.add_argument(
-        "--reference-channels",
-        default="p_cmd,q_cmd,phi_cmd,gamma_cmd,vdot_cmd",
-        help=f"for indi_ref: comma-separated, of {', '.join(REFERENCE_LABELS)}",
-    )
     ap.add_argument("--offset", type=float, default=0.4, help="added to the command, -1..1 units (default 0.4)")
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     args = ap.parse_args(argv)
-    bases, channels, refs = args.bases.split(","), args.channels.split(","), args.reference_channels.split(",")
-    for given, allowed, what in (
-        (bases, RESIDUAL_BASES, "base"),
-        (channels, CHANNELS, "channel"),
-        (refs, REFERENCE_LABELS, "reference channel"),
-    ):
+    bases, channels = args.bases.split(","), args.channels.split(",")
+    for given, allowed, what in ((bases, RESIDUAL_BASES, "base"), (channels, CHANNELS, "channel")):
         bad = [b for b in given if b not in allowed]
         if bad:
             ap.error(f"{what} {bad[0]!r}: allowed {', '.join(allowed)}")
@@ -96,11 +74,7 @@ def main(argv: list[str] | None = None) -> None:
         suite = load_suite(args.suite)
     except (ValueError, OSError) as exc:
         ap.error(f"{exc}")
-    specs = {
-        (b, c): b if c == "-" else f"{b}+{c}@{args.offset:g}"
-        for b in bases
-        for c in ("-", *(refs if b in REFERENCE_BASES else channels))
-    }
+    specs = {(b, c): b if c == "-" else f"{b}+{c}@{args.offset:g}" for b in bases for c in ("-", *channels)}
     rows = run_suite(list(specs.values()), suite, offset_policy, workers=args.workers, episodes=args.episodes)
     print(f"{args.suite}, first {args.episodes} scenarios, offset {args.offset:g} on one channel")
     print(f"{'base':<14} {'channel':>9} {'survival':>9} {'score':>7} {'change':>7}")

@@ -422,82 +422,53 @@ def test_lqr_soft_stab_flies_hard_suite_elevator_jams_that_lqr_loses():
     assert [r["survived"] for r in rows["lqr_soft_stab"]] == [True, True]
 
 
-class _Corrected:
-    """``indi_ref`` (or another reference base, ``pol``) with one constant correction on every
-    decision."""
+#: offsets of one unit on each of INDI's references (``indi.REFERENCE_LABELS``), SI and radians
+_REFERENCE_UNIT = np.array([0.2, 0.1, 0.1, math.radians(10.0), math.radians(3.0), 0.5])
 
-    def __init__(self, env, correction, pol=None):
-        self.pol = make_policy("indi_ref", env) if pol is None else pol
-        self.correction = np.asarray(correction, dtype=float)[None, :]
+
+class _Offset:
+    """``indi`` with one constant offset on its references (``set_reference``) every decision."""
+
+    def __init__(self, env, offset):
+        self.pol = make_policy("indi", env)
+        self.offset = np.asarray(offset, dtype=float)[None, :]
 
     def predict(self, obs, episode_start=None, deterministic=True):
-        self.pol.set_correction(self.correction)
+        self.pol.set_reference(self.offset)
         return self.pol.predict(obs, episode_start=episode_start)
 
 
-def test_indi_ref_offsets_each_reference_it_names_and_is_indi_without_them():
-    """A constant unit correction on one reference, 10 s of calm flight: the bank, height and
-    airspeed move the way it asks (10 deg of bank; 3 deg of flight path and 0.5 m/s^2 over the
-    10 s), never past it, and at least 40 % of the bank (the heading loop leans against it)
-    and a quarter of the others (the lags of the loops between); with no correction
-    ``indi_ref`` flies as ``indi`` to the bit."""
-    from fault_aircraft_env.baselines.indi import REFERENCE_AUTHORITY, REFERENCE_LABELS
+def test_indi_reference_offsets_move_each_reference_they_name_and_zero_is_indi():
+    """A constant offset on one reference, 10 s of calm flight: the bank, height and airspeed
+    move the way it asks (10 deg of bank; 3 deg of flight path and 0.5 m/s^2 over the 10 s),
+    never past it, and at least 40 % of the bank (the heading loop leans against it) and a
+    quarter of the others (the lags of the loops between); a zero offset flies as ``indi`` to
+    the bit."""
+    from fault_aircraft_env.baselines.indi import REFERENCE_LABELS
 
     env = FaultAircraftEnv(episode_s=10.0)
     opts = {"failure": {"type": "none"}, "initial": THESIS_INIT}
     plain = fly(env, make_policy("indi", env), opts)
-    np.testing.assert_array_equal(fly(env, _Corrected(env, np.zeros(6)), opts)["u"], plain["u"])
+    np.testing.assert_array_equal(fly(env, _Offset(env, np.zeros(6)), opts)["u"], plain["u"])
     end = plain["t"][-1]
 
     def moved(channel: str) -> dict:
-        h = fly(env, _Corrected(env, np.eye(6)[REFERENCE_LABELS.index(channel)]), opts)
+        k = REFERENCE_LABELS.index(channel)
+        h = fly(env, _Offset(env, _REFERENCE_UNIT * np.eye(6)[k]), opts)
         assert "termination" not in h["info"]
         return h
 
     phi = moved("phi_cmd")["x"][-1, 6] - plain["x"][-1, 6]
-    assert 0.4 * REFERENCE_AUTHORITY[3] < phi <= REFERENCE_AUTHORITY[3]
+    assert 0.4 * _REFERENCE_UNIT[3] < phi <= _REFERENCE_UNIT[3]
     climb = moved("gamma_cmd")["x"][-1, 11] - plain["x"][-1, 11]  # metres gained over the run
     V = plain["airspeed"][-1]
-    assert 0.25 * V * math.sin(REFERENCE_AUTHORITY[4]) * end < climb < V * math.sin(REFERENCE_AUTHORITY[4]) * end
+    assert 0.25 * V * math.sin(_REFERENCE_UNIT[4]) * end < climb < V * math.sin(_REFERENCE_UNIT[4]) * end
     dV = moved("vdot_cmd")["airspeed"][-1] - plain["airspeed"][-1]
-    assert 0.25 * REFERENCE_AUTHORITY[5] * end < dV < REFERENCE_AUTHORITY[5] * end
+    assert 0.25 * _REFERENCE_UNIT[5] * end < dV < _REFERENCE_UNIT[5] * end
     with pytest.raises(ValueError, match=r"\(n_envs, 6\).*got shape \(6,\)"):
-        make_policy("indi_ref", env).set_correction(np.zeros(6))
+        make_policy("indi", env).set_reference(np.zeros(6))
     with pytest.raises(ValueError, match=r"must be finite; got \[nan\]"):
-        make_policy("indi_ref", env).set_correction(np.array([[0, 0, 0, np.nan, 0, 0]]))
-
-
-@pytest.mark.parametrize(("base", "plain"), [("indi_ref", "indi"), ("indi_prot_ref", "indi_prot")])
-def test_a_reference_base_is_a_residual_base_and_no_policy_of_its_own(base, plain):
-    from fault_aircraft_env.agents.policies import make_policy as make_any
-    from fault_aircraft_env.baselines import RESIDUAL_BASES
-
-    assert base in RESIDUAL_BASES and base not in POLICIES
-    alone = rf"unknown policy '{base}' \(a residual base only, for train.py --residual: uncorrected it is {plain}\)"
-    with pytest.raises(PolicyError, match=alone):
-        make_any(base, FaultAircraftEnv())
-
-
-def test_indi_prot_ref_is_indi_prot_uncorrected_and_a_pitch_rate_correction_passes_the_limiter():
-    """A calm start trimmed above the protection angle (hard-068's, Mach 0.364 at 4870 m,
-    alpha 9.8 deg): ``indi_prot`` gives up altitude to bring alpha under 9 deg (more than 30 m
-    in 20 s) while ``indi`` holds it; ``indi_prot_ref`` with no correction flies as
-    ``indi_prot`` to the bit, and a constant pitch-rate correction of half its authority,
-    which enters after the limiter's bound, holds the altitude within 5 m, as ``indi`` does."""
-    from fault_aircraft_env.baselines.indi import REFERENCE_LABELS
-
-    env = FaultAircraftEnv(episode_s=20.0)
-    opts = {"failure": {"type": "none"}, "initial": {"altitude_m": 4870.0, "mach": 0.364, "heading_deg": 0.0}}
-    prot = fly(env, make_policy("indi_prot", env), opts)
-    assert math.degrees(prot["alpha"][0]) > 9.5 and prot["x"][-1, 11] < 4870.0 - 30.0
-    assert abs(fly(env, make_policy("indi", env), opts)["x"][-1, 11] - 4870.0) < 5.0
-
-    def corrected(correction):
-        return _Corrected(env, correction, make_policy("indi_prot_ref", env))
-
-    np.testing.assert_array_equal(fly(env, corrected(np.zeros(6)), opts)["u"], prot["u"])
-    up = fly(env, corrected(0.5 * np.eye(6)[REFERENCE_LABELS.index("q_cmd")]), opts)
-    assert "termination" not in up["info"] and abs(up["x"][-1, 11] - 4870.0) < 5.0
+        make_policy("indi", env).set_reference(np.array([[0, 0, 0, np.nan, 0, 0]]))
 
 
 def test_indi_prot_is_indi_below_its_protection_angle_and_keeps_the_stall_margin_in_gusts():

@@ -26,21 +26,3 @@ def test_configuration_page_documents_every_setting():
     for name in fields:
         assert f"| `{name}` |" in page
     assert "(undocumented)" not in page  # every field has its text in TaskConfig's docstring
-
-
-def test_the_training_page_states_indi_refs_authority_as_the_constant_has_it():
-    """docs/training.md gives `REFERENCE_AUTHORITY`'s units for readers; a changed constant
-    must change the page too."""
-    import math
-
-    from script_loader import ROOT
-
-    from fault_aircraft_env.baselines.indi import REFERENCE_AUTHORITY
-
-    page = " ".join((ROOT / "docs/training.md").read_text(encoding="utf-8").split())
-    p, q, r, phi, gamma, vdot = REFERENCE_AUTHORITY
-    stated = (
-        f"p, q and r ({p:g}, {q:g} and {r:g} rad/s), the bank demand ({math.degrees(phi):g} deg), "
-        f"and TECS's flight-path ({math.degrees(gamma):g} deg) and acceleration ({vdot:g} m/s²) demands"
-    )
-    assert stated in page

@@ -215,13 +215,12 @@ def _crossing(action, options, **kw):
         ([0, 0, -1, 0, 0, 0], NO_FAILURE, "stall", lambda i: i["alpha"], lambda m: (1 - m) * math.radians(14)),
     ],
 )
-def test_envelope_margin_ends_the_episode_where_it_moves_the_limit(action, options, reason, value, limit):
-    for margin in (0.0, 0.2):
-        before, end = _crossing(action, options, envelope_margin=margin)
-        assert end["termination"] == reason
-        assert value(before) <= limit(margin) < value(end), margin
-    with pytest.raises(ValueError, match=r"envelope_margin = 0.6 must be a fraction in \[0, 0.5\]"):
-        FaultAircraftEnv(envelope_margin=0.6)
+def test_the_episode_ends_where_the_documented_limit_is(action, options, reason, value, limit):
+    before, end = _crossing(action, options)
+    assert end["termination"] == reason
+    assert value(before) <= limit(0.0) < value(end)
+    with pytest.raises(ValueError, match="envelope_margin"):  # an option that left the env (docs/experiments.md)
+        FaultAircraftEnv(envelope_margin=0.1)
 
 
 def test_underspeed_and_nonfinite_terminations():

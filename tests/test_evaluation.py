@@ -719,9 +719,6 @@ def test_learning_curve_plots_survival_in_percent_and_names_the_folders(tmp_path
         RunConfig("ppo", residual=r, residual_scale=r and 0.1) for r in ("lqr_soft_stab", "lqr", "lqr_soft_stab", None)
     ]
     assert [name for name, _ in module._reference_lines(configs)] == ["lqr", "sdre", "lqr_soft_stab"]
-    # a reference base is no policy of its own: its line is the policy it is uncorrected
-    configs = [RunConfig("ppo", residual=r, residual_scale=1.0) for r in ("indi_prot_ref", "indi_prot", "indi_ref")]
-    assert [name for name, _ in module._reference_lines(configs)] == ["lqr", "sdre", "indi", "indi_prot"]
 
 
 # --- defects found from outside (issue 32) ------------------------------------------------------
@@ -1056,26 +1053,12 @@ def test_offset_rejection_shifts_one_channel_within_the_box_and_refuses_bad_inpu
     np.testing.assert_array_equal(action, [[0.0, 0.0, 1.0, -0.2, 0.0, 0.0]])  # 0.9 + 0.4, clipped
     action, _ = mod.Offset(Base(), mod.CHANNELS.index("da"), -0.4).predict(np.zeros((1, 28)))
     np.testing.assert_allclose(action, [[0.0, 0.0, 0.9, -0.6, 0.0, 0.0]])
-
-    class Referenced(Base):
-        reference_input = True
-
-        def set_correction(self, correction):
-            self.correction = correction
-
-    ref = Referenced()
-    action, _ = mod.Offset(ref, 3, 0.4).predict(np.zeros((2, 28)))  # the reference's, not the command's
-    np.testing.assert_array_equal(action, [[0.0, 0.0, 0.9, -0.2, 0.0, 0.0]])
-    np.testing.assert_array_equal(ref.correction, [[0.0, 0.0, 0.0, 0.4, 0.0, 0.0]] * 2)
-    from fault_aircraft_env.env import FaultAircraftEnv
-
-    assert mod.offset_policy("indi_ref+phi_cmd@0.4", FaultAircraftEnv()).shift.tolist() == [0, 0, 0, 0.4, 0, 0]
+    assert mod.offset_policy("indi+da@0.4", FaultAircraftEnv()).shift.tolist() == [0, 0, 0, 0.4, 0, 0]
     for argv, message in (
         (["--channels", "de,flap"], "channel 'flap': allowed dT1, dT2, de, da, dr, ih"),
-        (["--reference-channels", "theta_cmd"], "reference channel 'theta_cmd': allowed p_cmd, q_cmd, r_cmd, phi"),
         (
             ["--bases", "pid"],
-            "base 'pid': allowed lqr, lqr_soft_stab, sdre, indi, indi_prot, mpc, indi_ref, indi_prot_ref",
+            "base 'pid': allowed lqr, lqr_soft_stab, sdre, indi, indi_prot, mpc",
         ),
         (["--offset", "0"], "--offset 0.0: allowed a number in [-2, 0) or (0, 2]"),
     ):

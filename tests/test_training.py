@@ -118,7 +118,7 @@ def test_fused_adam_is_the_default_only_where_nothing_else_is_asked_for():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("base", "alone"), [("lqr", "lqr"), ("indi", "indi"), ("mpc", "mpc"), ("indi_ref", "indi")])
+@pytest.mark.parametrize(("base", "alone"), [("lqr", "lqr"), ("indi", "indi"), ("mpc", "mpc")])
 def test_untrained_residual_agent_equals_its_base_controller(tmp_path, base, alone):
     # learning_starts above the budget: no gradient step, so the agent is still its zero start
     assert train.main(_train_args("sac", 64, 1, tmp_path, ["learning_starts=1000", "--residual", base])) == 0
@@ -571,55 +571,6 @@ def test_caps_makes_ppos_mean_command_smoother_and_the_model_loads_as_ppo(tmp_pa
     assert cfg["hyperparams"]["caps"] == {"temporal": 100, "spatial": 100}
 
 
-@pytest.mark.slow
-def test_the_correction_loss_keeps_a_residual_ppos_mean_correction_nearer_zero(tmp_path):
-    import torch
-    from stable_baselines3 import PPO
-
-    from fault_aircraft_env.agents.archive import load_model
-
-    # a fast learner and a wide start, so that the plain run's correction moves far from zero
-    fast = ["learning_rate=0.003", "n_epochs=4", "caps=null", "residual_log_std=-0.5"]
-
-    def mean_correction(run):
-        policy = load_model(PPO, run / "model.zip", device="cpu").policy
-        x = torch.randn(512, policy.observation_space.shape[0], generator=torch.Generator().manual_seed(0))
-        with torch.no_grad():
-            return policy.get_distribution(x).mode().clamp(-1, 1).norm(dim=1).mean().item()
-
-    residual = ["--residual", "lqr", "--residual-scale", "1.0"]
-    plain = mean_correction(_train(tmp_path / "plain", "ppo", steps=512, extra=[*fast, *residual]))
-    held_run = _train(tmp_path / "held", "ppo", steps=512, extra=[*fast, "correction_loss=100", *residual])
-    assert plain > 0.01 and mean_correction(held_run) < 0.3 * plain
-    assert json.loads((held_run / "config.json").read_text())["hyperparams"]["correction_loss"] == 100
-
-
-@pytest.mark.parametrize(
-    ("extra", "message"),
-    [
-        (["correction_loss=1"], "correction_loss = 1 without --residual"),
-        (["correction_loss=-1", "--residual", "lqr"], "correction_loss = -1 for PPO: allowed is a number >= 0"),
-        (["residual_deadband=0.1"], "residual_deadband = 0.1 without --residual: it thresholds"),
-        (["residual_deadband=1", "--residual", "lqr"], "residual_deadband = 1 for PPO: allowed is a number in [0, 1)"),
-        (["residual_gate={bank_deg: [25, 45]}"], "residual_gate = {'bank_deg': [25, 45]} without --residual: it gates"),
-        (
-            ["residual_gate={alpha_deg: [10, 8]}", "--residual", "lqr"],
-            "residual_gate = {'alpha_deg': [10, 8]} for PPO: allowed is null (off), or a mapping",
-        ),
-    ],
-)
-def test_the_correction_loss_deadband_and_gate_are_refused_where_they_have_no_correction_or_are_out_of_range(
-    tmp_path, extra, message, capsys
-):
-    assert train.main(_train_args("ppo", 64, 1, tmp_path / "log", extra)) == 2
-    assert message in capsys.readouterr().err and not (tmp_path / "log").exists()
-
-
-def test_the_correction_loss_is_refused_for_off_policy_residual_agents(tmp_path, capsys):
-    assert train.main(_train_args("sac", 64, 1, tmp_path, ["correction_loss=1", "--residual", "lqr"])) == 2
-    assert "correction_loss = 1 for SAC: it is an option of PPO and A2C" in capsys.readouterr().err
-
-
 def test_ppos_caps_pairs_are_successive_states_of_one_env_never_across_a_reset():
     from types import SimpleNamespace
 
@@ -777,70 +728,13 @@ def test_the_hard_task_draws_as_the_hard_suite_and_is_recorded(tmp_path):
     assert t.REF[:, 0].min() < 2500 and t.REF[:, 0].max() > 7000
 
 
-def test_the_mixed_task_flies_the_default_and_hard_batches_side_by_side():
-    """``--task mixed``'s env is a default batch and a hard batch of half the size each, seeded
-    straight through: bit for bit the two flown alone, each part with its own base."""
-    from fault_aircraft_env.agents.tasks import part_env_kwargs
-    from fault_aircraft_env.agents.training import _make_env
-    from fault_aircraft_env.agents.vec_env import make_sb3_vec_env
-    from fault_aircraft_env.suites import TASKS
-
-    hard = json.loads(json.dumps(TASKS["hard"])) | {"episode_s": 20.0}
-    parts = part_env_kwargs("mixed", hard)
-    assert parts == [{"episode_s": 20.0}, hard]  # what was set on top of hard goes to both
-    mixed = _make_env(8, parts, 3, None, 0.1)
-    alone = [make_sb3_vec_env(4, kw) for kw in parts]
-    alone[0].seed(3)
-    alone[1].seed(7)
-    obs = mixed.reset()
-    np.testing.assert_array_equal(obs, np.concatenate([a.reset() for a in alone]))
-    rng = np.random.default_rng(0)
-    for _ in range(30):
-        act = rng.uniform(-1, 1, (8, mixed.action_space.shape[0])).astype(np.float32)
-        obs, rew, done, _ = mixed.step(act)
-        steps = [a.step(act[4 * k : 4 * k + 4]) for k, a in enumerate(alone)]
-        np.testing.assert_array_equal(obs, np.concatenate([s[0] for s in steps]))
-        np.testing.assert_array_equal(rew, np.concatenate([s[1] for s in steps]))
-        np.testing.assert_array_equal(done, np.concatenate([s[2] for s in steps]))
-    configs = mixed.get_attr("config", [3, 4])
-    assert (configs[0].episode_steps, configs[1].episode_steps) == (400, 400)
-    assert (configs[0].turbulence_levels, configs[1].turbulence_levels) == (None, TASKS["hard"]["turbulence"])
-    residual = _make_env(4, parts, 0, "indi_prot_ref", 1.0).venv.parts
-    noise = [p.base.config.sensor_noise for p in residual]
-    assert noise == [0.0, TASKS["hard"]["sensor_noise"]]
-
-
-def test_the_mixed_task_refuses_what_it_cannot_split(tmp_path):
+def test_an_unknown_task_is_refused_naming_the_tasks_and_writing_nothing(tmp_path):
     from fault_aircraft_env.agents.training import resolve_settings
 
-    with pytest.raises(TrainError, match=r"--task mixed splits the batch evenly .* n_envs = 7 is not a multiple of 2"):
-        resolve_settings("ppo", task="mixed", n_envs=7, log_dir=tmp_path)
-    with pytest.raises(TrainError, match=r"scenario_replay = 0.25 with --task mixed"):
-        resolve_settings("ppo", task="mixed", n_envs=8, hyperparams={"scenario_replay": 0.25}, log_dir=tmp_path)
-    with pytest.raises(TrainError, match=r"--task 'mix': allowed default, hard, damage, frontier, mixed"):
-        resolve_settings("ppo", task="mix", log_dir=tmp_path)
+    for task in ("mix", "mixed"):  # the mixed task measured no gain and left (docs/experiments.md)
+        with pytest.raises(TrainError, match=rf"--task '{task}': allowed default, hard, damage, frontier$"):
+            resolve_settings("ppo", task=task, log_dir=tmp_path)
     assert list(tmp_path.iterdir()) == []
-
-
-@pytest.mark.slow
-def test_a_mixed_run_records_its_scored_task_and_resumes_as_mixed(tmp_path):
-    from fault_aircraft_env.agents.tasks import part_env_kwargs
-    from fault_aircraft_env.suites import TASKS
-
-    assert train.main(_train_args("ppo", 256, 4, tmp_path / "a", ["--task", "mixed"])) == 0
-    (run,) = list((tmp_path / "a").iterdir())
-    cfg = json.loads((run / "config.json").read_text())
-    hard = json.loads(json.dumps(TASKS["hard"]))
-    assert (cfg["task"], cfg["validation_suite"]) == ("mixed", "validation_hard")
-    assert cfg["env_kwargs"] == hard | {"episode_s": 10.0}
-    assert part_env_kwargs(cfg["task"], cfg["env_kwargs"])[0] == {"episode_s": 10.0}
-    args = _train_args("ppo", 256, 4, tmp_path / "b", ["--resume", str(run)])
-    at = args.index("--env-kwargs")
-    del args[at : at + 2]  # the run's own
-    assert train.main(args) == 0
-    (again,) = list((tmp_path / "b").iterdir())
-    cfg2 = json.loads((again / "config.json").read_text())
-    assert (cfg2["task"], cfg2["env_kwargs"], cfg2["timesteps_done"]) == ("mixed", cfg["env_kwargs"], 512)
 
 
 def _default_sigint() -> None:
@@ -1231,231 +1125,6 @@ def test_the_run_config_reads_every_schema_and_refuses_what_it_cannot_mean(tmp_p
     assert RunConfig.from_json(one).select_last == 0
 
 
-def test_scenario_replay_runs_through_train_py_and_reports_beside_each_score(tmp_path, capsys):
-    """``scenario_replay`` reaches the training env: eval.csv counts its episodes, the config
-    keeps the share (a resume continues with it), and a share outside [0, 1] is refused."""
-    run = _train(tmp_path / "a", "sac", steps=400, extra=["scenario_replay=1.0", "learning_starts=1000"])
-    rows = list(csv.DictReader((run / "eval.csv").open()))
-    last = {k: int(v) for k, v in rows[-1].items() if k.startswith("replay_")}
-    # 10 s episodes (200 steps), an untrained SAC flying them: two at least in 400 steps
-    assert last["replay_episodes"] >= 2 and last["replay_replayed"] <= last["replay_episodes"] - 2
-    assert last["replay_held"] == last["replay_lost_added"] - last["replay_replays_survived"]
-    assert json.loads((run / "config.json").read_text())["hyperparams"]["scenario_replay"] == 1.0
-    assert train.main(_train_args("sac", 64, 1, tmp_path / "b", ["scenario_replay=2"])) == 2
-    assert "scenario_replay = 2 for SAC: allowed is a probability in [0, 1]" in capsys.readouterr().err
-
-
-def test_a_correction_on_references_reaches_the_base_before_it_flies_and_is_seen_after():
-    """On references the agent acts first: its output times the scale is the base's correction
-    for this decision, the env gets the base's action, and the agent's next observation shows
-    that action (zeros where an episode starts) with the base's state after the decision."""
-    from fault_aircraft_env.agents.residual import Composition
-
-    class Base:
-        reference_input = True
-
-        def __init__(self):
-            self.calls = []
-
-        def set_correction(self, correction):
-            self.calls.append(("correct", correction.copy()))
-
-        def predict(self, obs, episode_start=None):
-            self.calls.append(("fly", np.asarray(episode_start).copy()))
-            return np.full((obs.shape[0], 6), 0.5, dtype=np.float32), None
-
-        def controller_state(self):
-            return np.full((2, 4), 0.25, dtype=np.float32)
-
-    base = Base()
-    comp = Composition(base, 0.1)
-    obs = np.zeros((2, 28), dtype=np.float32)
-    seen = comp.observe(obs, np.array([True, True]))
-    np.testing.assert_array_equal(seen[:, 28:], 0.0)  # nothing sent yet, no state of this episode
-    a = comp.act(np.array([[1.0, -2.0, 0, 0, 0, 0]] * 2))
-    (what, correction), (flown, starts) = base.calls
-    assert (what, flown) == ("correct", "fly") and starts.tolist() == [True, True]
-    np.testing.assert_allclose(correction, [[0.1, -0.1, 0, 0, 0, 0]] * 2, rtol=1e-6)  # scaled, clipped to 1
-    np.testing.assert_array_equal(a, 0.5)
-    seen = comp.observe(obs, np.array([False, True]))
-    np.testing.assert_array_equal(seen[0, 28:34], 0.5)
-    np.testing.assert_array_equal(seen[0, 34:], 0.25)
-    np.testing.assert_array_equal(seen[1, 28:], 0.0)  # env 1 starts a new episode
-
-
-class _ReferenceBase:
-    """A residual base on references that flies nothing and keeps the correction it was given."""
-
-    reference_input = True
-    dt = 0.05
-
-    def __init__(self):
-        self.n = 0
-
-    def set_correction(self, correction):
-        self.correction = correction.copy()
-
-    def predict(self, obs, episode_start=None):
-        self.n = obs.shape[0]
-        return np.zeros((self.n, 6), dtype=np.float32), None
-
-    def controller_state(self):
-        return np.zeros((self.n, 4), dtype=np.float32)
-
-
-def test_the_deadband_sends_nothing_within_it_and_keeps_the_full_authority_beyond():
-    """Closed form: ``sign(a) max(|a| - d, 0) / (1 - d)``: exactly 0 for ``|a| <= d``,
-    continuous at ``d``, +-1 at the ends, the clipped output itself at ``d = 0``, and a
-    correction on references that a deadband zeroes reaches the base as zeros."""
-    from fault_aircraft_env.agents.residual import Composition, check_deadband, deadband
-
-    a = np.array([[-2.0, -1.0, -0.3, -0.1, 0.05, 0.1, 0.3, 0.55, 1.0, 3.0]], dtype=np.float32)
-    expected = [-1.0, -1.0, -2 / 9, 0.0, 0.0, 0.0, 2 / 9, 0.5, 1.0, 1.0]
-    np.testing.assert_allclose(deadband(a, 0.1)[0], expected, atol=1e-6)
-    np.testing.assert_array_equal(deadband(a, 0.0), np.clip(a, -1, 1))
-    assert deadband(a, 0.1).dtype == np.float32
-    for bad in (-0.1, 1.0, True, "0.1", float("nan")):
-        with pytest.raises(ValueError, match=r"residual_deadband = .*: allowed is a number in \[0, 1\)"):
-            check_deadband(bad)
-
-    base, obs = _ReferenceBase(), np.zeros((1, 28), dtype=np.float32)
-    comp = Composition(base, 0.5, 0.1)
-    comp.observe(obs, np.array([True]))
-    comp.act(np.array([[0.09, -0.1, 0.0, 0.0, 0.55, -1.0]]))
-    np.testing.assert_allclose(base.correction, [[0.0, 0.0, 0.0, 0.0, 0.25, -0.5]], atol=1e-7)
-    with pytest.raises(ValueError, match=r"residual_deadband = 1.5"):
-        Composition(base, 0.5, 1.5)
-
-
-def test_the_envelope_gate_weights_the_correction_by_the_nearest_edge_and_closes_slowly():
-    """Closed form: ``clip(max_k (|v_k| - on_k) / (full_k - on_k), 0, 1)`` on the raw
-    observation (alpha signed), held against a fall of ``dt / release_s`` per step to exactly
-    0, and closed where an episode starts; a correction the gate closes reaches the base as zeros, so
-    the base flies alone there."""
-    import math
-
-    from fault_aircraft_env.agents.gate import RELEASE_S, EnvelopeGate, check_gate
-    from fault_aircraft_env.agents.residual import Composition
-    from fault_aircraft_env.task import N_OBS, OBS_LABELS
-
-    ia, ib, iq = (OBS_LABELS.index(k) for k in ("alpha", "phi", "q"))
-    obs = np.zeros((5, N_OBS), dtype=np.float32)
-    # alpha 9 deg (half open), -9 deg (closed: alpha is gated on its stall side), bank -35 deg
-    # (half), bank 50 deg (open), pitch rate given but not gated
-    obs[0, ia], obs[1, ia] = math.radians(9.0) / 0.1, math.radians(-9.0) / 0.1
-    obs[2, ib], obs[3, ib], obs[4, iq] = math.radians(-35.0) / 0.5, math.radians(50.0) / 0.5, 1.0
-    gate = EnvelopeGate({"alpha_deg": [8, 10], "bank_deg": [25, 45]}, dt=0.05)
-    starts = np.ones(5, dtype=bool)
-    np.testing.assert_allclose(gate.weight(obs, starts), [0.5, 0.0, 0.5, 1.0, 0.0], atol=1e-5)
-    calm = np.zeros_like(obs)
-    fall = 0.05 / RELEASE_S
-    np.testing.assert_allclose(gate.weight(calm, ~starts), [0.5 - fall, 0, 0.5 - fall, 1 - fall, 0], rtol=1e-5)
-    for _ in range(int(0.5 / fall) - 2):
-        held = gate.weight(calm, ~starts)
-    np.testing.assert_allclose(held, [fall, 0, fall, 0.5 + fall, 0], rtol=1e-4)
-    gate.weight(calm, ~starts)  # the half-open ones' last fall, within rounding of 0.5 / fall steps
-    np.testing.assert_array_equal(gate.weight(calm, ~starts)[[0, 1, 2, 4]], np.zeros(4))  # closed, exactly
-    np.testing.assert_array_equal(gate.weight(calm, starts), np.zeros(5))
-    instant = EnvelopeGate({"alpha_deg": [8, 10], "release_s": 0}, dt=0.05)
-    instant.weight(obs, starts)
-    np.testing.assert_array_equal(instant.weight(calm, ~starts), np.zeros(5))
-    # the rates, by magnitude: pitch rate 6.5 deg/s (half open), roll rate -12.5 (half), 20 (open),
-    # a pitch rate of -4 (closed), and bank 50 deg, which this gate does not read
-    ip, rates = OBS_LABELS.index("p"), np.zeros((5, N_OBS), dtype=np.float32)
-    rates[0, iq], rates[3, iq] = math.radians(6.5) / 0.5, math.radians(-4.0) / 0.5
-    rates[4, ib] = math.radians(50.0) / 0.5
-    rates[1, ip], rates[2, ip] = math.radians(-12.5) / 0.5, math.radians(20.0) / 0.5
-    by_rate = EnvelopeGate({"pitch_rate_deg_s": [5, 8], "roll_rate_deg_s": [10, 15]}, dt=0.05)
-    np.testing.assert_allclose(by_rate.weight(rates, starts), [0.5, 0.5, 1.0, 0.0, 0.0], atol=1e-5)
-    for bad in (
-        {},
-        {"release_s": 5},
-        {"alpha_deg": [8, 8]},
-        {"alpha_deg": [-1, 8]},
-        {"alpha_deg": [8, 91]},
-        {"alpha_deg": [8, float("nan")]},
-        {"alpha_deg": [8, True]},
-        {"alpha_deg": (8,)},
-        {"nz": [1, 2]},
-        {"bank_deg": [25, 45], "release_s": -1},
-        [8, 10],
-    ):
-        with pytest.raises(ValueError, match=r"residual_gate = .*: allowed is null \(off\), or a mapping"):
-            check_gate(bad)
-
-    base = _ReferenceBase()
-    comp = Composition(base, 0.5, 0.0, {"alpha_deg": [8, 10], "bank_deg": [25, 45]})
-    comp.observe(obs, starts)
-    comp.act(np.full((5, 6), 0.8, dtype=np.float32))
-    np.testing.assert_allclose(base.correction, np.outer([0.5, 0.0, 0.5, 1.0, 0.0], np.full(6, 0.4)), atol=1e-6)
-    assert (base.correction[[1, 4]] == 0.0).all()
-
-
-def test_a_residual_the_gate_keeps_closed_flies_as_its_base_to_the_bit():
-    """On ``indi_prot_ref``, an agent asking for nine tenths of every correction flies as
-    ``indi_prot`` to the bit while the gate stays closed (a calm start below 8 deg of alpha and
-    25 deg of bank), and not so with the gate opened from 0 deg: the gate, not a zero output,
-    is what keeps the base alone."""
-    from fault_aircraft_env.agents.residual import Composition
-    from fault_aircraft_env.baselines import make_policy
-    from fault_aircraft_env.env import FaultAircraftEnv
-
-    options = {"failure": {"type": "engine_out", "engine": 1, "onset_s": 1.0}, "initial": {"mach": 0.5}}
-
-    def fly(gate):
-        env = FaultAircraftEnv(episode_s=6.0)
-        obs, _ = env.reset(seed=3, options=options)
-        if gate is None:
-            policy, comp = make_policy("indi_prot", env), None
-        else:
-            comp = Composition(make_policy("indi_prot_ref", env), 1.0, 0.0, gate)
-        states, weights, start = [], [], True
-        for _ in range(env.config.episode_steps):
-            starts = np.array([start])
-            if comp is None:
-                action, _ = policy.predict(obs, episode_start=starts)
-            else:
-                comp.observe(obs[None], starts)
-                weights.append(float(comp._weight[0, 0]))
-                action = comp.act(np.full((1, 6), 0.9, dtype=np.float32))[0]
-            obs, _, terminated, truncated, info = env.step(action)
-            states.append(info["state"].copy())
-            start = False
-            if terminated or truncated:
-                break
-        return np.array(states), np.array(weights)
-
-    alone, _ = fly(None)
-    closed, w_closed = fly({"alpha_deg": [8, 10], "bank_deg": [25, 45]})
-    opened, w_open = fly({"alpha_deg": [0, 1]})
-    assert len(alone) == 120 and w_closed.max() == 0.0 and w_open.min() > 0.0
-    np.testing.assert_array_equal(closed, alone)
-    assert np.abs(opened - alone).max() > 1e-3
-
-
-def test_a_loaded_residual_agent_takes_its_deadband_and_gate_from_the_runs_config(tmp_path):
-    """What the run trained with is what it is scored with; a hand-edited config naming a bad
-    deadband or gate is refused at load, naming the file."""
-    from fault_aircraft_env.baselines import PolicyError
-    from fault_aircraft_env.env import FaultAircraftEnv
-
-    run = tmp_path / "run"
-    extra = ["residual_deadband=0.2", "residual_gate={bank_deg: [25, 45], release_s: 2}", "--residual", "lqr"]
-    assert train.main(_train_args("ppo", 64, 1, run, extra)) == 0
-    (folder,) = list(run.iterdir())
-    env = FaultAircraftEnv()
-    composition = load_agent(folder / "model.zip", env=env)._composition
-    assert composition.band == 0.2
-    assert composition.gate.spec == {"bank_deg": (25.0, 45.0)} and composition.gate.release_s == 2.0
-    cfg = json.loads((folder / "config.json").read_text())
-    for key, bad in (("residual_deadband", 2), ("residual_gate", {"bank_deg": [45, 25]})):
-        edited = json.loads(json.dumps(cfg))
-        edited["hyperparams"][key] = bad
-        (folder / "config.json").write_text(json.dumps(edited))
-        with pytest.raises(PolicyError, match=rf"run config of .*model.zip.*{key} = .*: allowed"):
-            load_agent(folder / "model.zip", env=env)
-
-
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
@@ -1497,3 +1166,33 @@ def test_an_unwritable_log_dir_is_refused_before_anything_is_built(capsys):
     assert train.main(["--algo", "ppo", "--total-timesteps", "100", "--log-dir", "/proc/runs"]) == 2
     err = capsys.readouterr().err
     assert "--log-dir '/proc/runs' cannot be written" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("correction_loss", 0.01), ("residual_deadband", 0.1), ("scenario_replay", 0.25)]
+)
+def test_an_option_that_left_the_product_is_refused_by_name_on_and_accepted_off(tmp_path, key, value):
+    """Options that measured no gain left the code (docs/experiments.md): set, they are refused
+    in one line naming where they went; at their off value (as a resumed config records them)
+    they pass."""
+    from fault_aircraft_env.agents.training import resolve_settings
+
+    with pytest.raises(TrainError, match=rf"{key} = {value} for PPO: allowed is 0.0 only: the option left the"):
+        resolve_settings("ppo", residual="lqr", hyperparams={key: value}, log_dir=tmp_path)
+    resolve_settings("ppo", residual="lqr", hyperparams={key: 0.0}, log_dir=tmp_path)
+
+
+def test_a_run_trained_with_an_option_that_left_the_product_is_refused_at_load(tiny_ppo_runs, tmp_path):
+    from fault_aircraft_env.baselines import PolicyError
+
+    run = tmp_path / "run"
+    run.mkdir()
+    for f in tiny_ppo_runs[0].iterdir():
+        if f.is_file():
+            (run / f.name).write_bytes(f.read_bytes())
+    cfg = json.loads((run / "config.json").read_text())
+    cfg["hyperparams"]["residual_gate"] = {"bank_deg": [25, 45]}
+    (run / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(PolicyError, match=r"trained with residual_gate = .*an option that left the product") as info:
+        load_agent(run / "model.zip")
+    assert "\n" not in str(info.value)
