@@ -35,6 +35,8 @@ import numpy as np
 
 from fault_aircraft_env.baselines import PolicyError
 
+from .errors import ConfigError
+
 __all__ = ["SBX_STATES", "UnsafeModelError", "compact", "load_model", "save_model", "schedule"]
 
 SBX_STATES = "sbx_states.msgpack"  # SBX's train states and random keys, flax msgpack (arrays only)
@@ -45,7 +47,7 @@ _PICKLED_NONE = "gAROLg=="  # base64 of pickle.dumps(None): what compact() leave
 _INIT_NAME = re.compile(r"<function (\w+)\.__init__ at ")
 
 
-class UnsafeModelError(PolicyError):
+class UnsafeModelError(ConfigError):
     """A model archive that cannot be read without unpickling (load it with ``trust=True``
     only if you trust its author)."""
 
@@ -143,16 +145,16 @@ def _read_data(path: Path) -> tuple[dict[str, Any], set[str]]:
         with zipfile.ZipFile(path) as archive:
             names = set(archive.namelist())
             if "data" not in names:
-                raise PolicyError(f"model file {str(path)!r} has no 'data' entry: not an SB3 model")
+                raise ConfigError(f"model file {str(path)!r} has no 'data' entry: not an SB3 model")
             if archive.getinfo("data").file_size > _MAX_DATA_BYTES:
-                raise PolicyError(f"model file {str(path)!r}: its 'data' entry is over {_MAX_DATA_BYTES} bytes")
+                raise ConfigError(f"model file {str(path)!r}: its 'data' entry is over {_MAX_DATA_BYTES} bytes")
             data = json.loads(archive.read("data"))
     except (zipfile.BadZipFile, OSError, ValueError, RecursionError) as exc:
-        if isinstance(exc, PolicyError):
+        if isinstance(exc, ConfigError):
             raise
-        raise PolicyError(f"model file {str(path)!r} could not be read as an SB3 model: {exc}") from None
+        raise ConfigError(f"model file {str(path)!r} could not be read as an SB3 model: {exc}") from None
     if not isinstance(data, dict):
-        raise PolicyError(f"model file {str(path)!r}: its 'data' entry is not a JSON object")
+        raise ConfigError(f"model file {str(path)!r}: its 'data' entry is not a JSON object")
     return data, names
 
 
@@ -324,7 +326,7 @@ def _restore_sbx_states(model: Any, path: Path) -> None:
             raise ValueError(f"it holds {sorted(saved) if isinstance(saved, dict) else type(saved).__name__}")
         restored = serialization.from_state_dict(target, saved)
     except (ValueError, TypeError, KeyError) as exc:
-        raise PolicyError(f"model file {str(path)!r}: {SBX_STATES} does not fit its policy: {exc}") from None
+        raise ConfigError(f"model file {str(path)!r}: {SBX_STATES} does not fit its policy: {exc}") from None
     for dotted, value in restored.items():
         owner = model.policy if dotted.startswith("policy.") else model
         setattr(owner, dotted.removeprefix("policy."), value)
@@ -388,7 +390,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             cfg = RunConfig.read(p.parent)
             if cfg is None:
-                raise PolicyError(f"{str(p)!r}: no config.json beside it")
+                raise ConfigError(f"{str(p)!r}: no config.json beside it")
             cls = algo_class(cfg.algo, cfg.lib)
             if args.compact:
                 print(f"{p}: {_compact_checked(p, cls, cfg)} bytes smaller, its actions unchanged")
@@ -414,7 +416,7 @@ def _compact_checked(path: Path, cls: type, cfg: Any) -> int:
     saved = compact(path)
     if not np.array_equal(before, actions()):
         path.write_bytes(original)
-        raise PolicyError(f"{str(path)!r}: compacted, it acted otherwise; left as it was")
+        raise ConfigError(f"{str(path)!r}: compacted, it acted otherwise; left as it was")
     return saved
 
 

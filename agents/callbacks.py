@@ -69,14 +69,14 @@ class ValidationCallback(BaseCallback):
         return float(s["score"]), float(s["survival_rate"])
 
     def _on_training_start(self) -> None:
-        from .policies import make_policy
+        from .policies import policy_for_spec
 
         # a resumed run starts at its model's step count: the next score is due at the next
         # multiple of eval_freq, not at every step until the count from zero catches up (a
         # resumed 8M-step PPO run scored the same model eight times over its first 8 steps)
         self._next = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
         self._t0 = time.monotonic()
-        self.reference_score, self.reference_survival = self._score(self.reference, make_policy)
+        self.reference_score, self.reference_survival = self._score(self.reference, policy_for_spec)
         self.evaluate()
 
     def _on_step(self) -> bool:

@@ -42,7 +42,7 @@ from fault_aircraft_env.runners import check_ray_address
 from fault_aircraft_env.statistics import score_policy
 from fault_aircraft_env.suites import EVAL_SEED_MIN, SEED_LIMIT, THESIS_INIT, label_scenario, load_suite, validate_suite
 
-from .policies import check_policy_spec, make_policy
+from .policies import check_policy_spec, policy_for_spec
 
 __all__ = ["CLASSICAL", "EvaluationResult", "auto_workers", "evaluate", "parse_policies", "resolve_suite"]
 
@@ -380,7 +380,7 @@ def evaluate(
         flown = run_suite(
             specs,
             doc,
-            functools.partial(make_policy, algo=algo, trust_model=trust_model),
+            functools.partial(policy_for_spec, algo=algo, trust_model=trust_model),
             workers=int(workers),
             episodes=episodes,
             history_for=history_for,

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from fault_aircraft_env.atomic import atomic_write_json
-from fault_aircraft_env.baselines import PolicyError
+
+from .errors import ConfigError
 
 __all__ = ["FILE_NAME", "NormStats", "load_stats", "save_stats", "to_vecnormalize"]
 
@@ -78,22 +79,22 @@ def save_stats(folder: Path, vn) -> None:
 
 
 def load_stats(path: Path, n_obs: int) -> NormStats:
-    """Read and check a ``normalization.json``; a PolicyError that names what is wrong."""
+    """Read and check a ``normalization.json``; a ConfigError that names what is wrong."""
     try:
         doc = json.loads(Path(path).read_text(encoding="utf-8"))
         obs, ret, settings = doc["obs"], doc["return"], doc["settings"]
         stats = NormStats(obs["mean"], obs["var"], obs["count"], ret["mean"], ret["var"], ret["count"], dict(settings))
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise PolicyError(f"normalization statistics {str(path)!r} are unreadable or incomplete: {exc!r}") from None
+        raise ConfigError(f"normalization statistics {str(path)!r} are unreadable or incomplete: {exc!r}") from None
     if stats.obs_mean.shape != (n_obs,) or stats.obs_var.shape != (n_obs,):
-        raise PolicyError(f"{str(path)!r} holds statistics for {stats.obs_mean.shape} observations, not ({n_obs},)")
+        raise ConfigError(f"{str(path)!r} holds statistics for {stats.obs_mean.shape} observations, not ({n_obs},)")
     if set(stats.settings) != set(_SETTINGS):
-        raise PolicyError(f"{str(path)!r}: settings must be exactly {list(_SETTINGS)}, got {sorted(stats.settings)}")
+        raise ConfigError(f"{str(path)!r}: settings must be exactly {list(_SETTINGS)}, got {sorted(stats.settings)}")
     finite = [stats.obs_mean, stats.obs_var, stats.ret_mean, stats.ret_var]
     if not all(np.all(np.isfinite(a)) for a in finite) or np.any(stats.obs_var < 0) or np.any(stats.ret_var < 0):
-        raise PolicyError(f"{str(path)!r} holds non-finite or negative statistics")
+        raise ConfigError(f"{str(path)!r} holds non-finite or negative statistics")
     if not (math.isfinite(stats.clip_obs) and stats.clip_obs > 0 and stats.epsilon > 0):
-        raise PolicyError(f"{str(path)!r}: clip_obs and epsilon must be positive")
+        raise ConfigError(f"{str(path)!r}: clip_obs and epsilon must be positive")
     return stats
 
 

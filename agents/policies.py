@@ -12,7 +12,7 @@ from typing import Any
 from fault_aircraft_env.baselines import POLICIES, PolicyError
 from fault_aircraft_env.baselines import make_policy as make_classical
 
-__all__ = ["check_policy_spec", "make_policy"]
+__all__ = ["check_policy_spec", "policy_for_spec"]
 
 
 def check_policy_spec(spec: str, algo: str | None = None, trust_model: bool = False) -> None:
@@ -36,7 +36,7 @@ def check_policy_spec(spec: str, algo: str | None = None, trust_model: bool = Fa
     )
 
 
-def make_policy(spec: str, env: Any, algo: str | None = None, trust_model: bool = False) -> Any:
+def policy_for_spec(spec: str, env: Any, algo: str | None = None, trust_model: bool = False) -> Any:
     """A ``predict``-protocol policy for ``env`` (``trust_model``: see :func:`agents.loading.load_agent`)."""
     if spec in POLICIES:
         return make_classical(spec, env)

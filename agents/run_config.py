@@ -28,8 +28,10 @@ from typing import Any
 
 from fault_aircraft_env import ENV_ID
 from fault_aircraft_env.atomic import atomic_write_json
-from fault_aircraft_env.baselines import RESIDUAL_BASES, PolicyError
+from fault_aircraft_env.baselines import RESIDUAL_BASES
 from fault_aircraft_env.checks import is_real, short_repr
+
+from .errors import ConfigError
 
 __all__ = ["EVAL_DEFAULTS", "FILE_NAME", "SCHEMA", "RunConfig"]
 
@@ -121,23 +123,23 @@ class RunConfig:
 
     @classmethod
     def from_json(cls, doc: Any, where: str = FILE_NAME) -> RunConfig:
-        """A RunConfig from a parsed config.json, checked; a PolicyError names the bad key."""
+        """A RunConfig from a parsed config.json, checked; a ConfigError names the bad key."""
         if not isinstance(doc, dict):
-            raise PolicyError(f"run config {where!r} must be a JSON object, got {type(doc).__name__}")
+            raise ConfigError(f"run config {where!r} must be a JSON object, got {type(doc).__name__}")
         from .algos import ALGOS, LIBS
 
         schema = doc.get("schema", 0)
         if isinstance(schema, bool) or not isinstance(schema, int) or not 0 <= schema <= SCHEMA:
-            raise PolicyError(
+            raise ConfigError(
                 f"run config {where!r}: schema = {schema!r}; this package reads schemas 0-{SCHEMA} "
                 "(a newer package wrote it?)"
             )
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(doc) - names)
         if unknown:
-            raise PolicyError(f"run config {where!r}: unknown key(s) {unknown}; allowed: {', '.join(sorted(names))}")
+            raise ConfigError(f"run config {where!r}: unknown key(s) {unknown}; allowed: {', '.join(sorted(names))}")
         if "algo" not in doc:
-            raise PolicyError(f"run config {where!r}: no algo; allowed: {', '.join(ALGOS)}")
+            raise ConfigError(f"run config {where!r}: no algo; allowed: {', '.join(ALGOS)}")
         doc = dict(doc)
         if schema == 0:
             doc |= _eval_settings_from_command(doc.get("command") or "")
@@ -147,14 +149,14 @@ class RunConfig:
         if doc.get("lib") is None:
             doc["lib"] = "sb3"
         if doc["algo"] not in ALGOS:
-            raise PolicyError(f"run config {where!r}: algo = {doc['algo']!r}; allowed: {', '.join(ALGOS)}")
+            raise ConfigError(f"run config {where!r}: algo = {doc['algo']!r}; allowed: {', '.join(ALGOS)}")
         if doc["lib"] not in LIBS:
-            raise PolicyError(f"run config {where!r}: lib = {doc['lib']!r}; allowed: {', '.join(LIBS)}")
+            raise ConfigError(f"run config {where!r}: lib = {doc['lib']!r}; allowed: {', '.join(LIBS)}")
         for key in ("env_kwargs", "hyperparams"):
             if not isinstance(doc.get(key, {}), dict):
-                raise PolicyError(f"run config {where!r}: {key} = {doc[key]!r} must be a JSON object")
+                raise ConfigError(f"run config {where!r}: {key} = {doc[key]!r} must be a JSON object")
         if not isinstance(doc.get("selection") or {}, dict):
-            raise PolicyError(f"run config {where!r}: selection = {doc['selection']!r} must be a JSON object or null")
+            raise ConfigError(f"run config {where!r}: selection = {doc['selection']!r} must be a JSON object or null")
         for key, low in (
             ("n_envs", 1),
             ("total_timesteps", 1),
@@ -165,31 +167,31 @@ class RunConfig:
         ):
             v = doc.get(key, low)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise PolicyError(f"run config {where!r}: {key} = {short_repr(v)} must be an integer >= {low}")
+                raise ConfigError(f"run config {where!r}: {key} = {short_repr(v)} must be an integer >= {low}")
         if doc.get("n_envs", 1) > MAX_N_ENVS:
             n_envs = short_repr(doc["n_envs"])
-            raise PolicyError(f"run config {where!r}: n_envs = {n_envs}: allowed is at most {MAX_N_ENVS}")
+            raise ConfigError(f"run config {where!r}: n_envs = {n_envs}: allowed is at most {MAX_N_ENVS}")
         from fault_aircraft_env.suites import TRAINING_TASKS
 
         if not isinstance(doc["task"], str) or doc["task"] not in TRAINING_TASKS:
-            raise PolicyError(
+            raise ConfigError(
                 f"run config {where!r}: task = {short_repr(doc['task'])}; allowed: {', '.join(TRAINING_TASKS)}"
             )
         if doc.get("residual") not in (None, *RESIDUAL_BASES):
-            raise PolicyError(
+            raise ConfigError(
                 f"run config {where!r}: residual = {doc['residual']!r}; allowed: null, {', '.join(RESIDUAL_BASES)}"
             )
         if doc.get("normalize") not in (None, True, False):
-            raise PolicyError(f"run config {where!r}: normalize = {doc['normalize']!r} must be true or false")
+            raise ConfigError(f"run config {where!r}: normalize = {doc['normalize']!r} must be true or false")
         scale = doc.get("residual_scale")
         if doc.get("residual") and not (is_real(scale) and 0 < scale <= 1):
-            raise PolicyError(f"run config {where!r}: residual_scale = {scale!r} must be a number in (0, 1]")
+            raise ConfigError(f"run config {where!r}: residual_scale = {scale!r} must be a number in (0, 1]")
         try:
             from fault_aircraft_env.task import TaskConfig
 
             TaskConfig.from_kwargs(doc.get("env_kwargs", {}))
         except ValueError as exc:
-            raise PolicyError(f"run config {where!r}: env_kwargs: {exc}") from exc
+            raise ConfigError(f"run config {where!r}: env_kwargs: {exc}") from exc
         doc["normalize"] = bool(doc.get("normalize"))
         return cls(**doc)
 
@@ -204,7 +206,7 @@ class RunConfig:
         try:
             doc = json.loads(file.read_text(encoding="utf-8"))
         except (OSError, json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
-            raise PolicyError(f"run config {str(file)!r} is not valid JSON: {exc}") from exc
+            raise ConfigError(f"run config {str(file)!r} is not valid JSON: {exc}") from exc
         return cls.from_json(doc, str(file))
 
 

@@ -67,13 +67,13 @@ def select_best(
 ) -> tuple[Path, list[dict[str, Any]]]:
     """Fly every candidate model folder through all of ``suite``'s scenarios; the winner (the
     most survived, then the highest score, then the latest) and a row per candidate."""
-    from .policies import make_policy
+    from .policies import policy_for_spec
 
     if not candidates:
         raise PolicyError("select_best: no candidate model folders")
     doc = load_suite(suite)
     specs = [str(Path(c) / "model.zip") for c in candidates]
-    results = run_suite(specs, doc, make_policy, env_overrides=env_kwargs)
+    results = run_suite(specs, doc, policy_for_spec, env_overrides=env_kwargs)
     rows = []
     for folder, spec in zip(candidates, specs, strict=True):
         summary = score_policy(results[spec])["summary"]

@@ -34,6 +34,7 @@ from fault_aircraft_env.atomic import atomic_write_json
 from fault_aircraft_env.baselines import PolicyError
 from fault_aircraft_env.physics import physics_of
 
+from .errors import ConfigError
 from .run_config import RunConfig
 from .zoo_manifest import MANIFEST, SCHEMA, ZOO, _sha256, load_manifest, resolve
 
@@ -55,7 +56,7 @@ def _run_config(seed: Path) -> RunConfig:
     """A seed folder's config.json, read and checked as loading reads it."""
     cfg = RunConfig.read(seed)
     if cfg is None:
-        raise PolicyError(f"zoo seed {str(seed)!r} has no config.json beside its model.zip")
+        raise ConfigError(f"zoo seed {str(seed)!r} has no config.json beside its model.zip")
     return cfg
 
 
@@ -93,12 +94,12 @@ def build_manifest(
     for name, description in configs.items():
         seeds = _seeds(zoo / name)
         if not seeds:
-            raise PolicyError(f"zoo configuration {name!r}: no seed folder with a model.zip under {zoo / name}")
+            raise ConfigError(f"zoo configuration {name!r}: no seed folder with a model.zip under {zoo / name}")
         cfgs = {s.name: _run_config(s) for s in seeds}
         first = cfgs[seeds[0].name]
         hashes = {_hyperparams_hash(c) for c in cfgs.values()}
         if len(hashes) > 1:
-            raise PolicyError(f"zoo configuration {name!r}: its seeds were trained with different settings")
+            raise ConfigError(f"zoo configuration {name!r}: its seeds were trained with different settings")
         chosen = (selection or {}).get(name) or _selection(old.get(name))
         entry_seeds = {}
         for s in seeds:
@@ -144,7 +145,7 @@ def _summaries(doc: dict[str, Any], seeds: list[Path]) -> dict[str, dict[str, An
             if key == s.name or key.endswith(f"/{s.name}/model.zip"):
                 out[s.name] = p["summary"]
         if s.name not in out:
-            raise PolicyError(f"the validation results hold no policy for seed {s.name} ({s})")
+            raise ConfigError(f"the validation results hold no policy for seed {s.name} ({s})")
     return out
 
 
@@ -170,9 +171,9 @@ def select(
             doc = json.loads(Path(given).read_text())
             n = len(want["scenarios"])
             if doc.get("suite") != suite or doc.get("suite_version") != want["version"]:
-                raise PolicyError(f"{given}: results of {doc.get('suite')!r}, not {suite} v{want['version']}")
+                raise ConfigError(f"{given}: results of {doc.get('suite')!r}, not {suite} v{want['version']}")
             if any(len(p["episodes"]) != n for p in doc["policies"].values()):
-                raise PolicyError(f"{given}: not every policy flew all {n} scenarios of {suite}")
+                raise ConfigError(f"{given}: not every policy flew all {n} scenarios of {suite}")
         else:
             policy = ",".join(f"{s.name}={s / 'model.zip'}" for s in seeds)
             doc = evaluate(suite, policy, workers=workers).to_json()

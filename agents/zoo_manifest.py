@@ -10,7 +10,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from fault_aircraft_env.baselines import PolicyError
+from .errors import ConfigError
 
 __all__ = ["MANIFEST", "ZOO", "ZOO_ENV", "load_manifest", "resolve", "zoo_folder"]
 
@@ -48,10 +48,10 @@ def load_manifest(zoo: Path = ZOO) -> dict[str, Any]:
     if not path.is_file():
         path = MANIFEST
     if not path.is_file():
-        raise PolicyError(f"no zoo manifest at {str(zoo / 'manifest.json')!r}: {WHERE}")
+        raise ConfigError(f"no zoo manifest at {str(zoo / 'manifest.json')!r}: {WHERE}")
     doc = json.loads(path.read_text(encoding="utf-8"))
     if doc.get("schema") != SCHEMA:
-        raise PolicyError(f"zoo manifest {str(path)!r}: schema {doc.get('schema')!r}; this code reads {SCHEMA}")
+        raise ConfigError(f"zoo manifest {str(path)!r}: schema {doc.get('schema')!r}; this code reads {SCHEMA}")
     return doc
 
 
@@ -63,16 +63,16 @@ def resolve(spec: str, zoo: str | Path | None = None) -> Path:
     name, _, seed = name.partition("/")
     configs = load_manifest(zoo)["configs"]
     if name not in configs:
-        raise PolicyError(f"zoo:{name}: no such configuration; available: {', '.join(sorted(configs))}")
+        raise ConfigError(f"zoo:{name}: no such configuration; available: {', '.join(sorted(configs))}")
     entry = configs[name]
     seed = seed or entry["default_seed"]
     if seed not in entry["seeds"]:
-        raise PolicyError(f"zoo:{name}/{seed}: no such seed; available: {', '.join(entry['seeds'])}")
+        raise ConfigError(f"zoo:{name}/{seed}: no such seed; available: {', '.join(entry['seeds'])}")
     path = zoo / name / seed / "model.zip"
     if not path.parent.is_dir():
-        raise PolicyError(f"zoo:{name}/{seed}: no folder {str(path.parent)!r}; {WHERE}")
+        raise ConfigError(f"zoo:{name}/{seed}: no folder {str(path.parent)!r}; {WHERE}")
     for fname, digest in entry["seeds"][seed]["files"].items():
         f = zoo / name / seed / fname
         if not f.is_file() or _sha256(f) != digest:
-            raise PolicyError(f"zoo:{name}/{seed}: {str(f)!r} is missing or differs from the manifest's sha256")
+            raise ConfigError(f"zoo:{name}/{seed}: {str(f)!r} is missing or differs from the manifest's sha256")
     return path

@@ -20,7 +20,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from fault_aircraft_env.agents.policies import make_policy
+from fault_aircraft_env.agents.policies import policy_for_spec
 from fault_aircraft_env.agents.run_config import RunConfig
 from fault_aircraft_env.agents.tasks import validation_setup
 from fault_aircraft_env.atomic import atomic_save
@@ -90,7 +90,7 @@ def main(argv=None) -> int:
     for n_sc in sorted(set(counts)):
         suite = dict(full, scenarios=full["scenarios"][:n_sc])
         for name, style in _reference_lines(configs):
-            res = run_suite([name], suite, make_policy, env_overrides=env_kwargs)
+            res = run_suite([name], suite, policy_for_spec, env_overrides=env_kwargs)
             value = scale * score_policy(res[name])["summary"][summary_key]
             label = f"{name.upper()} ({value:.1f}" + (f", {n_sc} scenarios)" if several else ")")
             ax.axhline(value, ls=style[1:], color=style[0], alpha=1.0 if n_sc == max(counts) else 0.5, label=label)

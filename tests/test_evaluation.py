@@ -467,7 +467,7 @@ def test_batched_evaluation_equals_the_per_episode_path(suite_name, n, episode_s
     one predict per step for the batch) equals the per-episode path's exactly, for all four
     classical policies, with turbulence and sensor noise (hard) and across batch chunks."""
     from fault_aircraft_env import evaluation
-    from fault_aircraft_env.agents.policies import make_policy
+    from fault_aircraft_env.agents.policies import policy_for_spec as make_policy
     from fault_aircraft_env.evaluation import run_suite
 
     suite = load_suite(suite_name)
@@ -948,7 +948,7 @@ def test_one_process_progress_moves_within_a_batch_and_adds_up():
     """With one worker a batch holds up to BATCH_CHUNK_ONE_WORKER episodes; its progress is
     reported as its steps go (a bar stood still for 200 episodes at a time), in whole
     episodes that add up to each policy's count exactly."""
-    from fault_aircraft_env.agents.policies import make_policy
+    from fault_aircraft_env.agents.policies import policy_for_spec as make_policy
     from fault_aircraft_env.evaluation import run_suite
 
     suite = load_suite("default")

@@ -704,7 +704,7 @@ def test_the_hard_task_draws_as_the_hard_suite_and_is_recorded(tmp_path):
     assert cfg["command"].startswith("python train.py --algo ppo --total-timesteps 256")
     # validation flew the hard validation scenarios with their own settings: eval.csv's LQR
     # score is LQR's on the first of them, flown here with nothing overridden
-    from fault_aircraft_env.agents.policies import make_policy
+    from fault_aircraft_env.agents.policies import policy_for_spec as make_policy
     from fault_aircraft_env.evaluation import run_suite, score_policy
     from fault_aircraft_env.suites import load_suite
 

@@ -40,7 +40,7 @@ JSBSIM_TOL = {
 
 @pytest.mark.slow
 def test_jsbsim_flies_the_same_aircraft(tmp_path):
-    from fault_aircraft_env.validate import main  # jsbsim is a test dependency: missing, this fails
+    from fault_aircraft_env.jsbsim_check import main  # jsbsim is a test dependency: missing, this fails
 
     out = tmp_path / "v.json"
     assert main(["--json", str(out), "--out", str(tmp_path)]) == 0
