@@ -28,7 +28,7 @@ from fault_aircraft_env.physics import PHYSICS_VERSION
 
 from .algos import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, algo_class, default_lib
 from .archive import load_model
-from .options import removed_in_use
+from .options import DEFAULT_RESIDUAL_SCALE, removed_in_use
 from .run_config import RunConfig
 
 __all__ = [
@@ -258,7 +258,7 @@ def load_agent(
     scale = 0.0
     if cfg and cfg.residual:
         base = make_policy(cfg.residual, env)
-        scale = float(cfg.residual_scale if cfg.residual_scale is not None else 0.1)
+        scale = float(cfg.residual_scale if cfg.residual_scale is not None else DEFAULT_RESIDUAL_SCALE)
     return AgentPolicy(model, stats, base, scale, name=f"{name}:{path}", notes=notes)
 
 

@@ -6,7 +6,10 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["REMOVED_OPTIONS", "removed_in_use", "run_settings"]
+__all__ = ["DEFAULT_RESIDUAL_SCALE", "REMOVED_OPTIONS", "removed_in_use", "run_settings"]
+
+#: a residual agent's correction scale where ``--residual-scale`` is not given
+DEFAULT_RESIDUAL_SCALE = 0.1
 
 # coefficients of the training-only reward terms (agents/shaping.py)
 _REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty", "trim_offset_penalty")

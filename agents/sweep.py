@@ -33,6 +33,7 @@ from fault_aircraft_env.baselines import PolicyError
 from fault_aircraft_env.runners import ray_each, ray_init
 
 from .algos import default_lib
+from .options import DEFAULT_RESIDUAL_SCALE
 from .run_config import EVAL_DEFAULTS, RunConfig
 from .selection import SELECT_LAST
 from .training import TrainError
@@ -125,10 +126,10 @@ def parse_seeds(text: str, limit: int | None = None) -> list[int]:
 
 
 def _residual_scale(residual: str | None, scale: float | None) -> float | None:
-    """The correction's scale a run flew with: train.py's default 0.1 for a residual run, none otherwise."""
+    """The correction's scale a run flew with: train.py's default for a residual run, none otherwise."""
     if not residual:
         return None
-    return 0.1 if scale is None else float(scale)
+    return DEFAULT_RESIDUAL_SCALE if scale is None else float(scale)
 
 
 def _matches(cfg: RunConfig, spec: RunSpec) -> bool:

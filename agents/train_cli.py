@@ -15,6 +15,7 @@ from fault_aircraft_env.baselines import RESIDUAL_BASES
 from fault_aircraft_env.suites import TRAINING_TASKS
 
 from .algos import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS
+from .options import DEFAULT_RESIDUAL_SCALE
 from .run_config import EVAL_DEFAULTS
 from .selection import SELECT_LAST
 
@@ -87,7 +88,10 @@ def add_run_arguments(ap: argparse.ArgumentParser, resumable: bool = False) -> N
     ap.add_argument("--log-dir", default="runs", help="folder that receives the run folders")
     ap.add_argument("--residual", default=None, choices=RESIDUAL_BASES, help="learn a correction to this controller")
     ap.add_argument(
-        "--residual-scale", type=float, default=None, help="scale of the correction, in (0, 1] (default 0.1)"
+        "--residual-scale",
+        type=float,
+        default=None,
+        help=f"scale of the correction, in (0, 1] (default {DEFAULT_RESIDUAL_SCALE})",
     )
 
     # train.py's None: the default, or a resumed run's own (agents/training.resolve_settings)

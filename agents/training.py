@@ -60,6 +60,7 @@ from .options import (
     _ACTOR_OPTIONS,
     _KEPT_ON_RESUME,
     _REWARD_TERMS,
+    DEFAULT_RESIDUAL_SCALE,
     REMOVED_OPTIONS,
 )
 from .run_config import EVAL_DEFAULTS, MAX_N_ENVS, RunConfig
@@ -68,6 +69,7 @@ from .tasks import task_settings, validation_setup
 
 __all__ = [
     "Interrupted",
+    "RunRequest",
     "RunSetup",
     "TrainError",
     "build_env",
@@ -76,6 +78,7 @@ __all__ = [
     "load_hyperparams",
     "make_callbacks",
     "parse_overrides",
+    "resolve",
     "resolve_settings",
     "run",
     "task_settings",
@@ -510,14 +513,44 @@ def check_eval_scenarios(n: int) -> None:
         )
 
 
+@dataclasses.dataclass(frozen=True)
+class RunRequest:
+    """What ``train.py`` is asked for, as given: None where the command line left a setting to
+    the YAML, the defaults or a resumed run (:func:`resolve_settings`' keyword arguments)."""
+
+    algo: str
+    total_timesteps: int | None = None
+    seed: int | None = None
+    n_envs: int | None = None
+    env_kwargs: dict[str, Any] | None = None
+    hyperparams: dict[str, Any] | None = None
+    device: str = "cpu"
+    log_dir: str | Path = "runs"
+    resume: str | None = None
+    residual: str | None = None
+    residual_scale: float | None = None
+    eval_freq: int | None = None
+    eval_scenarios: int | None = None
+    checkpoint_freq: int = 0
+    task: str | None = None
+    progress_bar: bool = False
+    argv: list[str] | None = None
+    verbose: int = 0
+    lib: str | None = None
+    select_last: int | None = None
+    trust_model: bool = False
+
+
 @dataclasses.dataclass
 class RunSetup:
     """A run resolved from the command line, the YAML and a resume, every input checked
-    (:func:`resolve_settings`): what the env, the model, the callbacks and the run are built
-    from. ``config`` is what the run's config.json will say before its outcome is known."""
+    (:func:`resolve`): what the env, the model, the callbacks and the run are built from.
+    ``config`` is what the run's config.json will say before its outcome is known; ``run_dir``
+    and the config's provenance (commit, library versions, threads) are set by
+    :func:`resolve_settings`, not by :func:`resolve`."""
 
     config: RunConfig
-    run_dir: Path
+    run_dir: Path | None
     model_kwargs: dict[str, Any]  # the algorithm's own hyperparameters, rl-zoo schedules resolved
     given_hyperparams: dict[str, Any] | None  # the overrides as given, for error messages
     task_config: TaskConfig
@@ -540,49 +573,63 @@ class RunSetup:
     checkpoint_freq: int
 
 
-def resolve_settings(
-    algo: str,
-    total_timesteps: int | None = None,
-    seed: int | None = None,
-    n_envs: int | None = None,
-    env_kwargs: dict[str, Any] | None = None,
-    hyperparams: dict[str, Any] | None = None,
-    device: str = "cpu",
-    log_dir: str | Path = "runs",
-    resume: str | None = None,
-    residual: str | None = None,
-    residual_scale: float | None = None,
-    eval_freq: int | None = None,
-    eval_scenarios: int | None = None,
-    checkpoint_freq: int = 0,
-    task: str | None = None,
-    progress_bar: bool = False,
-    argv: list[str] | None = None,
-    verbose: int = 0,
-    lib: str | None = None,
-    select_last: int | None = None,
-    trust_model: bool = False,
-) -> RunSetup:
-    """The run :func:`train` is asked for: the command line's settings over the YAML's, or a
-    resumed run's own, each checked (a TrainError names the bad one). Makes nothing.
+def resolve_settings(algo: str, **given: Any) -> RunSetup:
+    """The run :func:`train` is asked for (``given``: :class:`RunRequest`'s fields): the flags
+    and the log folder checked, the run resolved (:func:`resolve`), then named by the clock and
+    stamped with its provenance (the commit, the library versions, the threads). Makes nothing.
     ``eval_freq``, ``eval_scenarios`` and ``select_last`` left as None are ``EVAL_DEFAULTS`` and
     ``SELECT_LAST``, or a resumed run's own: its validation goes on as it was, and its
     ``eval.csv`` keeps scores of one suite size."""
-    if seed is not None:
-        _check_seed(seed)
-    if total_timesteps is not None:
-        _positive("--total-timesteps", total_timesteps)
-    if n_envs is not None:
-        _positive("--n-envs", n_envs, maximum=MAX_N_ENVS)
-    if eval_freq is not None:
-        _positive("--eval-freq", eval_freq)
-    if eval_scenarios is not None:
-        _positive("--eval-scenarios", eval_scenarios)
-    _positive("--checkpoint-freq", checkpoint_freq, minimum=0)
-    if select_last is not None:
-        _positive("--select-last", select_last, minimum=0)
-    log_dir = Path(log_dir)
-    for folder in (log_dir, *log_dir.parents):  # checked before the model is built, not at the first save
+    request = RunRequest(algo, **given)
+    _check_flags(request)
+    log_dir = Path(request.log_dir)
+    _check_log_dir(log_dir)
+    _check_device(request.device)
+    setup = resolve(request)
+    cfg = setup.config
+    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    run_dir = log_dir / f"{cfg.algo}{'_res-' + cfg.residual if cfg.residual else ''}_{stamp}_s{cfg.seed}"
+    k = 1
+    while run_dir.exists():
+        run_dir = run_dir.with_name(f"{run_dir.name}-{k}")
+        k += 1
+    import stable_baselines3
+    import torch
+
+    setup.run_dir = run_dir
+    setup.config = cfg.replace(
+        commit=git_commit(),
+        sb3_version=stable_baselines3.__version__,
+        **_sbx_versions(cfg.lib),
+        torch_version=torch.__version__,
+        python=platform.python_version(),
+        threads={"torch": torch.get_num_threads(), "numba": _numba_threads()},
+    )
+    return setup
+
+
+def _check_flags(r: RunRequest) -> None:
+    """The command line's numbers, each in its range (a TrainError names the flag)."""
+    if r.seed is not None:
+        _check_seed(r.seed)
+    if r.total_timesteps is not None:
+        _positive("--total-timesteps", r.total_timesteps)
+    if r.n_envs is not None:
+        _positive("--n-envs", r.n_envs, maximum=MAX_N_ENVS)
+    if r.eval_freq is not None:
+        _positive("--eval-freq", r.eval_freq)
+    if r.eval_scenarios is not None:
+        _positive("--eval-scenarios", r.eval_scenarios)
+    _positive("--checkpoint-freq", r.checkpoint_freq, minimum=0)
+    if r.select_last is not None:
+        _positive("--select-last", r.select_last, minimum=0)
+    if r.task is not None and r.task not in TRAINING_TASKS:
+        raise TrainError(f"--task {r.task!r}: allowed {', '.join(TRAINING_TASKS)}")
+
+
+def _check_log_dir(log_dir: Path) -> None:
+    """A folder the run can be written in: checked before the model is built, not at the first save."""
+    for folder in (log_dir, *log_dir.parents):
         if folder.exists():
             if not folder.is_dir():
                 raise TrainError(
@@ -593,122 +640,220 @@ def resolve_settings(
         temp_name_ok(log_dir / "config.json")
     except OSError as exc:
         raise TrainError(f"--log-dir {str(log_dir)!r} cannot be written: {exc.strerror or exc}") from None
-    _check_device(device)
-    hyperparams = copy.deepcopy(hyperparams)
-    hp = copy.deepcopy(load_hyperparams(algo, hyperparams))  # SB3 mutates policy_kwargs in place
-    resume_path, resume_cfg = _check_resume(resume, algo, trust_model)
-    run_lib = resume_cfg.lib if resume_cfg is not None else None
-    if lib is not None and run_lib is not None and lib != run_lib:
-        raise TrainError(f"--resume {str(resume_path)!r} is a {run_lib} run; --lib {lib} cannot continue it")
-    defaulted = lib is None and run_lib is None
-    lib = lib or run_lib or default_lib(algo)
-    run_residual = residual if resume_cfg is None else resume_cfg.residual
-    lib_note = ""  # why a residual run trains with another library than its algorithm's default
-    if defaulted and lib == "sbx" and run_residual:
-        lib, lib_note = "sb3", f"{algo.upper()} trains with SB3 here: SBX has no residual agents"
-    check_lib(lib, algo, hp, run_residual, defaulted=defaulted)
-    if seed is None:  # a resumed run keeps its seed unless --seed says otherwise
-        seed = _check_seed(resume_cfg.seed if resume_cfg is not None else 0)
-    # and its validation, unless the command line says otherwise
-    if eval_freq is None:
-        eval_freq = resume_cfg.eval_freq if resume_cfg is not None else EVAL_DEFAULTS["eval_freq"]
-    if eval_scenarios is None:
-        eval_scenarios = resume_cfg.eval_scenarios if resume_cfg is not None else EVAL_DEFAULTS["eval_scenarios"]
-    if select_last is None:
-        select_last = resume_cfg.select_last if resume_cfg is not None else SELECT_LAST
-    check_eval_scenarios(eval_scenarios)  # a resumed run's own too: the suites may have shrunk since
-    if task is not None and task not in TRAINING_TASKS:
-        raise TrainError(f"--task {task!r}: allowed {', '.join(TRAINING_TASKS)}")
-    settings = {"env_kwargs": env_kwargs, "residual": residual, "residual_scale": residual_scale, "task": task}
+
+
+def resolve(request: RunRequest) -> RunSetup:
+    """The run ``request`` asks for, every input checked (a TrainError names the bad one): the
+    command line's settings over the YAML's, or a resumed run's own. Pure but for reading the
+    YAML and a resumed run's files: no clock, no git, no library versions or thread counts (the
+    config's provenance is None, and ``run_dir`` too; :func:`resolve_settings` adds them)."""
+    r = request
+    given = copy.deepcopy(r.hyperparams)
+    hp = copy.deepcopy(load_hyperparams(r.algo, given))  # SB3 mutates policy_kwargs in place
+    resume_path, resume_cfg = _check_resume(r.resume, r.algo, r.trust_model)
+    lib, lib_note = _resolve_lib(r, hp, resume_path, resume_cfg)
+    seed, eval_freq, eval_scenarios, select_last = _resolve_validation(r, resume_cfg)
+    settings = {"env_kwargs": r.env_kwargs, "residual": r.residual, "residual_scale": r.residual_scale, "task": r.task}
     resumed_terms: dict[str, Any] = {}
     if resume_cfg is not None:
         assert resume_path is not None
         settings = _resumed_settings(resume_cfg, settings | {"normalize": None}, resume_path)
         hp["normalize"] = resume_cfg.normalize
-        # what the run learned from besides the env's reward and SB3's settings: its own training-only ones
-        for key, off in _KEPT_ON_RESUME.items():
-            have = resume_cfg.hyperparams.get(key, off)
-            given = (hyperparams or {}).get(key)
-            if given is not None and not _same(given, have):
-                raise TrainError(
-                    f"--resume {str(resume_path)!r}: the run was trained with {key} = {have!r}; "
-                    f"--hyperparams {key}={given!r} contradicts it (leave it out to continue with the run's own)"
-                )
-            hp[key] = resumed_terms[key] = have
-    # the algorithm's own env settings (its YAML's env_kwargs, as in rl-zoo), under the command line's;
-    # a resumed run keeps exactly the settings it recorded
-    yaml_env = dict(hp.pop("env_kwargs", None) or {})
-    task = settings["task"] or "default"
-    fresh = task_settings(task) | yaml_env  # the task, then the algorithm's own
-    env_kwargs = (fresh if resume_cfg is None else {}) | dict(settings["env_kwargs"] or {})
-    residual = settings["residual"]
-    if settings["residual_scale"] is not None and not residual:
-        raise TrainError(
-            f"--residual-scale {settings['residual_scale']!r} without --residual: it scales a residual agent's "
-            f"correction (give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
-        )
-    residual_scale = 0.1 if settings["residual_scale"] is None else settings["residual_scale"]
+        resumed_terms = _resumed_terms(resume_cfg, resume_path, given)
+        hp.update(resumed_terms)
+    task, env_kwargs, residual, residual_scale = _resolve_env(settings, hp, resume_cfg)
     task_config = TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
     validation_suite, validation_env_kwargs = validation_setup(task, env_kwargs)
-    if residual not in (None, *RESIDUAL_BASES):
-        raise TrainError(f"--residual {residual!r}: choose one of {', '.join(RESIDUAL_BASES)}")
-    if residual and not (_num(residual_scale) and 0.0 < residual_scale <= 1.0):
-        raise TrainError(f"--residual-scale {residual_scale!r}: allowed is a number in (0, 1]")
-    if n_envs is None and resume_cfg is not None:
-        n_envs = resume_cfg.n_envs  # a resumed run keeps its batch unless --n-envs says otherwise
+    n_envs = r.n_envs if r.n_envs is not None or resume_cfg is None else resume_cfg.n_envs
     n_envs = int(n_envs if n_envs is not None else hp.pop("n_envs", 1))
     hp.pop("n_envs", None)
-    steps = int(total_timesteps if total_timesteps is not None else hp.pop("n_timesteps"))
+    steps = int(r.total_timesteps if r.total_timesteps is not None else hp.pop("n_timesteps"))
     hp.pop("n_timesteps", None)
-    norm = hp.pop("normalize", False)
-    normalize = norm if isinstance(norm, bool) else True
-    norm_kwargs = {} if isinstance(norm, bool) else _normalize_kwargs(norm)
-    noise_type, noise_std = hp.pop("noise_type", None), float(hp.pop("noise_std", 0.1))
-    residual_log_std = float(hp.pop("residual_log_std", -3.0))
-    shaping = float(hp.pop("potential_shaping", 0.0))
-    rate_penalty = float(hp.pop("action_rate_penalty", 0.0))
-    residual_penalty = float(hp.pop("residual_penalty", 0.0))
-    trim_offset_penalty = float(hp.pop("trim_offset_penalty", 0.0))
-    for key in REMOVED_OPTIONS:  # checked above to be off
-        hp.pop(key, None)
-    actor_options = {key: hp.pop(key, off) for key, off in _ACTOR_OPTIONS.items()}  # checked on load
-    if residual_penalty and not residual:
+    terms = _training_terms(hp)
+    left_out = _check_training_terms(r.algo, terms, residual, task_config, given, resume_cfg)
+    policy = hp.pop("policy", "MlpPolicy")
+    warnings = [w for w in (lib_note, left_out) if w] + _step_warnings(r.algo, lib, hp, steps, n_envs, eval_freq)
+    recorded_off = {"trim_offset_penalty": 0.0} if left_out else {}  # config.json says what the run trained with
+    config = RunConfig(
+        algo=r.algo,
+        env_id=ENV_ID,
+        env_kwargs=env_kwargs,
+        n_envs=n_envs,
+        seed=seed,
+        total_timesteps=steps,
+        policy=policy,
+        hyperparams=load_hyperparams(r.algo, copy.deepcopy(given)) | resumed_terms | recorded_off,
+        normalize=terms.pop("normalize"),
+        residual=residual,
+        residual_scale=residual_scale if residual else None,
+        task=task,
+        validation_suite=validation_suite,
+        eval_freq=eval_freq,
+        eval_scenarios=eval_scenarios,
+        select_last=select_last,
+        command="python train.py " + shlex.join(r.argv if r.argv is not None else sys.argv[1:]),
+        package_version=__version__,
+        physics_version=PHYSICS_VERSION,
+        lib=lib,
+        resumed_from=None if resume_path is None else str(resume_path),
+        warnings=warnings,
+    )
+    return RunSetup(
+        config=config,
+        run_dir=None,
+        model_kwargs={k: schedule(v) for k, v in hp.items()},
+        given_hyperparams=given,
+        task_config=task_config,
+        validation_env_kwargs=validation_env_kwargs,
+        resume_path=resume_path,
+        resume_cfg=resume_cfg,
+        trust_model=r.trust_model,
+        device=r.device,
+        verbose=r.verbose,
+        progress_bar=r.progress_bar,
+        checkpoint_freq=r.checkpoint_freq,
+        **terms,
+    )
+
+
+def _resolve_lib(r: RunRequest, hp: dict[str, Any], resume_path: Path | None, resume_cfg: RunConfig | None):
+    """The library the run trains with, and why where it is not the algorithm's default."""
+    run_lib = resume_cfg.lib if resume_cfg is not None else None
+    if r.lib is not None and run_lib is not None and r.lib != run_lib:
+        raise TrainError(f"--resume {str(resume_path)!r} is a {run_lib} run; --lib {r.lib} cannot continue it")
+    defaulted = r.lib is None and run_lib is None
+    lib = r.lib or run_lib or default_lib(r.algo)
+    run_residual = r.residual if resume_cfg is None else resume_cfg.residual
+    note = ""  # why a residual run trains with another library than its algorithm's default
+    if defaulted and lib == "sbx" and run_residual:
+        lib, note = "sb3", f"{r.algo.upper()} trains with SB3 here: SBX has no residual agents"
+    check_lib(lib, r.algo, hp, run_residual, defaulted=defaulted)
+    return lib, note
+
+
+def _resolve_validation(r: RunRequest, resume_cfg: RunConfig | None) -> tuple[int, int, int, int]:
+    """The seed and the validation settings: the command line's, else a resumed run's own (its
+    validation goes on as it was), else the defaults."""
+
+    def own(given: Any, key: str, default: Any) -> Any:
+        return given if given is not None else getattr(resume_cfg, key) if resume_cfg is not None else default
+
+    seed = _check_seed(own(r.seed, "seed", 0))
+    eval_freq = own(r.eval_freq, "eval_freq", EVAL_DEFAULTS["eval_freq"])
+    eval_scenarios = own(r.eval_scenarios, "eval_scenarios", EVAL_DEFAULTS["eval_scenarios"])
+    select_last = own(r.select_last, "select_last", SELECT_LAST)
+    check_eval_scenarios(eval_scenarios)  # a resumed run's own too: the suites may have shrunk since
+    return seed, eval_freq, eval_scenarios, select_last
+
+
+def _resumed_terms(cfg: RunConfig, path: Path, given: dict[str, Any] | None) -> dict[str, Any]:
+    """What a resumed run learned from besides the env's reward and SB3's settings: its own
+    training-only terms, which the command line may repeat but not contradict."""
+    out = {}
+    for key, off in _KEPT_ON_RESUME.items():
+        have = cfg.hyperparams.get(key, off)
+        asked = (given or {}).get(key)
+        if asked is not None and not _same(asked, have):
+            raise TrainError(
+                f"--resume {str(path)!r}: the run was trained with {key} = {have!r}; "
+                f"--hyperparams {key}={asked!r} contradicts it (leave it out to continue with the run's own)"
+            )
+        out[key] = have
+    return out
+
+
+def _resolve_env(settings: dict[str, Any], hp: dict[str, Any], resume_cfg: RunConfig | None):
+    """The task, the env settings (the task's, then the algorithm's YAML's as in rl-zoo, then the
+    command line's; a resumed run keeps exactly those it recorded) and the residual base and scale."""
+    yaml_env = dict(hp.pop("env_kwargs", None) or {})
+    task = settings["task"] or "default"
+    fresh = task_settings(task) | yaml_env
+    env_kwargs = (fresh if resume_cfg is None else {}) | dict(settings["env_kwargs"] or {})
+    residual, scale = settings["residual"], settings["residual_scale"]
+    if scale is not None and not residual:
         raise TrainError(
-            f"residual_penalty = {residual_penalty!r} without --residual: it penalises a residual agent's correction "
-            f"(give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
+            f"--residual-scale {scale!r} without --residual: it scales a residual agent's "
+            f"correction (give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
         )
-    # the YAML's penalty is a plain agent's control weight: a residual agent, or one commanding
-    # absolute deflections, trains without it; given on the command line it is refused below
-    left_out = ""  # why the YAML's value is left out, for the run's warnings
-    if trim_offset_penalty and "trim_offset_penalty" not in (hyperparams or {}) and resume_cfg is None:
-        if residual or task_config.action_mode != "trim_offset":
-            why = f"--residual {residual}" if residual else f"action_mode = {task_config.action_mode!r}"
+    if residual not in (None, *RESIDUAL_BASES):
+        raise TrainError(f"--residual {residual!r}: choose one of {', '.join(RESIDUAL_BASES)}")
+    scale = DEFAULT_RESIDUAL_SCALE if scale is None else scale
+    if residual and not (_num(scale) and 0.0 < scale <= 1.0):
+        raise TrainError(f"--residual-scale {scale!r}: allowed is a number in (0, 1]")
+    return task, env_kwargs, residual, scale
+
+
+def _training_terms(hp: dict[str, Any]) -> dict[str, Any]:
+    """Take this project's own settings out of ``hp`` (what is left is the algorithm's): the
+    normalisation, the exploration noise, the training-only reward terms and actor options."""
+    norm = hp.pop("normalize", False)
+    for key in REMOVED_OPTIONS:  # checked (check_hyperparams) to be off
+        hp.pop(key, None)
+    return {
+        "normalize": norm if isinstance(norm, bool) else True,
+        "norm_kwargs": {} if isinstance(norm, bool) else _normalize_kwargs(norm),
+        "noise_type": hp.pop("noise_type", None),
+        "noise_std": float(hp.pop("noise_std", 0.1)),
+        "residual_log_std": float(hp.pop("residual_log_std", -3.0)),
+        "shaping": float(hp.pop("potential_shaping", 0.0)),
+        "rate_penalty": float(hp.pop("action_rate_penalty", 0.0)),
+        "residual_penalty": float(hp.pop("residual_penalty", 0.0)),
+        "trim_offset_penalty": float(hp.pop("trim_offset_penalty", 0.0)),
+        "actor_options": {key: hp.pop(key, off) for key, off in _ACTOR_OPTIONS.items()},  # checked on load
+    }
+
+
+def _check_training_terms(
+    algo: str,
+    terms: dict[str, Any],
+    residual: str | None,
+    task_config: TaskConfig,
+    given: dict[str, Any] | None,
+    resume_cfg: RunConfig | None,
+) -> str:
+    """Refuse a term where it means nothing; the YAML's trim-offset penalty, a plain agent's
+    control weight, is left out (``terms`` changed) for a residual agent or absolute commands,
+    and the returned note says why ("" where nothing was left out)."""
+    if terms["residual_penalty"] and not residual:
+        raise TrainError(
+            f"residual_penalty = {terms['residual_penalty']!r} without --residual: it penalises a residual agent's "
+            f"correction (give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
+        )
+    left_out, penalty, mode = "", terms["trim_offset_penalty"], task_config.action_mode
+    if penalty and "trim_offset_penalty" not in (given or {}) and resume_cfg is None:
+        if residual or mode != "trim_offset":
+            why = f"--residual {residual}" if residual else f"action_mode = {mode!r}"
             left_out = (
                 f"the YAML's trim_offset_penalty charges a plain agent's offset from the trim; with {why} "
                 "the run trains without it"
             )
-            trim_offset_penalty = 0.0
-    if trim_offset_penalty and residual:
+            penalty = terms["trim_offset_penalty"] = 0.0
+    if penalty and residual:
         raise TrainError(
-            f"trim_offset_penalty = {trim_offset_penalty!r} with --residual {residual}: a residual agent's "
+            f"trim_offset_penalty = {penalty!r} with --residual {residual}: a residual agent's "
             "action is a correction to its base, not an offset from the trim (use residual_penalty, or leave it out)"
         )
-    if trim_offset_penalty and task_config.action_mode != "trim_offset":
+    if penalty and mode != "trim_offset":
         raise TrainError(
-            f"trim_offset_penalty = {trim_offset_penalty!r} with action_mode = {task_config.action_mode!r}: it "
+            f"trim_offset_penalty = {penalty!r} with action_mode = {mode!r}: it "
             "charges the action as an offset from the trim, which it is only with action_mode = 'trim_offset'"
         )
-    if actor_options["critic_warmup"] and algo not in _OFF_POLICY:
+    warmup = terms["actor_options"]["critic_warmup"]
+    if warmup and algo not in _OFF_POLICY:
         raise TrainError(
-            f"critic_warmup = {actor_options['critic_warmup']!r} for {algo.upper()}: it is an option of the "
+            f"critic_warmup = {warmup!r} for {algo.upper()}: it is an option of the "
             f"off-policy actors ({', '.join(sorted(_OFF_POLICY))}); leave it out"
         )
-    policy = hp.pop("policy", "MlpPolicy")
-    warnings: list[str] = [w for w in (lib_note, left_out) if w]
-    recorded_off = {"trim_offset_penalty": 0.0} if left_out else {}  # config.json says what the run trained with
+    return left_out
+
+
+def _step_warnings(algo: str, lib: str, hp: dict[str, Any], steps: int, n_envs: int, eval_freq: int) -> list[str]:
+    """What the run will do otherwise than asked: no gradient step, a rounded step count, a
+    validation beyond the run's end."""
+    out = []
     starts = hp.get("learning_starts", 100 if algo in _OFF_POLICY else 0)
     if algo in _OFF_POLICY and starts >= steps:
-        warnings.append(
+        out.append(
             f"learning_starts = {starts} >= --total-timesteps {steps}: {algo.upper()} makes no gradient step, "
             "so the saved model is untrained (lower learning_starts with --hyperparams, or train longer)"
         )
@@ -719,79 +864,16 @@ def resolve_settings(
         batch = rollout * n_envs
         trained = -(-steps // batch) * batch
         if trained != steps:
-            warnings.append(
+            out.append(
                 f"{algo.upper()} learns in rollouts of n_steps x n_envs = {rollout} x {n_envs} = {batch:,} steps: "
                 f"--total-timesteps {steps:,} trains {trained:,}"
             )
         if trained < int(eval_freq):
-            warnings.append(
+            out.append(
                 f"--eval-freq {int(eval_freq):,} is beyond the run's {trained:,} steps: validation scores the "
                 "untrained and the final model only, and best/ is the better of the two"
             )
-
-    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    run_dir = log_dir / f"{algo}{'_res-' + residual if residual else ''}_{stamp}_s{seed}"
-    k = 1
-    while run_dir.exists():
-        run_dir = run_dir.with_name(f"{run_dir.name}-{k}")
-        k += 1
-    import stable_baselines3
-    import torch
-
-    config = RunConfig(
-        algo=algo,
-        env_id=ENV_ID,
-        env_kwargs=env_kwargs,
-        n_envs=n_envs,
-        seed=seed,
-        total_timesteps=steps,
-        policy=policy,
-        hyperparams=load_hyperparams(algo, copy.deepcopy(hyperparams)) | resumed_terms | recorded_off,
-        normalize=normalize,
-        residual=residual,
-        residual_scale=residual_scale if residual else None,
-        task=task,
-        validation_suite=validation_suite,
-        eval_freq=eval_freq,
-        eval_scenarios=eval_scenarios,
-        select_last=select_last,
-        command="python train.py " + shlex.join(argv if argv is not None else sys.argv[1:]),
-        package_version=__version__,
-        physics_version=PHYSICS_VERSION,
-        commit=git_commit(),
-        lib=lib,
-        sb3_version=stable_baselines3.__version__,
-        **_sbx_versions(lib),
-        torch_version=torch.__version__,
-        python=platform.python_version(),
-        threads={"torch": torch.get_num_threads(), "numba": _numba_threads()},
-        resumed_from=None if resume_path is None else str(resume_path),
-        warnings=warnings,
-    )
-    return RunSetup(
-        config=config,
-        run_dir=run_dir,
-        model_kwargs={k: schedule(v) for k, v in hp.items()},
-        given_hyperparams=hyperparams,
-        task_config=task_config,
-        validation_env_kwargs=validation_env_kwargs,
-        norm_kwargs=norm_kwargs,
-        noise_type=noise_type,
-        noise_std=noise_std,
-        residual_log_std=residual_log_std,
-        shaping=shaping,
-        rate_penalty=rate_penalty,
-        residual_penalty=residual_penalty,
-        trim_offset_penalty=trim_offset_penalty,
-        actor_options=actor_options,
-        resume_path=resume_path,
-        resume_cfg=resume_cfg,
-        trust_model=trust_model,
-        device=device,
-        verbose=verbose,
-        progress_bar=progress_bar,
-        checkpoint_freq=checkpoint_freq,
-    )
+    return out
 
 
 def build_env(setup: RunSetup):
@@ -807,7 +889,7 @@ def build_env(setup: RunSetup):
         cfg.env_kwargs,
         cfg.seed,
         cfg.residual,
-        cfg.residual_scale or 0.1,
+        cfg.residual_scale or DEFAULT_RESIDUAL_SCALE,
     )
     if setup.shaping > 0.0:  # outside the VecMonitor: the logged returns stay the env's own
         from .shaping import PotentialShapingVecEnv
@@ -931,7 +1013,7 @@ def make_callbacks(setup: RunSetup, model, vecnorm) -> list:
             run_dir,
             cfg.eval_freq,
             cfg.eval_scenarios,
-            lambda: _LiveAgent(model, vecnorm, cfg.residual, cfg.residual_scale or 0.1),
+            lambda: _LiveAgent(model, vecnorm, cfg.residual, cfg.residual_scale or DEFAULT_RESIDUAL_SCALE),
             lambda folder: _save_folder(folder, model, vecnorm, cfg),
             setup.validation_env_kwargs,
             # a line per score, on a terminal too (above the progress bar): a run silent for 20 minutes
