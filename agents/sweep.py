@@ -32,8 +32,6 @@ from typing import Any
 from fault_aircraft_env.baselines import PolicyError
 from fault_aircraft_env.runners import ray_each, ray_init
 
-from .algos import default_lib
-from .options import DEFAULT_RESIDUAL_SCALE
 from .run_config import EVAL_DEFAULTS, RunConfig
 from .selection import SELECT_LAST
 from .training import TrainError
@@ -125,37 +123,34 @@ def parse_seeds(text: str, limit: int | None = None) -> list[int]:
     return sorted(seeds)
 
 
-def _residual_scale(residual: str | None, scale: float | None) -> float | None:
-    """The correction's scale a run flew with: train.py's default for a residual run, none otherwise."""
-    if not residual:
-        return None
-    return DEFAULT_RESIDUAL_SCALE if scale is None else float(scale)
-
-
 def _matches(cfg: RunConfig, spec: RunSpec) -> bool:
-    from .options import run_settings
-    from .tasks import task_settings
-    from .training import load_hyperparams
+    """Whether the run ``cfg`` recorded is the run ``spec`` asks for: the same configuration
+    (:meth:`RunConfig.identity` of what train.py resolves the spec to), seed, length and batch."""
+    from .training import RunRequest, resolve
 
+    want = resolve(
+        RunRequest(
+            spec.algo,
+            total_timesteps=spec.total_timesteps,
+            seed=spec.seed,
+            n_envs=spec.n_envs,
+            env_kwargs=spec.env_kwargs,
+            hyperparams=spec.hyperparams,
+            residual=spec.residual,
+            residual_scale=spec.residual_scale,
+            task=spec.task,
+            lib=spec.lib,
+        )
+    ).config
     want_steps = _want_steps(spec)
     steps_ok = cfg.total_timesteps == want_steps or (
         bool(cfg.resumed_from) and int(cfg.timesteps_done or 0) >= want_steps
     )
-    yaml_env = dict(load_hyperparams(spec.algo).get("env_kwargs", {}) or {})
-    task = spec.task or "default"
-    # as config.json holds it
-    env = json.loads(json.dumps(task_settings(task) | yaml_env | dict(spec.env_kwargs or {})))
     return (
-        cfg.algo == spec.algo
-        and cfg.seed == spec.seed
-        and cfg.task == task
+        cfg.identity() == want.identity()
+        and cfg.seed == want.seed
         and steps_ok
-        and cfg.env_kwargs == env
-        and (cfg.residual or None) == spec.residual
-        and _residual_scale(cfg.residual, cfg.residual_scale) == _residual_scale(spec.residual, spec.residual_scale)
-        and run_settings(cfg.hyperparams) == run_settings(load_hyperparams(spec.algo, dict(spec.hyperparams or {})))
         and (spec.n_envs is None or cfg.n_envs == spec.n_envs)
-        and cfg.lib == (spec.lib or default_lib(spec.algo))
     )
 
 

@@ -65,12 +65,7 @@ def _seeds(folder: Path) -> list[Path]:
 
 
 def _hyperparams_hash(cfg: RunConfig) -> str:
-    from .options import run_settings
-
-    keys = ("algo", "lib", "hyperparams", "env_kwargs", "residual", "residual_scale", "task")
-    doc = {k: getattr(cfg, k) for k in keys}
-    doc["hyperparams"] = run_settings(doc["hyperparams"])  # a resumed seed is the same configuration
-    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return hashlib.sha256(json.dumps(cfg.identity(), sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _selection(entry: dict[str, Any] | None) -> dict[str, Any]:

@@ -180,12 +180,13 @@ def test_a_sweep_takes_the_library_and_refuses_what_it_cannot_train_before_ray_s
     # each algorithm's own default: PPO's residual runs, SAC's (SBX by default) is refused, naming --lib sb3
     assert sweep.main(["--algo", "ppo,sac", "--residual", "lqr", "--seeds", "0", "--log-dir", str(log)]) == 2
     assert "SAC trains with SBX unless --lib sb3 is given; --residual lqr" in capsys.readouterr().err
-    spec = RunSpec("ppo", 0, total_timesteps=128, lib="sbx")
+    spec = RunSpec("ppo", 0, total_timesteps=128, lib="sbx", hyperparams={"caps": None})  # SBX's PPO has no CAPS
     assert spec.argv()[-2:] == ["--lib", "sbx"]
     from fault_aircraft_env.agents.run_config import RunConfig
     from fault_aircraft_env.agents.training import load_hyperparams
 
     doc = {"algo": "ppo", "seed": 0, "task": "default", "total_timesteps": 128, "env_kwargs": {}}
-    cfg = RunConfig.from_json(doc | {"hyperparams": load_hyperparams("ppo")})  # runs made before the key: SB3
+    cfg = RunConfig.from_json(doc | {"hyperparams": load_hyperparams("ppo", {"caps": None})})  # before the key: SB3
     assert _matches(cfg.replace(lib="sbx"), spec) and not _matches(cfg, spec)  # an SB3 run is not this run
-    assert _matches(cfg, RunSpec("ppo", 0, total_timesteps=128))
+    sb3 = RunConfig.from_json(doc | {"hyperparams": load_hyperparams("ppo")})
+    assert _matches(sb3, RunSpec("ppo", 0, total_timesteps=128))

@@ -1042,7 +1042,8 @@ def test_a_sweep_skips_only_a_finished_run_with_every_setting_the_same(tmp_path)
         "env_kwargs": json.loads(json.dumps(TASKS["default"] | yaml_env)),
         "residual": "lqr",
         "residual_scale": 0.3,
-        "hyperparams": load_hyperparams("sac", {"gamma": 0.98}),
+        # as train.py records it: the YAML's trim-offset penalty, a plain agent's, left out of a residual run
+        "hyperparams": load_hyperparams("sac", {"gamma": 0.98}) | {"trim_offset_penalty": 0.0},
         "n_envs": 1,
         "interrupted": False,
         "timesteps_done": 1000,
