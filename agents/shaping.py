@@ -78,7 +78,13 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from fault_aircraft_env.task import O_H_ERR, O_PSI_ERR, O_V_ERR, TaskConfig
 
-__all__ = ["ActionRatePenaltyVecEnv", "PotentialShapingVecEnv", "ResidualPenaltyVecEnv", "TrimOffsetPenaltyVecEnv"]
+__all__ = [
+    "ActionRatePenaltyVecEnv",
+    "PotentialShapingVecEnv",
+    "ResidualPenaltyVecEnv",
+    "TrimOffsetPenaltyVecEnv",
+    "with_reward_terms",
+]
 
 
 class PotentialShapingVecEnv(VecEnvWrapper):
@@ -199,3 +205,22 @@ class TrimOffsetPenaltyVecEnv(ResidualPenaltyVecEnv):
     ``coef`` >= 0."""
 
     name = "trim_offset_penalty"
+
+
+def with_reward_terms(venv, weights: dict[str, float], gamma: float, task: TaskConfig):
+    """``venv`` under each training-only reward term whose weight is above 0, in the order of
+    ``options._REWARD_TERMS`` (as rl-zoo applies its named wrappers in turn). Wrap them outside
+    the VecMonitor, so that the logged returns stay the env's own, and outside the residual
+    wrapper, so that ``residual_penalty`` sees the corrections."""
+    from .options import _REWARD_TERMS
+
+    made = {
+        "potential_shaping": lambda w: PotentialShapingVecEnv(venv, w, gamma, task),
+        "action_rate_penalty": lambda w: ActionRatePenaltyVecEnv(venv, w),
+        "residual_penalty": lambda w: ResidualPenaltyVecEnv(venv, w),
+        "trim_offset_penalty": lambda w: TrimOffsetPenaltyVecEnv(venv, w),
+    }
+    for key in _REWARD_TERMS:
+        if weights.get(key, 0.0) > 0.0:
+            venv = made[key](weights[key])
+    return venv

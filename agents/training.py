@@ -559,10 +559,7 @@ class RunSetup:
     noise_type: str | None
     noise_std: float
     residual_log_std: float
-    shaping: float
-    rate_penalty: float
-    residual_penalty: float
-    trim_offset_penalty: float
+    reward_terms: dict[str, float]  # the training-only reward terms by their hyperparameter names
     actor_options: dict[str, Any]
     resume_path: Path | None
     resume_cfg: RunConfig | None
@@ -795,10 +792,7 @@ def _training_terms(hp: dict[str, Any]) -> dict[str, Any]:
         "noise_type": hp.pop("noise_type", None),
         "noise_std": float(hp.pop("noise_std", 0.1)),
         "residual_log_std": float(hp.pop("residual_log_std", -3.0)),
-        "shaping": float(hp.pop("potential_shaping", 0.0)),
-        "rate_penalty": float(hp.pop("action_rate_penalty", 0.0)),
-        "residual_penalty": float(hp.pop("residual_penalty", 0.0)),
-        "trim_offset_penalty": float(hp.pop("trim_offset_penalty", 0.0)),
+        "reward_terms": {key: float(hp.pop(key, 0.0)) for key in _REWARD_TERMS},
         "actor_options": {key: hp.pop(key, off) for key, off in _ACTOR_OPTIONS.items()},  # checked on load
     }
 
@@ -814,12 +808,13 @@ def _check_training_terms(
     """Refuse a term where it means nothing; the YAML's trim-offset penalty, a plain agent's
     control weight, is left out (``terms`` changed) for a residual agent or absolute commands,
     and the returned note says why ("" where nothing was left out)."""
-    if terms["residual_penalty"] and not residual:
+    weights = terms["reward_terms"]
+    if weights["residual_penalty"] and not residual:
         raise TrainError(
-            f"residual_penalty = {terms['residual_penalty']!r} without --residual: it penalises a residual agent's "
+            f"residual_penalty = {weights['residual_penalty']!r} without --residual: it penalises a residual agent's "
             f"correction (give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
         )
-    left_out, penalty, mode = "", terms["trim_offset_penalty"], task_config.action_mode
+    left_out, penalty, mode = "", weights["trim_offset_penalty"], task_config.action_mode
     if penalty and "trim_offset_penalty" not in (given or {}) and resume_cfg is None:
         if residual or mode != "trim_offset":
             why = f"--residual {residual}" if residual else f"action_mode = {mode!r}"
@@ -827,7 +822,7 @@ def _check_training_terms(
                 f"the YAML's trim_offset_penalty charges a plain agent's offset from the trim; with {why} "
                 "the run trains without it"
             )
-            penalty = terms["trim_offset_penalty"] = 0.0
+            penalty = weights["trim_offset_penalty"] = 0.0
     if penalty and residual:
         raise TrainError(
             f"trim_offset_penalty = {penalty!r} with --residual {residual}: a residual agent's "
@@ -891,23 +886,11 @@ def build_env(setup: RunSetup):
         cfg.residual,
         cfg.residual_scale or DEFAULT_RESIDUAL_SCALE,
     )
-    if setup.shaping > 0.0:  # outside the VecMonitor: the logged returns stay the env's own
-        from .shaping import PotentialShapingVecEnv
+    if any(w > 0.0 for w in setup.reward_terms.values()):
+        from .shaping import with_reward_terms
 
         gamma = float(setup.model_kwargs.get("gamma", 0.99))
-        venv = PotentialShapingVecEnv(venv, setup.shaping, gamma, setup.task_config)
-    if setup.rate_penalty > 0.0:  # also outside the VecMonitor
-        from .shaping import ActionRatePenaltyVecEnv
-
-        venv = ActionRatePenaltyVecEnv(venv, setup.rate_penalty)
-    if setup.residual_penalty > 0.0:  # also outside the VecMonitor; the actions it sees are the corrections
-        from .shaping import ResidualPenaltyVecEnv
-
-        venv = ResidualPenaltyVecEnv(venv, setup.residual_penalty)
-    if setup.trim_offset_penalty > 0.0:  # also outside the VecMonitor
-        from .shaping import TrimOffsetPenaltyVecEnv
-
-        venv = TrimOffsetPenaltyVecEnv(venv, setup.trim_offset_penalty)
+        venv = with_reward_terms(venv, setup.reward_terms, gamma, setup.task_config)
     if not cfg.normalize:
         return venv, None
     from stable_baselines3.common.vec_env import VecNormalize

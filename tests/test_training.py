@@ -895,10 +895,10 @@ def test_the_yamls_trim_offset_penalty_is_a_plain_agents_and_others_train_withou
     c = load_hyperparams("sac")["trim_offset_penalty"]
     assert c > 0.0
     plain = resolve_settings("sac", log_dir=tmp_path)
-    assert plain.trim_offset_penalty == plain.config.hyperparams["trim_offset_penalty"] == c
+    assert plain.reward_terms["trim_offset_penalty"] == plain.config.hyperparams["trim_offset_penalty"] == c
     assert plain.config.warnings == []
     other = resolve_settings("sac", log_dir=tmp_path, **kw)
-    assert other.trim_offset_penalty == other.config.hyperparams["trim_offset_penalty"] == 0.0
+    assert other.reward_terms["trim_offset_penalty"] == other.config.hyperparams["trim_offset_penalty"] == 0.0
     (trim,) = [w for w in other.config.warnings if "trim_offset_penalty" in w]
     assert why in trim
 
