@@ -245,8 +245,17 @@ class FaultTask:
     def reset_one(self, i: int, rng: np.random.Generator, options: Mapping[str, Any] | None = None) -> None:
         """Trimmed cruise for aircraft i with a drawn (or given) initial condition and failure.
         Every check that can fail runs before aircraft i is touched; :meth:`reset_many` also
-        puts its generator back."""
+        puts its generator back. The generator's draws come in one fixed order: the start and
+        aircraft, the failure, the turbulence level, then the sensors' bias, the gusts' state,
+        the noise and the episode's key."""
         options, init = _checked_options(options)
+        aircraft, h, mach, hdg, start_trim, level, failures, fault = self._draw_episode(rng, options, init)
+        cond, tr, h = self._start_trim(aircraft, init, h, mach, hdg, start_trim)
+        self._place_flight(i, tr, aircraft, fault, level, failures, cond, h)
+        self._place_sensors_and_labels(i, rng, aircraft, failures, cond, tr, h)
+
+    def _draw_episode(self, rng: np.random.Generator, options: Mapping[str, Any], init: Mapping[str, Any]):
+        """The episode's aircraft, start, turbulence level and failure, drawn; nothing is touched."""
         c = self.config
         perturbed = c.model_uncertainty > 0
         # a perturbed aircraft whose damage would leave no physical aircraft (inertia not
@@ -270,6 +279,10 @@ class FaultTask:
                 f"no aircraft drawn with model_uncertainty = {c.model_uncertainty} stays physical with failure "
                 f"{failures_to_spec(failures)} ({_START_DRAWS} draws; the last: {problem})"
             )
+        return aircraft, h, mach, hdg, start_trim, level, failures, fault
+
+    def _start_trim(self, aircraft, init: Mapping[str, Any], h: float, mach: float, hdg: float, start_trim):
+        """The start's condition (a given start over the drawn one) and its cruise trim, checked."""
         h = _number(init, "altitude_m", h)
         mach = _number(init, "mach", mach)
         hdg = _number(init, "heading_deg", hdg)
@@ -286,6 +299,11 @@ class FaultTask:
         if start_trim is not None:  # trimmed at psi = 0 while drawing; heading does not change a trim
             tr = dataclasses.replace(tr, x=tr.x.copy(), condition=cond)
             tr.x[X.psi] = cond.psi
+        return cond, tr, h
+
+    def _place_flight(self, i: int, tr: TrimResult, aircraft, fault, level: int, failures, cond, h: float) -> None:
+        """Aircraft i's flight state at the trim, its failures and what detects them."""
+        c = self.config
         self.trims[i] = tr
         self.aircraft[i] = aircraft
         self.PAR[i] = aircraft.packed()
@@ -320,6 +338,12 @@ class FaultTask:
                     self.DAMAGE_DETECT[i] = min(self.DAMAGE_DETECT[i], f.onset_s + delay)
             elif c.detection != "none":
                 self.DETECT[i, f.detected_channel] = f.onset_s + delay
+
+    def _place_sensors_and_labels(
+        self, i: int, rng: np.random.Generator, aircraft, failures, cond, tr, h: float
+    ) -> None:
+        """Aircraft i's sensor bias and noise, gust state, wind, recovery labels and first observation."""
+        c = self.config
         self.BIAS[i] = rng.normal(0.0, c.sensor_bias, N_OBS) if c.sensor_bias > 0 else 0.0
         self.BIAS[i, O_FDI:] = 0.0
         self.NOISE[i] = 0.0

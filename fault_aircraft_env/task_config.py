@@ -228,6 +228,21 @@ class TaskConfig:
         return cls(**kwargs)
 
     def __post_init__(self) -> None:
+        self._check_types()
+        self._check_timing()
+        self._check_modes()
+        self._check_draws()
+        self._check_reward_and_limits()
+        try:
+            sampler = self.sampler()  # failure types, probabilities and ranges
+        except FailureError as exc:
+            raise ValueError(str(exc)) from None
+        params = self.load_params()  # a bad aircraft file fails here, not at the first reset
+        _check_jam_travel(sampler, params)
+        _check_envelope_start(self, params)
+
+    def _check_types(self) -> None:
+        """Each field of the type it must have (a number, a boolean, a path)."""
         for name in _BOOL_FIELDS:
             v = getattr(self, name)
             if not isinstance(v, bool | np.bool_):
@@ -245,6 +260,9 @@ class TaskConfig:
                 raise ValueError(f"{name} = {short_repr(v)} is too large to be a number of this setting") from None
         if self.aircraft is not None and not isinstance(self.aircraft, str | Path):
             raise ValueError(f"aircraft = {self.aircraft!r} must be a path or None")
+
+    def _check_timing(self) -> None:
+        """The control rate, the integration step and the episode's length."""
         if not (math.isfinite(self.control_hz) and 1.0 <= self.control_hz <= 200.0):
             raise ValueError(f"control_hz = {self.control_hz!r} must be in [1, 200] Hz")
         if self.substep_s is None:
@@ -263,6 +281,9 @@ class TaskConfig:
                 f"episode_s = {self.episode_s!r} at control_hz = {self.control_hz!r} gives "
                 f"{self.episode_s * self.control_hz:.3g} decision steps; an episode needs at least one"
             )
+
+    def _check_modes(self) -> None:
+        """The action, detection and model-uncertainty settings."""
         if self.action_mode not in ("trim_offset", "absolute"):
             raise ValueError(f"action_mode = {self.action_mode!r}: allowed 'trim_offset' or 'absolute'")
         if self.detection not in ("none", "delayed", "instant"):
@@ -276,6 +297,9 @@ class TaskConfig:
                 f"model_uncertainty = {self.model_uncertainty!r} must be a relative scatter in "
                 f"[0, {MAX_MODEL_UNCERTAINTY}]"
             )
+
+    def _check_draws(self) -> None:
+        """What episodes are drawn from: the start's ranges, the failures, the turbulence."""
         _pair("altitude_range_m", self.altitude_range_m, 100.0, 12000.0)
         _pair("mach_range", self.mach_range, 0.2, 0.8)
         _pair("heading_range_deg", self.heading_range_deg, -360.0, 720.0)
@@ -307,6 +331,9 @@ class TaskConfig:
             )
         if not (is_real(self.combined_probability) and 0.0 <= self.combined_probability <= 1.0):
             raise ValueError(f"combined_probability = {self.combined_probability!r} must be a number in [0, 1]")
+
+    def _check_reward_and_limits(self) -> None:
+        """The reward's weights and scales, the sensors, the crash cost, the limits and the wind."""
         for name in _NONNEGATIVE_FIELDS:
             v = getattr(self, name)
             if not (is_finite(v) and v >= 0):
@@ -347,13 +374,6 @@ class TaskConfig:
                 raise ValueError(f"jam_range_deg = {self.jam_range_deg!r} must map a surface to a (low, high) pair")
             for surf, rng in self.jam_range_deg.items():
                 _pair(f"jam_range_deg[{surf!r}]", rng)
-        try:
-            sampler = self.sampler()  # failure types, probabilities and ranges
-        except FailureError as exc:
-            raise ValueError(str(exc)) from None
-        params = self.load_params()  # a bad aircraft file fails here, not at the first reset
-        _check_jam_travel(sampler, params)
-        _check_envelope_start(self, params)
 
     @property
     def turbulence_levels(self) -> tuple[str, ...] | None:
