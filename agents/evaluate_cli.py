@@ -158,29 +158,7 @@ def _main(argv: Sequence[str] | None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
     argv_list = list(sys.argv[1:] if argv is None else argv)
-    if args.workers != "auto":
-        try:
-            args.workers = int(args.workers)
-        except ValueError:
-            ap.error(f"--workers {args.workers!r}: allowed is auto or an integer >= 1")
-        if args.workers < 1:
-            ap.error(f"--workers {args.workers} must be >= 1 (or auto)")
-    if args.bootstrap_reps < 10:
-        ap.error(f"--bootstrap-reps {args.bootstrap_reps} must be >= 10")
-    if args.episodes is not None and args.episodes < 1:
-        ap.error(f"--episodes {args.episodes} must be >= 1")
-    if args.plots and args.out is None:
-        ap.error("--plots needs --out DIR")
-    if args.plot_scenarios < 0:
-        ap.error(f"--plot-scenarios {args.plot_scenarios}: allowed is an integer >= 0")
-    try:
-        groups = parse_policies(args.policy)
-    except PolicyError as exc:
-        ap.error(str(exc))
-    if args.baseline is None:
-        args.baseline = "lqr" if "lqr" in groups else ""
-    elif args.baseline and args.baseline not in groups:
-        ap.error(f"--baseline {args.baseline!r} is not one of --policy ({', '.join(groups)}); name one of them, or ''")
+    groups = _checked_args(ap, args)
     specs = list(dict.fromkeys(m for members in groups.values() for m in members))
     try:
         # the suite first (cheap), so that the outputs are checked once, for what they will hold,
@@ -205,25 +183,7 @@ def _main(argv: Sequence[str] | None) -> int:
         from fault_aircraft_env.task import TaskConfig
 
         args.workers = auto_workers(specs, n_sc, TaskConfig.from_kwargs(suite.get("env_kwargs", {})).episode_steps)
-    bar = None
-    if not args.no_progress and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        # one bar over every episode; run_suite hands work out policy after policy within each
-        # chunk of scenarios, so the rate so far is a fair sample and the estimate holds
-        bar = tqdm(total=n_sc * len(specs), desc=f"{suite['name']}", unit="ep")
-    t0 = time.perf_counter()
-    done = dict.fromkeys(specs, 0)
-
-    def progress(spec: str, n: int) -> None:
-        done[spec] += n
-        if bar is not None:
-            bar.update(n)
-        elif not args.no_progress and done[spec] == n_sc:  # off a terminal: a line per policy
-            # policies fly interleaved, chunk by chunk: the clock says when this one finished, not its own time
-            done_at = time.perf_counter() - t0
-            print(f"{ap.prog}: {spec}: {n_sc} episodes flown, done {done_at:.1f} s into the run", file=sys.stderr)
-
+    bar, progress = _progress(args, ap.prog, suite["name"], specs, n_sc)
     # SIGTERM as Ctrl-C: the temporary files of a write it interrupts are removed, and it says
     # in one line what was written (a default SIGTERM ends the process where it stands)
     previous = signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
@@ -235,6 +195,61 @@ def _main(argv: Sequence[str] | None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _checked_args(ap: argparse.ArgumentParser, args: argparse.Namespace) -> dict[str, list[str]]:
+    """The command line's numbers and combinations, each in range (``ap.error`` names the bad
+    one; ``args.workers`` becomes a number, ``args.baseline`` LQR's where it flies), and the
+    policy groups."""
+    if args.workers != "auto":
+        try:
+            args.workers = int(args.workers)
+        except ValueError:
+            ap.error(f"--workers {args.workers!r}: allowed is auto or an integer >= 1")
+        if args.workers < 1:
+            ap.error(f"--workers {args.workers} must be >= 1 (or auto)")
+    if args.bootstrap_reps < 10:
+        ap.error(f"--bootstrap-reps {args.bootstrap_reps} must be >= 10")
+    if args.episodes is not None and args.episodes < 1:
+        ap.error(f"--episodes {args.episodes} must be >= 1")
+    if args.plots and args.out is None:
+        ap.error("--plots needs --out DIR")
+    if args.plot_scenarios < 0:
+        ap.error(f"--plot-scenarios {args.plot_scenarios}: allowed is an integer >= 0")
+    try:
+        groups = parse_policies(args.policy)
+    except PolicyError as exc:
+        ap.error(str(exc))
+    if args.baseline is None:
+        args.baseline = "lqr" if "lqr" in groups else ""
+    elif args.baseline and args.baseline not in groups:
+        ap.error(f"--baseline {args.baseline!r} is not one of --policy ({', '.join(groups)}); name one of them, or ''")
+    return groups
+
+
+def _progress(args: argparse.Namespace, prog: str, suite: str, specs: list[str], n_sc: int):
+    """The progress bar on a terminal (else None), and the callback run_suite reports to: it
+    moves the bar, or off a terminal prints a line as each policy finishes."""
+    bar = None
+    if not args.no_progress and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        # one bar over every episode; run_suite hands work out policy after policy within each
+        # chunk of scenarios, so the rate so far is a fair sample and the estimate holds
+        bar = tqdm(total=n_sc * len(specs), desc=suite, unit="ep")
+    t0 = time.perf_counter()
+    done = dict.fromkeys(specs, 0)
+
+    def progress(spec: str, n: int) -> None:
+        done[spec] += n
+        if bar is not None:
+            bar.update(n)
+        elif not args.no_progress and done[spec] == n_sc:  # off a terminal: a line per policy
+            # policies fly interleaved, chunk by chunk: the clock says when this one finished, not its own time
+            done_at = time.perf_counter() - t0
+            print(f"{prog}: {spec}: {n_sc} episodes flown, done {done_at:.1f} s into the run", file=sys.stderr)
+
+    return bar, progress
 
 
 class _Terminated(KeyboardInterrupt):

@@ -343,24 +343,7 @@ def evaluate(
     ValueError (PolicyError, SuiteError, FailureError) naming it.
     """
     groups = parse_policies(policies)
-    if baseline is None:
-        baseline = "lqr" if "lqr" in groups else ""
-    elif baseline and baseline not in groups:
-        raise ValueError(
-            f"--baseline {baseline!r} is not one of --policy ({', '.join(groups)}); name one of them, or ''"
-        )
-    if isinstance(bootstrap_reps, bool) or not isinstance(bootstrap_reps, int) or bootstrap_reps < 10:
-        raise ValueError(f"--bootstrap-reps {bootstrap_reps!r} must be an integer >= 10")
-    if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
-        raise ValueError(f"--episodes {episodes!r} must be an integer >= 1")
-    if isinstance(workers, str) and workers != "auto" and workers.strip().isdigit():  # as a command line gives it
-        workers = int(workers)
-    if workers != "auto" and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ValueError(f"--workers {workers!r}: allowed is auto or an integer >= 1")
-    if backend not in ("process", "ray"):
-        raise ValueError(f"--backend {backend!r}: allowed process or ray")
-    if backend == "ray":  # a dead address fails now, not after minutes of Ray's retries
-        check_ray_address(address or os.environ.get("RAY_ADDRESS"))
+    baseline, workers = _checked_run(groups, baseline, bootstrap_reps, episodes, workers, backend, address)
     specs = list(dict.fromkeys(m for members in groups.values() for m in members))
     for s in specs:
         check_policy_spec(s, algo, trust_model)
@@ -390,14 +373,7 @@ def evaluate(
         )
     wall = time.perf_counter() - t0
     scored = {p: score_policy(rows) for p, rows in flown.items()}
-    configurations = matrices = None
-    if any(len(m) > 1 or m != [name] for name, m in groups.items()):  # a NAME=GLOB group: over seeds too
-        from fault_aircraft_env.statistics import configuration_statistics, score_matrix
-
-        matrices = {name: score_matrix([flown[m] for m in members]) for name, members in groups.items()}
-        configurations = configuration_statistics(
-            matrices, baseline=baseline if baseline in groups else None, reps=bootstrap_reps
-        )
+    matrices, configurations = _group_statistics(groups, flown, baseline, bootstrap_reps)
     return EvaluationResult(
         suite={"name": doc["name"], "version": doc["version"]},
         groups=groups,
@@ -412,6 +388,41 @@ def evaluate(
         backend=backend,
         command=command,
     )
+
+
+def _checked_run(groups, baseline, bootstrap_reps, episodes, workers, backend, address) -> tuple[str, int | str]:
+    """:func:`evaluate`'s run settings, each checked (a ValueError names it): the baseline
+    (``lqr`` where it flies, else none) and the workers as given on a command line or here."""
+    if baseline is None:
+        baseline = "lqr" if "lqr" in groups else ""
+    elif baseline and baseline not in groups:
+        raise ValueError(
+            f"--baseline {baseline!r} is not one of --policy ({', '.join(groups)}); name one of them, or ''"
+        )
+    if isinstance(bootstrap_reps, bool) or not isinstance(bootstrap_reps, int) or bootstrap_reps < 10:
+        raise ValueError(f"--bootstrap-reps {bootstrap_reps!r} must be an integer >= 10")
+    if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
+        raise ValueError(f"--episodes {episodes!r} must be an integer >= 1")
+    if isinstance(workers, str) and workers != "auto" and workers.strip().isdigit():  # as a command line gives it
+        workers = int(workers)
+    if workers != "auto" and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"--workers {workers!r}: allowed is auto or an integer >= 1")
+    if backend not in ("process", "ray"):
+        raise ValueError(f"--backend {backend!r}: allowed process or ray")
+    if backend == "ray":  # a dead address fails now, not after minutes of Ray's retries
+        check_ray_address(address or os.environ.get("RAY_ADDRESS"))
+    return baseline, workers
+
+
+def _group_statistics(groups, flown, baseline: str, reps: int):
+    """Per NAME=GLOB group, its score matrix over runs and scenarios and its statistics against
+    the baseline; (None, None) where every group is one policy."""
+    if not any(len(m) > 1 or m != [name] for name, m in groups.items()):
+        return None, None
+    from fault_aircraft_env.statistics import configuration_statistics, score_matrix
+
+    matrices = {name: score_matrix([flown[m] for m in members]) for name, members in groups.items()}
+    return matrices, configuration_statistics(matrices, baseline=baseline if baseline in groups else None, reps=reps)
 
 
 PRIVILEGED_MARK = "(privileged)"

@@ -279,72 +279,96 @@ def _run_batch(task: tuple, on_step: Callable[[int, int], None] | None = None) -
         options = {"envs": [{"failure": sc["failure"], "initial": sc["initial"]} for sc in scenarios]}
         obs, info = venv.reset(seed=[int(sc["seed"]) for sc in scenarios], options=options)
         ref = venv.task.REF.copy()
-        steps = cfg.episode_steps
-        X = np.empty((steps + 1, n, 12))
-        POS = np.empty((steps + 1, n, 6))
-        ALPHA = np.empty((steps + 1, n))
-        T, V, BETA, NZ, REW = (np.empty((steps, n)) for _ in range(5))
-        ACT = np.empty((steps, n, 6))
-        X[0], POS[0], ALPHA[0] = info["state"], info["effectors"], info["alpha"]
-        length = np.full(n, steps)
-        termination: list[str | None] = [None] * n
-        alive = np.ones(n, dtype=bool)
-        start = np.ones(n, dtype=bool)
-        k = 0
-        errors: dict[int, str] = {}
-        for k in range(steps):
-            try:
-                action, _ = policy.predict(obs, episode_start=start, deterministic=True)
-            except ValueError as exc:  # a policy that cannot act here (no design): its loss, not the run's end
-                for i in np.flatnonzero(alive).tolist():
-                    termination[i], errors[i] = POLICY_ERROR, f"{type(exc).__name__}: {exc}"
-                length[alive] = k
-                alive[:] = False
-                break
-            start[:] = False
-            obs, r, terminated, truncated, info = venv.step(action)
-            T[k], V[k], BETA[k], NZ[k], REW[k] = info["t"], info["airspeed"], info["beta"], info["nz"], r
-            ACT[k] = np.clip(np.asarray(action, float), -1, 1)
-            X[k + 1], POS[k + 1], ALPHA[k + 1] = info["state"], info["effectors"], info["alpha"]
-            ended = alive & (terminated | truncated)
-            for j in np.flatnonzero(ended & terminated):
-                termination[j] = str(info["termination"][j])
-            length[ended] = k + 1
-            alive &= ~ended
-            if on_step is not None:
-                on_step(k + 1, steps)
-            if not alive.any():
-                break
+        flown = _fly_batch(policy, venv, obs, info, cfg.episode_steps, on_step)
         wall = (time.perf_counter() - t0) / n
-        rows = []
-        for i, sc in enumerate(scenarios):
-            m = int(length[i])
-            x = X[1 : m + 1, i]
-            hist = {
-                "t": T[:m, i],
-                "h_err": x[:, 11] - ref[i, 0],
-                "V_err": V[:m, i] - ref[i, 1],
-                "psi_err": (x[:, 8] - ref[i, 2] + math.pi) % (2 * math.pi) - math.pi,
-                "phi": x[:, 6],
-                "beta": BETA[:m, i],
-                "nz": NZ[:m, i],
-                "reward": REW[:m, i],
-                "action": ACT[:m, i],
-                "positions": POS[: m + 1, i],
-                "x": X[: m + 1, i],
-                "alpha": ALPHA[: m + 1, i],
-            }
-            failure = venv.task.failure_specs[i]
-            row = _episode_row(sc, cfg, hist, termination[i], failure, venv.task.recoverable[i], policy, i)
-            if i in errors:
-                row["policy_notes"]["error"] = errors[i]
-            row["wall_time_s"] = wall
-            if keep_history[i]:
-                row["_history"] = _history(hist)
-            rows.append(row)
-        return rows
+        return _batch_rows(scenarios, cfg, venv, policy, ref, flown, wall, keep_history)
     finally:
         numba.set_num_threads(threads)
+
+
+def _fly_batch(policy, venv, obs, info, steps: int, on_step) -> dict[str, Any]:
+    """Fly the batch to the episodes' end: every step's histories, each flight's length and
+    how it ended, and the error of a policy that could not act."""
+    n = obs.shape[0]
+    X = np.empty((steps + 1, n, 12))
+    POS = np.empty((steps + 1, n, 6))
+    ALPHA = np.empty((steps + 1, n))
+    T, V, BETA, NZ, REW = (np.empty((steps, n)) for _ in range(5))
+    ACT = np.empty((steps, n, 6))
+    X[0], POS[0], ALPHA[0] = info["state"], info["effectors"], info["alpha"]
+    length = np.full(n, steps)
+    termination: list[str | None] = [None] * n
+    alive = np.ones(n, dtype=bool)
+    start = np.ones(n, dtype=bool)
+    errors: dict[int, str] = {}
+    for k in range(steps):
+        try:
+            action, _ = policy.predict(obs, episode_start=start, deterministic=True)
+        except ValueError as exc:  # a policy that cannot act here (no design): its loss, not the run's end
+            for i in np.flatnonzero(alive).tolist():
+                termination[i], errors[i] = POLICY_ERROR, f"{type(exc).__name__}: {exc}"
+            length[alive] = k
+            alive[:] = False
+            break
+        start[:] = False
+        obs, r, terminated, truncated, info = venv.step(action)
+        T[k], V[k], BETA[k], NZ[k], REW[k] = info["t"], info["airspeed"], info["beta"], info["nz"], r
+        ACT[k] = np.clip(np.asarray(action, float), -1, 1)
+        X[k + 1], POS[k + 1], ALPHA[k + 1] = info["state"], info["effectors"], info["alpha"]
+        ended = alive & (terminated | truncated)
+        for j in np.flatnonzero(ended & terminated):
+            termination[j] = str(info["termination"][j])
+        length[ended] = k + 1
+        alive &= ~ended
+        if on_step is not None:
+            on_step(k + 1, steps)
+        if not alive.any():
+            break
+    return {
+        "X": X,
+        "POS": POS,
+        "ALPHA": ALPHA,
+        "T": T,
+        "V": V,
+        "BETA": BETA,
+        "NZ": NZ,
+        "REW": REW,
+        "ACT": ACT,
+        "length": length,
+        "termination": termination,
+        "errors": errors,
+    }
+
+
+def _batch_rows(scenarios, cfg: TaskConfig, venv, policy, ref, f: dict[str, Any], wall: float, keep_history):
+    """Each scenario's episode row from its batch's histories (:func:`_fly_batch`)."""
+    rows = []
+    for i, sc in enumerate(scenarios):
+        m = int(f["length"][i])
+        x = f["X"][1 : m + 1, i]
+        hist = {
+            "t": f["T"][:m, i],
+            "h_err": x[:, 11] - ref[i, 0],
+            "V_err": f["V"][:m, i] - ref[i, 1],
+            "psi_err": (x[:, 8] - ref[i, 2] + math.pi) % (2 * math.pi) - math.pi,
+            "phi": x[:, 6],
+            "beta": f["BETA"][:m, i],
+            "nz": f["NZ"][:m, i],
+            "reward": f["REW"][:m, i],
+            "action": f["ACT"][:m, i],
+            "positions": f["POS"][: m + 1, i],
+            "x": f["X"][: m + 1, i],
+            "alpha": f["ALPHA"][: m + 1, i],
+        }
+        failure = venv.task.failure_specs[i]
+        row = _episode_row(sc, cfg, hist, f["termination"][i], failure, venv.task.recoverable[i], policy, i)
+        if i in f["errors"]:
+            row["policy_notes"]["error"] = f["errors"][i]
+        row["wall_time_s"] = wall
+        if keep_history[i]:
+            row["_history"] = _history(hist)
+        rows.append(row)
+    return rows
 
 
 def _policy_notes(policy, i: int = 0) -> dict[str, Any]:
@@ -360,6 +384,32 @@ def _policy_notes(policy, i: int = 0) -> dict[str, Any]:
 
 BATCH_CHUNK = 50  # scenarios per batch among workers: large enough to amortise a step, small enough to share out
 BATCH_CHUNK_ONE_WORKER = 200  # in one process nothing is shared out: bigger batches amortise the per-step Python
+
+
+def _work(policy_specs, scenarios, kwargs, make_policy, history_for: int, batched: bool, one_process: bool):
+    """run_suite's units of work, ``(policy, [scenario indices])`` policy after policy within
+    each chunk of scenarios that share their env settings, each unit's task and the function
+    that flies it."""
+    if batched:
+        import numba
+
+        groups: dict[str, list[int]] = {}
+        for j, kw in enumerate(kwargs):
+            groups.setdefault(json.dumps(kw, sort_keys=True, default=str), []).append(j)
+        size = BATCH_CHUNK_ONE_WORKER if one_process else BATCH_CHUNK
+        chunks = [idx[c : c + size] for idx in groups.values() for c in range(0, len(idx), size)]
+        kernel_threads = numba.get_num_threads() if one_process else 1
+    else:
+        chunks = [[j] for j in range(len(scenarios))]
+    units = [(spec, chunk) for chunk in chunks for spec in policy_specs]
+    if batched:
+        tasks: list[tuple[Any, ...]] = [
+            (spec, [scenarios[j] for j in c], kwargs[c[0]], make_policy, [j < history_for for j in c], kernel_threads)
+            for spec, c in units
+        ]
+        return units, tasks, _run_batch
+    tasks = [(spec, scenarios[c[0]], kwargs[c[0]], make_policy, c[0] < history_for) for spec, c in units]
+    return units, tasks, _run_one
 
 
 def run_suite(
@@ -400,28 +450,8 @@ def run_suite(
         raise ValueError(f"workers = {workers!r} must be >= 1")
     scenarios = suite["scenarios"][: episodes if episodes is not None else None]
     kwargs = [_scenario_env_kwargs(suite, sc, env_overrides) for sc in scenarios]
-    if batched:
-        import numba
-
-        groups: dict[str, list[int]] = {}
-        for j, kw in enumerate(kwargs):
-            groups.setdefault(json.dumps(kw, sort_keys=True, default=str), []).append(j)
-        one_process = backend == "process" and workers == 1
-        size = BATCH_CHUNK_ONE_WORKER if one_process else BATCH_CHUNK
-        chunks = [idx[c : c + size] for idx in groups.values() for c in range(0, len(idx), size)]
-        kernel_threads = numba.get_num_threads() if one_process else 1
-    else:
-        chunks = [[j] for j in range(len(scenarios))]
-    units = [(spec, chunk) for chunk in chunks for spec in policy_specs]
-    if batched:
-        tasks: list[tuple[Any, ...]] = [
-            (spec, [scenarios[j] for j in c], kwargs[c[0]], make_policy, [j < history_for for j in c], kernel_threads)
-            for spec, c in units
-        ]
-        fn: Callable[[tuple[Any, ...]], Any] = _run_batch
-    else:
-        tasks = [(spec, scenarios[c[0]], kwargs[c[0]], make_policy, c[0] < history_for) for spec, c in units]
-        fn = _run_one
+    one_process = backend == "process" and workers == 1
+    units, tasks, fn = _work(policy_specs, scenarios, kwargs, make_policy, history_for, batched, one_process)
     out: dict[str, list[dict | None]] = {spec: [None] * len(scenarios) for spec in policy_specs}
     reported: dict[tuple[str, int], int] = {}  # episodes of a unit already reported while it flew
 
