@@ -216,36 +216,59 @@ class INDIPolicy(ClassicalPolicy):
     def command_batch(self, D: DecodedBatch) -> np.ndarray:
         g = self.gains
         n = D.x.shape[0]
-        dt = self.dt
+        ref = self._take_reference(n)
+        omega_dot_f, u_f, V_dot, V_f = self._filtered(D)
+        x = D.x
+        V = np.maximum(D.V, 1.0)
+        elev_lost = self._det[:, 2]
+        slow = np.where(elev_lost, g["slow_pitch"], 1.0)
+        total, theta_c, z_dist = self._energy_loop(D, V, V_dot, V_f, ref, slow)
+        omega_c = self._rate_demands(D, V, theta_c, z_dist, ref, slow)
+        k_rate = np.repeat(self._k_rate[None, :], n, axis=0)
+        k_rate[elev_lost, 1] = g["k_rate_q_slow"]
+        nu = k_rate * (omega_c - x[:, 3:6])
+
+        # the increment, allocated onto the healthy effectors within travel and rate
+        rho = np.array([isa_kernel(float(h))[2] for h in x[:, X.h]])
+        scale_aero = rho * V * V / self._qbar0
+        scale_thrust = rho / self._rho0
+        cmd = np.empty((n, 6))
+        for i in range(n):
+            cmd[i] = self._allocate(i, u_f[i], nu[i] - omega_dot_f[i], scale_aero[i], scale_thrust[i], total[i])
+        self._advance_actuators(cmd)
+        margin = np.radians(0.5)
+        self._ail_saturated = (cmd[:, 3] <= self._lo[3] + margin) | (cmd[:, 3] >= self._hi[3] - margin)
+        return cmd
+
+    def _take_reference(self, n: int) -> np.ndarray:
+        """This decision's reference offsets (:meth:`set_reference`; zeros where none were set)."""
         ref, self._pending_ref = self._pending_ref, None
         if ref is None:
-            ref = np.zeros((n, len(REFERENCE_LABELS)))
-        elif ref.shape[0] != n:
+            return np.zeros((n, len(REFERENCE_LABELS)))
+        if ref.shape[0] != n:
             raise ValueError(f"INDI reference offsets for {ref.shape[0]} envs, observations for {n}")
-        # synchronised filters: rates, effector positions and airspeed, with their derivatives
+        return ref
+
+    def _filtered(self, D: DecodedBatch):
+        """The synchronised filters stepped on: the angular accelerations, the effector
+        positions, the airspeed's rate and the filtered airspeed."""
         s = np.concatenate([D.x[:, 3:6], self._act, D.V[:, None]], axis=1)
         y, yd = self._y, self._yd
         A, B = self._Ad, self._Bd
         y_new = A[0, 0] * y + A[0, 1] * yd + B[0] * s
         yd_new = A[1, 0] * y + A[1, 1] * yd + B[1] * s
         self._y, self._yd = y_new, yd_new
-        omega_dot_f = yd_new[:, 0:3]
-        u_f = y_new[:, 3:9]
-        V_dot = yd_new[:, 9]
+        return yd_new[:, 0:3], y_new[:, 3:9], yd_new[:, 9], y_new[:, 9]
 
-        x = D.x
-        phi, theta = x[:, X.phi], x[:, X.theta]
-        V = np.maximum(D.V, 1.0)
-        sth, cth, sphi, cphi = np.sin(theta), np.cos(theta), np.sin(phi), np.cos(phi)
+    def _energy_loop(self, D: DecodedBatch, V, V_dot, V_f, ref, slow):
+        """Total-energy control: the throttles hold the energy rate, the pitch its distribution.
+        The collective throttle, the pitch demand, and the distribution integrator as it was."""
+        g, dt = self.gains, self.dt
         gamma = np.arcsin(np.clip(D.h_dot / V, -1.0, 1.0))  # the inertial climb rate: gusts do not move it
-        elev_lost = self._det[:, 2]
-        slow = np.where(elev_lost, g["slow_pitch"], 1.0)
-
-        # total-energy control: throttles hold the energy rate, pitch its distribution
         hdot_c = np.clip(-g["k_h"] * D.h_err, -g["hdot_max"], g["hdot_max"])
         gamma_c = np.arcsin(np.clip(hdot_c / V, -1.0, 1.0)) + ref[:, 4]
         # the airspeed error through the slow airspeed filter: a gust's airspeed is not an energy to trade
-        V_err_f = y_new[:, 9] - (D.V - D.V_err)
+        V_err_f = V_f - (D.V - D.V_err)
         vdot_c = np.clip(-g["k_v"] * V_err_f, -g["vdot_max"], g["vdot_max"]) + ref[:, 5]
         e_tot = (gamma_c + vdot_c / G0) - (gamma + V_dot / G0)
         w = g["speed_weight"]  # 0: pitch flies the flight path alone, 1: classical TECS (PX4's SPDWEIGHT)
@@ -258,8 +281,14 @@ class INDIPolicy(ClassicalPolicy):
         theta_c = self._theta0 + np.clip(
             slow * g["k_ep"] * e_dist + g["k_ei"] * z[:, 2], -g["theta_range"], g["theta_range"]
         )
+        return total, theta_c, z_dist
 
-        # heading to bank (PI), then attitude to body-rate demands (coordinated-turn kinematics)
+    def _rate_demands(self, D: DecodedBatch, V, theta_c, z_dist, ref, slow) -> np.ndarray:
+        """Heading to bank (PI), then attitude to body-rate demands (coordinated-turn kinematics),
+        with the alpha protection's pitch-rate bound."""
+        g, dt, z, x = self.gains, self.dt, self._z, D.x
+        phi, theta = x[:, X.phi], x[:, X.theta]
+        sth, cth, sphi, cphi = np.sin(theta), np.cos(theta), np.sin(phi), np.cos(phi)
         z[:, 0] = np.clip(z[:, 0] + D.psi_err * dt, -math.radians(20.0) * 10.0, math.radians(20.0) * 10.0)
         phi_c = np.clip(-g["k_psi"] * D.psi_err - g["ki_psi"] * z[:, 0], -g["phi_max"], g["phi_max"]) + ref[:, 3]
         phi_dot_c = g["k_phi"] * (phi_c - phi)
@@ -284,22 +313,7 @@ class INDIPolicy(ClassicalPolicy):
             ],
             axis=1,
         )
-        omega_c = omega_c + ref[:, :3]
-        k_rate = np.repeat(self._k_rate[None, :], n, axis=0)
-        k_rate[elev_lost, 1] = g["k_rate_q_slow"]
-        nu = k_rate * (omega_c - x[:, 3:6])
-
-        # the increment, allocated onto the healthy effectors within travel and rate
-        rho = np.array([isa_kernel(float(h))[2] for h in x[:, X.h]])
-        scale_aero = rho * V * V / self._qbar0
-        scale_thrust = rho / self._rho0
-        cmd = np.empty((n, 6))
-        for i in range(n):
-            cmd[i] = self._allocate(i, u_f[i], nu[i] - omega_dot_f[i], scale_aero[i], scale_thrust[i], total[i])
-        self._advance_actuators(cmd)
-        margin = np.radians(0.5)
-        self._ail_saturated = (cmd[:, 3] <= self._lo[3] + margin) | (cmd[:, 3] >= self._hi[3] - margin)
-        return cmd
+        return omega_c + ref[:, :3]
 
     def _advance_actuators(self, cmd: np.ndarray) -> None:
         """The onboard actuator model, one decision step on: the env's actuator law (travel,

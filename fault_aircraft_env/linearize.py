@@ -152,6 +152,24 @@ def dimensional_derivatives(
     }
 
 
+def _thrust_partials(p: AircraftParams, qbar: float, V: float, alpha1: float, available) -> tuple[list[float], ...]:
+    """Each throttle's partial derivatives of the specific forces X, Z, Y and of the angular
+    accelerations from M, N, L (engine 1 at y = -yT pushes +x and +y: yaw x Fy - y Fx, roll -z Fy)."""
+    sigma = (qbar / (0.5 * V**2)) / RHO_SL
+    Tmax = p.Tmax_SL * sigma
+    ct, st = math.cos(p.toe_in), math.sin(p.toe_in)
+    ca, sa = math.cos(alpha1), math.sin(alpha1)
+    k1, k2 = available
+    T = (Tmax * k1, Tmax * k2)
+    XT = [T[0] * ct * ca / p.m, T[1] * ct * ca / p.m]
+    ZT = [-T[0] * ct * sa / p.m, -T[1] * ct * sa / p.m]
+    MT = [T[0] * ct * p.zT / p.Iyy, T[1] * ct * p.zT / p.Iyy]
+    YT = [T[0] * st / p.m, -T[1] * st / p.m]
+    NT = [T[0] * (p.yT * ct + p.xT * st) / p.Izz, -T[1] * (p.yT * ct + p.xT * st) / p.Izz]
+    LT = [-p.zT * T[0] * st / p.Ixx, p.zT * T[1] * st / p.Ixx]
+    return XT, ZT, MT, YT, NT, LT
+
+
 def small_perturbation_model(params: AircraftParams, trim: TrimResult) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Algebraic small-perturbation model (thesis eqs. 5.9-5.20, Roskam 2001).
 
@@ -183,22 +201,10 @@ def small_perturbation_model(params: AircraftParams, trim: TrimResult) -> dict[s
     d["X_de"] = -qS * kcl * p.CLde / p.m
     d["X_ih"] = -qS * kcl * p.CLih / p.m
     g = G0
-    sigma = (qbar / (0.5 * V**2)) / RHO_SL
-    Tmax = p.Tmax_SL * sigma
-    ct, st = math.cos(p.toe_in), math.sin(p.toe_in)
-    ca, sa = math.cos(alpha1), math.sin(alpha1)
-    k1, k2 = trim.thrust_available
-    T = (Tmax * k1, Tmax * k2)
-    XT = [T[0] * ct * ca / p.m, T[1] * ct * ca / p.m]
-    ZT = [-T[0] * ct * sa / p.m, -T[1] * ct * sa / p.m]
-    MT = [T[0] * ct * p.zT / p.Iyy, T[1] * ct * p.zT / p.Iyy]
+    XT, ZT, MT, YT, NT, LT = _thrust_partials(p, qbar, V, alpha1, trim.thrust_available)
     # the thrust line's pitching moment leaves a trim aerodynamic Cm1 != 0, hence M_u
     Cm1 = -(MT[0] * trim.u[0] + MT[1] * trim.u[1]) * p.Iyy / (qS * p.cbar)
     d["M_u"] = qS * p.cbar * 2 * Cm1 / (p.Iyy * V)
-    YT = [T[0] * st / p.m, -T[1] * st / p.m]
-    # engine 1 at y = -yT pushes +x and +y: yaw x Fy - y Fx, roll -z Fy
-    NT = [T[0] * (p.yT * ct + p.xT * st) / p.Izz, -T[1] * (p.yT * ct + p.xT * st) / p.Izz]
-    LT = [-p.zT * T[0] * st / p.Ixx, p.zT * T[1] * st / p.Ixx]
 
     # longitudinal, stability axes: w = V alpha; (1 - Z_wdot) w_dot = ...; M_wdot w_dot feeds q_dot
     Zwd, Xwd, Mwd = d["Z_alphadot"] / V, d["X_alphadot"] / V, d["M_alphadot"] / V
