@@ -972,14 +972,13 @@ def test_the_evaluation_api_is_what_the_command_prints_and_writes(tmp_path, caps
     """evaluate() is evaluate.py without the command line: the same results document (but for
     the timing and the command), the same printed table, the same files; bad input is refused
     naming it before anything flies."""
-    from fault_aircraft_env.agents.evaluation import EvaluationResult, evaluate
+    from fault_aircraft_env.agents.evaluation import evaluate
 
     path = tmp_path / "cli.json"
     assert evaluate_cli_main(["--policy", "none,lqr", "--episodes", "2", "--json", str(path), "--no-progress"]) == 0
     printed = capsys.readouterr().out
     cli = json.loads(path.read_text())
     result = evaluate("default", "none,lqr", episodes=2)
-    assert isinstance(result, EvaluationResult)
     doc = result.to_json()
     assert doc["policies"] == cli["policies"] and doc["suite_version"] == cli["suite_version"]
     table = result.table().split("\n")

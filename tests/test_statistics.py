@@ -81,7 +81,12 @@ def test_evaluate_scores_a_group_of_runs_as_one_configuration(tmp_path, tiny_ppo
     assert evaluate.main(args) == 0
     conf = json.loads(out.read_text())["configurations"]
     assert conf["ppo"]["runs"] == 2 and conf["ppo"]["scenarios"] == 4 and len(conf["ppo"]["members"]) == 2
-    assert 0.0 <= conf["ppo"]["p_improvement_over_lqr"] <= 1.0 and conf["lqr"]["runs"] == 1
+    # P(better than LQR) is the pairs' count from the stored episodes: each run's scenario against LQR's
+    pols = json.loads(out.read_text())["policies"]
+    lqr = {e["scenario"]: e["score"] for e in pols["lqr"]["episodes"]}
+    pairs = [(e["score"], lqr[e["scenario"]]) for m in conf["ppo"]["members"] for e in pols[m]["episodes"]]
+    expected = np.mean([(s > r) + 0.5 * (s == r) for s, r in pairs])
+    assert conf["ppo"]["p_improvement_over_lqr"] == pytest.approx(expected, abs=1e-12) and conf["lqr"]["runs"] == 1
     with pytest.raises(SystemExit) as exc:
         evaluate.main(["--policy", "ppo=nowhere/*.zip", "--no-progress"])
     assert exc.value.code == 2

@@ -1,6 +1,7 @@
 """The model zoo: manifest, hashes, the validation choice and ``zoo:NAME`` loading, on a tiny
 fixture zoo (tests never load the zoo's own agents); and the shipped manifest's integrity."""
 
+import hashlib
 import json
 import shutil
 
@@ -34,7 +35,9 @@ def test_manifest_hashes_every_file_and_chooses_the_best_validated_seed(tiny_zoo
     assert entry["algo"] == "ppo" and entry["lib"] == "sb3" and entry["task"] == "default"
     assert set(entry["seeds"]["s0"]["files"]) >= {"model.zip", "config.json", "normalization.json"}
     assert entry["seeds"]["s0"]["files"]["model.zip"] == zoo._sha256(tiny_zoo / "tiny/s0/model.zip")
-    assert len(entry["hyperparams_sha256"]) == 16 and entry["commit"]
+    cfg = zoo._run_config(tiny_zoo / "tiny/s0")  # the hash is of the runs' shared identity, the sweeps' too
+    want = hashlib.sha256(json.dumps(cfg.identity(), sort_keys=True).encode()).hexdigest()[:16]
+    assert entry["hyperparams_sha256"] == want and entry["commit"]
     (tiny_zoo / "manifest.json").write_text(json.dumps(m))
     # without a new selection the stored one is kept
     again = zoo.build_manifest(tiny_zoo, {"tiny": "a fixture"}, None, leaderboard=None)
