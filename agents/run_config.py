@@ -36,7 +36,7 @@ from .errors import ConfigError
 __all__ = ["EVAL_DEFAULTS", "FILE_NAME", "SCHEMA", "RunConfig"]
 
 FILE_NAME = "config.json"
-SCHEMA = 2
+SCHEMA = 3  # 3: env_overrides recorded apart from the task's settings
 
 # train.py's validation defaults (agents/train_cli.py), also for what schema 0 did not record
 # more batched envs than any recipe uses by two orders, and still within this machine's memory:
@@ -45,6 +45,7 @@ MAX_N_ENVS = 4096
 EVAL_DEFAULTS = {"eval_freq": 50_000, "eval_scenarios": 10}
 # keys written only when they hold something: the SBX versions, and the outcome before the saves fill it
 _OMITTED_IF_NONE = (
+    "env_overrides",
     "physics_version",
     "sbx_version",
     "jax_version",
@@ -63,6 +64,9 @@ class RunConfig:
     algo: str
     # the rest default to what a hand-written config (the algorithm alone, beside a model) means
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    # what the YAML and --env-kwargs set on top of the task's settings (env_kwargs holds the
+    # merge, as flown); None in runs made before it was recorded
+    env_overrides: dict[str, Any] | None = None
     n_envs: int = 1
     seed: int = 0
     total_timesteps: int | None = None
@@ -175,6 +179,8 @@ class RunConfig:
         for key in ("env_kwargs", "hyperparams"):
             if not isinstance(doc.get(key, {}), dict):
                 raise ConfigError(f"run config {where!r}: {key} = {doc[key]!r} must be a JSON object")
+        if not isinstance(doc.get("env_overrides") or {}, dict):
+            raise ConfigError(f"run config {where!r}: env_overrides = {doc['env_overrides']!r} must be a JSON object")
         if not isinstance(doc.get("selection") or {}, dict):
             raise ConfigError(f"run config {where!r}: selection = {doc['selection']!r} must be a JSON object or null")
         for key, low in (

@@ -146,7 +146,7 @@ def select_run(run_dir: Path, folder: Path, last: int) -> list[dict[str, Any]]:
     if cfg is None:
         raise PolicyError(f"{run_dir}: not a run folder (no config.json)")
     pool = select_pool(run_dir, folder, last)
-    suite, env_kwargs = validation_setup(cfg.task, cfg.env_kwargs)
+    suite, env_kwargs = validation_setup(cfg.task, cfg.env_kwargs, cfg.env_overrides)
     winner, rows = select_best(pool, suite, env_kwargs)
     replace_best(run_dir, winner, rows, cfg)
     return rows

@@ -658,9 +658,9 @@ def resolve(request: RunRequest) -> RunSetup:
         hp["normalize"] = resume_cfg.normalize
         resumed_terms = _resumed_terms(resume_cfg, resume_path, given)
         hp.update(resumed_terms)
-    task, env_kwargs, residual, residual_scale = _resolve_env(settings, hp, resume_cfg)
+    task, env_kwargs, env_overrides, residual, residual_scale = _resolve_env(settings, hp, resume_cfg)
     task_config = TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
-    validation_suite, validation_env_kwargs = validation_setup(task, env_kwargs)
+    validation_suite, validation_env_kwargs = validation_setup(task, env_kwargs, env_overrides)
     n_envs = r.n_envs if r.n_envs is not None or resume_cfg is None else resume_cfg.n_envs
     n_envs = int(n_envs if n_envs is not None else hp.pop("n_envs", 1))
     hp.pop("n_envs", None)
@@ -675,6 +675,7 @@ def resolve(request: RunRequest) -> RunSetup:
         algo=r.algo,
         env_id=ENV_ID,
         env_kwargs=env_kwargs,
+        env_overrides=env_overrides,
         n_envs=n_envs,
         seed=seed,
         total_timesteps=steps,
@@ -764,8 +765,8 @@ def _resolve_env(settings: dict[str, Any], hp: dict[str, Any], resume_cfg: RunCo
     command line's; a resumed run keeps exactly those it recorded) and the residual base and scale."""
     yaml_env = dict(hp.pop("env_kwargs", None) or {})
     task = settings["task"] or "default"
-    fresh = task_settings(task) | yaml_env
-    env_kwargs = (fresh if resume_cfg is None else {}) | dict(settings["env_kwargs"] or {})
+    given_env = dict(settings["env_kwargs"] or {})
+    env_kwargs = (task_settings(task) | yaml_env if resume_cfg is None else {}) | given_env
     residual, scale = settings["residual"], settings["residual_scale"]
     if scale is not None and not residual:
         raise TrainError(
@@ -777,7 +778,8 @@ def _resolve_env(settings: dict[str, Any], hp: dict[str, Any], resume_cfg: RunCo
     scale = DEFAULT_RESIDUAL_SCALE if scale is None else scale
     if residual and not (_num(scale) and 0.0 < scale <= 1.0):
         raise TrainError(f"--residual-scale {scale!r}: allowed is a number in (0, 1]")
-    return task, env_kwargs, residual, scale
+    overrides = yaml_env | given_env if resume_cfg is None else resume_cfg.env_overrides
+    return task, env_kwargs, overrides, residual, scale
 
 
 def _training_terms(hp: dict[str, Any]) -> dict[str, Any]:

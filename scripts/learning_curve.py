@@ -78,7 +78,7 @@ def main(argv=None) -> int:
             style = {"color": _FOLDER_COLOURS[k % len(_FOLDER_COLOURS)], "ls": _STYLES[j % len(_STYLES)]}
         ax.plot([int(r["timesteps"]) for r in rows], ys, marker="o", ms=3, label=label, **style)
         counts.append(args.scenarios or cfg.eval_scenarios)
-    setups = [validation_setup(c.task, c.env_kwargs) for c in configs]
+    setups = [validation_setup(c.task, c.env_kwargs, c.env_overrides) for c in configs]
     if len({name for name, _ in setups}) > 1:
         print("learning_curve.py: the runs were validated on different suites (tasks)", file=sys.stderr)
         return 2

@@ -5,6 +5,7 @@ import pytest
 
 from fault_aircraft_env.agents import training
 from fault_aircraft_env.agents.options import DEFAULT_RESIDUAL_SCALE
+from fault_aircraft_env.agents.run_config import RunConfig
 from fault_aircraft_env.agents.training import RunRequest, TrainError, resolve, resolve_settings
 
 
@@ -76,3 +77,16 @@ def test_resolve_settings_names_the_run_and_stamps_its_provenance(tmp_path):
         python=setup.config.python,
         threads=setup.config.threads,
     )
+
+
+def test_resolve_records_the_users_env_settings_apart_from_the_tasks(no_clock_no_git, tmp_path):
+    """config.json keeps the merge as flown and, apart, what was set on top of the task, even a
+    value equal to the task's own (a diff against the task could not tell it was given)."""
+    from fault_aircraft_env.suites import TASKS
+
+    given = {"sensor_noise": 0.02, "episode_s": TASKS["hard"]["episode_s"]}
+    setup = resolve(RunRequest("ppo", total_timesteps=64, task="hard", env_kwargs=given, log_dir=tmp_path))
+    cfg = setup.config
+    assert cfg.env_overrides == given and cfg.env_kwargs["sensor_noise"] == 0.02
+    assert setup.validation_env_kwargs == given  # validation flies its scenarios with these on top
+    assert RunConfig.from_json(cfg.to_json()).env_overrides == given

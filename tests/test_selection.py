@@ -9,7 +9,7 @@ import pytest
 
 from fault_aircraft_env.agents import selection
 from fault_aircraft_env.agents import train_cli as train
-from fault_aircraft_env.agents.run_config import RunConfig
+from fault_aircraft_env.agents.run_config import SCHEMA, RunConfig
 from fault_aircraft_env.suites import load_suite
 from tests.test_training import _train_args
 
@@ -105,7 +105,7 @@ def test_train_py_selects_best_and_the_cli_selects_again_from_checkpoints(tmp_pa
         "run_timesteps": 256,
     }
     assert best.train_wall_s == RunConfig.read(run).train_wall_s > 0 and best.interrupted is False
-    assert best.run_timesteps == 256 and best.schema == 2
+    assert best.run_timesteps == 256 and best.schema == SCHEMA
     assert not (run / "candidates").exists()
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["select_last"] == 2 and cfg["timesteps_done"] == 256
