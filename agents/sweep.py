@@ -58,6 +58,11 @@ class RunSpec:
     lib: str | None = None
     select_last: int = SELECT_LAST
 
+    def settings(self) -> dict[str, Any]:
+        """The run's settings as ``train()`` and :class:`agents.training.RunRequest` take them
+        (the algorithm apart)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "algo"}
+
     def argv(self) -> list[str]:
         """The train.py arguments of this run, as recorded in its config's command."""
         out = ["--algo", self.algo, "--seed", str(self.seed)]
@@ -128,20 +133,7 @@ def _matches(cfg: RunConfig, spec: RunSpec) -> bool:
     (:meth:`RunConfig.identity` of what train.py resolves the spec to), seed, length and batch."""
     from .training import RunRequest, resolve
 
-    want = resolve(
-        RunRequest(
-            spec.algo,
-            total_timesteps=spec.total_timesteps,
-            seed=spec.seed,
-            n_envs=spec.n_envs,
-            env_kwargs=spec.env_kwargs,
-            hyperparams=spec.hyperparams,
-            residual=spec.residual,
-            residual_scale=spec.residual_scale,
-            task=spec.task,
-            lib=spec.lib,
-        )
-    ).config
+    want = resolve(RunRequest(spec.algo, **spec.settings())).config
     want_steps = _want_steps(spec)
     steps_ok = cfg.total_timesteps == want_steps or (
         bool(cfg.resumed_from) and int(cfg.timesteps_done or 0) >= want_steps
@@ -236,25 +228,7 @@ def _train_task(spec: RunSpec, log_dir: str, device: str, threads: int) -> str:
                 lib=spec.lib,
             )
             return str(run_dir)
-        run_dir = train(
-            spec.algo,
-            total_timesteps=spec.total_timesteps,
-            seed=spec.seed,
-            n_envs=spec.n_envs,
-            env_kwargs=spec.env_kwargs,
-            hyperparams=spec.hyperparams,
-            device=device,
-            log_dir=log_dir,
-            residual=spec.residual,
-            residual_scale=spec.residual_scale,
-            eval_freq=spec.eval_freq,
-            eval_scenarios=spec.eval_scenarios,
-            checkpoint_freq=spec.checkpoint_freq,
-            select_last=spec.select_last,
-            task=spec.task,
-            argv=spec.argv(),
-            lib=spec.lib,
-        )
+        run_dir = train(spec.algo, device=device, log_dir=log_dir, argv=spec.argv(), **spec.settings())
     return str(run_dir)
 
 
