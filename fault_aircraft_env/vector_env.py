@@ -42,7 +42,7 @@ class FaultAircraftVectorEnv(VectorEnv):
     ``reset(options=...)`` takes the single env's options, applied to every sub-env, or
     ``{"envs": [options_0, ..., options_{N-1}]}`` for one scenario per sub-env. Gymnasium's
     autoreset passes no options; :meth:`queue_options` gives one sub-env's next reset its
-    options (scenario replay in training: ``agents/replay.py``), and :meth:`scenario` the
+    options (a curriculum that poses scenarios again: its next episode), and :meth:`scenario` the
     options that pose a sub-env's episode again.
 
     Parameters
