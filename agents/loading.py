@@ -28,7 +28,7 @@ from fault_aircraft_env.physics import PHYSICS_VERSION
 
 from .algos import ALGOS, DEFAULT_LIBS, LIBS, SBX_ALGOS, SBX_CAPS_ALGOS, algo_class, default_lib
 from .archive import load_model
-from .options import DEFAULT_RESIDUAL_SCALE, removed_in_use
+from .options import removed_in_use
 from .run_config import RunConfig
 
 __all__ = [
@@ -256,9 +256,10 @@ def load_agent(
         )
     base = None
     scale = 0.0
-    if cfg and cfg.residual:
-        base = make_policy(cfg.residual, env)
-        scale = float(cfg.residual_scale if cfg.residual_scale is not None else DEFAULT_RESIDUAL_SCALE)
+    spec = cfg.residual_spec if cfg else None
+    if spec is not None:
+        base = make_policy(spec.base, env)
+        scale = float(spec.scale)
     return AgentPolicy(model, stats, base, scale, name=f"{name}:{path}", notes=notes)
 
 

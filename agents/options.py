@@ -4,12 +4,38 @@ zoo and the sweeps."""
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
-__all__ = ["DEFAULT_RESIDUAL_SCALE", "REMOVED_OPTIONS", "removed_in_use", "run_settings"]
+__all__ = ["DEFAULT_RESIDUAL_SCALE", "REMOVED_OPTIONS", "ResidualSpec", "removed_in_use", "run_settings"]
 
 #: a residual agent's correction scale where ``--residual-scale`` is not given
 DEFAULT_RESIDUAL_SCALE = 0.1
+
+
+@dataclasses.dataclass(frozen=True)
+class ResidualSpec:
+    """A residual agent's base controller and the scale of its correction, checked where it
+    is made: a ValueError names the bad one and what is allowed."""
+
+    base: str
+    scale: float = DEFAULT_RESIDUAL_SCALE
+
+    def __post_init__(self) -> None:
+        from fault_aircraft_env.baselines import RESIDUAL_BASES
+
+        if self.base not in RESIDUAL_BASES:
+            raise ValueError(f"--residual {self.base!r}: choose one of {', '.join(RESIDUAL_BASES)}")
+        if isinstance(self.scale, bool) or not isinstance(self.scale, int | float) or not 0.0 < self.scale <= 1.0:
+            raise ValueError(f"--residual-scale {self.scale!r}: allowed is a number in (0, 1]")
+
+    @classmethod
+    def of(cls, base: str | None, scale: float | None) -> ResidualSpec | None:
+        """The spec of a run's ``residual`` and ``residual_scale`` (None: the default scale);
+        None for a plain agent."""
+        if not base:
+            return None
+        return cls(base, DEFAULT_RESIDUAL_SCALE if scale is None else scale)
 
 # coefficients of the training-only reward terms (agents/shaping.py)
 _REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty", "trim_offset_penalty")

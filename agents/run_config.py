@@ -32,6 +32,7 @@ from fault_aircraft_env.baselines import RESIDUAL_BASES
 from fault_aircraft_env.checks import is_real, short_repr
 
 from .errors import ConfigError
+from .options import ResidualSpec
 
 __all__ = ["EVAL_DEFAULTS", "FILE_NAME", "SCHEMA", "RunConfig"]
 
@@ -115,22 +116,27 @@ class RunConfig:
         chosen at fewer steps than its run trained, and costs the run's."""
         return (self.selection or {}).get("run_timesteps") or self.timesteps_done
 
+    @property
+    def residual_spec(self) -> ResidualSpec | None:
+        """The residual base and scale (the default scale where a run did not record one)."""
+        return ResidualSpec.of(self.residual, self.residual_scale)
+
     def identity(self) -> dict[str, Any]:
         """What makes two runs the same configuration, seeds and lengths aside, in JSON form:
         the algorithm and library, the hyperparameters as they change the run
         (:func:`options.run_settings`: a resumed seed is the same configuration), the env
         settings, the residual base and scale, the task. The zoo (its hyperparameter hash) and
         the sweeps (is this run done?) both ask it."""
-        from .options import DEFAULT_RESIDUAL_SCALE, run_settings
+        from .options import run_settings
 
-        scale = self.residual_scale if self.residual_scale is not None or not self.residual else DEFAULT_RESIDUAL_SCALE
+        spec = self.residual_spec
         doc = {
             "algo": self.algo,
             "lib": self.lib,
             "hyperparams": run_settings(self.hyperparams),
             "env_kwargs": self.env_kwargs,
-            "residual": self.residual or None,
-            "residual_scale": scale if self.residual else None,
+            "residual": spec.base if spec else None,
+            "residual_scale": spec.scale if spec else None,
             "task": self.task,
         }
         return json.loads(json.dumps(doc, default=str))

@@ -62,6 +62,7 @@ from .options import (
     _REWARD_TERMS,
     DEFAULT_RESIDUAL_SCALE,
     REMOVED_OPTIONS,
+    ResidualSpec,
 )
 from .run_config import EVAL_DEFAULTS, MAX_N_ENVS, RunConfig
 from .selection import CANDIDATES, SELECT_LAST, replace_best, select_best, select_pool
@@ -773,11 +774,11 @@ def _resolve_env(settings: dict[str, Any], hp: dict[str, Any], resume_cfg: RunCo
             f"--residual-scale {scale!r} without --residual: it scales a residual agent's "
             f"correction (give --residual, one of {', '.join(RESIDUAL_BASES)}; or leave it out)"
         )
-    if residual not in (None, *RESIDUAL_BASES):
-        raise TrainError(f"--residual {residual!r}: choose one of {', '.join(RESIDUAL_BASES)}")
-    scale = DEFAULT_RESIDUAL_SCALE if scale is None else scale
-    if residual and not (_num(scale) and 0.0 < scale <= 1.0):
-        raise TrainError(f"--residual-scale {scale!r}: allowed is a number in (0, 1]")
+    try:
+        spec = ResidualSpec.of(residual, scale)
+    except ValueError as exc:
+        raise TrainError(str(exc)) from None
+    scale = spec.scale if spec is not None else DEFAULT_RESIDUAL_SCALE
     overrides = yaml_env | given_env if resume_cfg is None else resume_cfg.env_overrides
     return task, env_kwargs, overrides, residual, scale
 

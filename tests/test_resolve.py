@@ -90,3 +90,19 @@ def test_resolve_records_the_users_env_settings_apart_from_the_tasks(no_clock_no
     assert cfg.env_overrides == given and cfg.env_kwargs["sensor_noise"] == 0.02
     assert setup.validation_env_kwargs == given  # validation flies its scenarios with these on top
     assert RunConfig.from_json(cfg.to_json()).env_overrides == given
+
+
+def test_a_residual_spec_checks_itself_where_it_is_made():
+    import dataclasses
+
+    from fault_aircraft_env.agents.options import ResidualSpec
+
+    assert ResidualSpec.of(None, 0.3) is None and ResidualSpec.of("lqr", None).scale == DEFAULT_RESIDUAL_SCALE
+    assert RunConfig("ppo", residual="lqr").residual_spec == ResidualSpec("lqr", DEFAULT_RESIDUAL_SCALE)
+    with pytest.raises(ValueError, match=r"--residual 'pid': choose one of lqr, lqr_soft_stab"):
+        ResidualSpec("pid")
+    for bad in (0, 1.5, True, "0.5"):
+        with pytest.raises(ValueError, match=r"allowed is a number in \(0, 1\]"):
+            ResidualSpec("lqr", bad)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        ResidualSpec("lqr").scale = 0.5  # type: ignore[misc]
