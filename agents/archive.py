@@ -40,7 +40,7 @@ from .errors import ConfigError
 __all__ = ["SBX_STATES", "UnsafeModelError", "compact", "load_model", "save_model", "schedule"]
 
 SBX_STATES = "sbx_states.msgpack"  # SBX's train states and random keys, flax msgpack (arrays only)
-_MAX_DATA_BYTES = 64 * 2**20  # the JSON entry; a zoo SBX model's is about 1.2 MB
+_MAX_DATA_BYTES = 64 * 2**20  # the JSON entry; an SBX model's holds its whole policy unless compacted
 # buffers the algorithms build by themselves when the entry is None (their _setup_model)
 _STANDARD_BUFFERS = {"ReplayBuffer", "NStepReplayBuffer", "RolloutBuffer"}
 _PICKLED_NONE = "gAROLg=="  # base64 of pickle.dumps(None): what compact() leaves of a module
@@ -336,7 +336,7 @@ def compact(path: str | Path) -> int:
     """Rewrite an SBX model archive with its pickled modules (the policy and its parts, which
     :func:`load_model` builds afresh and fills from :data:`SBX_STATES`) pickled as None; every
     other entry stays. For files that ship (the zoo's): the pickled policy holds the weights a
-    second time, at four times the size of :data:`SBX_STATES`. Afterwards only
+    second time, beside :data:`SBX_STATES`. Afterwards only
     :func:`load_model` without ``trust`` loads the file whole. Returns the bytes saved."""
     from fault_aircraft_env.atomic import atomic_open
 

@@ -57,7 +57,7 @@ _KEPT_ON_RESUME: dict[str, Any] = dict.fromkeys(_REWARD_TERMS, 0.0) | _ACTOR_OPT
 def removed_in_use(hp: dict[str, Any]) -> str | None:
     """What a run's hyperparameters set of a removed option, as ``"key = value"``; None if none."""
     for key, off in REMOVED_OPTIONS.items():
-        if key in hp and hp[key] != off and not (off == 0.0 and hp[key] == 0):
+        if key in hp and hp[key] != off:  # 0 == 0.0: an integer 0 is off too
             return f"{key} = {hp[key]!r}"
     return None
 
