@@ -37,6 +37,7 @@ class ResidualSpec:
             return None
         return cls(base, DEFAULT_RESIDUAL_SCALE if scale is None else scale)
 
+
 # coefficients of the training-only reward terms (agents/shaping.py)
 _REWARD_TERMS = ("potential_shaping", "action_rate_penalty", "residual_penalty", "trim_offset_penalty")
 # the run's own training-only settings, which a resume keeps, with their "off" values
