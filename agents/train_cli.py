@@ -197,7 +197,21 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+#: what training imports that the package's core install lacks (the rl extra)
+_RL_MODULES = ("yaml", "torch", "stable_baselines3")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    import importlib.util
+
+    missing = [m for m in _RL_MODULES if importlib.util.find_spec(m) is None]
+    if missing:  # one line, naming the command that installs them, not an import traceback
+        print(
+            f"train.py: error: training needs the rl extra ({', '.join(missing)} missing): "
+            "pip install -c constraints.txt -e '.[rl]'",
+            file=sys.stderr,
+        )
+        return 2
     ap = build_parser()
     args = ap.parse_args(argv)
     try:

@@ -804,3 +804,16 @@ def test_a_run_trained_with_an_option_that_left_the_product_is_refused_at_load(t
     with pytest.raises(PolicyError, match=r"trained with residual_gate = .*an option that left the product") as info:
         load_agent(run / "model.zip")
     assert "\n" not in str(info.value)
+
+
+def test_train_py_without_the_rl_extra_names_the_install_command_in_one_line(monkeypatch, capsys):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "yaml" else real(name, *a))
+    assert train.main(["--algo", "sac"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        err
+        == "train.py: error: training needs the rl extra (yaml missing): pip install -c constraints.txt -e '.[rl]'\n"
+    )
