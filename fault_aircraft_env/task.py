@@ -190,14 +190,13 @@ class FaultTask:
         self.aircraft: list[AircraftParams] = [self.params] * n
         self.failures: list[tuple] = [()] * n
         self.failure_specs: list[list[dict]] = [[] for _ in range(n)]
-        self.recoverable_reason: list[str] = [""] * n
         # the steady flight found after each episode's failure, or why none exists: the labels
         # a suite records are these, judged on the aircraft flown (suites.recoverable)
         self.recoveries: list[Recovery | None] = [None] * n
         # the per-episode facts the infos hand out (ONSET, recoverable) are kept up to date by
         # reset_one, so that a step's info costs no Python loop over the aircraft
         self._spec_obj = _object_array(self.failure_specs)
-        self._reason_obj = _object_array(self.recoverable_reason)
+        self._reason_obj = _object_array([""] * n)
         self._wind_mean = np.asarray(config.wind_ned_m_s, dtype=float)
         self._turb = None  # one set of filters per level; aircraft i flies level TURB_LEVEL[i]
         self._gust_params = np.zeros((1, N_GUST_PARAMS))
@@ -210,7 +209,7 @@ class FaultTask:
 
     # -- reset ----------------------------------------------------------------------------
     _ARRAYS = tuple(spec.name for spec in STATE_ARRAYS if spec.restored)
-    _LISTS = ("trims", "failures", "failure_specs", "recoverable_reason", "recoveries", "aircraft")
+    _LISTS = ("trims", "failures", "failure_specs", "recoveries", "aircraft")
 
     def reset_many(
         self,
@@ -237,7 +236,7 @@ class FaultTask:
                     getattr(self, k)[i] = item
             for i in idx:
                 self._spec_obj[i] = self.failure_specs[i]
-                self._reason_obj[i] = self.recoverable_reason[i]
+                self._reason_obj[i] = self._reason(i)
             for gid, g in gens.items():
                 g.bit_generator.state = states[gid]
             raise
@@ -354,10 +353,9 @@ class FaultTask:
         budget = recovery_budget(c.episode_s, self.ONSET[i], h, c.max_altitude_loss_m)
         rec = recovery_after(aircraft, cond, failures, tr, *budget)
         self.recoverable[i], self.trimmable_at_condition[i] = rec.recoverable, rec.trimmable_at_condition
-        self.recoverable_reason[i] = rec.reason
         self.recoveries[i] = rec
         self._spec_obj[i] = self.failure_specs[i]
-        self._reason_obj[i] = self.recoverable_reason[i]
+        self._reason_obj[i] = rec.reason
         if self._noisy:
             self.NOISE[i, :O_FDI] = rng.normal(0.0, c.sensor_noise, O_FDI)
         if self._turb is not None or self._noisy:  # the key of the episode's turbulence and noise
@@ -413,7 +411,12 @@ class FaultTask:
                 values[k] = getattr(source, name)[i]
         for k in idx:
             self._spec_obj[k] = self.failure_specs[k]
-            self._reason_obj[k] = self.recoverable_reason[k]
+            self._reason_obj[k] = self._reason(k)
+
+    def _reason(self, i: int) -> str:
+        """Why aircraft i's episode has no steady flight after its failure ("" where it has one)."""
+        rec = self.recoveries[i]
+        return "" if rec is None else rec.reason
 
     # -- step -----------------------------------------------------------------------------
     def step(self, actions: np.ndarray, active: np.ndarray | None = None) -> None:
@@ -598,7 +601,7 @@ class FaultTask:
             "reward_terms": dict(zip(REWARD_TERMS, self.TERMS[i].tolist(), strict=True)),
         }
         if not self.recoverable[i]:
-            info["recoverable_reason"] = self.recoverable_reason[i]
+            info["recoverable_reason"] = self._reason(i)
         if self.CODE[i]:
             info["termination"] = TERMINATION_REASONS[int(self.CODE[i])]
         if self.config.damage_detection == "generic":
