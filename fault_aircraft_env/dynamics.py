@@ -87,85 +87,9 @@ def _rates_full_tensor(P_, Q, R, L, M, N, Ixx, Iyy, Izz, Ixz, Ixy, Iyz):
     )
 
 
-@njit_noalloc
-def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y, outputs=True):
-    """Write the 12 state derivatives into ``xdot`` and the outputs into ``y``.
-
-    Parameters
-    ----------
-    x : (12,) float64
-        State [u, v, w, p, q, r, phi, theta, psi, x_N, y_E, h], SI and rad (see ``state.X``).
-    u : (6,) float64
-        Effector positions [dT1, dT2, de, da, dr, ih]: throttle ratios and rad.
-    k1, k2 : float
-        Fraction of each engine's maximum thrust still available (1 healthy, 0 failed).
-    w1, w2 : float
-        Windmilling fraction of each engine, in [0, 1]: the drag of a shut-down engine's
-        windmilling fan is ``w C_wm A_inlet qbar`` (thesis eq. 2.32). Only an engine that
-        is shutting down windmills: during a full thrust loss w = 1 - k (the thesis' spool
-        down), and w = 0 for an engine that keeps running, even at reduced thrust, because
-        a running engine's net thrust already accounts for its inlet's ram drag
-        (``failures.engine_state`` gives w over a failure's ramp, :func:`steady_windmill`
-        in steady state).
-    wind_ned : (3,) float64
-        Wind velocity in earth axes (north, east, down), m/s, taken as constant in space
-        over the step (thesis eqs. 2.8-2.15).
-    p : (n,) float64
-        Packed parameters (``AircraftParams.packed()``).
-    xdot : (12,) float64, out
-    y : (N_OUT,) float64, out
-        Outputs indexed by ``state.Y``: alpha, beta, V, qbar, Mach, load factors, ...
-    outputs : bool, default True
-        False leaves ``y`` untouched (RK4's later stages need only the derivatives).
-
-    Notes
-    -----
-    The alpha-dot terms make the w and q equations implicit; alpha_dot is found by a
-    fixed-point iteration. Its contraction factor is about qbar S cbar CLad / (2 m V^2)
-    ~ 0.005 at cruise, so three passes leave an error below 1e-6 of alpha_dot.
-
-    Damage (``damage.apply_damage`` writes it into ``p``): the body axes' origin is the
-    c.g., which may sit at d = (p[P_DX_CG], p[P_DY_CG], 0) from the reference point that
-    the aerodynamic and thrust data are given about. The moments about the c.g. are then
-    M_cg = M_ref - d x F, F the aerodynamic plus thrust force (gravity acts at the c.g.):
-    L -= dy Fz, M += dx Fz, N += dy Fx - dx Fy. An asymmetric wing adds a rolling moment
-    p[P_CL_LIFT] CL. For an intact aircraft both are 0 and add exactly nothing.
-    """
-    uu = x[0]
-    vv = x[1]
-    ww = x[2]
-    P_ = x[3]
-    Q = x[4]
-    R = x[5]
-    phi = x[6]
-    th = x[7]
-    psi = x[8]
-    h = x[11]
-    dT1 = u[0]
-    dT2 = u[1]
-    de = u[2]
-    da = u[3]
-    dr = u[4]
-    ih = u[5]
-
-    m = p[P.m]
-    Ixx = p[P.Ixx]
-    Iyy = p[P.Iyy]
-    Izz = p[P.Izz]
-    Ixz = p[P.Ixz]
-    S = p[P.S]
-    b = p[P.b]
-    cbar = p[P.cbar]
-
-    cphi = math.cos(phi)
-    sphi = math.sin(phi)
-    cth = math.cos(th)
-    sth = math.sin(th)
-    cpsi = math.cos(psi)
-    spsi = math.sin(psi)
-    c11, c12, c13, c21, c22, c23, c31, c32, c33 = body_to_ned_dcm(cphi, sphi, cth, sth, cpsi, spsi)
-
-    # air data (eqs. 2.8-2.15): wind rotated into body axes
+@njit(cache=True, inline="always")
+def _air_data(uu, vv, ww, wind_ned, c11, c12, c13, c21, c22, c23, c31, c32, c33):
+    """The wind in body axes and the air-relative velocity, speed, alpha and beta (eqs. 2.8-2.15)."""
     wbx = c11 * wind_ned[0] + c21 * wind_ned[1] + c31 * wind_ned[2]
     wby = c12 * wind_ned[0] + c22 * wind_ned[1] + c32 * wind_ned[2]
     wbz = c13 * wind_ned[0] + c23 * wind_ned[1] + c33 * wind_ned[2]
@@ -174,20 +98,16 @@ def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y, outputs=True):
     wa = ww - wbz
     V2 = ua * ua + va * va + wa * wa
     V = math.sqrt(V2)
-    uw2 = ua * ua + wa * wa
     alpha = math.atan2(wa, ua)
     beta = math.asin(min(1.0, max(-1.0, va / V)))
-    ca = math.cos(alpha)
-    sa = math.sin(alpha)
+    return wbx, wby, wbz, ua, wa, V2, V, alpha, beta
 
-    _T, _p, rho, a_snd = isa_kernel(h)
-    qbar = 0.5 * rho * V2
-    qS = qbar * S
-    sigma = rho / RHO_SL
-    c2V = cbar / (2.0 * V)
-    b2V = b / (2.0 * V)
 
-    # thrust (eq. 2.28) and windmilling drag (eq. 2.32)
+@njit(cache=True, inline="always")
+def _thrust(p, sigma, qbar, dT1, dT2, k1, k2, w1, w2):
+    """The engines' forces and moments about the reference point: thrust (eq. 2.28) and
+    windmilling drag (eq. 2.32). Engine 1 at (xT, -yT, zT) points toward +y, engine 2 at
+    (xT, +yT, zT) toward -y; the windmilling drag acts at z = 0 (no pitching moment)."""
     Tmax = p[P.Tmax_SL] * sigma
     T1 = Tmax * dT1 * k1
     T2 = Tmax * dT2 * k2
@@ -198,35 +118,32 @@ def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y, outputs=True):
     yT = p[P.yT]
     zT = p[P.zT]
     Dwm_coef = p[P.C_wm] * p[P.A_inlet] * qbar
-    D1 = Dwm_coef * w1
-    D2 = Dwm_coef * w2
-    # engine 1 at (xT, -yT, zT) points toward +y; engine 2 at (xT, +yT, zT) toward -y
-    F1x = T1 * ex - D1
-    F1y = T1 * ey
+    F1x = T1 * ex - Dwm_coef * w1
     F1z = T1 * ez
-    F2x = T2 * ex - D2
-    F2y = -T2 * ey
+    F2x = T2 * ex - Dwm_coef * w2
     F2z = T2 * ez
     FTx = F1x + F2x
-    FTy = F1y + F2y
+    FTy = T1 * ey + (-T2 * ey)
     FTz = F1z + F2z
-    # moments r x F; windmilling drag acts at z = 0 (no pitching moment)
     LT = (-yT) * F1z - zT * T1 * ey + yT * F2z - zT * (-T2 * ey)
     MT = zT * (T1 * ex + T2 * ex) - xT * FTz
     NT = xT * FTy - ((-yT) * F1x + yT * F2x)
+    return FTx, FTy, FTz, LT, MT, NT
 
-    # lateral-directional aerodynamics (stability derivatives in body axes, as the thesis)
-    CY = p[P.CYb] * beta + p[P.CYda] * da + p[P.CYdr] * dr + b2V * (p[P.CYp] * P_ + p[P.CYr] * R)
-    Cl = p[P.Clb] * beta + p[P.Clda] * da + p[P.Cldr] * dr + b2V * (p[P.Clp] * P_ + p[P.Clr] * R)
-    Cn = p[P.Cnb] * beta + p[P.Cnda] * da + p[P.Cndr] * dr + b2V * (p[P.Cnp] * P_ + p[P.Cnr] * R)
-    Fy = qS * CY + FTy
 
-    grav_x = -G0 * sth
-    grav_z = G0 * cth * cphi
+@njit(cache=True, inline="always")
+def _longitudinal(
+    p, uu, vv, ww, P_, Q, R, alpha, ca, sa, qS, c2V, de, ih, FTx, FTz, grav_x, grav_z, ua, wa, wbx, wby, wbz
+):
+    """X and Z forces, u_dot, w_dot, alpha_dot and the pitching-moment coefficient. The
+    alpha-dot terms make the w and q equations implicit; alpha_dot is found by a fixed-point
+    iteration. Its contraction factor is about qbar S cbar CLad / (2 m V^2) ~ 0.005 at cruise,
+    so three passes leave an error below 1e-6 of alpha_dot."""
+    m = p[P.m]
+    uw2 = ua * ua + wa * wa
     CL_static = p[P.CL0] + p[P.CLa] * alpha + p[P.CLde] * de + p[P.CLih] * ih + c2V * p[P.CLq] * Q
     Cm_static = p[P.Cm0] + p[P.Cma] * alpha + p[P.Cmde] * de + p[P.Cmih] * ih + c2V * p[P.Cmq] * Q
     ad = 0.0
-    CL = CL_static
     Fx = 0.0
     Fz = 0.0
     udot = 0.0
@@ -242,51 +159,35 @@ def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y, outputs=True):
         ua_dot = udot + (Q * wbz - R * wby)
         wa_dot = wdot + (P_ * wby - Q * wbx)
         ad = (ua * wa_dot - wa * ua_dot) / uw2
-    Cm = Cm_static + c2V * p[P.Cmad] * ad
-    vdot = P_ * ww - R * uu + G0 * cth * sphi + Fy / m
+    return Fx, Fz, udot, wdot, ad, Cm_static + c2V * p[P.Cmad] * ad
 
-    dx = p[P_DX_CG]
-    dy = p[P_DY_CG]
-    # an asymmetric wing rolls with its own lift, not the tail's (the elevator, stabilizer and
-    # pitch-rate terms of CL): the wing's lift coefficient is CL0 + CLa alpha
-    L = qS * b * (Cl + p[P_CL_LIFT] * (p[P.CL0] + p[P.CLa] * alpha)) + LT - dy * Fz
-    M = qS * cbar * Cm + MT + dx * Fz
-    N = qS * b * Cn + NT + (dy * Fx - dx * Fy)
+
+@njit(cache=True, inline="always")
+def _angular_accelerations(p, P_, Q, R, L, M, N):
+    """I omega_dot = M - omega x (I omega) (eqs. 3.29-3.33); a symmetric aircraft's tensor
+    [[Ixx, 0, -Ixz], [0, Iyy, 0], [-Ixz, 0, Izz]] in closed form, a damaged one's whole."""
+    Ixx = p[P.Ixx]
+    Iyy = p[P.Iyy]
+    Izz = p[P.Izz]
+    Ixz = p[P.Ixz]
     Ixy = p[P_IXY]
     Iyz = p[P_IYZ]
-    if Ixy == 0.0 and Iyz == 0.0:
-        # I omega_dot = M - omega x (I omega), I = [[Ixx,0,-Ixz],[0,Iyy,0],[-Ixz,0,Izz]] (eqs. 3.29-3.33)
-        hx = Ixx * P_ - Ixz * R
-        hy = Iyy * Q
-        hz = Izz * R - Ixz * P_
-        rx = L - (Q * hz - R * hy)
-        ry = M - (R * hx - P_ * hz)
-        rz = N - (P_ * hy - Q * hx)
-        det = Ixx * Izz - Ixz * Ixz
-        pdot = (Izz * rx + Ixz * rz) / det
-        qdot = ry / Iyy
-        rdot = (Ixz * rx + Ixx * rz) / det
-    else:
-        pdot, qdot, rdot = _rates_full_tensor(P_, Q, R, L, M, N, Ixx, Iyy, Izz, Ixz, Ixy, Iyz)
+    if Ixy != 0.0 or Iyz != 0.0:
+        return _rates_full_tensor(P_, Q, R, L, M, N, Ixx, Iyy, Izz, Ixz, Ixy, Iyz)
+    hx = Ixx * P_ - Ixz * R
+    hy = Iyy * Q
+    hz = Izz * R - Ixz * P_
+    rx = L - (Q * hz - R * hy)
+    ry = M - (R * hx - P_ * hz)
+    rz = N - (P_ * hy - Q * hx)
+    det = Ixx * Izz - Ixz * Ixz
+    return (Izz * rx + Ixz * rz) / det, ry / Iyy, (Ixz * rx + Ixx * rz) / det
 
-    # Euler kinematics (3.34-3.36) and navigation (3.37-3.39)
-    qs_rc = Q * sphi + R * cphi
-    xdot[0] = udot
-    xdot[1] = vdot
-    xdot[2] = wdot
-    xdot[3] = pdot
-    xdot[4] = qdot
-    xdot[5] = rdot
-    xdot[6] = P_ + qs_rc * sth / cth
-    xdot[7] = Q * cphi - R * sphi
-    xdot[8] = qs_rc / cth
-    xdot[9] = c11 * uu + c12 * vv + c13 * ww
-    xdot[10] = c21 * uu + c22 * vv + c23 * ww
-    xdot[11] = -(c31 * uu + c32 * vv + c33 * ww)
 
-    if not outputs:
-        return
-    W = m * G0
+@njit(cache=True, inline="always")
+def _outputs(y, p, alpha, beta, V, qbar, a_snd, Fx, Fy, Fz, ad, uu, vv, ww, hdot, k1, k2):
+    """The outputs ``state.Y`` indexes: air data, load factors, alpha_dot, flight path, thrust left."""
+    W = p[P.m] * G0
     y[YI.alpha] = alpha
     y[YI.beta] = beta
     y[YI.V] = V
@@ -297,9 +198,90 @@ def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y, outputs=True):
     y[YI.nz] = -Fz / W
     y[YI.alpha_dot] = ad
     Vg = math.sqrt(uu * uu + vv * vv + ww * ww)
-    y[YI.gamma] = math.asin(min(1.0, max(-1.0, xdot[11] / Vg))) if Vg > 0.0 else 0.0
+    y[YI.gamma] = math.asin(min(1.0, max(-1.0, hdot / Vg))) if Vg > 0.0 else 0.0
     y[YI.k1] = k1
     y[YI.k2] = k2
+
+
+@njit_noalloc
+def eom(x, u, k1, k2, w1, w2, wind_ned, p, xdot, y, outputs=True):
+    """Write the 12 state derivatives into ``xdot`` and the outputs into ``y``.
+
+    ``x``: the state [u, v, w, p, q, r, phi, theta, psi, x_N, y_E, h], SI and rad
+    (``state.X``). ``u``: the effector positions [dT1, dT2, de, da, dr, ih], throttle ratios
+    and rad. ``k1, k2``: each engine's share of its maximum thrust still available (1
+    healthy, 0 failed). ``w1, w2``: each engine's windmilling fraction in [0, 1], its drag
+    ``w C_wm A_inlet qbar`` (thesis eq. 2.32): only an engine shutting down windmills, with
+    w = 1 - k over its spool-down, and w = 0 for one that keeps running at any thrust, whose
+    net thrust already holds its ram drag (``failures.engine_state``, :func:`steady_windmill`).
+    ``wind_ned``: the wind in earth axes, m/s, constant over the step. ``p``: the packed
+    parameters (``AircraftParams.packed()``). ``y``: the outputs (``state.Y``); ``outputs``
+    False leaves it untouched (RK4's later stages need only the derivatives). Damage
+    (``damage.apply_damage`` writes it into ``p``): the body axes' origin is the c.g., which may
+    sit at d = (p[P_DX_CG], p[P_DY_CG], 0) from the reference point of the aerodynamic and
+    thrust data, so M_cg = M_ref - d x F with F the aerodynamic plus thrust force: L -= dy Fz,
+    M += dx Fz, N += dy Fx - dx Fy. An asymmetric wing rolls with its own lift, p[P_CL_LIFT]
+    times the wing's CL0 + CLa alpha (not the tail's). Intact, both add exactly nothing.
+    """
+    uu, vv, ww, P_, Q, R, phi, th, psi, h = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[11]
+    dT1, dT2, de, da, dr, ih = u[0], u[1], u[2], u[3], u[4], u[5]
+    m, S, b, cbar = p[P.m], p[P.S], p[P.b], p[P.cbar]
+    cphi, sphi, cth, sth = math.cos(phi), math.sin(phi), math.cos(th), math.sin(th)
+    c11, c12, c13, c21, c22, c23, c31, c32, c33 = body_to_ned_dcm(cphi, sphi, cth, sth, math.cos(psi), math.sin(psi))
+    wbx, wby, wbz, ua, wa, V2, V, alpha, beta = _air_data(
+        uu, vv, ww, wind_ned, c11, c12, c13, c21, c22, c23, c31, c32, c33
+    )
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    _T, _p, rho, a_snd = isa_kernel(h)
+    qbar = 0.5 * rho * V2
+    qS = qbar * S
+    c2V, b2V = cbar / (2.0 * V), b / (2.0 * V)
+    FTx, FTy, FTz, LT, MT, NT = _thrust(p, rho / RHO_SL, qbar, dT1, dT2, k1, k2, w1, w2)
+    # lateral-directional aerodynamics (stability derivatives in body axes, as the thesis)
+    CY = p[P.CYb] * beta + p[P.CYda] * da + p[P.CYdr] * dr + b2V * (p[P.CYp] * P_ + p[P.CYr] * R)
+    Cl = p[P.Clb] * beta + p[P.Clda] * da + p[P.Cldr] * dr + b2V * (p[P.Clp] * P_ + p[P.Clr] * R)
+    Cn = p[P.Cnb] * beta + p[P.Cnda] * da + p[P.Cndr] * dr + b2V * (p[P.Cnp] * P_ + p[P.Cnr] * R)
+    Fy = qS * CY + FTy
+    Fx, Fz, udot, wdot, ad, Cm = _longitudinal(
+        p,
+        uu,
+        vv,
+        ww,
+        P_,
+        Q,
+        R,
+        alpha,
+        ca,
+        sa,
+        qS,
+        c2V,
+        de,
+        ih,
+        FTx,
+        FTz,
+        -G0 * sth,
+        G0 * cth * cphi,
+        ua,
+        wa,
+        wbx,
+        wby,
+        wbz,
+    )
+    vdot = P_ * ww - R * uu + G0 * cth * sphi + Fy / m
+    dx, dy = p[P_DX_CG], p[P_DY_CG]
+    L = qS * b * (Cl + p[P_CL_LIFT] * (p[P.CL0] + p[P.CLa] * alpha)) + LT - dy * Fz
+    M = qS * cbar * Cm + MT + dx * Fz
+    N = qS * b * Cn + NT + (dy * Fx - dx * Fy)
+    pdot, qdot, rdot = _angular_accelerations(p, P_, Q, R, L, M, N)
+    # Euler kinematics (3.34-3.36) and navigation (3.37-3.39)
+    qs_rc = Q * sphi + R * cphi
+    xdot[0], xdot[1], xdot[2], xdot[3], xdot[4], xdot[5] = udot, vdot, wdot, pdot, qdot, rdot
+    xdot[6], xdot[7], xdot[8] = P_ + qs_rc * sth / cth, Q * cphi - R * sphi, qs_rc / cth
+    xdot[9] = c11 * uu + c12 * vv + c13 * ww
+    xdot[10] = c21 * uu + c22 * vv + c23 * ww
+    xdot[11] = -(c31 * uu + c32 * vv + c33 * ww)
+    if outputs:
+        _outputs(y, p, alpha, beta, V, qbar, a_snd, Fx, Fy, Fz, ad, uu, vv, ww, xdot[11], k1, k2)
 
 
 def derivatives(

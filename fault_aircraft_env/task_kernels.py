@@ -113,6 +113,80 @@ def _observe(x, y, act, t, ref, integ, detect, table, noise, bias, obs, raw):
 
 
 @njit_noalloc
+def _draw_disturbances(x, wind, noise, key, step, gust_state, gust_params, cfg, tmp):
+    """This step's gust (into ``wind``, NED, at the attitude the step starts from) and sensor
+    noise, from the aircraft's counter-based generator."""
+    z = tmp[_TMP_NORMALS : _TMP_NORMALS + _N_TMP_NORMALS]
+    standard_normals(key, step, z, _N_TMP_NORMALS)
+    if cfg[_C_TURB] > 0.0:
+        g = tmp[_TMP_GUST : _TMP_GUST + 3]
+        gust_step(gust_state, z, gust_params, g)
+        _body_to_ned(x, g, wind)
+        for k in range(3):
+            wind[k] += cfg[_C_WIND + k]
+    if cfg[_C_NOISE] > 0.0:
+        for k in range(O_FDI):
+            noise[k] = cfg[_C_NOISE] * z[N_GUST_STATE + k]
+
+
+@njit_noalloc
+def _commands(action, prev_a, ucen, auth, table, cfg, cmd):
+    """The effector commands of the clipped action (absolute, or offsets from the trim) into
+    ``cmd``; returns the mean command change per channel, and keeps the action as the last."""
+    du = 0.0
+    for c in range(6):
+        a = min(max(action[c], -1.0), 1.0)
+        du += abs(a - prev_a[c])
+        prev_a[c] = a
+        if cfg[_C_ABS] > 0.0:
+            cmd[c] = table[c, 0] + 0.5 * (a + 1.0) * (table[c, 1] - table[c, 0])
+        else:
+            cmd[c] = ucen[c] + a * auth[c]
+    return du / 6.0
+
+
+@njit_noalloc
+def _reward(x, y, ref, du, cfg, terms, e):
+    """The step's reward and its terms, from the tracking errors it writes into ``e``."""
+    e[0] = x[X.h] - ref[0]
+    e[1] = y[Y.V] - ref[1]
+    e[2] = (x[X.psi] - ref[2] + math.pi) % (2.0 * math.pi) - math.pi
+    e[3] = x[X.phi]
+    e[4] = y[Y.beta]
+    e[5] = du
+    reward = 1.0
+    for k in range(6):
+        c = min(abs(e[k]) / cfg[_C_S + k], 1.0)
+        terms[k] = -cfg[_C_W + k] * c
+        reward += terms[k]
+    return max(reward, 0.0)  # weights sum to <= 1; only rounding could go below 0
+
+
+@njit_noalloc
+def _termination(x, y, ref, fault, t_new, cfg):
+    """The code of the envelope limit the step ended beyond (0: none)."""
+    V = y[Y.V]
+    alpha_max = cfg[_C_ALPHA_MAX]
+    if fault[F_HAS_DAMAGE] != 0.0:  # ice lowers the stall angle
+        alpha_max *= icing_stall_factor(fault, t_new)
+    if x[X.h] <= 0.0:
+        return CODE_GROUND
+    if y[Y.alpha] > alpha_max or y[Y.alpha] < cfg[_C_ALPHA_MIN]:
+        return CODE_STALL
+    if V > cfg[_C_VMAX]:
+        return CODE_OVERSPEED
+    if V < cfg[_C_VMIN]:
+        return CODE_UNDERSPEED
+    if y[Y.nz] > cfg[_C_NZMAX] or y[Y.nz] < cfg[_C_NZMIN]:
+        return CODE_LOAD_FACTOR
+    if abs(x[X.phi]) > cfg[_C_PHIMAX] or abs(x[X.theta]) > cfg[_C_THMAX]:
+        return CODE_ATTITUDE
+    if ref[0] - x[X.h] > cfg[_C_ALTLOSS]:
+        return CODE_ALTITUDE_LOSS
+    return 0
+
+
+@njit_noalloc
 def _task_step(
     x,
     act,
@@ -153,28 +227,9 @@ def _task_step(
     dt_ctrl = cfg[_C_DT]
     dt = dt_ctrl / n_sub
     if cfg[_C_TURB] > 0.0 or cfg[_C_NOISE] > 0.0:
-        z = tmp[_TMP_NORMALS : _TMP_NORMALS + _N_TMP_NORMALS]
-        standard_normals(key, step, z, _N_TMP_NORMALS)
-        if cfg[_C_TURB] > 0.0:  # the gust of this step, in NED axes at the attitude it starts from
-            g = tmp[_TMP_GUST : _TMP_GUST + 3]
-            gust_step(gust_state, z, gust_params, g)
-            _body_to_ned(x, g, wind)
-            for k in range(3):
-                wind[k] += cfg[_C_WIND + k]
-        if cfg[_C_NOISE] > 0.0:
-            for k in range(O_FDI):
-                noise[k] = cfg[_C_NOISE] * z[N_GUST_STATE + k]
+        _draw_disturbances(x, wind, noise, key, step, gust_state, gust_params, cfg, tmp)
     cmd = tmp[0:6]
-    du = 0.0
-    for c in range(6):
-        a = min(max(action[c], -1.0), 1.0)
-        du += abs(a - prev_a[c])
-        prev_a[c] = a
-        if cfg[_C_ABS] > 0.0:
-            cmd[c] = table[c, 0] + 0.5 * (a + 1.0) * (table[c, 1] - table[c, 0])
-        else:
-            cmd[c] = ucen[c] + a * auth[c]
-    du /= 6.0
+    du = _commands(action, prev_a, ucen, auth, table, cfg, cmd)
     status = advance(x, act, jam, cmd, fault, wind, t, dt, n_sub, p, pd, table, ideal, y, work)
     t_new = t + dt_ctrl
     for k in range(7):
@@ -184,41 +239,12 @@ def _task_step(
             obs[i] = 0.0
         terms[6] = -cfg[_C_PEN]
         return -cfg[_C_PEN], CODE_OUT_OF_MODEL if status == STATUS_OUT_OF_MODEL else CODE_NONFINITE
-    V = y[Y.V]
     e = tmp[6:12]
-    e[0] = x[X.h] - ref[0]
-    e[1] = V - ref[1]
-    e[2] = (x[X.psi] - ref[2] + math.pi) % (2.0 * math.pi) - math.pi
-    e[3] = x[X.phi]
-    e[4] = y[Y.beta]
-    e[5] = du
-    reward = 1.0
-    for k in range(6):
-        c = min(abs(e[k]) / cfg[_C_S + k], 1.0)
-        terms[k] = -cfg[_C_W + k] * c
-        reward += terms[k]
-    reward = max(reward, 0.0)  # weights sum to <= 1; only rounding could go below 0
+    reward = _reward(x, y, ref, du, cfg, terms, e)
     for k in range(3):
         integ[k] = min(max(integ[k] + e[k] / cfg[_C_S + k] * dt_ctrl / INTEGRAL_TIME_S, -OBS_CLIP), OBS_CLIP)
     _observe(x, y, act, t_new, ref, integ, detect, table, noise, bias, obs, tmp[12 : 12 + N_OBS])
-    code = 0
-    alpha_max = cfg[_C_ALPHA_MAX]
-    if fault[F_HAS_DAMAGE] != 0.0:  # ice lowers the stall angle
-        alpha_max *= icing_stall_factor(fault, t_new)
-    if x[X.h] <= 0.0:
-        code = CODE_GROUND
-    elif y[Y.alpha] > alpha_max or y[Y.alpha] < cfg[_C_ALPHA_MIN]:
-        code = CODE_STALL
-    elif V > cfg[_C_VMAX]:
-        code = CODE_OVERSPEED
-    elif V < cfg[_C_VMIN]:
-        code = CODE_UNDERSPEED
-    elif y[Y.nz] > cfg[_C_NZMAX] or y[Y.nz] < cfg[_C_NZMIN]:
-        code = CODE_LOAD_FACTOR
-    elif abs(x[X.phi]) > cfg[_C_PHIMAX] or abs(x[X.theta]) > cfg[_C_THMAX]:
-        code = CODE_ATTITUDE
-    elif ref[0] - x[X.h] > cfg[_C_ALTLOSS]:
-        code = CODE_ALTITUDE_LOSS
+    code = _termination(x, y, ref, fault, t_new, cfg)
     if code != 0:
         terms[6] = -cfg[_C_PEN]
         return -cfg[_C_PEN], code
