@@ -60,7 +60,6 @@ from .options import (
     _ACTOR_OPTIONS,
     _KEPT_ON_RESUME,
     _REWARD_TERMS,
-    DEFAULT_RESIDUAL_SCALE,
     REMOVED_OPTIONS,
     ResidualSpec,
 )
@@ -297,7 +296,7 @@ def _same(a: Any, b: Any) -> bool:
     return a == b
 
 
-def _make_env(n_envs: int, env_kwargs: dict[str, Any], seed: int, residual: str | None, scale: float):
+def _make_env(n_envs: int, env_kwargs: dict[str, Any], seed: int, residual: ResidualSpec | None):
     """The training env: the batched env through SB3's adapter, seeded, under the residual
     wrapper (whose base reads the env's settings, such as the sensor noise its jam
     re-identification allows for) and a VecMonitor."""
@@ -308,7 +307,7 @@ def _make_env(n_envs: int, env_kwargs: dict[str, Any], seed: int, residual: str 
 
     venv = make_sb3_vec_env(n_envs, env_kwargs)
     venv.seed(seed)
-    return VecMonitor(ResidualVecEnv(venv, residual, scale) if residual else venv)
+    return VecMonitor(ResidualVecEnv(venv, residual.base, residual.scale) if residual else venv)
 
 
 def _save_folder(folder: Path, model, vecnorm, config: RunConfig) -> None:
@@ -323,15 +322,16 @@ def _save_folder(folder: Path, model, vecnorm, config: RunConfig) -> None:
 class _LiveAgent:
     """The model being trained, as a ``predict`` policy for the validation callback."""
 
-    def __init__(self, model, vecnorm, residual: str | None, scale: float):
-        self.model, self.vecnorm, self.residual, self.scale = model, vecnorm, residual, scale
+    def __init__(self, model, vecnorm, residual: ResidualSpec | None):
+        self.model, self.vecnorm, self.residual = model, vecnorm, residual
 
     def for_env(self, env) -> AgentPolicy:
         from fault_aircraft_env.baselines import make_policy
 
         stats = None if self.vecnorm is None else NormStats.from_vecnormalize(self.vecnorm)
-        base = make_policy(self.residual, env) if self.residual else None
-        return AgentPolicy(self.model, stats, base, self.scale)
+        if self.residual is None:
+            return AgentPolicy(self.model, stats)
+        return AgentPolicy(self.model, stats, make_policy(self.residual.base, env), self.residual.scale)
 
 
 def _check_seed(seed: Any) -> int:
@@ -659,7 +659,8 @@ def resolve(request: RunRequest) -> RunSetup:
         hp["normalize"] = resume_cfg.normalize
         resumed_terms = _resumed_terms(resume_cfg, resume_path, given)
         hp.update(resumed_terms)
-    task, env_kwargs, env_overrides, residual, residual_scale = _resolve_env(settings, hp, resume_cfg)
+    task, env_kwargs, env_overrides, spec = _resolve_env(settings, hp, resume_cfg)
+    residual = spec.base if spec else None
     task_config = TaskConfig.from_kwargs(env_kwargs)  # fail now, naming the setting, not inside the first reset
     validation_suite, validation_env_kwargs = validation_setup(task, env_kwargs, env_overrides)
     n_envs = r.n_envs if r.n_envs is not None or resume_cfg is None else resume_cfg.n_envs
@@ -684,7 +685,7 @@ def resolve(request: RunRequest) -> RunSetup:
         hyperparams=load_hyperparams(r.algo, copy.deepcopy(given)) | resumed_terms | recorded_off,
         normalize=terms.pop("normalize"),
         residual=residual,
-        residual_scale=residual_scale if residual else None,
+        residual_scale=spec.scale if spec else None,
         task=task,
         validation_suite=validation_suite,
         eval_freq=eval_freq,
@@ -778,9 +779,8 @@ def _resolve_env(settings: dict[str, Any], hp: dict[str, Any], resume_cfg: RunCo
         spec = ResidualSpec.of(residual, scale)
     except ValueError as exc:
         raise TrainError(str(exc)) from None
-    scale = spec.scale if spec is not None else DEFAULT_RESIDUAL_SCALE
     overrides = yaml_env | given_env if resume_cfg is None else resume_cfg.env_overrides
-    return task, env_kwargs, overrides, residual, scale
+    return task, env_kwargs, overrides, spec
 
 
 def _training_terms(hp: dict[str, Any]) -> dict[str, Any]:
@@ -882,13 +882,7 @@ def build_env(setup: RunSetup):
 
     cfg = setup.config
     set_random_seed(cfg.seed)
-    venv = _make_env(
-        cfg.n_envs,
-        cfg.env_kwargs,
-        cfg.seed,
-        cfg.residual,
-        cfg.residual_scale or DEFAULT_RESIDUAL_SCALE,
-    )
+    venv = _make_env(cfg.n_envs, cfg.env_kwargs, cfg.seed, cfg.residual_spec)
     if any(w > 0.0 for w in setup.reward_terms.values()):
         from .shaping import with_reward_terms
 
@@ -999,7 +993,7 @@ def make_callbacks(setup: RunSetup, model, vecnorm) -> list:
             run_dir,
             cfg.eval_freq,
             cfg.eval_scenarios,
-            lambda: _LiveAgent(model, vecnorm, cfg.residual, cfg.residual_scale or DEFAULT_RESIDUAL_SCALE),
+            lambda: _LiveAgent(model, vecnorm, cfg.residual_spec),
             lambda folder: _save_folder(folder, model, vecnorm, cfg),
             setup.validation_env_kwargs,
             # a line per score, on a terminal too (above the progress bar): a run silent for 20 minutes
