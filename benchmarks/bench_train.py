@@ -43,6 +43,7 @@ def measure(
     """One measurement, in this process: call it in a fresh one (see ``--one``). The warm-up
     takes ``warm_steps`` env steps, gradient steps from half of them on (off-policy)."""
     from fault_aircraft_env.agents.archive import schedule
+    from fault_aircraft_env.agents.options import ResidualSpec
     from fault_aircraft_env.agents.training import (
         _PROJECT_KEYS,
         _make_env,
@@ -76,7 +77,7 @@ def measure(
         hp = {k: schedule(v) for k, v in hp.items()}  # rl-zoo's lin_X, as train.py reads it
         if lib != SB3_ADAM:
             hp = with_fused_adam(algo, model_lib, hp)  # SB3's optimizer as train.py builds it
-        venv = _make_env(n_envs, env_kwargs, 0, residual, 0.1)
+        venv = _make_env(n_envs, env_kwargs, 0, ResidualSpec.of(residual, None))
         if caps:
             from fault_aircraft_env.agents.actor import actor_options_class
 
